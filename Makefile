@@ -1,0 +1,44 @@
+# todirl — set-up, the main job, tests and benchmarks.
+# Every target installs what it needs into .venv/ first (torch==2.13.0 before
+# the project, so pip takes the CPU wheel), and graphviz's `dot` where it is
+# missing and we are root.
+
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed-stamp
+OUT    ?= out/demo
+
+.PHONY: setup demo test bench lint clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q "torch==2.13.0"
+	$(PY) -m pip install -q -e ".[dev,gym]"
+	@if ! command -v dot >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = "0" ]; then \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq graphviz; \
+	  else echo "note: graphviz's 'dot' is missing; install it (apt-get install graphviz) for rendering"; fi; \
+	fi
+	touch $(STAMP)
+
+demo: setup
+	$(VENV)/bin/todirl demo --out $(OUT)
+
+test: setup
+	$(PY) -m pytest -q -n 2
+
+bench: setup
+	$(PY) -m pip install -q -e ".[bench]"
+	@if ! command -v mona >/dev/null 2>&1 && [ "$$(id -u)" = "0" ]; then \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mona; fi
+	$(PY) -m benchmarks
+
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+clean:
+	rm -rf $(VENV) out .pytest_cache .hypothesis

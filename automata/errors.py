@@ -1,0 +1,67 @@
+"""Errors of the automata layer, and the root of every user-input error.
+
+``SpecError`` lives here (not in ``spec``) because ``automata`` also reads what
+users write — traces, DFA files in JSON or HOA — and must not import ``spec``.
+``spec`` re-exports it and adds subclasses for the task language.
+"""
+
+from __future__ import annotations
+
+
+class SpecError(ValueError):
+    """A mistake in something a user wrote: a task file, a trace, a DFA file.
+
+    Args:
+        message: what is wrong, in words ("expected a formula after '&'").
+        file: the file name, if the input came from a file.
+        line: 1-based line of the mistake.
+        column: 1-based column of the mistake.
+        source_line: the text of that line, drawn with a caret under ``column``.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        file: str | None = None,
+        line: int | None = None,
+        column: int | None = None,
+        source_line: str | None = None,
+    ) -> None:
+        self.message = message
+        self.file = file
+        self.line = line
+        self.column = column
+        self.source_line = source_line
+        super().__init__(self._render())
+
+    def _render(self) -> str:
+        where = []
+        if self.file is not None:
+            where.append(str(self.file))
+        if self.line is not None:
+            where.append(f"line {self.line}")
+            if self.column is not None:
+                where.append(f"column {self.column}")
+        text = f"{', '.join(where)}: {self.message}" if where else self.message
+        if self.source_line is not None:
+            text += f"\n    {self.source_line.rstrip()}"
+            if self.column is not None:
+                text += "\n    " + " " * (self.column - 1) + "^"
+        return text
+
+
+class LabelError(SpecError):
+    """A label that is not a letter of the alphabet (unknown atom, two atoms under exclusive)."""
+
+
+class FormatError(SpecError):
+    """A DFA file (JSON, HOA) that does not describe a valid automaton."""
+
+
+class AutomatonError(ValueError):
+    """A DFA built from inconsistent parts (overlapping or missing guards, bad targets)."""
+
+
+class MDPError(ValueError):
+    """An MDP given with wrong shapes, probabilities that are not distributions, or bad labels."""
