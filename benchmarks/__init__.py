@@ -1,0 +1,1 @@
+"""Benchmarks: speed and memory, run by hand or by ``make bench`` (never by the tests)."""
