@@ -1,3 +1,6 @@
 """TODIRL on the product MDP (torch), the two baselines, and exact task performance."""
 
+from irl.solvers import hard_value_iteration, soft_value_iteration
+
 __all__: list[str] = []
+__all__ += ["hard_value_iteration", "soft_value_iteration"]

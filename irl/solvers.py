@@ -1,0 +1,453 @@
+"""Soft and hard value iteration on a (product) MDP, in torch, float64 by default.
+
+The soft solver is the fixed point of DESIGN.md (3.4)–(3.5):
+
+    Q(x, a) = R(x, a) + γ Σ_x' P(x'|x, a) V(x')
+    V(x)    = log Σ_a exp Q(x, a)        on non-absorbing x,
+    V(x)    = terminal(x)                on absorbing x,
+    π(a|x)  = exp(Q(x, a) − V(x)).
+
+Transitions stay sparse throughout: the scipy CSR matrix of the product,
+shape (N*A, N) with row ``x*A + a`` holding P(· | x, a), becomes a
+``torch.sparse_csr_tensor`` once (:func:`to_torch_mdp`) and every Bellman
+backup is one sparse matrix–vector product plus a ``torch.logsumexp``.
+
+Two layers:
+
+* :func:`soft_bellman` / :func:`hard_bellman` work on torch tensors only
+  (no numpy round trip per step); the IRL engine calls them every training
+  step, warm-started from the previous step's Q.
+* :func:`soft_value_iteration` / :func:`hard_value_iteration` are the public
+  numpy-in, numpy-out entry points on a product (or any object with
+  ``transitions``, ``num_actions`` and optionally ``absorbing``).
+
+Absorbing states take no action: their value is the terminal reward, their Q
+rows are ``R + γ·terminal`` (self-loops), and the policy returned there is
+uniform (it is never used: the chain stops there).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import torch
+
+__all__ = [
+    "BellmanResult",
+    "TorchMDP",
+    "hard_bellman",
+    "hard_value_iteration",
+    "soft_bellman",
+    "soft_value_iteration",
+    "to_torch_mdp",
+]
+
+DEFAULT_TOL = 1e-8
+DEFAULT_MAX_ITER = 100_000
+
+
+@dataclass(frozen=True)
+class TorchMDP:
+    """The arrays of a finite (product) MDP as torch tensors on one device.
+
+    Attributes:
+        transitions: sparse CSR tensor (N*A, N); row ``x*A + a`` is P(· | x, a).
+        transitions_t: sparse CSR tensor (N, N*A), the transpose (for adjoints).
+        absorbing: bool tensor (N,); absorbing states take no action.
+        num_states: N.
+        num_actions: A.
+    """
+
+    transitions: torch.Tensor
+    transitions_t: torch.Tensor
+    absorbing: torch.Tensor
+    num_states: int
+    num_actions: int
+
+    @property
+    def device(self) -> torch.device:
+        return self.absorbing.device
+
+    @property
+    def dtype(self) -> torch.dtype:
+        return self.transitions.dtype
+
+
+@dataclass(frozen=True)
+class BellmanResult:
+    """The outcome of a value iteration run (torch tensors).
+
+    Attributes:
+        q: (N, A) Q values, indexed as ``q[x, a]``.
+        v: (N,) state values.
+        policy: (N, A) action probabilities (soft: softmax of Q; hard: greedy).
+        iterations: number of Bellman backups done.
+        residual: sup-norm of the last Q change, ``max |Q_k+1 − Q_k|``.
+        converged: whether ``residual <= tol`` was reached.
+    """
+
+    q: torch.Tensor
+    v: torch.Tensor
+    policy: torch.Tensor
+    iterations: int
+    residual: float
+    converged: bool
+
+
+def _csr_tensor(matrix: sp.csr_matrix, device: torch.device, dtype: torch.dtype) -> torch.Tensor:
+    matrix = sp.csr_matrix(matrix)
+    matrix.sort_indices()
+    with warnings.catch_warnings():  # "sparse CSR support is in beta": we rely on matvec only
+        warnings.simplefilter("ignore", UserWarning)
+        return torch.sparse_csr_tensor(
+            torch.from_numpy(matrix.indptr.astype(np.int64)),
+            torch.from_numpy(matrix.indices.astype(np.int64)),
+            torch.from_numpy(np.asarray(matrix.data, dtype=np.float64)),
+            size=matrix.shape,
+            dtype=dtype,
+        ).to(device)
+
+
+def to_torch_mdp(
+    transitions: Any,
+    num_actions: int,
+    absorbing: Any = None,
+    *,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float64,
+) -> TorchMDP:
+    """Move the sparse arrays of an MDP to torch.
+
+    Args:
+        transitions: scipy sparse matrix (N*A, N) (or anything ``scipy.sparse.csr_matrix``
+            accepts, a dense array included); row ``x*A + a`` is P(· | x, a).
+        num_actions: A.
+        absorbing: bool array (N,) or None (no absorbing state).
+        device: torch device (default CPU).
+        dtype: floating dtype of the transition values.
+
+    Returns:
+        The :class:`TorchMDP`.
+
+    Raises:
+        ValueError: on inconsistent shapes.
+    """
+    if isinstance(num_actions, bool) or not isinstance(num_actions, (int, np.integer)):
+        raise ValueError(f"num_actions must be an int, got {num_actions!r}")
+    num_actions = int(num_actions)
+    if num_actions < 1:
+        raise ValueError(f"num_actions must be positive, got {num_actions}")
+    matrix = sp.csr_matrix(transitions)
+    rows, num_states = matrix.shape
+    if rows != num_states * num_actions:
+        raise ValueError(
+            f"transitions have shape {matrix.shape}; expected (N*A, N) = "
+            f"({num_states * num_actions}, {num_states}) for A = {num_actions}"
+        )
+    if absorbing is None:
+        mask = np.zeros(num_states, dtype=bool)
+    else:
+        mask = np.asarray(absorbing, dtype=bool)
+        if mask.shape != (num_states,):
+            raise ValueError(
+                f"absorbing mask has shape {mask.shape}, transitions have {num_states} states"
+            )
+    dev = torch.device(device) if device is not None else torch.device("cpu")
+    return TorchMDP(
+        transitions=_csr_tensor(matrix, dev, dtype),
+        transitions_t=_csr_tensor(matrix.T.tocsr(), dev, dtype),
+        absorbing=torch.from_numpy(mask.copy()).to(dev),
+        num_states=num_states,
+        num_actions=num_actions,
+    )
+
+
+def soft_policy(q: torch.Tensor, v: torch.Tensor, absorbing: torch.Tensor) -> torch.Tensor:
+    """MaxEnt policy (3.5): π(a|x) = exp(Q(x,a) − V(x)), uniform on absorbing states.
+
+    Args:
+        q: (N, A) Q values.
+        v: (N,) values with ``v = logsumexp(q)`` on non-absorbing states.
+        absorbing: bool (N,).
+
+    Returns:
+        (N, A) action probabilities.
+    """
+    pi = torch.softmax(q, dim=1)
+    uniform = torch.full_like(pi, 1.0 / q.shape[1])
+    return torch.where(absorbing[:, None], uniform, pi)
+
+
+def _greedy_policy(q: torch.Tensor, absorbing: torch.Tensor, tie_tol: float) -> torch.Tensor:
+    best = q.max(dim=1, keepdim=True).values
+    ties = (q >= best - tie_tol * (1.0 + best.abs())).to(q.dtype)
+    pi = ties / ties.sum(dim=1, keepdim=True)
+    uniform = torch.full_like(pi, 1.0 / q.shape[1])
+    return torch.where(absorbing[:, None], uniform, pi)
+
+
+def _check_inputs(
+    mdp: TorchMDP, reward: torch.Tensor, terminal: torch.Tensor | None
+) -> tuple[torch.Tensor, torch.Tensor]:
+    n, a = mdp.num_states, mdp.num_actions
+    if reward.dim() == 1:
+        if reward.shape[0] != n:
+            raise ValueError(
+                f"reward has shape {tuple(reward.shape)}, expected ({n}, {a}) or ({n},)"
+            )
+        reward = reward[:, None].expand(n, a)
+    if tuple(reward.shape) != (n, a):
+        raise ValueError(f"reward has shape {tuple(reward.shape)}, expected ({n}, {a})")
+    if terminal is None:
+        terminal = torch.zeros(n, dtype=reward.dtype, device=reward.device)
+    elif tuple(terminal.shape) != (n,):
+        raise ValueError(f"terminal reward has shape {tuple(terminal.shape)}, expected ({n},)")
+    return reward, terminal
+
+
+def _value_iteration(
+    mdp: TorchMDP,
+    reward: torch.Tensor,
+    gamma: float,
+    terminal: torch.Tensor | None,
+    tol: float,
+    max_iter: int,
+    q_init: torch.Tensor | None,
+    soft: bool,
+) -> tuple[torch.Tensor, torch.Tensor, int, float, bool]:
+    reward, terminal = _check_inputs(mdp, reward, terminal)
+    if not 0.0 <= gamma < 1.0:
+        raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+    if tol <= 0:
+        raise ValueError(f"tol must be positive, got {tol}")
+    n, a = mdp.num_states, mdp.num_actions
+    absorbing = mdp.absorbing
+    if q_init is None:
+        q = reward.clone()
+    else:
+        if tuple(q_init.shape) != (n, a):
+            raise ValueError(f"q_init has shape {tuple(q_init.shape)}, expected ({n}, {a})")
+        q = q_init.to(device=reward.device, dtype=reward.dtype)
+    p = mdp.transitions
+    residual = float("inf")
+    iterations = 0
+    for iterations in range(1, max_iter + 1):  # noqa: B007
+        v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
+        v = torch.where(absorbing, terminal, v)
+        q_new = reward + gamma * (p @ v).view(n, a)
+        residual = float((q_new - q).abs().max())
+        q = q_new
+        if residual <= tol:
+            break
+    v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
+    v = torch.where(absorbing, terminal, v)
+    return q, v, iterations, residual, residual <= tol
+
+
+def soft_bellman(
+    mdp: TorchMDP,
+    reward: torch.Tensor,
+    gamma: float,
+    *,
+    terminal: torch.Tensor | None = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    q_init: torch.Tensor | None = None,
+) -> BellmanResult:
+    """Soft value iteration (3.4) to tolerance, on torch tensors; policy (3.5).
+
+    Iterates ``Q ← R + γ P V(Q)`` from ``q_init`` (warm start; default R) until
+    ``max |Q_k+1 − Q_k| <= tol``; the distance to the fixed point is then at most
+    ``γ tol / (1 − γ)``. Does not warn: the caller inspects ``converged``.
+
+    Args:
+        mdp: the MDP's torch arrays.
+        reward: (N, A) reward R(x, a) (or (N,) for a state reward), same device.
+        gamma: discount in [0, 1).
+        terminal: (N,) terminal reward, used on absorbing states (default 0).
+        tol: stopping tolerance on the sup-norm of the Q change.
+        max_iter: cap on the number of backups.
+        q_init: (N, A) starting Q (e.g. the previous training step's).
+
+    Returns:
+        A :class:`BellmanResult` with the soft policy.
+    """
+    q, v, it, res, ok = _value_iteration(
+        mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=True
+    )
+    return BellmanResult(q, v, soft_policy(q, v, mdp.absorbing), it, res, ok)
+
+
+def hard_bellman(
+    mdp: TorchMDP,
+    reward: torch.Tensor,
+    gamma: float,
+    *,
+    terminal: torch.Tensor | None = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    q_init: torch.Tensor | None = None,
+    tie_tol: float = 1e-9,
+) -> BellmanResult:
+    """Hard (max) value iteration, ``V(x) = max_a Q(x, a)``; greedy policy.
+
+    The greedy policy splits its mass evenly over the actions whose Q is within
+    ``tie_tol · (1 + |max Q|)`` of the best one (ties split evenly, not argmax's
+    first index, so symmetric problems give symmetric policies).
+
+    Args: as :func:`soft_bellman`, plus ``tie_tol``.
+
+    Returns:
+        A :class:`BellmanResult` with the greedy policy.
+    """
+    q, v, it, res, ok = _value_iteration(
+        mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=False
+    )
+    return BellmanResult(q, v, _greedy_policy(q, mdp.absorbing, tie_tol), it, res, ok)
+
+
+# -- public numpy entry points -------------------------------------------------------------
+
+
+def _as_tensor(
+    value: Any, name: str, device: torch.device, dtype: torch.dtype
+) -> torch.Tensor | None:
+    if value is None:
+        return None
+    if isinstance(value, torch.Tensor):
+        tensor = value.detach().to(device=device, dtype=dtype)
+    else:
+        try:
+            array = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{name} must be a numeric array: {err}") from None
+        tensor = torch.from_numpy(array.copy()).to(device=device, dtype=dtype)
+    if not torch.isfinite(tensor).all():
+        raise ValueError(f"{name} contains NaN or inf")
+    return tensor
+
+
+def product_to_torch(
+    product: Any, *, device: torch.device | str | None = None, dtype: torch.dtype = torch.float64
+) -> TorchMDP:
+    """:func:`to_torch_mdp` of a ProductMDP or FiniteMDP (reads ``transitions``,
+    ``num_actions`` and, if present, ``absorbing``)."""
+    for attribute in ("transitions", "num_actions"):
+        if not hasattr(product, attribute):
+            raise TypeError(
+                f"expected a ProductMDP or FiniteMDP, got {type(product).__name__} "
+                f"without {attribute!r}"
+            )
+    return to_torch_mdp(
+        product.transitions,
+        product.num_actions,
+        getattr(product, "absorbing", None),
+        device=device,
+        dtype=dtype,
+    )
+
+
+def _run_public(
+    product: Any,
+    reward: Any,
+    gamma: float | None,
+    terminal: Any,
+    tol: float,
+    max_iter: int,
+    q_init: Any,
+    device: torch.device | str | None,
+    dtype: torch.dtype,
+    soft: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    dev = torch.device(device) if device is not None else torch.device("cpu")
+    mdp = product_to_torch(product, device=dev, dtype=dtype)
+    if gamma is None:
+        gamma = float(product.gamma)
+    r = _as_tensor(reward, "reward", dev, dtype)
+    if r is None:
+        raise ValueError("reward is required: an (N, A) or (N,) array")
+    t = _as_tensor(terminal, "terminal", dev, dtype)
+    q0 = _as_tensor(q_init, "q_init", dev, dtype)
+    solver = soft_bellman if soft else hard_bellman
+    result = solver(mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0)
+    if not result.converged:
+        warnings.warn(
+            f"{'soft' if soft else 'hard'} value iteration did not converge in {max_iter} "
+            f"iterations: last change {result.residual:.3g} > tol {tol:.3g}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return (
+        result.q.cpu().numpy(),
+        result.v.cpu().numpy(),
+        result.policy.cpu().numpy(),
+    )
+
+
+def soft_value_iteration(
+    product: Any,
+    reward: Any,
+    gamma: float | None = None,
+    *,
+    terminal: Any = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    q_init: Any = None,
+    q0: Any = None,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float64,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Soft value iteration (3.4) and the MaxEnt policy (3.5) on a product MDP.
+
+    Args:
+        product: a ProductMDP (or FiniteMDP): ``transitions`` CSR (N*A, N),
+            ``num_actions``, optional ``absorbing`` (N,) bool, ``gamma``.
+        reward: (N, A) reward R(x, a), or (N,) for a state reward.
+        gamma: discount in [0, 1); None takes ``product.gamma``.
+        terminal: (N,) terminal reward V(x) on absorbing states (default zeros).
+        tol: stop when ``max |Q_k+1 − Q_k| <= tol``.
+        max_iter: iteration cap; reaching it warns (``RuntimeWarning``).
+        q_init: (N, A) warm start (``q0`` is accepted as an alias).
+        device: torch device for the computation (CPU default; ``"cuda"`` works).
+        dtype: torch floating dtype (float64 default).
+
+    Returns:
+        ``(Q, V, policy)`` as numpy arrays of shapes (N, A), (N,), (N, A); the
+        policy is uniform on absorbing states.
+
+    Raises:
+        ValueError: on bad shapes, NaN/inf input or gamma outside [0, 1).
+    """
+    return _run_public(
+        product, reward, gamma, terminal, tol, max_iter,
+        q_init if q_init is not None else q0, device, dtype, soft=True,
+    )
+
+
+def hard_value_iteration(
+    product: Any,
+    reward: Any,
+    gamma: float | None = None,
+    *,
+    terminal: Any = None,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    q_init: Any = None,
+    q0: Any = None,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float64,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hard value iteration ``V = max_a Q`` and the greedy policy on a product MDP.
+
+    Same arguments and return shapes as :func:`soft_value_iteration`. The greedy
+    policy splits its mass evenly over tied best actions (relative tolerance
+    1e-9) and is uniform on absorbing states.
+    """
+    return _run_public(
+        product, reward, gamma, terminal, tol, max_iter,
+        q_init if q_init is not None else q0, device, dtype, soft=False,
+    )
