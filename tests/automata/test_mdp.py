@@ -119,9 +119,7 @@ def test_features_and_names() -> None:
             {"features": np.zeros((3, 4)), "feature_shape": (3, 3)}, "has 9 entries", id="fshape"
         ),
         pytest.param({"feature_shape": (3,)}, "features is None", id="fshape-alone"),
-        pytest.param(
-            {"features": np.full((3, 1), np.inf)}, "features of state 0", id="feat-inf"
-        ),
+        pytest.param({"features": np.full((3, 1), np.inf)}, "features of state 0", id="feat-inf"),
         pytest.param({"state_names": ["x", "y"]}, "state_names has 2 names", id="names-len"),
         pytest.param({"action_names": ["u", "u"]}, "'u' appears twice", id="names-dup"),
     ],
