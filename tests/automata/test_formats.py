@@ -1,0 +1,297 @@
+"""JSON, HOA and networkx: exact round trips, foreign HOA input, and readable load errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from automata import ops
+from automata._boolexpr import Token, parse
+from automata.dfa import DFA
+from automata.errors import FormatError, SpecError
+from automata.formats import from_hoa, from_json, from_networkx, to_hoa, to_json, to_networkx
+from automata.guards import FALSE, TRUE, Guard
+from tests.automata._random_dfas import all_letters, dfas, language
+
+_CONST = {"true": TRUE, "false": FALSE}
+
+
+def _resolve(tok: Token) -> Guard:
+    return _CONST[tok.text] if tok.text in _CONST else Guard.atom(tok.text)
+
+
+@st.composite
+def described_dfas(draw: st.DrawFn) -> DFA:
+    d = draw(dfas(max_states=5))
+    if draw(st.booleans()):
+        texts = st.text(alphabet='ab "\\\n{}é&|', max_size=6)
+        d = d.with_descriptions([draw(texts) for _ in range(d.num_states)])
+    return d
+
+
+@settings(max_examples=80, deadline=None)
+@given(d=described_dfas(), style=st.sampled_from(["formula", "cubes"]))
+def test_json_round_trip_is_exact(d: DFA, style: str) -> None:
+    text = to_json(d, guards=style)  # type: ignore[arg-type]
+    assert from_json(text) == d
+    assert json.loads(text)["format"] == "todirl-dfa"
+
+
+@settings(max_examples=80, deadline=None)
+@given(d=described_dfas())
+def test_hoa_round_trip_is_exact(d: DFA) -> None:
+    back = from_hoa(to_hoa(d, name="random"))
+    assert back == d
+    assert back.descriptions == d.descriptions
+
+
+@settings(max_examples=40, deadline=None)
+@given(d=dfas(max_states=5))
+def test_networkx_round_trip_and_attributes(d: DFA) -> None:
+    g = to_networkx(d)
+    assert from_networkx(g) == d
+    assert g.number_of_nodes() == d.num_states
+    assert g.number_of_edges() == d.num_edges
+    for q in range(d.num_states):
+        assert g.nodes[q]["accepting"] == (q in d.accepting)
+        assert g.nodes[q]["initial"] == (q == d.initial)
+        assert g.nodes[q]["trap"] == (q in d.traps)
+    for q, t, data in g.edges(data=True):
+        assert data["guard_obj"] is d.guard(q, t)
+        # the readable string means the same as the guard on every letter
+        readable = parse(data["guard"], _resolve)
+        for x in all_letters(d.atoms, d.exclusive):
+            assert readable.evaluate(x) == data["guard_obj"].evaluate(x)
+
+
+def test_hoa_of_an_exclusive_dfa_is_deterministic_for_tools_that_ignore_the_header() -> None:
+    o1 = Guard.atom("O1")
+    # guards written loosely (TRUE outside care) on purpose
+    d = DFA(("O1", "O2"), True, (((o1, 1), (~o1, 0)), ((TRUE, 1),)), frozenset({1}))
+    text = to_hoa(d)
+    assert "todirl-exclusive: t" in text
+    plain = from_hoa(text.replace("todirl-exclusive: t\n", ""))
+    assert not plain.exclusive
+    # same language on all 2^AP letters: a letter with both atoms is rejected
+    assert not plain.accepts([{"O1", "O2"}])
+    assert plain.accepts([set(), {"O1"}])
+    back = from_hoa(text)
+    assert back.exclusive and ops.equivalent(back, d) is None
+    assert all((g & d.care) is back.guard(q, t) for q in range(2) for g, t in d.edges[q])
+
+
+SPOT_TRANSITION_BASED = """HOA: v1
+name: "F(a & X b)"
+States: 2
+Start: 0
+AP: 2 "a" "b"
+acc-name: Buchi
+Acceptance: 1 Inf(0)
+properties: trans-labels explicit-labels trans-acc deterministic
+--BODY--
+State: 0
+[!0] 0
+[0] 1
+State: 1
+[0&1] 1 {0}
+[!0&1] 0 {0}
+[0&!1] 1
+[!0&!1] 0
+--END--
+"""
+
+
+def test_hoa_transition_based_acceptance_means_the_last_edge_is_marked() -> None:
+    d = from_hoa(SPOT_TRANSITION_BASED)
+    assert d.atoms == ("a", "b")
+    letters = all_letters(("a", "b"), False)
+    lang = language(d, letters, 4)
+    for trace, accepted in lang.items():
+        # accepted iff the last two letters are a then b
+        expected = len(trace) >= 2 and "a" in trace[-2] and "b" in trace[-1]
+        assert accepted == expected, trace
+
+
+INCOMPLETE_WITH_EXTRAS = """HOA: v1 /* a comment */
+States: 3
+Start: 0
+AP: 2 "O1" "O2"
+Alias: @one 0 & !1
+Alias: @two !0 & 1
+acc-name: Buchi
+Acceptance: 1 Inf(0)
+tool: "hand" "1.0"
+--BODY--
+State: 0 "waiting"
+[@one] 1
+[!0 & !1] 0
+State: [!1] 1
+[0] 1
+[!0] 2
+State: 2 {0}
+[t] 2
+--END--
+"""
+
+
+def test_hoa_incomplete_aliases_state_labels_comments() -> None:
+    d = from_hoa(INCOMPLETE_WITH_EXTRAS, file="x.hoa")
+    assert d.num_states == 4  # a rejecting sink was added for the missing letters
+    assert d.descriptions == ("waiting", "", "", "")
+    assert d.accepts([{"O1"}, set()])  # 0 -O1-> 1 -(!O2 & t)-> 2
+    assert not d.accepts([{"O2"}])  # no edge: sink
+    assert not d.accepts([{"O1"}, {"O2"}])  # state label !1 blocks both edges: sink
+    assert d.traps == frozenset({3})
+
+
+def test_hoa_accepting_start_state_is_split_off() -> None:
+    text = """HOA: v1
+States: 1
+Start: 0
+AP: 1 "a"
+Acceptance: 1 Inf(0)
+--BODY--
+State: 0 {0}
+[t] 0
+--END--
+"""
+    d = from_hoa(text)
+    assert not d.accepts([]) and d.accepts([set()]) and d.accepts([{"a"}, {"a"}])
+    assert d.initial not in d.accepting
+    assert ops.equivalent(d, ops.universal(("a",))) is None
+
+
+HOA_OK = """HOA: v1
+States: 2
+Start: 0
+AP: 1 "a"
+Acceptance: 1 Inf(0)
+--BODY--
+State: 0
+[0] 1
+[!0] 0
+State: 1 {0}
+[t] 1
+--END--
+"""
+
+
+def _edit(old: str, new: str) -> str:
+    assert old in HOA_OK
+    return HOA_OK.replace(old, new)
+
+
+HOA_ERRORS = [
+    ("not-hoa", "hello", 1, "starts with 'HOA: v1'"),
+    ("version", _edit("HOA: v1", "HOA: v2"), 1, "version v1"),
+    ("two-starts", _edit("Start: 0", "Start: 0\nStart: 1"), 4, "one initial state"),
+    ("conj-start", _edit("Start: 0", "Start: 0 & 1"), 3, "one state"),
+    ("ap-count", _edit('AP: 1 "a"', 'AP: 2 "a"'), 4, "announces 2"),
+    ("acceptance", _edit("Acceptance: 1 Inf(0)", "Acceptance: 2 Inf(0) & Inf(1)"), 5,
+     "unsupported acceptance"),
+    ("no-acceptance", _edit("Acceptance: 1 Inf(0)\n", ""), 5, "missing 'Acceptance:'"),
+    ("unknown-upper", _edit("--BODY--", "Foo: 1\n--BODY--"), 6, "unknown header 'Foo'"),
+    ("bad-ap-index", _edit("[0] 1", "[3] 1"), 8, "AP index 3"),
+    ("bad-label", _edit("[0] 1", "[0 &] 1"), 8, "bad label"),
+    ("unclosed-label", _edit("[0] 1", "[0 1"), 8, "not closed"),
+    ("target-range", _edit("[0] 1", "[0] 7"), 8, "out of range"),
+    ("nondeterministic", _edit("[!0] 0", "[t] 0"), 9, "not deterministic"),
+    ("implicit", _edit("[t] 1", "1"), 11, "implicit labels"),
+    ("alternation", _edit("[0] 1", "[0] 1&0"), 8, "alternating"),
+    ("acc-set", _edit("State: 1 {0}", "State: 1 {3}"), 10, "set 3"),
+    ("twice", _edit("State: 1 {0}", "State: 0"), 10, "defined twice"),
+    ("no-end", _edit("--END--\n", ""), 11, "missing --END--"),
+    ("garbage", _edit("[!0] 0", "[!0] 0 $"), 9, "unexpected text"),
+]
+
+
+@pytest.mark.parametrize(("text", "line", "words"), [r[1:] for r in HOA_ERRORS],
+                         ids=[r[0] for r in HOA_ERRORS])
+def test_hoa_errors_name_the_problem_and_the_line(text: str, line: int, words: str) -> None:
+    with pytest.raises(FormatError) as info:
+        from_hoa(text, file="bad.hoa")
+    err = info.value
+    assert isinstance(err, SpecError)
+    assert words in str(err)
+    assert err.line == line
+    assert str(err).startswith("bad.hoa, line")
+
+
+def test_hoa_ok_baseline_loads() -> None:
+    d = from_hoa(HOA_OK)
+    assert d.accepts([set(), {"a"}]) and not d.accepts([set()])
+
+
+def _doc(**changes: object) -> str:
+    base: dict[str, object] = {
+        "format": "todirl-dfa", "version": 1, "atoms": ["a"], "exclusive": False,
+        "initial": 0, "accepting": [1],
+        "states": [{"edges": [{"guard": "a", "target": 1}, {"guard": "!a", "target": 0}]},
+                   {"edges": [{"guard": "true", "target": 1}]}],
+    }
+    base.update(changes)
+    return json.dumps(base)
+
+
+def _edges(*rows: list[dict[str, object]]) -> list[dict[str, object]]:
+    return [{"edges": r} for r in rows]
+
+
+JSON_ERRORS = [
+    ("syntax", "{", "not valid JSON"),
+    ("not-object", "[]", "JSON object"),
+    ("format", _doc(format="dot"), "'format' must be"),
+    ("version", _doc(version=9), "unsupported 'version'"),
+    ("missing", json.dumps({"format": "todirl-dfa", "version": 1}), "missing field"),
+    ("unknown-field", _doc(colour="red"), "unknown field"),
+    ("dup-atoms", _doc(atoms=["a", "a"]), "more than once"),
+    ("bad-atom", _doc(atoms=["a b"]), "not a valid atom name"),
+    ("exclusive", _doc(exclusive="yes"), "'exclusive' must be"),
+    ("initial", _doc(initial=5), "'initial' must be"),
+    ("accepting", _doc(accepting=[9]), "'accepting': 9"),
+    ("initial-accepting", _doc(accepting=[0, 1]), "empty trace"),
+    ("unknown-atom", _doc(states=_edges([{"guard": "b", "target": 1},
+                                         {"guard": "!b", "target": 0}],
+                                        [{"guard": "true", "target": 1}])), "unknown atom 'b'"),
+    ("bad-formula", _doc(states=_edges([{"guard": "a &", "target": 1},
+                                        {"guard": "!a", "target": 0}],
+                                       [{"guard": "true", "target": 1}])), "column 4"),
+    ("target", _doc(states=_edges([{"guard": "a", "target": 3},
+                                   {"guard": "!a", "target": 0}],
+                                  [{"guard": "true", "target": 1}])), "'target' must be"),
+    ("overlap", _doc(states=_edges([{"guard": "a", "target": 1},
+                                    {"guard": "true", "target": 0}],
+                                   [{"guard": "true", "target": 1}])), "not deterministic"),
+    ("incomplete", _doc(states=_edges([{"guard": "a", "target": 1}],
+                                      [{"guard": "true", "target": 1}])), "not complete"),
+    ("both-guards", _doc(states=_edges([{"guard": "a", "cubes": [], "target": 1},
+                                        {"guard": "!a", "target": 0}],
+                                       [{"guard": "true", "target": 1}])), "exactly one"),
+    ("bad-cube", _doc(states=_edges([{"cubes": [{"a": 1}], "target": 1},
+                                     {"guard": "!a", "target": 0}],
+                                    [{"guard": "true", "target": 1}])), "true or false"),
+    ("two-edges", _doc(states=_edges([{"guard": "a", "target": 1},
+                                      {"guard": "!a", "target": 1}],
+                                     [{"guard": "true", "target": 1}])), "two edges"),
+]
+
+
+@pytest.mark.parametrize(("text", "words"), [r[1:] for r in JSON_ERRORS],
+                         ids=[r[0] for r in JSON_ERRORS])
+def test_json_errors_name_the_problem(text: str, words: str) -> None:
+    with pytest.raises(FormatError) as info:
+        from_json(text, file="bad.json")
+    assert words in str(info.value)
+    assert str(info.value).startswith("bad.json")
+
+
+def test_json_baseline_and_cubes_form() -> None:
+    d = from_json(_doc())
+    assert d.accepts([set(), {"a"}])
+    cubes = _doc(states=_edges([{"cubes": [{"a": True}], "target": 1},
+                                {"cubes": [{"a": False}], "target": 0}],
+                               [{"cubes": [{}], "target": 1}]))
+    assert from_json(cubes) == d
