@@ -1,0 +1,426 @@
+"""Complete deterministic finite automata with symbolic guards over atoms.
+
+A :class:`DFA` reads *letters* — sets of atoms that hold at one step — and has,
+per state, one edge per successor whose :class:`~automata.guards.Guard` says on
+which letters it is taken. Guards of a state are disjoint and cover the
+alphabet, so the automaton is complete and deterministic by construction (it is
+checked once, when the DFA is built, and the DFA is immutable after that).
+
+Alphabets: by default every subset of the atoms is a letter (2^n letters). An
+*exclusive* alphabet allows at most one atom at a time (n + 1 letters: no atom,
+or exactly one); its ``care`` guard says which assignments are letters.
+
+Traces follow DESIGN.md: a trace is the list of labels of the visited states,
+the DFA starts in ``initial`` before reading the first letter, and a trace is
+accepted iff the state after reading all of it is accepting. The empty trace is
+never accepted.
+
+Example:
+    >>> from automata.guards import Guard
+    >>> a = Guard.atom("a")
+    >>> dfa = DFA(atoms=("a",), exclusive=False,
+    ...           edges=(((a, 1), (~a, 0)), ((a | ~a, 1),)), accepting=frozenset({1}))
+    >>> dfa.run([set(), {"a"}, set()])
+    [0, 0, 1, 1]
+    >>> dfa.accepts([{"a"}]), dfa.accepts([]), dfa.accepts([None])
+    (True, False, False)
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Hashable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from itertools import combinations
+from typing import Any
+
+from automata.errors import AutomatonError, LabelError
+from automata.guards import FALSE, TRUE, Guard, Letter, disjunction, exclusive_care
+
+Label = Iterable[str] | str | None
+"""What a user passes for one step: atom names, or (exclusive) one name or None."""
+
+Trace = Sequence[Label]
+Edge = tuple[Guard, int]
+
+
+@dataclass(frozen=True, slots=True)
+class DFA:
+    """A complete DFA over the letters of ``atoms``.
+
+    Attributes:
+        atoms: the alphabet's atoms, in declaration order.
+        exclusive: whether at most one atom holds per letter.
+        edges: ``edges[q]`` = ``((guard, target), ...)``: one edge per target,
+            guards non-false, pairwise disjoint on the alphabet, covering it.
+        accepting: the accepting states.
+        initial: the initial state (0 for compiled and minimized DFAs).
+        descriptions: optional text per state, e.g. the residual formula that
+            the state stands for ("O1 reached, now F(O2 & F O3)").
+    """
+
+    atoms: tuple[str, ...]
+    exclusive: bool
+    edges: tuple[tuple[Edge, ...], ...]
+    accepting: frozenset[int]
+    initial: int = 0
+    descriptions: tuple[str, ...] | None = None
+    _care: Guard = field(init=False, repr=False, compare=False)
+    _traps: frozenset[int] = field(init=False, repr=False, compare=False)
+    _cache: dict[tuple[int, Letter], int] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        atoms = tuple(self.atoms)
+        if len(set(atoms)) != len(atoms):
+            raise AutomatonError(f"duplicate atoms in {list(atoms)}")
+        object.__setattr__(self, "atoms", atoms)
+        object.__setattr__(self, "exclusive", bool(self.exclusive))
+        edges = tuple(tuple((g, int(t)) for g, t in state) for state in self.edges)
+        object.__setattr__(self, "edges", edges)
+        object.__setattr__(self, "accepting", frozenset(int(q) for q in self.accepting))
+        n = len(edges)
+        if n == 0:
+            raise AutomatonError("a DFA needs at least one state")
+        if not 0 <= self.initial < n:
+            raise AutomatonError(f"initial state {self.initial} is not among the {n} states")
+        bad = sorted(q for q in self.accepting if not 0 <= q < n)
+        if bad:
+            raise AutomatonError(f"accepting states {bad} are not among the {n} states")
+        if self.descriptions is not None:
+            descriptions = tuple(str(d) for d in self.descriptions)
+            if len(descriptions) != n:
+                raise AutomatonError(f"{len(descriptions)} descriptions for {n} states")
+            object.__setattr__(self, "descriptions", descriptions)
+        care = exclusive_care(atoms) if self.exclusive else TRUE
+        object.__setattr__(self, "_care", care)
+        _check_edges(edges, atoms, care)
+        object.__setattr__(self, "_traps", _traps(edges, self.accepting))
+        object.__setattr__(self, "_cache", {})
+
+    @classmethod
+    def _unchecked(
+        cls,
+        atoms: tuple[str, ...],
+        exclusive: bool,
+        edges: tuple[tuple[Edge, ...], ...],
+        accepting: frozenset[int],
+        initial: int = 0,
+        descriptions: tuple[str, ...] | None = None,
+    ) -> DFA:
+        """Build without the edge checks, for algorithms whose output is correct by
+        construction from a checked DFA (minimization, products). Not for user data."""
+        dfa = object.__new__(cls)
+        for name, value in (
+            ("atoms", atoms),
+            ("exclusive", exclusive),
+            ("edges", edges),
+            ("accepting", accepting),
+            ("initial", initial),
+            ("descriptions", descriptions),
+            ("_care", exclusive_care(atoms) if exclusive else TRUE),
+            ("_traps", _traps(edges, accepting)),
+            ("_cache", {}),
+        ):
+            object.__setattr__(dfa, name, value)
+        return dfa
+
+    # --- the alphabet ---------------------------------------------------------
+    @property
+    def num_states(self) -> int:
+        return len(self.edges)
+
+    @property
+    def care(self) -> Guard:
+        """The assignments that are letters: TRUE, or at-most-one atom when exclusive."""
+        return self._care
+
+    def letter(self, label: Label) -> Letter:
+        """Normalise a label to a letter, checking it belongs to the alphabet.
+
+        Args:
+            label: an iterable of atom names; a single atom name; or ``None`` /
+                an empty set for no atom.
+
+        Raises:
+            LabelError: an unknown atom, or two atoms under an exclusive alphabet.
+        """
+        if label is None:
+            return frozenset()
+        letter = frozenset((label,)) if isinstance(label, str) else frozenset(label)
+        unknown = letter.difference(self.atoms)
+        if unknown:
+            raise LabelError(
+                f"unknown atom(s) {sorted(map(str, unknown))} in label {sorted(map(str, letter))};"
+                f" the atoms are {list(self.atoms)}"
+            )
+        if self.exclusive and len(letter) > 1:
+            raise LabelError(
+                f"label {sorted(letter)} has {len(letter)} atoms, but the atoms"
+                f" {list(self.atoms)} are exclusive (at most one per step)"
+            )
+        return letter
+
+    def letters(self) -> list[Letter]:
+        """Every letter of the alphabet: n + 1 when exclusive, else all 2^n subsets."""
+        if self.exclusive:
+            return [frozenset(), *(frozenset((a,)) for a in self.atoms)]
+        return [
+            frozenset(c) for k in range(len(self.atoms) + 1) for c in combinations(self.atoms, k)
+        ]
+
+    # --- running --------------------------------------------------------------
+    def step(self, q: int, label: Label) -> int:
+        """The successor of state ``q`` on one label."""
+        letter = self.letter(label)
+        key = (q, letter)
+        target = self._cache.get(key)
+        if target is None:
+            if not 0 <= q < len(self.edges):
+                raise AutomatonError(f"state {q} is not among the {len(self.edges)} states")
+            for guard, t in self.edges[q]:
+                if guard.evaluate(letter):
+                    target = t
+                    break
+            else:  # unreachable for a validated DFA
+                raise AutomatonError(f"state {q} has no edge for letter {sorted(letter)}")
+            self._cache[key] = target
+        return target
+
+    def run(self, trace: Trace) -> list[int]:
+        """The states q0, q1, …, qk visited while reading a trace of k labels."""
+        if isinstance(trace, str):
+            raise LabelError(f"a trace is a list of labels, not the string {trace!r}")
+        q = self.initial
+        states = [q]
+        for label in trace:
+            q = self.step(q, label)
+            states.append(q)
+        return states
+
+    def accepts(self, trace: Trace) -> bool:
+        """Whether the trace is accepted; the empty trace never is (DESIGN.md Semantics 3)."""
+        states = self.run(trace)
+        return len(states) > 1 and states[-1] in self.accepting
+
+    # --- structure ------------------------------------------------------------
+    @property
+    def traps(self) -> frozenset[int]:
+        """States from which no accepting state can be reached."""
+        return self._traps
+
+    def targets(self, q: int) -> tuple[int, ...]:
+        """The successors of ``q``, one per edge."""
+        return tuple(t for _, t in self.edges[q])
+
+    def guard(self, q: int, target: int) -> Guard:
+        """The guard of the edge from ``q`` to ``target`` (FALSE if there is none)."""
+        for g, t in self.edges[q]:
+            if t == target:
+                return g
+        return FALSE
+
+    @property
+    def num_edges(self) -> int:
+        return sum(len(e) for e in self.edges)
+
+    def with_descriptions(self, descriptions: Sequence[str] | None) -> DFA:
+        """The same automaton with other state descriptions."""
+        return DFA(
+            self.atoms,
+            self.exclusive,
+            self.edges,
+            self.accepting,
+            self.initial,
+            None if descriptions is None else tuple(descriptions),
+        )
+
+    # --- construction from tables -------------------------------------------
+    @classmethod
+    def from_table(
+        cls,
+        table: Sequence[Mapping[Any, int]],
+        accepting: Iterable[int],
+        atoms: Sequence[str],
+        *,
+        exclusive: bool = False,
+        initial: int = 0,
+        descriptions: Sequence[str] | None = None,
+        complete: bool = False,
+    ) -> DFA:
+        """Build a DFA from an explicit transition table.
+
+        Args:
+            table: ``table[q]`` maps letters to successors. A key is a
+                :class:`Guard`, or a label (a set of atoms, one atom name, or
+                ``None`` for no atom) standing for exactly that letter, or the
+                string ``"else"`` for every letter not otherwise listed.
+            accepting: the accepting states.
+            atoms: the atoms, in order.
+            exclusive: whether the alphabet is exclusive.
+            initial: the initial state.
+            descriptions: optional text per state.
+            complete: send letters missing from a row to a new non-accepting
+                sink instead of raising.
+
+        Raises:
+            AutomatonError: overlapping keys, missing letters (unless
+                ``complete``), or successors out of range.
+            LabelError: a key naming an unknown atom.
+        """
+        atoms = tuple(atoms)
+        care = exclusive_care(atoms) if exclusive else TRUE
+        probe = _Alphabet(atoms, exclusive)
+        n = len(table)
+        rows: list[dict[int, Guard]] = []
+        sink_needed = False
+        for q, row in enumerate(table):
+            merged: dict[int, Guard] = {}
+            covered = FALSE
+            rest: int | None = None
+            for key, target in row.items():
+                if isinstance(key, str) and key == "else":
+                    rest = int(target)
+                    continue
+                g = (
+                    key & care
+                    if isinstance(key, Guard)
+                    else Guard.of_letter(probe.letter(key), atoms)
+                )
+                if not (g & covered).is_false:
+                    raise AutomatonError(f"state {q}: letter {key!r} is listed twice")
+                covered = covered | g
+                merged[int(target)] = merged.get(int(target), FALSE) | g
+            missing = care & ~covered
+            if not missing.is_false:
+                if rest is not None:
+                    merged[rest] = merged.get(rest, FALSE) | missing
+                elif complete:
+                    sink_needed = True
+                    merged[n] = merged.get(n, FALSE) | missing
+                else:
+                    raise AutomatonError(
+                        f"state {q} has no successor for letter {sorted(missing.pick() or ())}"
+                        " (pass complete=True to add a sink)"
+                    )
+            rows.append(merged)
+        if sink_needed:
+            rows.append({n: care})
+            if descriptions is not None:
+                descriptions = [*descriptions, "sink"]
+        for q, row in enumerate(rows):
+            for t in row:
+                if not 0 <= t < len(rows):
+                    raise AutomatonError(f"state {q} goes to {t}, which is not a state")
+        return cls(
+            atoms,
+            exclusive,
+            tuple(tuple((g, t) for t, g in sorted(row.items())) for row in rows),
+            frozenset(accepting),
+            initial,
+            None if descriptions is None else tuple(descriptions),
+        )
+
+    @classmethod
+    def from_function(
+        cls,
+        num_states: int,
+        delta: Any,
+        accepting: Iterable[int],
+        atoms: Sequence[str],
+        *,
+        exclusive: bool = False,
+        initial: int = 0,
+    ) -> DFA:
+        """Build a DFA from ``delta(q, letter) -> q'`` evaluated on every letter.
+
+        Meant for small alphabets (tests, hand-written automata): it enumerates
+        all n + 1 (exclusive) or 2^n letters.
+        """
+        probe = _Alphabet(tuple(atoms), exclusive)
+        letters = probe.letters()
+        table = [{letter: int(delta(q, letter)) for letter in letters} for q in range(num_states)]
+        return cls.from_table(table, accepting, atoms, exclusive=exclusive, initial=initial)
+
+
+@dataclass(frozen=True, slots=True)
+class _Alphabet:
+    """Letter handling without a DFA (used while building one)."""
+
+    atoms: tuple[str, ...]
+    exclusive: bool
+
+    def letter(self, label: Label) -> Letter:
+        return DFA.letter(self, label)  # type: ignore[arg-type]
+
+    def letters(self) -> list[Letter]:
+        return DFA.letters(self)  # type: ignore[arg-type]
+
+
+def _check_edges(edges: tuple[tuple[Edge, ...], ...], atoms: tuple[str, ...], care: Guard) -> None:
+    n = len(edges)
+    alphabet = frozenset(atoms)
+    for q, state in enumerate(edges):
+        seen: set[int] = set()
+        union = FALSE
+        for g, t in state:
+            if not isinstance(g, Guard):
+                raise AutomatonError(f"state {q}: guard {g!r} is not a Guard")
+            if not 0 <= t < n:
+                raise AutomatonError(f"state {q} goes to {t}, which is not a state")
+            if t in seen:
+                raise AutomatonError(f"state {q} has two edges to {t}; merge their guards")
+            seen.add(t)
+            if not g.support <= alphabet:
+                extra = sorted(g.support - alphabet)
+                raise AutomatonError(f"state {q}: guard uses atoms {extra} not in {list(atoms)}")
+            g = g & care
+            if g.is_false:
+                raise AutomatonError(f"state {q}: the edge to {t} has a guard with no letter")
+            if not (g & union).is_false:
+                letter = sorted((g & union).pick() or ())
+                raise AutomatonError(f"state {q}: two edges overlap on letter {letter}")
+            union = union | g
+        if union is not care:
+            missing = (care & ~union).pick()
+            raise AutomatonError(f"state {q} has no edge for letter {sorted(missing or ())}")
+
+
+def _traps(edges: tuple[tuple[Edge, ...], ...], accepting: frozenset[int]) -> frozenset[int]:
+    predecessors: list[list[int]] = [[] for _ in edges]
+    for q, state in enumerate(edges):
+        for _, t in state:
+            predecessors[t].append(q)
+    alive = set(accepting)
+    queue = deque(accepting)
+    while queue:
+        t = queue.popleft()
+        for q in predecessors[t]:
+            if q not in alive:
+                alive.add(q)
+                queue.append(q)
+    return frozenset(range(len(edges))) - alive
+
+
+def fingerprint_key(dfa: DFA) -> tuple[Hashable, ...]:
+    """A hashable, process-independent description of the automaton's structure.
+
+    Guards are written canonically in the order of ``dfa.atoms``, so the key is
+    equal for equal DFAs (same numbering) in any process; hash its ``repr`` for
+    a checkpoint fingerprint.
+    """
+    return (
+        dfa.atoms,
+        dfa.exclusive,
+        dfa.initial,
+        tuple(sorted(dfa.accepting)),
+        tuple(
+            tuple(
+                (t, (g & dfa.care).canonical(dfa.atoms))
+                for g, t in sorted(state, key=lambda e: e[1])
+            )
+            for state in dfa.edges
+        ),
+    )
+
+
+__all__ = ["DFA", "Edge", "Label", "Letter", "Trace", "disjunction", "fingerprint_key"]

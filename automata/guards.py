@@ -1,0 +1,532 @@
+"""Symbolic guards: boolean functions over atom names as hash-consed BDD nodes.
+
+A :class:`Guard` is a node of one process-wide reduced ordered binary decision
+diagram (ROBDD). Nodes are hash-consed, so two guards denoting the same boolean
+function are the *same object*: ``==`` and ``hash`` are O(1) and a DFA's edges
+can be compared, merged and minimized without ever normalising formulas.
+
+Variables are atom names, ordered by first use. Guards built from different
+atom sets combine freely (the product of two DFAs simply conjoins guards).
+
+Example:
+    >>> a, b = Guard.atom("a"), Guard.atom("b")
+    >>> g = a & ~b
+    >>> g.evaluate(frozenset({"a"})), g.evaluate(frozenset({"a", "b"}))
+    (True, False)
+    >>> (a | b) & ~a == b & ~a
+    True
+    >>> g.to_formula()
+    'a & !b'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+
+import numpy as np
+
+Letter = frozenset[str]
+Cube = tuple[tuple[str, bool], ...]  # ((atom, polarity), ...) in variable order
+
+# --- the manager: node tables -------------------------------------------------
+# Node 0 is FALSE, node 1 is TRUE. For an inner node n: _VAR[n] is its variable
+# index, _LO[n] / _HI[n] its children when the variable is false / true.
+_TERMINAL_LEVEL = 1 << 30
+_VAR: list[int] = [_TERMINAL_LEVEL, _TERMINAL_LEVEL]
+_LO: list[int] = [0, 1]
+_HI: list[int] = [0, 1]
+_UNIQUE: dict[tuple[int, int, int], int] = {}
+_NAMES: list[str] = []
+_INDEX: dict[str, int] = {}
+_AND: dict[tuple[int, int], int] = {}
+_OR: dict[tuple[int, int], int] = {}
+_XOR: dict[tuple[int, int], int] = {}
+_NOT: dict[int, int] = {}
+_GUARDS: list[Guard] = []
+_LETTERS: dict[tuple[frozenset[str], tuple[str, ...]], Guard] = {}
+_SUPPORT: dict[int, frozenset[str]] = {0: frozenset(), 1: frozenset()}
+
+
+def _mk(var: int, lo: int, hi: int) -> int:
+    if lo == hi:
+        return lo
+    key = (var, lo, hi)
+    node = _UNIQUE.get(key)
+    if node is None:
+        node = len(_VAR)
+        _VAR.append(var)
+        _LO.append(lo)
+        _HI.append(hi)
+        _UNIQUE[key] = node
+    return node
+
+
+def _var_index(name: str) -> int:
+    index = _INDEX.get(name)
+    if index is None:
+        if not isinstance(name, str) or not name:
+            raise TypeError(f"an atom name must be a non-empty string, got {name!r}")
+        index = len(_NAMES)
+        _NAMES.append(name)
+        _INDEX[name] = index
+    return index
+
+
+def _not(u: int) -> int:
+    if u < 2:
+        return 1 - u
+    r = _NOT.get(u)
+    if r is None:
+        r = _mk(_VAR[u], _not(_LO[u]), _not(_HI[u]))
+        _NOT[u] = r
+        _NOT[r] = u
+    return r
+
+
+def _and(u: int, v: int) -> int:
+    if u == 0 or v == 0:
+        return 0
+    if u == 1:
+        return v
+    if v == 1 or u == v:
+        return u
+    if u > v:
+        u, v = v, u
+    key = (u, v)
+    r = _AND.get(key)
+    if r is None:
+        vu, vv = _VAR[u], _VAR[v]
+        if vu == vv:
+            r = _mk(vu, _and(_LO[u], _LO[v]), _and(_HI[u], _HI[v]))
+        elif vu < vv:
+            r = _mk(vu, _and(_LO[u], v), _and(_HI[u], v))
+        else:
+            r = _mk(vv, _and(u, _LO[v]), _and(u, _HI[v]))
+        _AND[key] = r
+    return r
+
+
+def _xor(u: int, v: int) -> int:
+    if u == v:
+        return 0
+    if u == 0:
+        return v
+    if v == 0:
+        return u
+    if u == 1:
+        return _not(v)
+    if v == 1:
+        return _not(u)
+    if u > v:
+        u, v = v, u
+    key = (u, v)
+    r = _XOR.get(key)
+    if r is None:
+        vu, vv = _VAR[u], _VAR[v]
+        if vu == vv:
+            r = _mk(vu, _xor(_LO[u], _LO[v]), _xor(_HI[u], _HI[v]))
+        elif vu < vv:
+            r = _mk(vu, _xor(_LO[u], v), _xor(_HI[u], v))
+        else:
+            r = _mk(vv, _xor(u, _LO[v]), _xor(u, _HI[v]))
+        _XOR[key] = r
+    return r
+
+
+def _or(u: int, v: int) -> int:
+    if u == 1 or v == 1:
+        return 1
+    if u == 0:
+        return v
+    if v == 0 or u == v:
+        return u
+    if u > v:
+        u, v = v, u
+    key = (u, v)
+    r = _OR.get(key)
+    if r is None:
+        vu, vv = _VAR[u], _VAR[v]
+        if vu == vv:
+            r = _mk(vu, _or(_LO[u], _LO[v]), _or(_HI[u], _HI[v]))
+        elif vu < vv:
+            r = _mk(vu, _or(_LO[u], v), _or(_HI[u], v))
+        else:
+            r = _mk(vv, _or(u, _LO[v]), _or(u, _HI[v]))
+        _OR[key] = r
+    return r
+
+
+def _support(node: int) -> frozenset[str]:
+    r = _SUPPORT.get(node)
+    if r is None:
+        r = _support(_LO[node]) | _support(_HI[node]) | {_NAMES[_VAR[node]]}
+        _SUPPORT[node] = r
+    return r
+
+
+def _guard(node: int) -> Guard:
+    while len(_GUARDS) <= node:
+        _GUARDS.append(None)  # type: ignore[arg-type]
+    g = _GUARDS[node]
+    if g is None:
+        g = object.__new__(Guard)
+        object.__setattr__(g, "_node", node)
+        _GUARDS[node] = g
+    return g
+
+
+class Guard:
+    """A boolean function over atom names; equal functions are the same object.
+
+    Build guards with :data:`TRUE`, :data:`FALSE`, :meth:`Guard.atom` and the
+    operators ``&``, ``|``, ``~``, ``^``. Never instantiate directly.
+    """
+
+    __slots__ = ("__weakref__", "_node")
+    _node: int
+
+    def __new__(cls, *args: object, **kwargs: object) -> Guard:
+        raise TypeError("build guards with Guard.atom, TRUE, FALSE and the operators & | ~ ^")
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError("Guard is immutable")
+
+    def __reduce__(self) -> tuple[object, tuple[object, ...]]:
+        # Pickling goes through cubes, so an unpickled guard is hash-consed again.
+        return (Guard.from_cubes, (tuple(self.cubes()),))
+
+    # --- construction ---------------------------------------------------------
+    @staticmethod
+    def atom(name: str) -> Guard:
+        """The guard that holds exactly when atom ``name`` holds."""
+        return _guard(_mk(_var_index(name), 0, 1))
+
+    @staticmethod
+    def from_cubes(cubes: Iterable[Iterable[tuple[str, bool]]]) -> Guard:
+        """The disjunction of cubes, each a conjunction of ``(atom, polarity)`` literals."""
+        node = 0
+        for cube in cubes:
+            term = 1
+            for name, polarity in cube:
+                lit = _mk(_var_index(name), 0, 1)
+                term = _and(term, lit if polarity else _not(lit))
+            node = _or(node, term)
+        return _guard(node)
+
+    @staticmethod
+    def of_letter(letter: Iterable[str], atoms: Iterable[str]) -> Guard:
+        """The guard true exactly on ``letter`` among assignments to ``atoms``."""
+        key = (frozenset(letter), tuple(atoms))
+        g = _LETTERS.get(key)
+        if g is None:
+            g = Guard.from_cubes([[(a, a in key[0]) for a in key[1]]])
+            _LETTERS[key] = g
+        return g
+
+    # --- boolean operators ----------------------------------------------------
+    def __and__(self, other: Guard) -> Guard:
+        return _guard(_and(self._node, other._node))
+
+    def __or__(self, other: Guard) -> Guard:
+        return _guard(_or(self._node, other._node))
+
+    def __xor__(self, other: Guard) -> Guard:
+        return _guard(_xor(self._node, other._node))
+
+    def __invert__(self) -> Guard:
+        return _guard(_not(self._node))
+
+    def implies(self, other: Guard) -> bool:
+        """Whether ``self`` implies ``other`` everywhere (``self & ~other`` is false)."""
+        return _and(self._node, _not(other._node)) == 0
+
+    @property
+    def is_true(self) -> bool:
+        return self._node == 1
+
+    @property
+    def is_false(self) -> bool:
+        return self._node == 0
+
+    def __bool__(self) -> bool:
+        raise TypeError("a Guard has no truth value; use .is_true / .is_false / .evaluate")
+
+    # --- queries --------------------------------------------------------------
+    def evaluate(self, letter: Letter | Iterable[str]) -> bool:
+        """Whether the guard holds on a letter (the set of atoms that are true)."""
+        node = self._node
+        while node > 1:
+            node = _HI[node] if _NAMES[_VAR[node]] in letter else _LO[node]
+        return node == 1
+
+    @property
+    def support(self) -> frozenset[str]:
+        """The atoms the guard depends on."""
+        return _support(self._node)
+
+    def restrict(self, values: Mapping[str, bool]) -> Guard:
+        """The guard with some atoms fixed to constants."""
+        fixed = {_INDEX[name]: bool(v) for name, v in values.items() if name in _INDEX}
+        memo: dict[int, int] = {}
+
+        def go(node: int) -> int:
+            if node < 2:
+                return node
+            r = memo.get(node)
+            if r is None:
+                var = _VAR[node]
+                if var in fixed:
+                    r = go(_HI[node] if fixed[var] else _LO[node])
+                else:
+                    r = _mk(var, go(_LO[node]), go(_HI[node]))
+                memo[node] = r
+            return r
+
+        return _guard(go(self._node))
+
+    def pick(self, atoms: Iterable[str] = ()) -> Letter | None:
+        """One letter satisfying the guard (atoms off the chosen path are false), or None."""
+        del atoms  # atoms outside the support are simply false
+        node = self._node
+        if node == 0:
+            return None
+        true: set[str] = set()
+        while node > 1:
+            # prefer the low branch (fewer atoms true) when it can still reach TRUE
+            if _LO[node] != 0:
+                node = _LO[node]
+            else:
+                true.add(_NAMES[_VAR[node]])
+                node = _HI[node]
+        return frozenset(true)
+
+    def letters(self, atoms: Sequence[str]) -> Iterator[Letter]:
+        """All letters over ``atoms`` (which must cover the support) on which the guard holds."""
+        missing = self.support - set(atoms)
+        if missing:
+            raise ValueError(f"atoms {sorted(missing)} of the guard are not among {list(atoms)}")
+        order = sorted(atoms, key=_var_index)
+
+        def go(node: int, i: int, true: tuple[str, ...]) -> Iterator[Letter]:
+            if node == 0:
+                return
+            if i == len(order):
+                yield frozenset(true)
+                return
+            name = order[i]
+            if node > 1 and _NAMES[_VAR[node]] == name:
+                yield from go(_LO[node], i + 1, true)
+                yield from go(_HI[node], i + 1, (*true, name))
+            else:
+                yield from go(node, i + 1, true)
+                yield from go(node, i + 1, (*true, name))
+
+        return go(self._node, 0, ())
+
+    def truth_table(self, atoms: Sequence[str]) -> np.ndarray:
+        """Truth values on all ``2**len(atoms)`` letters, letter ``m`` = {atoms[i] : bit i of m}.
+
+        Returns:
+            bool array of shape (2**len(atoms),).
+        """
+        n = len(atoms)
+        position = {name: i for i, name in enumerate(atoms)}
+        missing = self.support - position.keys()
+        if missing:
+            raise ValueError(f"atoms {sorted(missing)} of the guard are not among {list(atoms)}")
+        index = np.arange(1 << n, dtype=np.int64)
+        memo: dict[int, np.ndarray] = {
+            0: np.zeros(1 << n, dtype=bool),
+            1: np.ones(1 << n, dtype=bool),
+        }
+
+        def go(node: int) -> np.ndarray:
+            r = memo.get(node)
+            if r is None:
+                bit = (index >> position[_NAMES[_VAR[node]]]) & 1
+                r = np.where(bit.astype(bool), go(_HI[node]), go(_LO[node]))
+                memo[node] = r
+            return r
+
+        return go(self._node)
+
+    def count(self, atoms: Sequence[str]) -> int:
+        """How many letters over ``atoms`` satisfy the guard (``atoms`` must cover the support)."""
+        levels = sorted(_var_index(a) for a in set(atoms))
+        rank = {v: i for i, v in enumerate(levels)}
+        n = len(levels)
+        if not self.support <= set(atoms):
+            raise ValueError("atoms must cover the guard's support")
+        memo: dict[int, int] = {}
+
+        def level(node: int) -> int:
+            return n if node < 2 else rank[_VAR[node]]
+
+        def go(node: int) -> int:  # models over the variables from level(node) on
+            if node < 2:
+                return node
+            r = memo.get(node)
+            if r is None:
+                lv = level(node)
+                lo, hi = _LO[node], _HI[node]
+                r = go(lo) * (1 << (level(lo) - lv - 1)) + go(hi) * (1 << (level(hi) - lv - 1))
+                memo[node] = r
+            return r
+
+        return go(self._node) * (1 << level(self._node))
+
+    def canonical(self, atoms: Sequence[str]) -> str:
+        """A text that is equal for equal guards in *any* process: the reduced
+        Shannon expansion in the order of ``atoms`` (independent of this
+        process's BDD variable order). ``atoms`` must cover the support."""
+        if not self.support <= set(atoms):
+            raise ValueError("atoms must cover the guard's support")
+        memo: dict[tuple[int, int], str] = {}
+
+        def go(g: Guard, i: int) -> str:
+            if g._node < 2:
+                return str(g._node)
+            key = (g._node, i)
+            text = memo.get(key)
+            if text is None:
+                name = atoms[i]
+                lo, hi = g.restrict({name: False}), g.restrict({name: True})
+                text = go(lo, i + 1) if lo is hi else f"{name}?{go(hi, i + 1)}:{go(lo, i + 1)}"
+                memo[key] = text
+            return text
+
+        return go(self, 0)
+
+    def cubes(self) -> Iterator[Cube]:
+        """The BDD's paths to TRUE as disjoint cubes (not minimal; see :meth:`cover`)."""
+
+        def go(node: int, path: Cube) -> Iterator[Cube]:
+            if node == 1:
+                yield path
+            elif node > 1:
+                name = _NAMES[_VAR[node]]
+                yield from go(_LO[node], (*path, (name, False)))
+                yield from go(_HI[node], (*path, (name, True)))
+
+        return go(self._node, ())
+
+    def cover(self, care: Guard | None = None) -> list[Cube]:
+        """An irredundant sum of products equal to the guard wherever ``care`` holds.
+
+        Minato–Morreale ISOP on the interval [guard & care, guard | ~care]: outside
+        ``care`` (e.g. letters with two atoms under an exclusive alphabet) the
+        cover may be anything, which is what keeps rendered guards short.
+        """
+        care_node = 1 if care is None else care._node
+        lower = _and(self._node, care_node)
+        upper = _or(self._node, _not(care_node))
+        memo: dict[tuple[int, int], tuple[list[Cube], int]] = {}
+        return _isop(lower, upper, memo)[0]
+
+    def to_formula(self, care: Guard | None = None, atoms: Sequence[str] | None = None) -> str:
+        """A short readable formula (``O1``, ``!O1 & !OB``, ``a | b``, ``true``) for the guard.
+
+        Args:
+            care: the letters that matter (e.g. :func:`exclusive_care`); outside it
+                the formula may differ from the guard.
+            atoms: the order in which to write atoms (default: by name).
+
+        Returns:
+            The shorter of a sum of products of the guard and the negation of a
+            sum of products of its complement.
+        """
+        care = TRUE if care is None else care
+        if _and(self._node, care._node) == 0:
+            return "false"
+        if care.implies(self):
+            return "true"
+        rank = {name: i for i, name in enumerate(atoms)} if atoms is not None else {}
+
+        def key(name: str) -> tuple[int, int]:
+            return (rank.get(name, len(rank)), name)
+
+        def sop(cover: list[Cube]) -> tuple[int, str]:
+            terms = []
+            literals = 0
+            for cube in sorted(cover, key=lambda c: [key(n) for n, _ in c]):
+                lits = [
+                    ("" if pol else "!") + name
+                    for name, pol in sorted(cube, key=lambda lit: key(lit[0]))
+                ]
+                literals += len(lits)
+                terms.append(lits)
+            if len(terms) == 1:
+                text = " & ".join(terms[0])
+            else:
+                text = " | ".join(
+                    " & ".join(t) if len(t) == 1 else "(" + " & ".join(t) + ")" for t in terms
+                )
+            return literals, text
+
+        pos_lits, pos_text = sop(self.cover(care))
+        neg_lits, neg_text = sop((~self).cover(care))
+        # "!(...)" costs one more symbol; on a tie the positive form reads better
+        if neg_lits + 1 < pos_lits:
+            return f"!({neg_text})"
+        return pos_text
+
+    def __repr__(self) -> str:
+        return f"Guard({self.to_formula()!r})"
+
+
+def _isop(
+    lower: int, upper: int, memo: dict[tuple[int, int], tuple[list[Cube], int]]
+) -> tuple[list[Cube], int]:
+    if lower == 0:
+        return [], 0
+    if upper == 1:
+        return [()], 1
+    key = (lower, upper)
+    hit = memo.get(key)
+    if hit is not None:
+        return hit
+    var = min(_VAR[lower], _VAR[upper])
+    name = _NAMES[var]
+    l0, l1 = (_LO[lower], _HI[lower]) if _VAR[lower] == var else (lower, lower)
+    u0, u1 = (_LO[upper], _HI[upper]) if _VAR[upper] == var else (upper, upper)
+    c0, f0 = _isop(_and(l0, _not(u1)), u0, memo)
+    c1, f1 = _isop(_and(l1, _not(u0)), u1, memo)
+    rest_lower = _or(_and(l0, _not(f0)), _and(l1, _not(f1)))
+    cs, fs = _isop(rest_lower, _and(u0, u1), memo)
+    cover = [((name, False), *c) for c in c0] + [((name, True), *c) for c in c1] + cs
+    lit = _mk(var, 0, 1)
+    func = _or(_or(_and(_not(lit), f0), _and(lit, f1)), fs)
+    memo[key] = (cover, func)
+    return cover, func
+
+
+TRUE: Guard = _guard(1)
+FALSE: Guard = _guard(0)
+
+
+def disjunction(guards: Iterable[Guard]) -> Guard:
+    """The OR of many guards (FALSE for none)."""
+    node = 0
+    for g in guards:
+        node = _or(node, g._node)
+    return _guard(node)
+
+
+def conjunction(guards: Iterable[Guard]) -> Guard:
+    """The AND of many guards (TRUE for none)."""
+    node = 1
+    for g in guards:
+        node = _and(node, g._node)
+    return _guard(node)
+
+
+def exclusive_care(atoms: Sequence[str]) -> Guard:
+    """The letters of an exclusive alphabet: at most one of ``atoms`` holds."""
+    # Built from the last variable up: none[i] = no atom from i on, one[i] = at most one.
+    ordered = sorted(set(atoms), key=_var_index)
+    none_node, atmost_node = 1, 1
+    for name in reversed(ordered):
+        var = _var_index(name)
+        atmost_node = _mk(var, atmost_node, none_node)
+        none_node = _mk(var, none_node, 0)
+    return _guard(atmost_node)

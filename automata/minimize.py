@@ -1,0 +1,157 @@
+"""Minimization: the reachable, minimal DFA of a language, states numbered from 0.
+
+Moore's partition refinement. On alphabets small enough to tabulate (an
+exclusive alphabet's n + 1 letters, or 2^n letters for n ≤ 12 atoms) each
+round is a vectorised ``numpy.unique`` over rows ``(block, block[δ(q, σ)] for
+σ)``; on larger alphabets the rounds work on guards instead: a state's
+signature is its block and, per successor block, the union of the guards
+leading there — hash-consed, so signatures compare by identity.
+
+The result is numbered in breadth-first order from the initial state (which is
+0), edges of a state sorted by target, so equal languages give identical DFAs
+whatever the input numbering was.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from automata.dfa import DFA
+from automata.guards import FALSE, Guard
+
+_MAX_TABLE_CELLS = 50_000_000
+_MAX_POWERSET_ATOMS = 12
+
+
+def reachable_states(dfa: DFA) -> list[int]:
+    """The states reachable from the initial one, in breadth-first order."""
+    order = [dfa.initial]
+    seen = {dfa.initial}
+    queue = deque(order)
+    while queue:
+        q = queue.popleft()
+        for _, t in sorted(dfa.edges[q], key=lambda e: e[1]):
+            if t not in seen:
+                seen.add(t)
+                order.append(t)
+                queue.append(t)
+    return order
+
+
+def minimize(dfa: DFA) -> DFA:
+    """The minimal complete DFA of ``dfa``'s language, reachable part only.
+
+    Accepting states and the description of each block's first state (in
+    breadth-first order) are kept. The initial state of the result is 0.
+    """
+    states = reachable_states(dfa)
+    num_letters = (len(dfa.atoms) + 1) if dfa.exclusive else (1 << len(dfa.atoms))
+    tabulate = (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS) and (
+        num_letters * len(states) <= _MAX_TABLE_CELLS
+    )
+    if tabulate:
+        vectors = _letter_vectors(dfa, {g for q in states for g, _ in dfa.edges[q]})
+        block = _refine_table(dfa, states, vectors)
+        first_letter = {g: int(np.argmax(v)) for g, v in vectors.items()}
+        return _quotient(dfa, states, block, first_letter.__getitem__)
+    block = _refine_symbolic(dfa, states)
+    return _quotient(dfa, states, block, lambda g: (g & dfa.care).canonical(dfa.atoms))
+
+
+def _letter_vectors(dfa: DFA, guards: set[Guard]) -> dict[Guard, np.ndarray]:
+    """Each guard's truth values on the alphabet's letters (a fixed order of letters)."""
+    if dfa.exclusive:
+        letters = dfa.letters()
+        return {
+            g: np.fromiter((g.evaluate(x) for x in letters), bool, len(letters)) for g in guards
+        }
+    return {g: g.truth_table(dfa.atoms) for g in guards}
+
+
+def _refine_table(dfa: DFA, states: list[int], vectors: dict[Guard, np.ndarray]) -> dict[int, int]:
+    index = {q: i for i, q in enumerate(states)}
+    num_letters = len(next(iter(vectors.values())))
+    table = np.empty((len(states), num_letters), dtype=np.int64)
+    for i, q in enumerate(states):
+        for g, t in dfa.edges[q]:
+            table[i, vectors[g]] = index[t]
+    block = np.fromiter((q in dfa.accepting for q in states), np.int64, len(states))
+    count = len(np.unique(block))
+    while True:
+        signature = np.column_stack([block, block[table]])
+        _, new_block = np.unique(signature, axis=0, return_inverse=True)
+        new_block = new_block.reshape(-1)
+        new_count = int(new_block.max()) + 1
+        block = new_block
+        if new_count == count:
+            break
+        count = new_count
+    return {q: int(block[i]) for i, q in enumerate(states)}
+
+
+def _refine_symbolic(dfa: DFA, states: list[int]) -> dict[int, int]:
+    block = {q: int(q in dfa.accepting) for q in states}
+    count = len(set(block.values()))
+    while True:
+        signatures: dict[tuple[int, frozenset[tuple[int, Guard]]], int] = {}
+        new_block: dict[int, int] = {}
+        for q in states:
+            merged: dict[int, Guard] = {}
+            for g, t in dfa.edges[q]:
+                b = block[t]
+                merged[b] = merged.get(b, FALSE) | g
+            key = (block[q], frozenset(merged.items()))
+            new_block[q] = signatures.setdefault(key, len(signatures))
+        block = new_block
+        if len(signatures) == count:
+            return block
+        count = len(signatures)
+
+
+def _quotient(
+    dfa: DFA, states: list[int], block: dict[int, int], edge_key: Callable[[Guard], Any]
+) -> DFA:
+    # Number blocks breadth-first from the initial block, visiting a block's
+    # successors in the order of ``edge_key`` (a key of the letters an edge
+    # reads, disjoint per state), so the result does not depend on the input's
+    # numbering.
+    representative: dict[int, int] = {}
+    for q in states:
+        representative.setdefault(block[q], q)
+    number: dict[int, int] = {block[dfa.initial]: 0}
+    order = [block[dfa.initial]]
+    queue = deque(order)
+    merged_edges: dict[int, dict[int, Guard]] = {}
+    while queue:
+        b = queue.popleft()
+        merged: dict[int, Guard] = {}
+        keys: dict[int, Any] = {}
+        for g, t in dfa.edges[representative[b]]:
+            tb = block[t]
+            merged[tb] = merged.get(tb, FALSE) | g
+            k = edge_key(g)
+            keys[tb] = k if tb not in keys else min(keys[tb], k)
+        merged_edges[b] = merged
+        for tb in sorted(merged, key=keys.__getitem__):
+            if tb not in number:
+                number[tb] = len(order)
+                order.append(tb)
+                queue.append(tb)
+    edges = tuple(
+        tuple(sorted(((g, number[tb]) for tb, g in merged_edges[b].items()), key=lambda e: e[1]))
+        for b in order
+    )
+    accepting = frozenset(number[block[q]] for q in states if q in dfa.accepting)
+    descriptions = (
+        None
+        if dfa.descriptions is None
+        else tuple(dfa.descriptions[representative[b]] for b in order)
+    )
+    return DFA._unchecked(dfa.atoms, dfa.exclusive, edges, accepting, 0, descriptions)
+
+
+__all__ = ["minimize", "reachable_states"]

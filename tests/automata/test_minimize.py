@@ -1,0 +1,83 @@
+"""Minimization against brute force: same language, no equivalent states, canonical numbering."""
+
+from __future__ import annotations
+
+import random
+
+from hypothesis import given, settings
+
+from automata.dfa import DFA
+from automata.minimize import minimize, reachable_states
+from tests.automata.conftest import all_traces, random_dfas
+
+MAX_LEN = 5
+
+
+def language(dfa: DFA) -> set[tuple]:
+    return {t for t in all_traces(dfa.letters(), MAX_LEN) if dfa.accepts(list(t))}
+
+
+def naive_equivalent_pairs(dfa: DFA) -> set[tuple[int, int]]:
+    """Pairs of distinct states with the same residual language (traces up to n letters)."""
+    n = dfa.num_states
+    letters = dfa.letters()
+
+    def accepts_from(q, trace):
+        for x in trace:
+            q = dfa.step(q, x)
+        return q in dfa.accepting
+
+    traces = [(), *list(all_traces(letters, n))]
+    sig = {q: tuple(accepts_from(q, t) for t in traces) for q in range(n)}
+    return {(p, q) for p in range(n) for q in range(p + 1, n) if sig[p] == sig[q]}
+
+
+@settings(max_examples=150, deadline=None)
+@given(random_dfas(max_states=5))
+def test_minimize_keeps_the_language_and_leaves_no_equivalent_states(dfa):
+    small = minimize(dfa)
+    assert language(small) == language(dfa)
+    assert small.initial == 0
+    assert reachable_states(small) == list(range(small.num_states))
+    assert naive_equivalent_pairs(small) == set()
+    assert small.num_states <= len(reachable_states(dfa))
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_dfas(max_states=5))
+def test_minimize_is_canonical_under_renumbering(dfa):
+    perm = list(range(dfa.num_states))
+    random.Random(dfa.num_states).shuffle(perm)
+    renamed = DFA(
+        dfa.atoms,
+        dfa.exclusive,
+        tuple(
+            tuple((g, perm[t]) for g, t in dfa.edges[q])
+            for q in sorted(range(dfa.num_states), key=perm.__getitem__)
+        ),
+        frozenset(perm[q] for q in dfa.accepting),
+        perm[dfa.initial],
+    )
+    assert minimize(renamed) == minimize(dfa)
+
+
+def test_minimize_merges_the_known_redundant_copies():
+    # "some a, then anything": states 1 and 2 are both accepting sinks
+    table = [{"else": 0, frozenset({"a"}): 1}, {"else": 2}, {"else": 1}]
+    dfa = DFA.from_table(table, [1, 2], ["a"])
+    small = minimize(dfa)
+    assert small.num_states == 2 and small.accepting == frozenset({1})
+
+
+def test_symbolic_refinement_on_a_large_alphabet_agrees():
+    # 14 atoms: too many to tabulate 2^14 letters per state alongside a big table is fine,
+    # but 20 atoms forces the symbolic path; language: "p0 at step one" with redundant copies
+    atoms = [f"p{i}" for i in range(20)]
+    from automata.guards import TRUE, Guard
+
+    p0 = Guard.atom("p0")
+    edges = (((p0, 1), (~p0, 3)), ((TRUE, 2),), ((TRUE, 1),), ((TRUE, 3),))
+    dfa = DFA(tuple(atoms), False, edges, frozenset({1, 2}))
+    small = minimize(dfa)
+    assert small.num_states == 3
+    assert small.accepts([{"p0"}, {"p5"}]) and not small.accepts([{"p1"}])
