@@ -3,8 +3,8 @@
 from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError, LabelError, MDPError, SpecError
 from automata.guards import FALSE, TRUE, Guard, exclusive_care
-from automata.minimize import minimize
 from automata.mdp import FiniteMDP
+from automata.minimize import minimize
 from automata.product import ProductMDP, product
 
 __all__ = [
