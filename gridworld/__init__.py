@@ -1,3 +1,27 @@
-"""The seed's temporal grid-world and the experiments that reproduce its Figs. 6 and 7."""
+"""The seed's temporal grid-world and the experiments that reproduce its Figs. 6 and 7.
 
-__all__: list[str] = []
+Heavy pieces (torch via ``irl``, matplotlib) are imported inside the functions
+that need them, so ``import gridworld`` stays light.
+"""
+
+from gridworld.grid import ACTION_NAMES, COLOUR_NAMES, Category, Colour, TemporalGridWorld
+from gridworld.layouts import LayoutError, is_solvable, random_test_grid, training_grid
+from gridworld.reward import GroundTruthReward, distance_to_acceptance
+from gridworld.tasks import gridworld_tasks, load_tasks, reference_dfa
+
+__all__ = [
+    "ACTION_NAMES",
+    "COLOUR_NAMES",
+    "Category",
+    "Colour",
+    "GroundTruthReward",
+    "LayoutError",
+    "TemporalGridWorld",
+    "distance_to_acceptance",
+    "gridworld_tasks",
+    "is_solvable",
+    "load_tasks",
+    "random_test_grid",
+    "reference_dfa",
+    "training_grid",
+]
