@@ -75,7 +75,7 @@ def random_mdp(rng: np.random.Generator, S: int, A: int, atoms: list[str]) -> Fi
     """A random sparse MDP: each (s, a) has 1-3 successors; random labels over ``atoms``."""
     rows, cols, probs = [], [], []
     for r in range(S * A):
-        k = int(rng.integers(1, 4))
+        k = int(rng.integers(1, min(4, S + 1)))
         nxt = rng.choice(S, size=k, replace=False)
         p = rng.dirichlet(np.ones(k))
         rows += [r] * k

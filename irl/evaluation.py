@@ -1,0 +1,165 @@
+"""Exact task performance of a policy on the product (seed eqs. 3.8 and 3.9).
+
+``y(x)`` is the probability that the chain a policy induces on the product
+reaches a success state from ``x`` (DESIGN.md, Semantics 6):
+
+* ``y = 1`` on success states;
+* ``y = 0`` on states from which no success state is reachable in that chain
+  (found by a reverse breadth-first search from the success states over the
+  edges ``x -> x'`` with ``sum_a pi(a|x) P(x'|x, a) > 0``) — failure states among them;
+* on the remaining states ``U``, ``(I - P_UU) y_U = P_{U,succ} 1``, which is
+  nonsingular because every state of ``U`` reaches success with positive
+  probability, so ``P_UU`` is strictly substochastic on every closed class.
+  It is solved directly with SuperLU (``scipy.sparse.linalg.spsolve``).
+
+``L_phi = sum_s rho(s) y(s, delta(q0, L(s)))``, i.e. ``product.initial @ y``.
+
+Only numpy and scipy are used here.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
+import scipy.sparse.linalg as spla
+
+from automata.errors import MDPError
+
+POLICY_TOL = 1e-6
+"""Absolute tolerance on the row sums of a policy."""
+
+
+def check_policy(product: Any, policy: Any) -> np.ndarray:
+    """Validates a stochastic policy on a product and returns it as float64.
+
+    Rows of absorbing states are not checked (they take no action).
+
+    Args:
+        product: a :class:`~automata.product.ProductMDP` (``num_states``,
+            ``num_actions``, ``absorbing``, ``states``).
+        policy: ``(N, A)`` action probabilities ``policy[x, a] = pi(a | x)``.
+
+    Returns:
+        The policy, shape ``(N, A)`` float64 (a copy when conversion was needed).
+
+    Raises:
+        MDPError: on a wrong shape, or a non-absorbing row with a negative or
+            non-finite entry or not summing to 1 (naming the state ``x = (s, q)``).
+    """
+    pi = np.asarray(policy, dtype=np.float64)
+    expected = (product.num_states, product.num_actions)
+    if pi.shape != expected:
+        raise MDPError(
+            f"policy has shape {pi.shape}, expected (N, A) = {expected} for this product"
+        )
+    live = ~np.asarray(product.absorbing, dtype=bool)
+
+    def where(x: int) -> str:
+        s, q = product.states[x]
+        return f"state x={x} (s={s}, q={q})"
+
+    bad = np.flatnonzero(live & ~np.all(np.isfinite(pi) & (pi >= 0), axis=1))
+    if bad.size:
+        raise MDPError(
+            f"policy row of {where(int(bad[0]))} has a negative or non-finite entry: {pi[bad[0]]}"
+        )
+    sums = pi.sum(axis=1)
+    bad = np.flatnonzero(live & (np.abs(sums - 1.0) > POLICY_TOL))
+    if bad.size:
+        more = f" ({bad.size - 1} more rows too)" if bad.size > 1 else ""
+        raise MDPError(
+            f"policy row of {where(int(bad[0]))} sums to {sums[bad[0]]:.9g}, not 1{more}"
+        )
+    return pi
+
+
+def policy_chain(product: Any, policy: np.ndarray) -> sp.csr_matrix:
+    """The Markov chain ``P_pi[x, x'] = sum_a pi(a|x) P(x'|x, a)`` on the product.
+
+    Rows of absorbing states are their self-loops (whatever the policy says).
+
+    Args:
+        product: the product.
+        policy: a validated ``(N, A)`` policy.
+
+    Returns:
+        CSR matrix of shape ``(N, N)``.
+    """
+    N, A = product.num_states, product.num_actions
+    weights = np.where(np.asarray(product.absorbing)[:, None], 1.0 / A, policy).ravel()
+    mix = sp.csr_matrix((weights, np.arange(N * A), np.arange(0, N * A + 1, A)), shape=(N, N * A))
+    chain = (mix @ product.transitions).tocsr()
+    chain.eliminate_zeros()
+    return chain
+
+
+def can_reach(chain: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
+    """States from which some target is reachable in the graph of ``chain`` (targets included).
+
+    Args:
+        chain: ``(N, N)`` sparse matrix; an edge ``x -> x'`` wherever it is positive.
+        targets: ``(N,)`` bool mask.
+
+    Returns:
+        ``(N,)`` bool mask.
+    """
+    N = chain.shape[0]
+    if not targets.any():
+        return np.zeros(N, dtype=bool)
+    # reverse graph plus a virtual source (index N) pointing at every target
+    rev = chain.T.tocsr()
+    tgt = np.flatnonzero(targets)
+    source = sp.csr_matrix((np.ones(tgt.size), tgt, [0, tgt.size]), shape=(1, N))
+    graph = sp.vstack([sp.hstack([rev, sp.csr_matrix((N, 1))]), sp.hstack([source, [[0.0]]])])
+    order = csgraph.breadth_first_order(graph.tocsr(), N, directed=True, return_predecessors=False)
+    mask = np.zeros(N + 1, dtype=bool)
+    mask[order] = True
+    return mask[:N]
+
+
+def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
+    """The probability ``y`` of finishing the task from each product state, and ``L_phi``.
+
+    Implements seed eq. (3.8) exactly (graph search for the zeros, then a sparse
+    direct solve) and eq. (3.9) with the initial-label convention of DESIGN.md
+    Semantics 1: ``L_phi = product.initial @ y``.
+
+    Args:
+        product: a :class:`~automata.product.ProductMDP`.
+        policy: ``(N, A)`` action probabilities; rows of absorbing states are
+            ignored. A memoryless policy over S can be lifted first with
+            ``product.lift_policy(pi_s)``.
+
+    Returns:
+        ``(y, L_phi)``: ``y`` of shape ``(N,)`` in ``[0, 1]``, and the float ``L_phi``.
+
+    Raises:
+        MDPError: if the policy has the wrong shape or a bad row (see :func:`check_policy`).
+
+    Example:
+        On a product whose success state is reached from ``x0`` w.p. 1 under
+        any policy, ``task_performance(prod, uniform)`` returns ``L_phi == 1.0``.
+    """
+    pi = check_policy(product, policy)
+    success = np.asarray(product.success, dtype=bool)
+    chain = policy_chain(product, pi)
+    # edges out of absorbing states do not matter for reachability
+    live = ~np.asarray(product.absorbing, dtype=bool)
+    reach = can_reach(sp.diags(live.astype(np.float64)) @ chain, success)
+    unknown = reach & ~success
+    y = np.zeros(product.num_states)
+    y[success] = 1.0
+    if unknown.any():
+        idx = np.flatnonzero(unknown)
+        sub = chain[idx]
+        P_uu = sub[:, idx]
+        b = np.asarray(sub[:, np.flatnonzero(success)].sum(axis=1)).ravel()
+        system = (sp.identity(idx.size, format="csc") - P_uu).tocsc()
+        y[idx] = np.clip(np.atleast_1d(spla.spsolve(system, b)), 0.0, 1.0)
+    return y, float(np.asarray(product.initial) @ y)
+
+
+__all__ = ["POLICY_TOL", "can_reach", "check_policy", "policy_chain", "task_performance"]

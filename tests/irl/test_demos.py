@@ -1,0 +1,176 @@
+"""Rollouts and Demonstrations: dynamics respected, frequencies right, files round-trip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from automata import product
+from irl.demos import (
+    Demonstrations,
+    DemonstrationsError,
+    from_product_states,
+    sample_demonstrations,
+)
+from tests.automata._cases import a_then_b, four_state_mdp, random_dfa, random_mdp, three_state_mdp
+
+
+def test_deterministic_rollout_by_hand() -> None:
+    prod = product(three_state_mdp(), a_then_b())
+    pi = np.zeros((5, 2))
+    pi[prod.index_of(0, 0)] = [1, 0]  # (0,0) -a0-> (1,1)
+    pi[prod.index_of(1, 1)] = [1, 0]  # (1,1) -a0-> (0,1)
+    pi[prod.index_of(0, 1)] = [0, 1]  # (0,1) -a1-> (2,2) success: stop
+    demos = sample_demonstrations(prod, pi, 3, seed=1)
+    assert len(demos) == 3
+    for i in range(3):
+        np.testing.assert_array_equal(demos.mdp_states[i], [0, 1, 0, 2])
+        np.testing.assert_array_equal(demos.dfa_states[i], [0, 1, 1, 2])
+        np.testing.assert_array_equal(demos.actions[i], [0, 0, 1])
+    counts = demos.counts(prod)
+    assert counts.shape == (5, 2)
+    assert counts[prod.index_of(0, 0), 0] == 3 and counts[prod.index_of(0, 1), 1] == 3
+    assert counts.sum() == 9  # absorbing end states take no action
+
+
+def test_horizon_cuts_and_absorbing_start() -> None:
+    prod = product(three_state_mdp(), a_then_b())
+    always_a0 = np.tile([1.0, 0.0], (5, 1))  # loops (1,1) <-> (0,1) forever
+    with pytest.raises(ValueError, match="never reaches an absorbing state; pass a horizon"):
+        sample_demonstrations(prod, always_a0, 2)
+    demos = sample_demonstrations(prod, always_a0, 2, horizon=4)
+    np.testing.assert_array_equal(demos.lengths, [4, 4])
+    np.testing.assert_array_equal(demos.mdp_states[0], [0, 1, 0, 1, 0])
+    # starting on b is an immediate failure: a trajectory of one state and no action
+    start_fail = product(three_state_mdp((0.0, 0.0, 1.0)), a_then_b())
+    demos = sample_demonstrations(start_fail, np.ones((1, 2)) / 2, 2)
+    np.testing.assert_array_equal(demos.lengths, [0, 0])
+    assert demos.dfa_states[0].tolist() == [3]
+    assert len(sample_demonstrations(prod, always_a0, 0, horizon=3)) == 0
+
+
+def test_seeded_and_different_seeds_differ() -> None:
+    prod = product(four_state_mdp(), a_then_b())
+    pi = np.ones((5, 1))
+    one = sample_demonstrations(prod, pi, 50, seed=7)
+    two = sample_demonstrations(prod, pi, 50, seed=7)
+    other = sample_demonstrations(prod, pi, 50, seed=8)
+    assert all(np.array_equal(a, b) for a, b in zip(one.mdp_states, two.mdp_states, strict=True))
+    assert not all(
+        np.array_equal(a, b) for a, b in zip(one.mdp_states, other.mdp_states, strict=True)
+    )
+
+
+def test_transition_frequencies_match_the_kernel() -> None:
+    # four-state chain: from (0,0) half go to (1,1), half to (2,0); (2,0) -> failure w.p. 0.3
+    prod = product(four_state_mdp(), a_then_b())
+    demos = sample_demonstrations(prod, np.ones((5, 1)), 20000, seed=3)
+    per_traj = demos.product_states(prod)
+    xs = np.concatenate(per_traj)
+    nxt = np.concatenate([x[1:] for x in per_traj])
+    src = np.concatenate([x[:-1] for x in per_traj])
+    for x, row in ((0, [0, 0.5, 0.5, 0, 0]), (2, [0.7, 0, 0, 0, 0.3])):
+        seen = np.bincount(nxt[src == x], minlength=5) / (src == x).sum()
+        np.testing.assert_allclose(seen, row, atol=0.015)
+    assert set(np.unique(xs)) == set(range(5))
+    # every trajectory ends absorbed: success fraction near y0 = 10/13
+    last = np.array([x[-1] for x in per_traj])
+    assert abs(prod.success[last].mean() - 10 / 13) < 0.015
+
+
+def test_action_frequencies_and_only_possible_transitions() -> None:
+    rng = np.random.default_rng(0)
+    prod = product(random_mdp(rng, 20, 3, ["p"]), random_dfa(rng, 3, ["p"]))
+    pi = rng.dirichlet(np.ones(3), size=prod.num_states)
+    pi[:, 1] = 0.0  # action 1 is never allowed
+    pi /= pi.sum(1, keepdims=True)
+    demos = sample_demonstrations(prod, pi, 500, horizon=60, seed=2)
+    T = prod.transitions.toarray()
+    A = prod.num_actions
+    for xs, acts in zip(demos.product_states(prod), demos.actions, strict=True):
+        assert np.all(acts != 1)
+        assert np.all(T[xs[:-1] * A + acts, xs[1:]] > 0)  # each step has positive probability
+        assert not prod.absorbing[xs[:-1]].any()  # no action from an absorbing state
+    counts = demos.counts(prod)
+    busy = counts.sum(1) > 400
+    np.testing.assert_allclose(
+        counts[busy] / counts[busy].sum(1, keepdims=True), pi[busy], atol=0.08
+    )
+
+
+def test_save_load_round_trip(tmp_path) -> None:
+    prod = product(four_state_mdp(), a_then_b())
+    demos = sample_demonstrations(prod, np.ones((5, 1)), 25, seed=0)
+    path = demos.save(tmp_path / "demos.npz")
+    back = Demonstrations.load(path)
+    assert len(back) == 25
+    for name in ("mdp_states", "dfa_states", "actions"):
+        for a, b in zip(getattr(demos, name), getattr(back, name), strict=True):
+            np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(back.counts(prod), demos.counts(prod))
+    with pytest.raises(FileExistsError, match="overwrite=True"):
+        demos.save(path)
+    demos.save(path, overwrite=True)
+    assert [p.name for p in tmp_path.iterdir()] == ["demos.npz"]  # no temp files left
+    empty = Demonstrations((), (), ())
+    assert len(Demonstrations.load(empty.save(tmp_path / "empty.npz"))) == 0
+
+
+def test_load_errors(tmp_path) -> None:
+    with pytest.raises(FileNotFoundError):
+        Demonstrations.load(tmp_path / "none.npz")
+    (tmp_path / "text.npz").write_text("not a zip")
+    with pytest.raises(DemonstrationsError, match=r"not a demonstrations \.npz"):
+        Demonstrations.load(tmp_path / "text.npz")
+    np.savez(tmp_path / "partial.npz", offsets=np.array([0, 1]))
+    with pytest.raises(DemonstrationsError, match=r"missing arrays \['actions'"):
+        Demonstrations.load(tmp_path / "partial.npz")
+    good = dict(
+        format_version=np.int64(1),
+        offsets=np.array([0, 2]),
+        mdp_states=np.array([0, 1]),
+        dfa_states=np.array([0, 1]),
+        actions=np.array([0]),
+    )
+    np.savez(tmp_path / "v2.npz", **{**good, "format_version": np.int64(2)})
+    with pytest.raises(DemonstrationsError, match="format version 2"):
+        Demonstrations.load(tmp_path / "v2.npz")
+    np.savez(tmp_path / "off.npz", **{**good, "offsets": np.array([0, 3])})
+    with pytest.raises(DemonstrationsError, match="do not fit"):
+        Demonstrations.load(tmp_path / "off.npz")
+    np.savez(tmp_path / "neg.npz", **{**good, "actions": np.array([-1])})
+    with pytest.raises(DemonstrationsError, match="negative"):
+        Demonstrations.load(tmp_path / "neg.npz")
+    np.savez(tmp_path / "ok.npz", **good)
+    assert Demonstrations.load(tmp_path / "ok.npz").lengths.tolist() == [1]
+
+
+def test_construction_errors_and_foreign_pairs() -> None:
+    with pytest.raises(DemonstrationsError, match="hold \\(1, 0, 1\\) trajectories"):
+        Demonstrations(([0],), (), ([],))
+    with pytest.raises(
+        DemonstrationsError, match="trajectory 0 has 2 MDP states, 2 DFA states and 2"
+    ):
+        Demonstrations(([0, 1],), ([0, 1],), ([0, 0],))
+    with pytest.raises(DemonstrationsError, match="must be integers"):
+        Demonstrations(([0.5],), ([0],), ([],))
+    prod = product(three_state_mdp(), a_then_b())
+    foreign = Demonstrations(([0, 1],), ([0, 0],), ([0],))  # (1, q0) is unreachable
+    with pytest.raises(DemonstrationsError, match=r"step 1: \(s=1, q=0\) is not a state"):
+        foreign.counts(prod)
+    bad_action = Demonstrations(([0, 1],), ([0, 1],), ([5],))
+    with pytest.raises(DemonstrationsError, match="action 5 is out of range"):
+        bad_action.counts(prod)
+    demos = from_product_states(prod, [[0, 1, 4]], [[0, 1]])
+    assert demos.mdp_states[0].tolist() == [0, 1, 2] and demos.dfa_states[0].tolist() == [0, 1, 2]
+    with pytest.raises(DemonstrationsError, match="out of range"):
+        from_product_states(prod, [[0, 9]], [[0]])
+
+
+def test_argument_errors() -> None:
+    prod = product(three_state_mdp(), a_then_b())
+    pi = np.full((5, 2), 0.5)
+    with pytest.raises(ValueError, match="n must be >= 0"):
+        sample_demonstrations(prod, pi, -1)
+    with pytest.raises(ValueError, match="horizon must be"):
+        sample_demonstrations(prod, pi, 1, horizon=-2)

@@ -1,0 +1,157 @@
+"""task_performance: hand-solved y, two independent methods agreeing, Monte Carlo, errors."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from automata import product
+from automata.errors import MDPError
+from irl.evaluation import can_reach, policy_chain, task_performance
+from tests.automata._cases import (
+    a_then_b,
+    four_state_mdp,
+    random_dfa,
+    random_mdp,
+    three_state_mdp,
+)
+
+
+def test_four_state_closed_form() -> None:
+    prod = product(four_state_mdp(), a_then_b())
+    # states (0,0) (1,1) (2,0) (3,2)=success (3,3)=failure, one action
+    # y0 = 0.5 y1 + 0.5 y2,  y1 = 1,  y2 = 0.3 * 0 + 0.7 y0  =>  y0 = 10/13, y2 = 7/13
+    y, l_phi = task_performance(prod, np.ones((5, 1)))
+    np.testing.assert_allclose(y, [10 / 13, 1, 7 / 13, 1, 0], atol=1e-12)
+    assert l_phi == pytest.approx(10 / 13, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("pi", "y_expected"),
+    [
+        # states (0,0) (1,1) (2,3)=failure (0,1) (2,2)=success
+        # always a0: (0,0) -> (1,1) -> (0,1) -> (1,1) ... never success: all zero
+        pytest.param([1.0, 0.0], [0, 0, 0, 0, 1], id="always-a0"),
+        # always a1: (0,0) -> failure; (1,1) and (0,1) -> success
+        pytest.param([0.0, 1.0], [0, 1, 0, 1, 1], id="always-a1"),
+        # uniform: (0,0) half to failure, half into the (1,1)<->(0,1) loop that exits to success
+        pytest.param([0.5, 0.5], [0.5, 1, 0, 1, 1], id="uniform"),
+        # p = P(a0) = 0.8: y1 = 0.2 + 0.8 y3, y3 = 0.2 + 0.8 y1 => y1 = y3 = 1; y0 = 0.8
+        pytest.param([0.8, 0.2], [0.8, 1, 0, 1, 1], id="mostly-a0"),
+    ],
+)
+def test_three_state_policies(pi: list[float], y_expected: list[float]) -> None:
+    prod = product(three_state_mdp(), a_then_b())
+    y, l_phi = task_performance(prod, np.tile(pi, (5, 1)))
+    np.testing.assert_allclose(y, y_expected, atol=1e-12)
+    assert l_phi == pytest.approx(y_expected[0])
+
+
+def test_state_dependent_policy_and_initial_convention() -> None:
+    # rho = 1/2 on s0 and 1/2 on s1; s1 carries a, so it starts in (s1, q1)
+    prod = product(three_state_mdp((0.5, 0.5, 0.0)), a_then_b())
+    pi = np.zeros((prod.num_states, 2))
+    pi[prod.index_of(0, 0)] = [0.0, 1.0]  # (0,0): straight to failure
+    pi[prod.index_of(1, 1)] = [0.0, 1.0]  # (1,1): straight to success
+    pi[prod.index_of(0, 1)] = [1.0, 0.0]
+    _, l_phi = task_performance(prod, pi)
+    assert l_phi == pytest.approx(0.5)  # the half starting at s0 fails, the half at s1 succeeds
+
+
+def test_absorbing_rows_are_ignored() -> None:
+    prod = product(three_state_mdp(), a_then_b())
+    pi = np.tile([0.5, 0.5], (5, 1))
+    junk = pi.copy()
+    junk[prod.absorbing] = [np.nan, -3.0]  # never read
+    np.testing.assert_array_equal(task_performance(prod, junk)[0], task_performance(prod, pi)[0])
+
+
+def test_memoryless_policy_lifted() -> None:
+    mdp = three_state_mdp()
+    prod = product(mdp, a_then_b())
+    pi_s = np.array([[0.5, 0.5], [0.0, 1.0], [1.0, 0.0]])
+    _, l_phi = task_performance(prod, prod.memoryless().lift_policy(pi_s))
+    assert l_phi == pytest.approx(0.5)  # half to s1 (then a1: success), half to s2 (failure)
+
+
+def test_policy_errors() -> None:
+    prod = product(three_state_mdp(), a_then_b())
+    with pytest.raises(MDPError, match=r"shape \(5, 3\), expected \(N, A\) = \(5, 2\)"):
+        task_performance(prod, np.ones((5, 3)) / 3)
+    bad = np.tile([0.5, 0.5], (5, 1))
+    bad[3] = [0.5, 0.2]
+    with pytest.raises(MDPError, match=r"x=3 \(s=0, q=1\) sums to 0.7"):
+        task_performance(prod, bad)
+    bad[3] = [1.5, -0.5]
+    with pytest.raises(MDPError, match=r"x=3 .* negative or non-finite"):
+        task_performance(prod, bad)
+
+
+def test_no_success_reachable() -> None:
+    # a task whose accepting state is never reached: y = 0 everywhere, no solve needed
+    mdp = dataclasses.replace(three_state_mdp(), labels=(frozenset(),) * 3)
+    prod = product(mdp, a_then_b())
+    y, l_phi = task_performance(prod, np.full((prod.num_states, 2), 0.5))
+    assert not y.any() and l_phi == 0.0
+
+
+def test_can_reach_on_a_path() -> None:
+    import scipy.sparse as sp
+
+    # 0 -> 1 -> 2, 3 -> 3: from 0, 1, 2 one reaches 2; 3 does not
+    chain = sp.csr_matrix(np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]]))
+    np.testing.assert_array_equal(can_reach(chain, np.array([0, 0, 1, 0], bool)), [1, 1, 1, 0])
+
+
+def _value_iteration_reach(prod, pi: np.ndarray, iters: int = 20000) -> np.ndarray:
+    """Independent method: iterate y <- P_pi y from the success indicator (dense)."""
+    chain = policy_chain(prod, pi).toarray()
+    y = prod.success.astype(float)
+    for _ in range(iters):
+        y_new = chain @ y
+        y_new[prod.success] = 1.0
+        if np.max(np.abs(y_new - y)) < 1e-14:
+            break
+        y = y_new
+    return y
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_agrees_with_value_iteration_on_random_products(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    atoms = ["p", "q"]
+    mdp = random_mdp(rng, int(rng.integers(2, 25)), int(rng.integers(1, 4)), atoms)
+    prod = product(mdp, random_dfa(rng, int(rng.integers(2, 5)), atoms))
+    pi = rng.dirichlet(np.ones(prod.num_actions), size=prod.num_states)
+    pi[rng.random(pi.shape) < 0.3] = 0.0  # sparse policies make zero-y states likelier
+    pi[pi.sum(1) == 0, 0] = 1.0
+    pi /= pi.sum(1, keepdims=True)
+    y, l_phi = task_performance(prod, pi)
+    np.testing.assert_allclose(y, _value_iteration_reach(prod, pi), atol=1e-8)
+    assert l_phi == pytest.approx(prod.initial @ y)
+    assert np.all((y >= 0) & (y <= 1))
+
+
+def test_monte_carlo_agrees_within_confidence() -> None:
+    from irl.demos import sample_demonstrations
+
+    rng = np.random.default_rng(11)
+    atoms = ["p", "q"]
+    mdp = random_mdp(rng, 30, 3, atoms)
+    prod = product(mdp, random_dfa(rng, 4, atoms))
+    pi = rng.dirichlet(np.ones(3), size=prod.num_states)
+    _, l_phi = task_performance(prod, pi)
+    n = 4000
+    demos = sample_demonstrations(prod, pi, n, horizon=400, seed=5)
+    ends = prod.indices_of(
+        np.array([s[-1] for s in demos.mdp_states]), np.array([q[-1] for q in demos.dfa_states])
+    )
+    hits = prod.success[ends].mean()
+    # 4.5 standard errors (plus the tiny mass still running at the horizon)
+    bound = 4.5 * np.sqrt(max(l_phi * (1 - l_phi), 1e-4) / n) + 1e-3
+    assert abs(hits - l_phi) < bound, (hits, l_phi)
