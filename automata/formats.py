@@ -52,20 +52,26 @@ a half-built automaton.
 from __future__ import annotations
 
 import json
+import os
 import re
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
 
-import networkx as nx
-
+from automata._atomic import write_atomic
 from automata._boolexpr import ExprError, Token, parse
 from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError
 from automata.guards import FALSE, TRUE, Guard, disjunction, exclusive_care
 
-__all__ = ["from_hoa", "from_json", "from_networkx", "to_hoa", "to_json", "to_networkx"]
+if TYPE_CHECKING:  # networkx takes ~0.4 s to import: only the networkx functions load it
+    import networkx as nx
+
+__all__ = [
+    "from_hoa", "from_json", "from_networkx", "load", "save", "to_hoa", "to_json", "to_networkx",
+]
 
 FORMAT_NAME = "todirl-dfa"
 FORMAT_VERSION = 1
@@ -338,6 +344,8 @@ def to_networkx(dfa: DFA) -> nx.DiGraph:
     Returns:
         A new directed graph; :func:`from_networkx` reads it back.
     """
+    import networkx as nx
+
     graph = nx.DiGraph(atoms=tuple(dfa.atoms), exclusive=dfa.exclusive, initial=dfa.initial)
     traps = dfa.traps
     for q in range(dfa.num_states):
@@ -840,3 +848,44 @@ def from_hoa(text: str, *, file: str | None = None) -> DFA:
         out_rows.append(tuple(row))
     accepting = frozenset(i for i, (q, acc) in enumerate(order) if acc and i != 0)
     return _build(atoms, exclusive, tuple(out_rows), accepting, 0, None, file)
+
+
+# =========================================================================== files
+
+
+def save(dfa: DFA, path: str | os.PathLike[str], *, name: str | None = None) -> Path:
+    """Write a DFA to ``.json`` or ``.hoa`` (by suffix), atomically.
+
+    Raises:
+        ValueError: another suffix.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        return write_atomic(path, to_json(dfa))
+    if suffix == ".hoa":
+        return write_atomic(path, to_hoa(dfa, name=name))
+    raise ValueError(f"cannot save a DFA as {suffix or 'a file without suffix'!r}; "
+                     "use .json or .hoa")
+
+
+def load(path: str | os.PathLike[str]) -> DFA:
+    """Read a DFA from a ``.json`` or ``.hoa`` file (by suffix).
+
+    Raises:
+        FormatError: the file is not valid, or has another suffix, or is not UTF-8.
+        OSError: the file cannot be read.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".json", ".hoa"):
+        raise FormatError(f"cannot read a DFA from {suffix or 'a file without suffix'!r}; "
+                          "use .json or .hoa", file=str(path))
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise FormatError(f"not UTF-8 text ({err.reason} at byte {err.start})",
+                          file=str(path)) from None
+    if suffix == ".json":
+        return from_json(text, file=str(path))
+    return from_hoa(text, file=str(path))

@@ -38,10 +38,10 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import tempfile
 import textwrap
 from pathlib import Path
 
+from automata._atomic import write_atomic
 from automata.dfa import DFA
 
 __all__ = ["FORMATS", "DotNotFoundError", "RenderError", "edge_labels", "render", "to_dot"]
@@ -181,19 +181,6 @@ def to_dot(
     return "\n".join(lines) + "\n"
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def render(
     dfa: DFA,
     path: str | os.PathLike[str],
@@ -233,12 +220,12 @@ def render(
     text = to_dot(dfa, hide_traps=hide_traps, descriptions=descriptions, title=title,
                   use_else=use_else)
     if fmt == "dot":
-        _write_atomic(path, text.encode())
+        write_atomic(path, text.encode())
         return path
     binary = shutil.which(dot_binary)
     if binary is None:
         dot_path = path.with_suffix(".dot")
-        _write_atomic(dot_path, text.encode())
+        write_atomic(dot_path, text.encode())
         raise DotNotFoundError(
             f"cannot write {path}: graphviz's `{dot_binary}` program was not found on PATH; "
             f"{_INSTALL_HINT}. The DOT text was written to {dot_path}; render it later with "
@@ -254,5 +241,5 @@ def render(
     if done.returncode != 0 or not done.stdout:
         raise RenderError(f"{binary} -T{fmt} failed (exit {done.returncode}): "
                           f"{done.stderr.decode(errors='replace').strip()}")
-    _write_atomic(path, done.stdout)
+    write_atomic(path, done.stdout)
     return path
