@@ -28,7 +28,9 @@ uniform (it is never used: the chain stops there).
 
 from __future__ import annotations
 
+import contextlib
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +50,24 @@ __all__ = [
 
 DEFAULT_TOL = 1e-8
 DEFAULT_MAX_ITER = 100_000
+#: below this many stored transitions, iterative loops run single-threaded on CPU: the
+#: per-call cost of torch's thread pool exceeds the work (and is erratic on busy machines)
+SINGLE_THREAD_NNZ = 100_000
+
+
+@contextlib.contextmanager
+def loop_threads(matrix: torch.Tensor) -> Iterator[None]:
+    """Run a solver loop single-threaded when ``matrix`` is small and on CPU."""
+    small = matrix.device.type == "cpu" and matrix.values().numel() < SINGLE_THREAD_NNZ
+    before = torch.get_num_threads()
+    if not small or before == 1:
+        yield
+        return
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 @dataclass(frozen=True)
@@ -235,14 +255,15 @@ def _value_iteration(
     p = mdp.transitions
     residual = float("inf")
     iterations = 0
-    for iterations in range(1, max_iter + 1):  # noqa: B007
-        v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
-        v = torch.where(absorbing, terminal, v)
-        q_new = reward + gamma * (p @ v).view(n, a)
-        residual = float((q_new - q).abs().max())
-        q = q_new
-        if residual <= tol:
-            break
+    with loop_threads(p):
+        for iterations in range(1, max_iter + 1):  # noqa: B007
+            v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
+            v = torch.where(absorbing, terminal, v)
+            q_new = reward + gamma * (p @ v).view(n, a)
+            residual = float((q_new - q).abs().max())
+            q = q_new
+            if residual <= tol:
+                break
     v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
     v = torch.where(absorbing, terminal, v)
     return q, v, iterations, residual, residual <= tol

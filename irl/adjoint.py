@@ -1,0 +1,262 @@
+"""The exact gradient of the demonstration log-likelihood through the soft Bellman fixed point.
+
+DESIGN.md (3.6)–(3.7): with ``M = P Π_θ``,
+``∂L_D/∂θ = gᵀ (I − γM)^-1 ∂R/∂θ``, ``g(x, a) = n(x, a) − n(x) π(a|x)``.
+We never form ``∂Q/∂θ``: :func:`adjoint_solve` solves ``(I − γM)ᵀ λ = g`` once,
+and the engine then runs one backward pass of R_θ with upstream gradient λ
+(and ``γ μ`` into the terminal rewards of absorbing states; see below).
+
+Derivation of the absorbing part. On absorbing x', ``V(x') = R^term(x')`` does
+not depend on Q, so ``dQ = dR + γ P (Π dQ |non-absorbing + dR^term |absorbing)``
+and ``dL_D = λᵀ dR + γ μᵀ dR^term`` with ``μ(x') = Σ_{x,a} P(x'|x,a) λ(x,a)``
+restricted to absorbing x'. On non-absorbing x' the same pull-back gives
+``(Mᵀ λ)(x', a') = π(a'|x') μ(x')``; λ is zero on absorbing rows.
+
+Two solvers, both warm-startable (the engine passes the previous step's λ):
+
+* ``"iterative"`` — the fixed point ``λ ← g + γ Mᵀ λ`` in torch: one sparse
+  transpose matvec per sweep, no matrix built, runs unchanged on CUDA. It
+  contracts at rate γ in ℓ1 (Mᵀ is non-expansive in ℓ1 because M's rows sum to
+  at most 1), so the stopping rule is ``‖Δλ‖₁ <= tol ‖g‖₁``.
+* ``"direct"`` — eliminate the action dimension: ``(I − γ P_πᵀ) μ = Pᵀ g`` with
+  the N×N state chain ``P_π``, one sparse LU solve (scipy) and
+  ``λ = g + γ Π μ``. Exact, independent of γ (good when γ → 1), CPU only.
+
+``"auto"`` takes ``"direct"`` on CPU for products up to
+:data:`DIRECT_MAX_STATES` states and ``"iterative"`` otherwise (and always on
+CUDA). The module also holds :func:`unrolled_log_likelihood`, autograd through
+an unrolled value iteration — the reference the tests and the benchmark compare
+against; the engine never uses it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+import torch
+
+from irl.solvers import TorchMDP, loop_threads
+
+__all__ = [
+    "DIRECT_MAX_STATES",
+    "AdjointResult",
+    "adjoint_solve",
+    "likelihood_residual",
+    "log_likelihood",
+    "unrolled_log_likelihood",
+]
+
+DIRECT_MAX_STATES = 20_000
+
+
+@dataclass(frozen=True)
+class AdjointResult:
+    """Solution of ``(I − γM)ᵀ λ = g``.
+
+    Attributes:
+        lam: (N, A) adjoint λ(x, a); zero on absorbing states.
+        mu: (N,) ``μ = Pᵀ λ``, the discounted flow into each state; ``γ μ`` on
+            absorbing states is the upstream gradient of their terminal reward.
+        iterations: sweeps done (1 for the direct solve).
+        residual: ‖Δλ‖₁ / ‖g‖₁ of the last sweep (0 for the direct solve).
+        converged: whether the tolerance was reached.
+    """
+
+    lam: torch.Tensor
+    mu: torch.Tensor
+    iterations: int
+    residual: float
+    converged: bool
+
+
+def likelihood_residual(
+    counts: torch.Tensor, policy: torch.Tensor, absorbing: torch.Tensor
+) -> torch.Tensor:
+    """``g(x, a) = n(x, a) − n(x) π(a|x)`` on non-absorbing x, 0 on absorbing x (3.7).
+
+    It is ``∂L_D/∂Q(x, a)`` at fixed R.
+
+    Args:
+        counts: (N, A) visit counts n(x, a) of the demonstrations.
+        policy: (N, A) π_θ.
+        absorbing: bool (N,).
+
+    Returns:
+        (N, A) tensor g.
+    """
+    g = counts - counts.sum(dim=1, keepdim=True) * policy
+    return torch.where(absorbing[:, None], torch.zeros_like(g), g)
+
+
+def log_likelihood(
+    counts: torch.Tensor, q: torch.Tensor, v: torch.Tensor, absorbing: torch.Tensor
+) -> torch.Tensor:
+    """``L_D = Σ_x Σ_a n(x, a) log π(a|x)`` with ``log π = Q − V`` (3.5), (3.7).
+
+    Absorbing states take no action, so their counts are ignored.
+
+    Args:
+        counts: (N, A) visit counts.
+        q: (N, A) soft Q values.
+        v: (N,) soft values, ``logsumexp(q)`` on non-absorbing states.
+        absorbing: bool (N,).
+
+    Returns:
+        A scalar tensor.
+    """
+    logp = q - v[:, None]
+    terms = torch.where(absorbing[:, None], torch.zeros_like(logp), counts * logp)
+    return terms.sum()
+
+
+def _pull_back(mdp: TorchMDP, lam: torch.Tensor) -> torch.Tensor:
+    """μ(x') = Σ_{x,a} P(x'|x,a) λ(x,a), shape (N,)."""
+    return mdp.transitions_t @ lam.reshape(-1)
+
+
+def _iterative(
+    mdp: TorchMDP,
+    policy: torch.Tensor,
+    g: torch.Tensor,
+    gamma: float,
+    tol: float,
+    max_iter: int,
+    lam_init: torch.Tensor | None,
+) -> AdjointResult:
+    live = (~mdp.absorbing).to(policy.dtype)[:, None] * policy  # Π on non-absorbing rows
+    lam = g.clone() if lam_init is None else lam_init.to(dtype=g.dtype, device=g.device)
+    scale = float(g.abs().sum())
+    if scale == 0.0:
+        zero = torch.zeros_like(g)
+        return AdjointResult(zero, _pull_back(mdp, zero), 0, 0.0, True)
+    residual = float("inf")
+    iterations = 0
+    with loop_threads(mdp.transitions_t):
+        for iterations in range(1, max_iter + 1):  # noqa: B007
+            mu = _pull_back(mdp, lam)
+            lam_new = g + gamma * live * mu[:, None]
+            residual = float((lam_new - lam).abs().sum()) / scale
+            lam = lam_new
+            if residual <= tol:
+                break
+    return AdjointResult(lam, _pull_back(mdp, lam), iterations, residual, residual <= tol)
+
+
+def _to_scipy(matrix: torch.Tensor) -> sp.csr_matrix:
+    crow = matrix.crow_indices().cpu().numpy()
+    col = matrix.col_indices().cpu().numpy()
+    val = matrix.values().detach().cpu().to(torch.float64).numpy()
+    return sp.csr_matrix((val, col, crow), shape=tuple(matrix.shape))
+
+
+def _direct(mdp: TorchMDP, policy: torch.Tensor, g: torch.Tensor, gamma: float) -> AdjointResult:
+    n, a = mdp.num_states, mdp.num_actions
+    p = _to_scipy(mdp.transitions)  # (N*A, N)
+    pi = policy.detach().cpu().to(torch.float64).numpy()
+    live = ~mdp.absorbing.cpu().numpy()
+    weights = (pi * live[:, None]).reshape(-1)  # Π restricted to non-absorbing rows
+    # P_π = Σ_a π(a|x) P(·|x, a): aggregate the weighted rows of each state
+    aggregate = sp.csr_matrix(
+        (weights, np.arange(n * a), np.arange(0, n * a + 1, a)), shape=(n, n * a)
+    )
+    p_pi = (aggregate @ p).tocsr()
+    g_np = g.detach().cpu().to(torch.float64).numpy()
+    rhs = p.T @ g_np.reshape(-1)
+    system = (sp.identity(n, format="csc") - gamma * p_pi.T.tocsc()).tocsc()
+    mu = spla.spsolve(system, rhs)
+    lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
+    lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
+    mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
+    return AdjointResult(lam_t, mu_t, 1, 0.0, bool(np.isfinite(lam).all()))
+
+
+def adjoint_solve(
+    mdp: TorchMDP,
+    policy: torch.Tensor,
+    g: torch.Tensor,
+    gamma: float,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 100_000,
+    lam_init: torch.Tensor | None = None,
+    method: str = "auto",
+) -> AdjointResult:
+    """Solve the adjoint system ``(I − γM)ᵀ λ = g``, ``M = P Π`` (3.6)–(3.7), matrix-free.
+
+    Args:
+        mdp: the MDP's torch arrays (N states, A actions).
+        policy: (N, A) the current policy Π_θ (3.5).
+        g: (N, A) right-hand side, from :func:`likelihood_residual`.
+        gamma: discount in [0, 1).
+        tol: iterative stopping rule ``‖Δλ‖₁ <= tol ‖g‖₁``.
+        max_iter: cap on iterative sweeps.
+        lam_init: (N, A) warm start for the iterative method.
+        method: ``"auto"``, ``"iterative"`` or ``"direct"`` (see the module doc).
+
+    Returns:
+        An :class:`AdjointResult` (torch tensors on ``g``'s device).
+
+    Raises:
+        ValueError: on an unknown method or mismatched shapes.
+    """
+    shape = (mdp.num_states, mdp.num_actions)
+    if tuple(policy.shape) != shape or tuple(g.shape) != shape:
+        raise ValueError(
+            f"policy {tuple(policy.shape)} and g {tuple(g.shape)} must both have shape {shape}"
+        )
+    if method == "auto":
+        small = mdp.num_states <= DIRECT_MAX_STATES
+        method = "direct" if small and mdp.device.type == "cpu" else "iterative"
+    if method == "direct":
+        return _direct(mdp, policy, g, gamma)
+    if method == "iterative":
+        return _iterative(mdp, policy, g, gamma, tol, max_iter, lam_init)
+    raise ValueError(f"unknown adjoint method {method!r}; use 'auto', 'iterative' or 'direct'")
+
+
+def unrolled_log_likelihood(
+    mdp: TorchMDP,
+    reward: torch.Tensor,
+    counts: torch.Tensor,
+    gamma: float,
+    *,
+    terminal: torch.Tensor | None = None,
+    tol: float = 1e-10,
+    max_iter: int = 100_000,
+) -> tuple[torch.Tensor, int]:
+    """L_D (3.7) through soft value iteration (3.4) unrolled in autograd — the reference.
+
+    Runs ``Q ← R + γ P V(Q)`` from ``Q = R`` until ``max |ΔQ| <= tol`` while
+    keeping every iterate in the autograd graph, so ``L.backward()`` gives the
+    gradient by brute force (memory grows with the iteration count). The tests
+    check :func:`adjoint_solve` against it; the benchmark uses it as baseline (a).
+
+    Args:
+        mdp: the MDP's torch arrays.
+        reward: (N, A) reward, typically requiring grad.
+        counts: (N, A) demonstration counts.
+        gamma: discount.
+        terminal: (N,) terminal rewards on absorbing states (default 0).
+        tol: stopping tolerance of the value iteration.
+        max_iter: iteration cap.
+
+    Returns:
+        ``(L_D, iterations)``: a differentiable scalar and the iterations unrolled.
+    """
+    n, a = mdp.num_states, mdp.num_actions
+    if terminal is None:
+        terminal = torch.zeros(n, dtype=reward.dtype, device=reward.device)
+    q = reward
+    iterations = 0
+    for iterations in range(1, max_iter + 1):  # noqa: B007
+        v = torch.where(mdp.absorbing, terminal, torch.logsumexp(q, dim=1))
+        q_new = reward + gamma * (mdp.transitions @ v).view(n, a)
+        done = float((q_new - q).detach().abs().max()) <= tol
+        q = q_new
+        if done:
+            break
+    v = torch.where(mdp.absorbing, terminal, torch.logsumexp(q, dim=1))
+    return log_likelihood(counts, q, v, mdp.absorbing), iterations

@@ -1,0 +1,662 @@
+"""TODIRL (seed Algorithm 1) and the memoryless MaxEnt IRL baseline, on one engine.
+
+Each training step (DESIGN.md "TODIRL"):
+
+1. one forward pass of R_θ over all (x, a) — and over absorbing x with the
+   action input zeroed, the terminal reward;
+2. soft value iteration (3.4)–(3.5) to tolerance, warm-started from the
+   previous step's Q;
+3. ``g = n − n(x) π`` (3.7) and one adjoint solve ``(I − γM)ᵀ λ = g`` (3.6),
+   warm-started from the previous λ;
+4. one backward pass of R_θ with upstream gradient λ (``γ μ`` for terminal
+   rewards) — that is ∂L_D/∂θ — and one optimiser step.
+
+``∂Q/∂θ`` is never formed and value iteration is never unrolled through
+autograd. The optimiser maximises the *mean* log-likelihood ``L_D / Σn`` (so a
+learning rate does not depend on the number of demonstrations); the history
+reports L_D itself.
+
+:class:`MaxEntIRL` is the same engine on ``product.memoryless()`` with an input
+that has no DFA state; its policies are lifted back to the task product.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+from torch import nn
+
+from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
+from irl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from irl.models import FeatureLayout, RewardMLP, reward_inputs
+from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman
+
+__all__ = ["TODIRL", "IRLOptions", "MaxEntIRL", "TrainingHistory", "demo_counts"]
+
+_DTYPES = {"float64": torch.float64, "float32": torch.float32}
+
+
+@dataclass(frozen=True)
+class IRLOptions:
+    """Options of :class:`TODIRL` / :class:`MaxEntIRL` (keyword arguments of the constructor).
+
+    Attributes:
+        lr: learning rate.
+        optimizer: ``"adam"`` (default) or ``"sgd"`` (the seed's plain gradient step).
+        weight_decay: L2 weight decay of the optimiser.
+        hidden: hidden widths of the default :class:`~irl.models.RewardMLP`.
+        vi_tol: soft value iteration tolerance (sup-norm of the Q change).
+        vi_max_iter: cap on value-iteration sweeps per step (reaching it warns).
+        adjoint_tol: relative ℓ1 tolerance of the iterative adjoint solve.
+        adjoint_method: ``"auto"``, ``"iterative"`` or ``"direct"`` (see :mod:`irl.adjoint`).
+        eval_every: compute L_φ on the training product every k steps (0: never).
+        early_stop_tol: stop when the relative change of L_D over one step is
+            below this (None: never stop early).
+        device: torch device (None: CPU); ``"cuda"`` works unchanged.
+        dtype: ``"float64"`` (default) or ``"float32"``, for the network and the solvers.
+        progress: show a tqdm progress bar during ``fit``.
+    """
+
+    lr: float = 0.01
+    optimizer: str = "adam"
+    weight_decay: float = 0.0
+    hidden: tuple[int, ...] = (80, 80)
+    vi_tol: float = 1e-8
+    vi_max_iter: int = 100_000
+    adjoint_tol: float = 1e-10
+    adjoint_method: str = "auto"
+    eval_every: int = 10
+    early_stop_tol: float | None = None
+    device: str | None = None
+    dtype: str = "float64"
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if isinstance(self.dtype, torch.dtype):
+            names = {v: k for k, v in _DTYPES.items()}
+            if self.dtype not in names:
+                raise ValueError(f"dtype must be float64 or float32, got {self.dtype}")
+            object.__setattr__(self, "dtype", names[self.dtype])
+        if self.dtype not in _DTYPES:
+            raise ValueError(f"dtype must be 'float64' or 'float32', got {self.dtype!r}")
+        if self.device is not None:
+            object.__setattr__(self, "device", str(self.device))
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        if self.optimizer not in ("adam", "sgd"):
+            raise ValueError(f"optimizer must be 'adam' or 'sgd', got {self.optimizer!r}")
+        if self.adjoint_method not in ("auto", "iterative", "direct"):
+            raise ValueError(f"unknown adjoint_method {self.adjoint_method!r}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be positive, got {self.lr}")
+        if self.eval_every < 0:
+            raise ValueError(f"eval_every must be >= 0, got {self.eval_every}")
+
+    @classmethod
+    def from_kwargs(cls, options: dict[str, Any]) -> IRLOptions:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise TypeError(f"unknown option(s) {unknown}; valid options: {sorted(known)}")
+        return cls(**options)
+
+    @property
+    def torch_dtype(self) -> torch.dtype:
+        return _DTYPES[self.dtype]
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["hidden"] = list(self.hidden)
+        return data
+
+
+@dataclass
+class TrainingHistory:
+    """What ``fit`` records.
+
+    Attributes:
+        log_likelihood: L_D(θ_k) before each step k (3.7).
+        task_performance: ``(step, L_φ)`` pairs on the training product (3.9).
+        wall_time: seconds since the start of ``fit``, after each step.
+        vi_iterations: soft value-iteration sweeps per step.
+        adjoint_iterations: adjoint sweeps per step (1 for a direct solve).
+        stopped_early: whether the early-stop tolerance ended the run.
+    """
+
+    log_likelihood: list[float] = field(default_factory=list)
+    task_performance: list[tuple[int, float]] = field(default_factory=list)
+    wall_time: list[float] = field(default_factory=list)
+    vi_iterations: list[int] = field(default_factory=list)
+    adjoint_iterations: list[int] = field(default_factory=list)
+    stopped_early: bool = False
+
+    @property
+    def steps(self) -> int:
+        return len(self.log_likelihood)
+
+
+def demo_counts(product: Any, demos: Any) -> np.ndarray:
+    """Visit counts n(x, a), shape (N, A), from ``Demonstrations`` (``demos.counts(product)``)
+    or an (N, A) count array; validated (finite, non-negative, not all zero)."""
+    shape = (int(product.num_states), int(product.num_actions))
+    counts = demos.counts(product) if hasattr(demos, "counts") else demos
+    try:
+        counts = np.asarray(counts, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(
+            f"demonstrations must be Demonstrations or an (N, A) array: {err}"
+        ) from None
+    if counts.shape != shape:
+        raise ValueError(
+            f"demonstration counts have shape {counts.shape}, the product has {shape}"
+        )
+    if not np.isfinite(counts).all() or (counts < 0).any():
+        raise ValueError("demonstration counts must be finite and non-negative")
+    if counts[~np.asarray(product.absorbing, bool)].sum() <= 0:
+        raise ValueError("the demonstrations contain no action on a non-absorbing state")
+    return counts
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """One product's arrays on the engine's device: what a training step needs."""
+
+    mdp: TorchMDP
+    x_actions: torch.Tensor  # (N*A, D)
+    x_terminal: torch.Tensor  # (N_abs, D), rows of the absorbing states
+    absorbing_index: torch.Tensor  # (N_abs,) int64
+    counts: torch.Tensor | None  # (N, A)
+
+
+@dataclass(frozen=True)
+class _StepResult:
+    log_likelihood: float
+    q: torch.Tensor
+    lam: torch.Tensor
+    vi_iterations: int
+    adjoint_iterations: int
+    vi_converged: bool
+
+
+def _evaluate_reward(
+    model: nn.Module, problem: _Problem
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Forward pass: (N, A) rewards, (N,) terminal rewards (0 off absorbing), (N_abs,) raw."""
+    n, a = problem.mdp.num_states, problem.mdp.num_actions
+    r = model(problem.x_actions).reshape(n, a)
+    t_abs = model(problem.x_terminal).reshape(-1)
+    terminal = torch.zeros(n, dtype=r.dtype, device=r.device)
+    terminal = terminal.index_put((problem.absorbing_index,), t_abs.detach())
+    return r, terminal, t_abs
+
+
+def likelihood_gradient(
+    model: nn.Module,
+    problem: _Problem,
+    gamma: float,
+    *,
+    q_init: torch.Tensor | None,
+    lam_init: torch.Tensor | None,
+    vi_tol: float,
+    vi_max_iter: int,
+    adjoint_tol: float,
+    adjoint_method: str,
+    scale: float = 1.0,
+) -> _StepResult:
+    """L_D(θ) and ``scale · ∂L_D/∂θ`` accumulated into ``param.grad`` (3.4)–(3.7).
+
+    One forward pass, warm-started soft VI, one adjoint solve, one backward pass
+    with upstream gradient λ on R and ``γ μ`` on the terminal rewards.
+    """
+    if problem.counts is None:
+        raise ValueError("the problem has no demonstration counts")
+    r, terminal, t_abs = _evaluate_reward(model, problem)
+    if not bool(torch.isfinite(r).all()) or not bool(torch.isfinite(t_abs).all()):
+        raise FloatingPointError("the reward network produced NaN or inf")
+    vi = soft_bellman(
+        problem.mdp, r.detach(), gamma, terminal=terminal, tol=vi_tol,
+        max_iter=vi_max_iter, q_init=q_init,
+    )
+    mdp = problem.mdp
+    value = log_likelihood(problem.counts, vi.q, vi.v, mdp.absorbing)
+    g = likelihood_residual(problem.counts, vi.policy, mdp.absorbing)
+    adj = adjoint_solve(
+        mdp, vi.policy, g, gamma, tol=adjoint_tol, lam_init=lam_init, method=adjoint_method
+    )
+    surrogate = (adj.lam * r).sum() + gamma * (adj.mu[problem.absorbing_index] * t_abs).sum()
+    (scale * surrogate).backward()
+    return _StepResult(
+        float(value), vi.q, adj.lam, vi.iterations, adj.iterations, vi.converged
+    )
+
+
+class _MaxEntEngine:
+    """Deep MaxEnt IRL with the adjoint gradient; subclasses pick the state space."""
+
+    kind: ClassVar[str] = "engine"
+    with_dfa_state: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        reward_model: nn.Module | None = None,
+        gamma: float = 0.95,
+        seed: int = 0,
+        **options: Any,
+    ) -> None:
+        if not 0.0 <= float(gamma) < 1.0:
+            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        if reward_model is not None and not isinstance(reward_model, nn.Module):
+            raise TypeError(
+                f"reward_model must be a torch.nn.Module, got {type(reward_model).__name__}"
+            )
+        self.gamma = float(gamma)
+        self.seed = int(seed)
+        self.options = IRLOptions.from_kwargs(options)
+        self.model: nn.Module | None = reward_model
+        self.layout: FeatureLayout | None = None
+        self.task_name: str | None = None
+        self._custom_model = reward_model is not None
+        self._warm: dict[str, torch.Tensor] = {}
+        self._warm_key: int | None = None
+
+    # --------------------------------------------------------------- hooks
+
+    def _training_view(self, product: Any, counts: np.ndarray) -> tuple[Any, np.ndarray]:
+        """The product the reward is learned on and its counts (TODIRL: the task product)."""
+        return product, counts
+
+    def _policy_view(self, product: Any) -> Any:
+        """The product the policy is solved on."""
+        return product
+
+    def _lift(self, product: Any, view: Any, policy: np.ndarray) -> np.ndarray:
+        return policy
+
+    # ------------------------------------------------------------- helpers
+
+    @property
+    def device(self) -> torch.device:
+        return torch.device(self.options.device or "cpu")
+
+    def _new_model(self, layout: FeatureLayout) -> nn.Module:
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self.seed)
+            return RewardMLP(layout.input_dim, self.options.hidden)
+
+    def _prepare_model(self, layout: FeatureLayout) -> nn.Module:
+        if self.model is None:
+            self.model = self._new_model(layout)
+        self.model.to(device=self.device, dtype=self.options.torch_dtype)
+        probe = torch.zeros(2, layout.input_dim, dtype=self.options.torch_dtype, device=self.device)
+        try:
+            out = self.model(probe)
+        except RuntimeError as err:
+            raise ValueError(
+                f"the reward model cannot read inputs of width {layout.input_dim} "
+                f"(features {layout.feature_dim} + DFA states {layout.num_dfa_states} "
+                f"+ actions {layout.num_actions}): {err}"
+            ) from None
+        if out.numel() != 2:
+            raise ValueError(
+                "the reward model must map (B, D) inputs to B scalars, "
+                f"got shape {tuple(out.shape)}"
+            )
+        return self.model
+
+    def _problem(self, view: Any, counts: np.ndarray | None) -> _Problem:
+        _, layout = self._require_fitted()
+        dtype, device = self.options.torch_dtype, self.device
+        mdp = product_to_torch(view, device=device, dtype=dtype)
+        x_actions, x_states = reward_inputs(view, layout, device=device, dtype=dtype)
+        index = torch.nonzero(mdp.absorbing).reshape(-1)
+        x_terminal = x_states[index]
+        c = None if counts is None else torch.from_numpy(counts).to(device=device, dtype=dtype)
+        return _Problem(mdp, x_actions, x_terminal, index, c)
+
+    def _require_fitted(self) -> tuple[nn.Module, FeatureLayout]:
+        if self.model is None or self.layout is None:
+            raise RuntimeError(f"{type(self).__name__} is not fitted: call fit() or load() first")
+        return self.model, self.layout
+
+    def _make_optimizer(self, model: nn.Module) -> torch.optim.Optimizer:
+        o = self.options
+        if o.optimizer == "sgd":
+            return torch.optim.SGD(model.parameters(), lr=o.lr, weight_decay=o.weight_decay)
+        return torch.optim.Adam(model.parameters(), lr=o.lr, weight_decay=o.weight_decay)
+
+    # ----------------------------------------------------------------- API
+
+    def fit(
+        self,
+        product: Any,
+        demos: Any,
+        iterations: int = 200,
+        *,
+        progress: bool | None = None,
+    ) -> TrainingHistory:
+        """Learn R_θ by full-batch gradient ascent on L_D (seed Algorithm 1).
+
+        Calling ``fit`` again continues training (same model and optimiser
+        state is not kept; warm starts are kept for the same product).
+
+        Args:
+            product: the task product (ProductMDP).
+            demos: ``Demonstrations`` (``demos.counts(product)``) or an (N, A) count array.
+            iterations: number of gradient steps.
+            progress: override the ``progress`` option.
+
+        Returns:
+            The :class:`TrainingHistory`.
+
+        Raises:
+            ValueError: demos that do not fit the product; a product that does not
+                fit an already trained model (:class:`~irl.models.LayoutError`).
+            FloatingPointError: NaN or inf in the reward, L_D or the gradient,
+                naming the step.
+        """
+        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)):
+            raise ValueError(f"iterations must be an int, got {iterations!r}")
+        counts = demo_counts(product, demos)
+        layout = FeatureLayout.of(product, with_dfa_state=self.with_dfa_state)
+        if self.layout is None:
+            self.layout = layout
+            self.task_name = _task_name(product)
+        else:
+            self.layout.check(product, what=f"this {type(self).__name__}")
+        model = self._prepare_model(self.layout)
+        view, view_counts = self._training_view(product, counts)
+        problem = self._problem(view, view_counts)
+        key = id(view.transitions)
+        if key != self._warm_key:
+            self._warm, self._warm_key = {}, key
+        optimizer = self._make_optimizer(model)
+        o = self.options
+        scale = 1.0 / float(view_counts.sum())
+        history = TrainingHistory()
+        show = o.progress if progress is None else progress
+        bar = _progress(int(iterations), show, type(self).__name__)
+        start = time.perf_counter()
+        previous = None
+        try:
+            for step in range(1, int(iterations) + 1):
+                optimizer.zero_grad(set_to_none=True)
+                try:
+                    result = likelihood_gradient(
+                        model, problem, self.gamma,
+                        q_init=self._warm.get("q"), lam_init=self._warm.get("lam"),
+                        vi_tol=o.vi_tol, vi_max_iter=o.vi_max_iter,
+                        adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
+                        scale=-scale,  # the optimiser minimises −L_D / Σn
+                    )
+                except FloatingPointError as err:
+                    raise FloatingPointError(f"step {step}: {err}") from None
+                _check_finite(model, result.log_likelihood, step)
+                if not result.vi_converged:
+                    warnings.warn(
+                        f"step {step}: soft value iteration stopped at vi_max_iter="
+                        f"{o.vi_max_iter} before reaching vi_tol={o.vi_tol}",
+                        RuntimeWarning, stacklevel=2,
+                    )
+                optimizer.step()
+                self._warm = {"q": result.q, "lam": result.lam}
+                history.log_likelihood.append(result.log_likelihood)
+                history.vi_iterations.append(result.vi_iterations)
+                history.adjoint_iterations.append(result.adjoint_iterations)
+                history.wall_time.append(time.perf_counter() - start)
+                if o.eval_every and (step % o.eval_every == 0 or step == iterations):
+                    history.task_performance.append((step, self.task_performance(product)))
+                bar.update(1)
+                bar.set_postfix(L_D=f"{result.log_likelihood:.4g}", refresh=False)
+                if o.early_stop_tol is not None and previous is not None:
+                    change = abs(result.log_likelihood - previous)
+                    if change <= o.early_stop_tol * max(1.0, abs(previous)):
+                        history.stopped_early = True
+                        break
+                previous = result.log_likelihood
+        finally:
+            bar.close()
+        return history
+
+    def log_likelihood_and_gradient(
+        self, product: Any, demos: Any, *, vi_tol: float | None = None
+    ) -> tuple[float, np.ndarray]:
+        """L_D(θ) and ∂L_D/∂θ (flattened over ``model.parameters()``) at the current θ.
+
+        Builds the default model (seeded) if none exists yet. For checks and tools;
+        ``fit`` uses the same code path.
+
+        Returns:
+            ``(L_D, gradient)``, gradient shape (number of parameters,).
+        """
+        counts = demo_counts(product, demos)
+        if self.layout is None:
+            self.layout = FeatureLayout.of(product, with_dfa_state=self.with_dfa_state)
+        else:
+            self.layout.check(product)
+        model = self._prepare_model(self.layout)
+        view, view_counts = self._training_view(product, counts)
+        model.zero_grad(set_to_none=True)
+        o = self.options
+        result = likelihood_gradient(
+            model, self._problem(view, view_counts), self.gamma, q_init=None, lam_init=None,
+            vi_tol=o.vi_tol if vi_tol is None else vi_tol, vi_max_iter=o.vi_max_iter,
+            adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
+        )
+        grad = torch.cat([
+            (p.grad if p.grad is not None else torch.zeros_like(p)).reshape(-1)
+            for p in model.parameters()
+        ])
+        model.zero_grad(set_to_none=True)
+        return result.log_likelihood, grad.detach().cpu().numpy()
+
+    def reward(self, product: Any) -> np.ndarray:
+        """R_θ(x, a) on any product the model can read, shape (N, A).
+
+        Raises:
+            LayoutError: the product's features, DFA or actions do not match.
+        """
+        model, layout = self._require_fitted()
+        layout.check(product, what=f"this {type(self).__name__}")
+        problem = self._problem(product, None)
+        with torch.no_grad():
+            r, _, _ = _evaluate_reward(model, problem)
+        return r.cpu().numpy()
+
+    def terminal_reward(self, product: Any) -> np.ndarray:
+        """R_θ^term(x) on the absorbing states of a product, 0 elsewhere, shape (N,)."""
+        model, layout = self._require_fitted()
+        layout.check(product, what=f"this {type(self).__name__}")
+        with torch.no_grad():
+            _, terminal, _ = _evaluate_reward(model, self._problem(product, None))
+        return terminal.cpu().numpy()
+
+    def policy(self, product: Any, kind: str = "soft") -> np.ndarray:
+        """The policy of the learned reward on a product: training product or a new one.
+
+        Args:
+            product: any task product with the training feature layout and DFA
+                (transfer to new MDPs).
+            kind: ``"soft"`` (MaxEnt policy (3.5)) or ``"greedy"`` (hard value iteration).
+
+        Returns:
+            (N, A) action probabilities on ``product``.
+
+        Raises:
+            LayoutError: the product does not match the model.
+            ValueError: an unknown kind.
+        """
+        if kind not in ("soft", "greedy"):
+            raise ValueError(f"kind must be 'soft' or 'greedy', got {kind!r}")
+        model, layout = self._require_fitted()
+        layout.check(product, what=f"this {type(self).__name__}")
+        view = self._policy_view(product)
+        problem = self._problem(view, None)
+        with torch.no_grad():
+            r, terminal, _ = _evaluate_reward(model, problem)
+        solver = soft_bellman if kind == "soft" else hard_bellman
+        o = self.options
+        q_init = None
+        if kind == "soft" and self._warm_key == id(view.transitions):
+            q_init = self._warm.get("q")
+        result = solver(
+            problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
+            max_iter=o.vi_max_iter, q_init=q_init,
+        )
+        if not result.converged:
+            warnings.warn(
+                f"{kind} value iteration did not converge in {o.vi_max_iter} iterations",
+                RuntimeWarning, stacklevel=2,
+            )
+        return self._lift(product, view, result.policy.cpu().numpy())
+
+    def task_performance(self, product: Any, kind: str = "soft") -> float:
+        """L_φ (3.9) of ``policy(product, kind)`` on ``product`` (``irl.task_performance``)."""
+        from irl.evaluation import task_performance
+
+        _, l_phi = task_performance(product, self.policy(product, kind))
+        return float(l_phi)
+
+    # ---------------------------------------------------------- checkpoints
+
+    def _config(self) -> dict[str, Any]:
+        model, layout = self._require_fitted()
+        if isinstance(model, RewardMLP):
+            spec = {
+                "class": "RewardMLP", "input_dim": model.input_dim, "hidden": list(model.hidden)
+            }
+        else:
+            name = f"{type(model).__module__}.{type(model).__qualname__}"
+            spec = {"class": "custom", "type": name}
+        return {
+            "gamma": self.gamma,
+            "seed": self.seed,
+            "options": self.options.to_json(),
+            "layout": layout.to_json(),
+            "task": {"name": self.task_name, "dfa_fingerprint": layout.dfa_fingerprint},
+            "model": spec,
+        }
+
+    def save(self, path: str | Path) -> Path:
+        """Write weights + configuration (network shape, task, feature layout), atomically."""
+        model, _ = self._require_fitted()
+        return save_checkpoint(path, kind=self.kind, config=self._config(),
+                               state_dict=model.state_dict())
+
+    @classmethod
+    def load(
+        cls, path: str | Path, *, reward_model: nn.Module | None = None, **options: Any
+    ) -> _MaxEntEngine:
+        """Read a checkpoint written by :meth:`save`.
+
+        Args:
+            path: the checkpoint.
+            reward_model: the module to load the weights into when the checkpoint
+                holds a custom reward model (the default RewardMLP is rebuilt).
+            **options: options that override the saved ones (e.g. ``device``).
+
+        Raises:
+            CheckpointError: unreadable file, another model kind, or weights that
+                do not fit the network.
+        """
+        config, state = load_checkpoint(path, kind=cls.kind)
+        try:
+            saved = dict(config["options"])
+            saved["hidden"] = tuple(saved["hidden"])
+            saved.update(options)
+            layout = FeatureLayout.from_json(config["layout"])
+            spec = config["model"]
+            engine = cls(reward_model, gamma=config["gamma"], seed=config["seed"], **saved)
+        except (KeyError, TypeError, ValueError) as err:
+            raise CheckpointError(f"{path}: bad configuration ({err})") from None
+        if reward_model is None:
+            if spec.get("class") != "RewardMLP":
+                raise CheckpointError(
+                    f"{path}: holds a custom reward model ({spec.get('type')}); "
+                    "pass reward_model= to load its weights into"
+                )
+            if int(spec["input_dim"]) != layout.input_dim:
+                raise CheckpointError(
+                    f"{path}: network input {spec['input_dim']} != layout input {layout.input_dim}"
+                )
+            engine.model = RewardMLP(layout.input_dim, tuple(spec["hidden"]))
+        try:
+            engine.model.load_state_dict(state)  # type: ignore[union-attr]
+        except RuntimeError as err:
+            raise CheckpointError(f"{path}: weights do not fit the reward model: {err}") from None
+        engine.layout = layout
+        engine.task_name = config["task"].get("name")
+        engine.model.to(device=engine.device, dtype=engine.options.torch_dtype)
+        return engine
+
+
+def _task_name(product: Any) -> str | None:
+    task = getattr(product, "task", None)
+    name = getattr(task, "name", None) or getattr(product, "task_name", None)
+    return None if name is None else str(name)
+
+
+def _check_finite(model: nn.Module, value: float, step: int) -> None:
+    if not math.isfinite(value):
+        raise FloatingPointError(f"step {step}: the log-likelihood L_D is {value}")
+    for name, p in model.named_parameters():
+        if p.grad is not None and not bool(torch.isfinite(p.grad).all()):
+            raise FloatingPointError(f"step {step}: the gradient of {name!r} has NaN or inf")
+
+
+def _progress(total: int, show: bool, name: str) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, disable=not show, desc=name, leave=False)
+
+
+class TODIRL(_MaxEntEngine):
+    """Task-oriented deep IRL: R_θ(obs(s), q, a) learned on the task product.
+
+    Args:
+        reward_model: a ``torch.nn.Module`` mapping (B, d + |Q| + A) inputs to B
+            rewards; default :class:`~irl.models.RewardMLP` (2 × 80, ReLU), seeded.
+        gamma: discount in [0, 1).
+        seed: seeds the default network's initialisation.
+        **options: see :class:`IRLOptions` (lr, optimizer, weight_decay, vi_tol,
+            adjoint_tol, eval_every, early_stop_tol, device, dtype, progress, ...).
+
+    Example:
+        >>> model = TODIRL(gamma=0.95, seed=0, lr=0.01)      # doctest: +SKIP
+        >>> history = model.fit(product, demos, iterations=300)  # doctest: +SKIP
+        >>> pi_new = model.policy(new_product)               # doctest: +SKIP
+    """
+
+    kind: ClassVar[str] = "TODIRL"
+    with_dfa_state: ClassVar[bool] = True
+
+
+class MaxEntIRL(_MaxEntEngine):
+    """Memoryless deep MaxEnt IRL (the seed's baseline): the same engine on S alone.
+
+    The reward reads ``obs(s) ⊕ onehot(a)`` (no DFA state) and is learned on
+    ``product.memoryless()`` from the demonstrations' counts summed over q; its
+    policy is solved on S and lifted to the task product (it ignores q).
+    Arguments as :class:`TODIRL`.
+    """
+
+    kind: ClassVar[str] = "MaxEntIRL"
+    with_dfa_state: ClassVar[bool] = False
+
+    def _training_view(self, product: Any, counts: np.ndarray) -> tuple[Any, np.ndarray]:
+        view = product.memoryless()
+        summed = np.zeros((view.num_states, view.num_actions))
+        np.add.at(summed, np.asarray(product.states)[:, 0], counts)
+        return view, summed
+
+    def _policy_view(self, product: Any) -> Any:
+        return product.memoryless()
+
+    def _lift(self, product: Any, view: Any, policy: np.ndarray) -> np.ndarray:
+        return np.asarray(view.lift_policy(policy))
+
