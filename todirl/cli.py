@@ -1,0 +1,393 @@
+"""The ``todirl`` command line: look at, check, compare and export compiled tasks.
+
+Commands: ``compile``, ``check``, ``equiv``, ``diff`` (here), ``demo`` and
+``experiment`` (``todirl.commands``, which import their heavy modules inside
+the command bodies). Only ``spec`` and ``automata`` are imported at start-up,
+so ``todirl compile`` starts fast.
+
+Exit codes: 0 ok; 1 a negative answer (trace rejected, automata not
+equivalent, ``diff`` found a difference); 2 a mistake in the input (the
+``SpecError`` message: a task file, trace, DFA file) or in the command line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import click
+
+from automata import formats, ops
+from automata.dfa import DFA
+from automata.errors import MDPError, SpecError
+from automata.render import FORMATS as PICTURE_FORMATS
+from automata.render import RenderError, render
+from todirl.commands.demo import demo
+from todirl.commands.experiment import experiment
+from todirl.traces import format_trace, parse_trace
+
+__all__ = ["main"]
+
+OUTPUT_SUFFIXES = (*PICTURE_FORMATS, "json", "hoa")
+Letter = frozenset[str]
+
+
+# --------------------------------------------------------------------------- errors
+
+
+def _fail(message: str) -> click.ClickException:
+    err = click.ClickException(message)
+    err.exit_code = 2
+    return err
+
+
+def _run(action: Callable[[], bool]) -> None:
+    """Run a command body: map user errors to exit 2 and negative answers to exit 1."""
+    try:
+        ok = action()
+    except (SpecError, MDPError) as err:
+        raise _fail(str(err)) from None
+    except RenderError as err:
+        raise _fail(str(err)) from None
+    except OSError as err:
+        raise _fail(f"{err.filename or ''}: {err.strerror or err}".lstrip(": ")) from None
+    if not ok:
+        click.get_current_context().exit(1)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+@dataclass(frozen=True, slots=True)
+class Loaded:
+    """An automaton read from a file, with what the command line needs to talk about it.
+
+    Attributes:
+        dfa: the automaton.
+        label: how to name it in output ("temporal_gridworld.task:complete").
+        source: the task's formula as written, for task files.
+        letter: one step's names -> a letter (the task's labeling map, or the DFA's atoms).
+        task: the ``spec`` Task, for task files.
+    """
+
+    dfa: DFA
+    label: str
+    source: str | None
+    letter: Callable[[Iterable[str]], Letter]
+    task: object | None = None
+
+
+def _task_file(path: Path) -> dict[str, object]:
+    """The tasks of a ``.task`` file by name, in file order."""
+    import spec
+
+    loaded = spec.load(path)
+    tasks = getattr(loaded, "tasks", loaded)
+    if isinstance(tasks, dict):
+        return dict(tasks)
+    return {t.name: t for t in tasks}  # type: ignore[attr-defined]
+
+
+def load(path: Path, task: str | None) -> Loaded:
+    """Read one automaton: a task of a ``.task`` file, or a ``.json`` / ``.hoa`` DFA.
+
+    Args:
+        path: the file.
+        task: the task's name; may be left out when the file has one task.
+
+    Raises:
+        SpecError: the file is not valid, or the task is unknown or ambiguous.
+    """
+    suffix = path.suffix.lower()
+    if suffix in (".json", ".hoa"):
+        if task is not None:
+            raise SpecError(f"--task names a task of a .task file; {path} is a {suffix} DFA")
+        dfa = formats.load(path)
+        return Loaded(dfa, str(path), None, dfa.letter)
+    tasks = _task_file(path)
+    if task is None:
+        if len(tasks) != 1:
+            raise SpecError(f"{path} has {len(tasks)} tasks ({', '.join(tasks)}); "
+                            "choose one with --task NAME", file=str(path))
+        task = next(iter(tasks))
+    if task not in tasks:
+        raise SpecError(f"no task {task!r} in {path}; its tasks are {', '.join(tasks)}",
+                        file=str(path))
+    t = tasks[task]
+    return Loaded(t.dfa, f"{path.name}:{task}", getattr(t, "source", None),  # type: ignore[attr-defined]
+                  t.letter, t)  # type: ignore[attr-defined]
+
+
+# --------------------------------------------------------------------------- printing
+
+
+def _states(states: Iterable[int]) -> str:
+    items = sorted(states)
+    return ", ".join(f"q{q}" for q in items) if items else "none"
+
+
+def summary(loaded: Loaded) -> str:
+    """The short summary ``todirl compile`` prints."""
+    d = loaded.dfa
+    lines = [f"task {loaded.label}" + (f": {loaded.source}" if loaded.source else "")]
+    kind = "exclusive: at most one per step" if d.exclusive else "any subset per step"
+    lines.append(f"atoms     {' '.join(d.atoms) or '(none)'} ({kind})")
+    lines.append(f"states    {d.num_states} (initial q{d.initial})")
+    lines.append(f"accepting {_states(d.accepting)}")
+    lines.append(f"traps     {_states(d.traps)}")
+    lines.append(f"edges     {d.num_edges}")
+    return "\n".join(lines)
+
+
+def _trace(trace: list[Letter] | None, dfa: DFA) -> str:
+    if trace is None:
+        return "(none)"
+    return f"{format_trace(trace, dfa.atoms)}   ({len(trace)} step{'s' * (len(trace) != 1)})"
+
+
+# --------------------------------------------------------------------------- the group
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(package_name="todirl", message="todirl %(version)s")
+def main() -> None:
+    """todirl: task-oriented deep inverse reinforcement learning.
+
+    Write a task in a .task file (LTLf and regular expressions), look at its
+    DFA, check traces against it, compare two versions, then learn a reward
+    with it (demo, experiment).
+
+    \b
+    Exit codes: 0 ok, 1 a negative answer (trace rejected, not equivalent,
+    a difference found), 2 a mistake in the input or the command line.
+    """
+
+
+_FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
+
+
+@main.command(name="compile")
+@click.argument("file", type=_FILE)
+@click.option("--task", "-t", "task", metavar="NAME",
+              help="The task to compile (needed when FILE has several).")
+@click.option("--output", "-o", "output", type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the DFA here; the suffix picks the format: "
+                   ".svg .png .pdf (pictures, need graphviz), .dot, .json, .hoa.")
+@click.option("--hide-traps", is_flag=True, help="Leave trap states out of the picture.")
+@click.option("--descriptions", is_flag=True,
+              help="Show under each state the residual formula it stands for.")
+def compile_command(file: Path, task: str | None, output: Path | None, hide_traps: bool,
+                    descriptions: bool) -> None:
+    """Compile a task to its minimal DFA, print a summary, and save or draw it.
+
+    FILE is a .task file, or a DFA saved as .json or .hoa (then it is only
+    summarised and converted).
+
+    \b
+    Examples:
+      todirl compile examples/tasks/temporal_gridworld.task --task complete
+      todirl compile grid.task -t complete -o complete.svg --descriptions
+      todirl compile grid.task -t complete -o complete.png --hide-traps
+      todirl compile grid.task -t complete -o complete.hoa    # for Spot / Owl
+      todirl compile complete.json -o complete.pdf
+    """
+    def action() -> bool:
+        if output is not None:
+            suffix = output.suffix.lower().lstrip(".")
+            if suffix not in OUTPUT_SUFFIXES:
+                raise click.BadParameter(
+                    f"unknown output format {output.suffix or '(no suffix)'!r}; "
+                    f"use one of {', '.join('.' + s for s in OUTPUT_SUFFIXES)}",
+                    param_hint="'-o' / '--output'")
+        loaded = load(file, task)
+        click.echo(summary(loaded))
+        if output is None:
+            return True
+        if output.suffix.lower() in (".json", ".hoa"):
+            formats.save(loaded.dfa, output, name=loaded.source or loaded.label)
+        else:
+            title = f"{loaded.label}: {loaded.source}" if loaded.source else loaded.label
+            render(loaded.dfa, output, hide_traps=hide_traps, descriptions=descriptions,
+                   title=title)
+        click.echo(f"wrote     {output}")
+        return True
+
+    _run(action)
+
+
+@main.command(name="check")
+@click.argument("file", type=_FILE)
+@click.option("--task", "-t", "task", metavar="NAME",
+              help="The task (needed when FILE has several).")
+@click.option("--trace", "trace_text", required=True, metavar="TRACE",
+              help='The labels of the visited states, e.g. "O1; {}; O2; O3".')
+def check_command(file: Path, task: str | None, trace_text: str) -> None:
+    """Run a trace through a task's DFA: accepted or rejected, and the states visited.
+
+    TRACE lists one letter per step (the label of each visited state, the
+    first one included), separated by ';'. A letter is atom names separated
+    by ',' or '&' (optionally in braces); '{}', 'none' or nothing is a step
+    where no atom holds. For a .task file the names may also be MDP label
+    names the file binds to atoms ('label lava -> OB').
+
+    Exit code 0 when accepted, 1 when rejected, 2 for a bad trace.
+
+    \b
+    Examples:
+      todirl check grid.task -t complete --trace "O1; O2; O3"
+      todirl check grid.task -t complete --trace "{}; O1; OB; O2; O3"
+      todirl check dfa.json --trace "a, b; none; b"
+    """
+    def action() -> bool:
+        loaded = load(file, task)
+        dfa = loaded.dfa
+        trace = parse_trace(trace_text, lambda names: loaded.letter(names))
+        states = dfa.run(trace)
+        accepted = states[-1] in dfa.accepting
+        click.echo(f"{'accepted' if accepted else 'rejected'} by {loaded.label}")
+        width = max(len("letter"), *(len(format_trace([x], dfa.atoms)) for x in trace))
+        click.echo(f"  {'step':>4}  {'letter':<{width}}  state")
+        click.echo(f"  {'':>4}  {'':<{width}}  q{states[0]} (initial)")
+        for i, (x, q) in enumerate(zip(trace, states[1:], strict=True), start=1):
+            notes = []
+            if q in dfa.accepting:
+                notes.append("accepting")
+            if q in dfa.traps:
+                notes.append("trap: can never accept")
+            note = f" ({', '.join(notes)})" if notes else ""
+            click.echo(f"  {i:>4}  {format_trace([x], dfa.atoms):<{width}}  q{q}{note}")
+        return accepted
+
+    _run(action)
+
+
+@main.command(name="equiv")
+@click.argument("file_a", type=_FILE)
+@click.argument("file_b", type=_FILE)
+@click.option("--task-a", metavar="NAME", help="The task of FILE_A.")
+@click.option("--task-b", metavar="NAME", help="The task of FILE_B.")
+def equiv_command(file_a: Path, file_b: Path, task_a: str | None, task_b: str | None) -> None:
+    """Whether two automata accept the same traces; if not, a shortest trace that tells them apart.
+
+    FILE_A and FILE_B are .task files (pick the task with --task-a/--task-b
+    when a file has several) or DFAs saved as .json or .hoa; both may be the
+    same file. Atoms are aligned: the union of both atom sets. The
+    distinguishing trace is printed in the syntax 'todirl check --trace' reads.
+
+    Exit code 0 when equivalent, 1 when not.
+
+    \b
+    Examples:
+      todirl equiv grid.task grid.task --task-a complete --task-b incomplete
+      todirl equiv grid.task complete.hoa --task-a complete
+    """
+    def action() -> bool:
+        a, b = load(file_a, task_a), load(file_b, task_b)
+        trace = ops.equivalent(a.dfa, b.dfa)
+        if trace is None:
+            click.echo(f"equivalent: {a.label} and {b.label} accept the same traces")
+            return True
+        accepts_a = _accepts(a.dfa, trace)
+        yes, no = (a, b) if accepts_a else (b, a)
+        atoms, _ = ops.align(a.dfa, b.dfa)
+        click.echo(f"not equivalent: {yes.label} accepts and {no.label} rejects")
+        click.echo(f"  {format_trace(trace, atoms)}")
+        return False
+
+    _run(action)
+
+
+def _accepts(dfa: DFA, trace: list[Letter]) -> bool:
+    """Acceptance of a trace over an aligned (larger) alphabet, as ``automata.ops`` reads it."""
+    q = dfa.initial
+    for x in trace:
+        seen = x & frozenset(dfa.atoms)
+        if dfa.exclusive and len(seen) > 1:
+            return False
+        q = dfa.step(q, seen)
+    return q in dfa.accepting
+
+
+@main.command(name="diff")
+@click.argument("files", type=_FILE, nargs=-1, required=True)
+@click.option("--task", "-t", "tasks", metavar="NAME", multiple=True,
+              help="A task to compare; give it twice to compare two tasks of one file.")
+@click.option("--drop", metavar="CONJUNCT",
+              help='Compare the task with this conjunct of it removed, e.g. --drop "G !OB".')
+def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None) -> None:
+    """What changes between two versions of a task: sizes and one shortest trace each way.
+
+    \b
+    Three ways to name the two versions:
+      todirl diff grid.task --task complete --task incomplete   # two tasks of one file
+      todirl diff old.task new.task [--task NAME]               # the same task in two files
+      todirl diff grid.task --task complete --drop "G !OB"      # a task without a conjunct
+
+    Prints both sizes, how the languages relate (equal, one inside the other,
+    incomparable) and a shortest trace accepted by one and not the other, in
+    each direction. Exit code 0 when the languages are equal, 1 otherwise
+    (like diff(1)).
+    """
+    def action() -> bool:
+        a, b = _diff_operands(files, tasks, drop)
+        s = ops.diff(a.dfa, b.dfa)
+        atoms, _ = ops.align(a.dfa, b.dfa)
+        for tag, side, n in (("A", a, s.states_a), ("B", b, s.states_b)):
+            text = f"  ({side.source})" if side.source else ""
+            click.echo(f"{tag}: {side.label}{text}: {n} states")
+        relation = {"equal": "L(A) = L(B)", "a ⊂ b": "L(A) ⊂ L(B): B allows more",
+                    "b ⊂ a": "L(B) ⊂ L(A): A allows more",
+                    "incomparable": "incomparable: each allows something the other does not"}
+        click.echo(relation[s.relation])
+        click.echo(f"only A accepts: {_trace_or_none(s.only_a, atoms)}")
+        click.echo(f"only B accepts: {_trace_or_none(s.only_b, atoms)}")
+        return s.equivalent
+
+    _run(action)
+
+
+def _trace_or_none(trace: list[Letter] | None, atoms: tuple[str, ...]) -> str:
+    if trace is None:
+        return "(nothing)"
+    return f"{format_trace(trace, atoms)}   (shortest, {len(trace)} step{'s' * (len(trace) != 1)})"
+
+
+def _diff_operands(files: tuple[Path, ...], tasks: tuple[str, ...],
+                   drop: str | None) -> tuple[Loaded, Loaded]:
+    if len(files) > 2:
+        raise click.UsageError("give one FILE (with two --task, or --drop) or two FILEs")
+    if len(tasks) > 2:
+        raise click.UsageError("give --task at most twice")
+    if drop is not None:
+        if len(files) != 1 or len(tasks) > 1:
+            raise click.UsageError("--drop compares one task with itself minus a conjunct: "
+                                   "give one FILE and at most one --task")
+        a = load(files[0], tasks[0] if tasks else None)
+        return a, _dropped(a, drop)
+    if len(files) == 1:
+        if len(tasks) != 2:
+            raise click.UsageError("with one FILE, name two tasks (--task A --task B) "
+                                   "or use --drop")
+        return load(files[0], tasks[0]), load(files[0], tasks[1])
+    task_a = tasks[0] if tasks else None
+    task_b = tasks[-1] if tasks else None
+    return load(files[0], task_a), load(files[1], task_b)
+
+
+def _dropped(a: Loaded, conjunct: str) -> Loaded:
+    from spec.edit import drop_conjunct
+
+    if a.task is None:
+        raise SpecError("--drop edits a task of a .task file, not a saved DFA")
+    edited = drop_conjunct(a.task, conjunct)
+    return Loaded(edited.dfa, f"{a.label} without {conjunct!r}",  # type: ignore[attr-defined]
+                  getattr(edited, "source", None), edited.letter, edited)  # type: ignore[attr-defined]
+
+
+main.add_command(demo)
+main.add_command(experiment)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,70 @@
+"""Traces as people type them on the command line, and back.
+
+Syntax (``todirl check --trace``): letters separated by ``;``; a letter is atom
+names separated by ``,`` or ``&``, optionally in braces; ``{}``, ``none`` or an
+empty piece is the letter with no atom. So ``"O1; {}; O2 & O3"`` is three steps.
+``format_trace`` writes the same syntax, so a trace printed by ``todirl equiv``
+can be pasted into ``todirl check``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+
+from automata.errors import LabelError
+
+__all__ = ["format_letter", "format_trace", "parse_trace"]
+
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+Letter = frozenset[str]
+
+
+def parse_trace(text: str, letter: Callable[[list[str]], Letter] | None = None) -> list[Letter]:
+    """Parse ``"O1; O2, O3; {}"`` into letters.
+
+    Args:
+        text: the trace text.
+        letter: turns one step's names into a letter and validates them
+            (e.g. ``task.letter`` or ``dfa.letter``); by default the names
+            themselves.
+
+    Returns:
+        One letter per step (at least one).
+
+    Raises:
+        LabelError: an empty trace, a malformed name, or what ``letter`` raises
+            (unknown atom, two atoms under an exclusive alphabet), with the step.
+    """
+    if not text.strip():
+        raise LabelError("the trace is empty: give at least one letter, e.g. \"O1; O2\" "
+                         "(write {} for a step where no atom holds)")
+    letters = []
+    for step, piece in enumerate(text.split(";"), start=1):
+        body = piece.strip()
+        if body.startswith("{") and body.endswith("}"):
+            body = body[1:-1].strip()
+        names = [] if body.lower() in ("", "none") else [n.strip() for n in
+                                                         re.split(r"[,&]", body)]
+        for name in names:
+            if not _NAME.match(name):
+                raise LabelError(f"step {step} ({piece.strip()!r}): {name!r} is not an atom name; "
+                                 "separate steps with ';' and atoms with ',' or '&'")
+        try:
+            letters.append(frozenset(names) if letter is None else frozenset(letter(names)))
+        except LabelError as err:
+            raise LabelError(f"step {step} ({piece.strip() or '{}'}): {err.message}") from None
+    return letters
+
+
+def format_letter(letter: Letter, order: tuple[str, ...] = ()) -> str:
+    """``{}`` for no atom, else the atoms joined by `` & `` (in ``order``, then sorted)."""
+    if not letter:
+        return "{}"
+    rank = {a: i for i, a in enumerate(order)}
+    return " & ".join(sorted(letter, key=lambda a: (rank.get(a, len(rank)), a)))
+
+
+def format_trace(trace: list[Letter], order: tuple[str, ...] = ()) -> str:
+    """The trace in the syntax :func:`parse_trace` reads: ``O1; {}; O2``."""
+    return "; ".join(format_letter(x, order) for x in trace)
