@@ -376,10 +376,10 @@ def _diff_operands(files: tuple[Path, ...], tasks: tuple[str, ...],
 
 
 def _dropped(a: Loaded, conjunct: str) -> Loaded:
-    from spec.edit import drop_conjunct
-
     if a.task is None:
         raise SpecError("--drop edits a task of a .task file, not a saved DFA")
+    from spec.edit import drop_conjunct
+
     edited = drop_conjunct(a.task, conjunct)
     return Loaded(edited.dfa, f"{a.label} without {conjunct!r}",  # type: ignore[attr-defined]
                   getattr(edited, "source", None), edited.letter, edited)  # type: ignore[attr-defined]

@@ -48,7 +48,7 @@ def parse_trace(text: str, letter: Callable[[list[str]], Letter] | None = None) 
                                                          re.split(r"[,&]", body)]
         for name in names:
             if not _NAME.match(name):
-                raise LabelError(f"step {step} ({piece.strip()!r}): {name!r} is not an atom name; "
+                raise LabelError(f"step {step} ({piece.strip()}): {name!r} is not an atom name; "
                                  "separate steps with ';' and atoms with ',' or '&'")
         try:
             letters.append(frozenset(names) if letter is None else frozenset(letter(names)))
