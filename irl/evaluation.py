@@ -10,7 +10,9 @@ reaches a success state from ``x`` (DESIGN.md, Semantics 6):
 * on the remaining states ``U``, ``(I - P_UU) y_U = P_{U,succ} 1``, which is
   nonsingular because every state of ``U`` reaches success with positive
   probability, so ``P_UU`` is strictly substochastic on every closed class.
-  It is solved directly with SuperLU (``scipy.sparse.linalg.spsolve``).
+  It is solved directly with SuperLU (``scipy.sparse.linalg.splu``, minimum
+  degree ordering on ``A^T + A``), one block per strongly connected component
+  of the DFA, downstream components first.
 
 ``L_phi = sum_s rho(s) y(s, delta(q0, L(s)))``, i.e. ``product.initial @ y``.
 
@@ -120,6 +122,38 @@ def can_reach(chain: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
     return mask[:N]
 
 
+def _solve_order(product: Any, idx: np.ndarray) -> list[np.ndarray]:
+    """Splits the unknowns into blocks by DFA strongly connected component, downstream first.
+
+    The chain only moves from DFA state q to states the DFA can reach from q,
+    so solving the components that reach fewer others first lets each block's
+    right-hand side use the blocks already solved. One block when the DFA is
+    large or unknown.
+
+    Returns:
+        Position arrays into ``idx``, in solve order.
+    """
+    dfa = getattr(product, "dfa", None)
+    Q = int(getattr(dfa, "num_states", 0) or 0)
+    if dfa is None or Q <= 1 or Q > 512:
+        return [np.arange(idx.size)]
+    adj = np.eye(Q, dtype=np.int64)
+    for q in range(Q):
+        adj[q, list(dfa.targets(q))] = 1
+    reach = adj > 0
+    while True:  # transitive closure by squaring
+        nxt = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
+        if np.array_equal(nxt, reach):
+            break
+        reach = nxt
+    _, comp = csgraph.connected_components(sp.csr_matrix(adj), directed=True, connection="strong")
+    q = np.asarray(product.states)[idx, 1]
+    blocks = []
+    for c in sorted(set(comp[q].tolist()), key=lambda c: int(reach[comp == c][0].sum())):
+        blocks.append(np.flatnonzero(comp[q] == c))
+    return blocks
+
+
 def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
     """The probability ``y`` of finishing the task from each product state, and ``L_phi``.
 
@@ -154,11 +188,17 @@ def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
     y[success] = 1.0
     if unknown.any():
         idx = np.flatnonzero(unknown)
-        sub = chain[idx]
-        P_uu = sub[:, idx]
-        b = np.asarray(sub[:, np.flatnonzero(success)].sum(axis=1)).ravel()
-        system = (sp.identity(idx.size, format="csc") - P_uu).tocsc()
-        y[idx] = np.clip(np.atleast_1d(spla.spsolve(system, b)), 0.0, 1.0)
+        rows = chain[idx]
+        P_uu = rows[:, idx].tocsr()  # transient part, indexed by positions in idx
+        b = np.asarray(rows[:, np.flatnonzero(success)].sum(axis=1)).ravel()
+        y_u = np.zeros(idx.size)
+        done = np.zeros(idx.size, dtype=bool)
+        for block in _solve_order(product, idx):
+            rhs = b[block] + P_uu[block][:, done] @ y_u[done] if done.any() else b[block]
+            system = sp.identity(block.size, format="csc") - P_uu[block][:, block].tocsc()
+            y_u[block] = spla.splu(system, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+            done[block] = True
+        y[idx] = np.clip(y_u, 0.0, 1.0)
     return y, float(np.asarray(product.initial) @ y)
 
 
