@@ -79,14 +79,10 @@ class Loaded:
 
 
 def _task_file(path: Path) -> dict[str, object]:
-    """The tasks of a ``.task`` file by name, in file order."""
-    import spec
+    """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily)."""
+    import spec.compile
 
-    loaded = spec.load(path)
-    tasks = getattr(loaded, "tasks", loaded)
-    if isinstance(tasks, dict):
-        return dict(tasks)
-    return {t.name: t for t in tasks}  # type: ignore[attr-defined]
+    return dict(spec.compile.load(path))
 
 
 def load(path: Path, task: str | None) -> Loaded:
@@ -108,11 +104,11 @@ def load(path: Path, task: str | None) -> Loaded:
     tasks = _task_file(path)
     if task is None:
         if len(tasks) != 1:
-            raise SpecError(f"{path} has {len(tasks)} tasks ({', '.join(tasks)}); "
+            raise SpecError(f"the file has {len(tasks)} tasks ({', '.join(tasks)}); "
                             "choose one with --task NAME", file=str(path))
         task = next(iter(tasks))
     if task not in tasks:
-        raise SpecError(f"no task {task!r} in {path}; its tasks are {', '.join(tasks)}",
+        raise SpecError(f"no task {task!r} in the file; its tasks are {', '.join(tasks)}",
                         file=str(path))
     t = tasks[task]
     return Loaded(t.dfa, f"{path.name}:{task}", getattr(t, "source", None),  # type: ignore[attr-defined]
@@ -314,7 +310,8 @@ def _accepts(dfa: DFA, trace: list[Letter]) -> bool:
 @click.option("--task", "-t", "tasks", metavar="NAME", multiple=True,
               help="A task to compare; give it twice to compare two tasks of one file.")
 @click.option("--drop", metavar="CONJUNCT",
-              help='Compare the task with this conjunct of it removed, e.g. --drop "G !OB".')
+              help='Compare the task with this conjunct of it removed, e.g. --drop "G !OB" '
+                   "(or its position: --drop 2).")
 def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None) -> None:
     """What changes between two versions of a task: sizes and one shortest trace each way.
 
@@ -333,9 +330,9 @@ def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | No
         a, b = _diff_operands(files, tasks, drop)
         s = ops.diff(a.dfa, b.dfa)
         atoms, _ = ops.align(a.dfa, b.dfa)
+        width = max(len(a.label), len(b.label))
         for tag, side, n in (("A", a, s.states_a), ("B", b, s.states_b)):
-            text = f"  ({side.source})" if side.source else ""
-            click.echo(f"{tag}: {side.label}{text}: {n} states")
+            click.echo(f"{tag}  {side.label:<{width}}  {n:>3} states  {side.source or ''}".rstrip())
         relation = {"equal": "L(A) = L(B)", "a ⊂ b": "L(A) ⊂ L(B): B allows more",
                     "b ⊂ a": "L(B) ⊂ L(A): A allows more",
                     "incomparable": "incomparable: each allows something the other does not"}
@@ -380,8 +377,10 @@ def _dropped(a: Loaded, conjunct: str) -> Loaded:
         raise SpecError("--drop edits a task of a .task file, not a saved DFA")
     from spec.edit import drop_conjunct
 
-    edited = drop_conjunct(a.task, conjunct)
-    return Loaded(edited.dfa, f"{a.label} without {conjunct!r}",  # type: ignore[attr-defined]
+    which: str | int = int(conjunct) if conjunct.strip().isdigit() else conjunct
+    edited = drop_conjunct(a.task, which)  # type: ignore[arg-type]
+    prefix = a.label.rsplit(":", 1)[0]
+    return Loaded(edited.dfa, f"{prefix}:{edited.name}",  # type: ignore[attr-defined]
                   getattr(edited, "source", None), edited.letter, edited)  # type: ignore[attr-defined]
 
 

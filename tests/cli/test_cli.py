@@ -146,7 +146,7 @@ def test_equiv_and_diff(files: dict[str, Path]) -> None:
     assert len(trace) == len(ops.equivalent(seed(), seed(never_ob=False)) or [])
     r = todirl("diff", files["complete.json"], files["incomplete.json"])
     assert r.returncode == 1
-    assert "A: " in r.stdout and "5 states" in r.stdout and "4 states" in r.stdout
+    assert r.stdout.startswith("A  ") and "  5 states" in r.stdout and "  4 states" in r.stdout
     assert "L(A) ⊂ L(B)" in r.stdout
     assert "only A accepts: (nothing)" in r.stdout
     r = todirl("diff", files["complete.json"], files["complete.hoa"])
@@ -187,3 +187,52 @@ def test_dot_golden_is_what_compile_writes(files: dict[str, Path], tmp_path: Pat
     r = todirl("compile", files["complete.json"], "-o", out)
     assert r.returncode == 0
     assert out.read_text() == to_dot(seed(), title=str(files["complete.json"]))
+
+
+TASKS = """\
+exclusive atoms O1 O2 O3 OB
+let safe = G !OB
+task complete = F(O1 & F(O2 & F O3)) & safe
+task incomplete = F(O1 & F(O2 & F O3))
+label lava -> OB
+"""
+
+
+@pytest.fixture
+def task_file(tmp_path: Path) -> Path:
+    path = tmp_path / "grid.task"
+    path.write_text(TASKS)
+    return path
+
+
+def test_task_files_compile_check_and_name_errors(task_file: Path, tmp_path: Path) -> None:
+    r = todirl("compile", task_file, "--task", "complete", "-o", tmp_path / "c.json")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("task grid.task:complete: F(O1 & F(O2 & F O3)) & safe")
+    assert ops.equivalent(formats.load(tmp_path / "c.json"), seed()) is None
+    r = todirl("check", task_file, "-t", "complete", "--trace", "O1; lava; O2; O3")
+    assert r.returncode == 1 and "OB" in r.stdout  # the MDP label 'lava' is the atom OB
+    r = todirl("compile", task_file)
+    assert r.returncode == 2 and "2 tasks (complete, incomplete)" in r.stderr
+    r = todirl("compile", task_file, "-t", "nope")
+    assert r.returncode == 2 and "no task 'nope'" in r.stderr
+    bad = tmp_path / "bad.task"
+    bad.write_text("atoms a\ntask t = F a &\n")
+    r = todirl("compile", bad, real=True)
+    assert r.returncode == 2 and "line 2" in r.stderr and "^" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_diff_two_tasks_and_drop_agree(task_file: Path) -> None:
+    r = todirl("diff", task_file, "--task", "complete", "--task", "incomplete")
+    assert r.returncode == 1
+    assert "L(A) ⊂ L(B)" in r.stdout and "only A accepts: (nothing)" in r.stdout
+    witness = r.stdout.split("only B accepts: ")[1].split("   (")[0]
+    trace = parse_trace(witness)
+    assert seed(never_ob=False).accepts(trace) and not seed().accepts(trace)
+    r2 = todirl("diff", task_file, "--task", "complete", "--drop", "G !OB")
+    assert r2.returncode == 1
+    assert "complete without G !OB" in r2.stdout and "  4 states" in r2.stdout
+    assert r2.stdout.splitlines()[2:] == r.stdout.splitlines()[2:]
+    r = todirl("equiv", task_file, task_file, "--task-a", "incomplete", "--task-b", "complete")
+    assert r.returncode == 1 and "grid.task:incomplete accepts" in r.stdout
