@@ -38,7 +38,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import torch
 
-from irl.solvers import TorchMDP, loop_threads
+from irl.solvers import TorchMDP, _to_host, loop_threads, state_chain
 
 __all__ = [
     "DIRECT_MAX_STATES",
@@ -49,7 +49,7 @@ __all__ = [
     "unrolled_log_likelihood",
 ]
 
-DIRECT_MAX_STATES = 20_000
+DIRECT_MAX_STATES = 5_000
 
 
 @dataclass(frozen=True)
@@ -145,24 +145,12 @@ def _iterative(
     return AdjointResult(lam, _pull_back(mdp, lam), iterations, residual, residual <= tol)
 
 
-def _to_scipy(matrix: torch.Tensor) -> sp.csr_matrix:
-    crow = matrix.crow_indices().cpu().numpy()
-    col = matrix.col_indices().cpu().numpy()
-    val = matrix.values().detach().cpu().to(torch.float64).numpy()
-    return sp.csr_matrix((val, col, crow), shape=tuple(matrix.shape))
-
-
 def _direct(mdp: TorchMDP, policy: torch.Tensor, g: torch.Tensor, gamma: float) -> AdjointResult:
-    n, a = mdp.num_states, mdp.num_actions
-    p = _to_scipy(mdp.transitions)  # (N*A, N)
+    n = mdp.num_states
+    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)  # (N*A, N)
     pi = policy.detach().cpu().to(torch.float64).numpy()
     live = ~mdp.absorbing.cpu().numpy()
-    weights = (pi * live[:, None]).reshape(-1)  # Π restricted to non-absorbing rows
-    # P_π = Σ_a π(a|x) P(·|x, a): aggregate the weighted rows of each state
-    aggregate = sp.csr_matrix(
-        (weights, np.arange(n * a), np.arange(0, n * a + 1, a)), shape=(n, n * a)
-    )
-    p_pi = (aggregate @ p).tocsr()
+    p_pi = state_chain(mdp, pi)  # Σ_a π(a|x) P(·|x, a) on non-absorbing x
     g_np = g.detach().cpu().to(torch.float64).numpy()
     rhs = p.T @ g_np.reshape(-1)
     system = (sp.identity(n, format="csc") - gamma * p_pi.T.tocsc()).tocsc()

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 import torch
 
 __all__ = [
@@ -50,24 +51,38 @@ __all__ = [
 
 DEFAULT_TOL = 1e-8
 DEFAULT_MAX_ITER = 100_000
+#: ``method="auto"`` uses Newton (soft policy iteration with a sparse LU solve) on CPU up to
+#: this many states, value iteration above (and always on CUDA)
+NEWTON_MAX_STATES = 5_000
 #: below this many stored transitions, iterative loops run single-threaded on CPU: the
 #: per-call cost of torch's thread pool exceeds the work (and is erratic on busy machines)
 SINGLE_THREAD_NNZ = 100_000
 
 
 @contextlib.contextmanager
-def loop_threads(matrix: torch.Tensor) -> Iterator[None]:
-    """Run a solver loop single-threaded when ``matrix`` is small and on CPU."""
-    small = matrix.device.type == "cpu" and matrix.values().numel() < SINGLE_THREAD_NNZ
+def threads_for(size: int, device: torch.device, threads: int | None = None) -> Iterator[None]:
+    """Run a block with ``threads`` torch threads (None: 1 below :data:`SINGLE_THREAD_NNZ`
+    elements on CPU, else torch's setting), restoring the setting afterwards.
+
+    Small sparse matvecs and MLP passes are slower multi-threaded: the thread pool's
+    start-up per call exceeds the work, badly so on a machine that is busy.
+    """
     before = torch.get_num_threads()
-    if not small or before == 1:
+    if threads is None:
+        threads = 1 if device.type == "cpu" and size < SINGLE_THREAD_NNZ else before
+    if threads == before:
         yield
         return
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     try:
         yield
     finally:
         torch.set_num_threads(before)
+
+
+def loop_threads(matrix: torch.Tensor) -> contextlib.AbstractContextManager[None]:
+    """:func:`threads_for` a solver loop over the sparse ``matrix``."""
+    return threads_for(matrix.values().numel(), matrix.device)
 
 
 @dataclass(frozen=True)
@@ -87,6 +102,7 @@ class TorchMDP:
     absorbing: torch.Tensor
     num_states: int
     num_actions: int
+    host: sp.csr_matrix | None = None  # the same transitions in scipy (for CPU direct solves)
 
     @property
     def device(self) -> torch.device:
@@ -183,6 +199,7 @@ def to_torch_mdp(
         absorbing=torch.from_numpy(mask.copy()).to(dev),
         num_states=num_states,
         num_actions=num_actions,
+        host=matrix,
     )
 
 
@@ -269,6 +286,74 @@ def _value_iteration(
     return q, v, iterations, residual, residual <= tol
 
 
+def state_chain(mdp: TorchMDP, policy: np.ndarray) -> sp.csr_matrix:
+    """``P_π(x, x') = Σ_a π(a|x) P(x'|x, a)`` on non-absorbing x (zero rows on absorbing x).
+
+    Args:
+        mdp: the MDP (its ``host`` scipy matrix is used).
+        policy: (N, A) numpy policy.
+
+    Returns:
+        (N, N) scipy CSR matrix.
+    """
+    n, a = mdp.num_states, mdp.num_actions
+    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
+    live = ~mdp.absorbing.cpu().numpy()
+    weights = (policy * live[:, None]).reshape(-1)
+    aggregate = sp.csr_matrix(
+        (weights, np.arange(n * a), np.arange(0, n * a + 1, a)), shape=(n, n * a)
+    )
+    return (aggregate @ p).tocsr()
+
+
+def _to_host(matrix: torch.Tensor) -> sp.csr_matrix:
+    crow = matrix.crow_indices().cpu().numpy()
+    col = matrix.col_indices().cpu().numpy()
+    val = matrix.values().detach().cpu().to(torch.float64).numpy()
+    return sp.csr_matrix((val, col, crow), shape=tuple(matrix.shape))
+
+
+def _soft_newton(
+    mdp: TorchMDP,
+    reward: torch.Tensor,
+    gamma: float,
+    terminal: torch.Tensor,
+    tol: float,
+    max_iter: int,
+    q_init: torch.Tensor | None,
+) -> tuple[torch.Tensor, int, float]:
+    """Soft policy iteration = Newton's method on (3.4); quadratic convergence.
+
+    Each iteration evaluates the current soft policy exactly,
+    ``(I − γ P_π) V = Σ_a π (R − log π)`` on non-absorbing states and ``V = terminal``
+    on absorbing ones (one sparse LU solve), then ``Q ← R + γ P V``.
+    """
+    n, a = mdp.num_states, mdp.num_actions
+    r = reward.detach().cpu().to(torch.float64).numpy()
+    term = terminal.detach().cpu().to(torch.float64).numpy()
+    absorbing = mdp.absorbing.cpu().numpy()
+    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
+    q = r.copy() if q_init is None else q_init.detach().cpu().to(torch.float64).numpy().copy()
+    eye = sp.identity(n, format="csr")
+    residual = float("inf")
+    iterations = 0
+    for iterations in range(1, max_iter + 1):  # noqa: B007
+        top = q.max(axis=1, keepdims=True)
+        logz = top + np.log(np.exp(q - top).sum(axis=1, keepdims=True))
+        logpi = q - logz
+        pi = np.exp(logpi)
+        b = np.where(absorbing, term, (pi * (r - logpi)).sum(axis=1))
+        system = (eye - gamma * state_chain(mdp, pi)).tocsc()
+        v = spla.spsolve(system, b)
+        q_new = r + gamma * (p @ v).reshape(n, a)
+        residual = float(np.abs(q_new - q).max())
+        q = q_new
+        if residual <= tol or not np.isfinite(residual):
+            break
+    out = torch.from_numpy(q).to(device=reward.device, dtype=reward.dtype)
+    return out, iterations, residual
+
+
 def soft_bellman(
     mdp: TorchMDP,
     reward: torch.Tensor,
@@ -278,12 +363,19 @@ def soft_bellman(
     tol: float = DEFAULT_TOL,
     max_iter: int = DEFAULT_MAX_ITER,
     q_init: torch.Tensor | None = None,
+    method: str = "auto",
 ) -> BellmanResult:
     """Soft value iteration (3.4) to tolerance, on torch tensors; policy (3.5).
 
-    Iterates ``Q ← R + γ P V(Q)`` from ``q_init`` (warm start; default R) until
-    ``max |Q_k+1 − Q_k| <= tol``; the distance to the fixed point is then at most
-    ``γ tol / (1 − γ)``. Does not warn: the caller inspects ``converged``.
+    ``method="vi"`` iterates ``Q ← R + γ P V(Q)`` from ``q_init`` (warm start;
+    default R) until ``max |Q_k+1 − Q_k| <= tol``; the distance to the fixed point
+    is then at most ``γ tol / (1 − γ)``. It converges at rate γ, so it needs about
+    ``log(tol / ‖ΔR‖) / log γ`` sweeps even when warm-started.
+    ``method="newton"`` runs soft policy iteration (Newton's method on the same
+    fixed point, one sparse LU solve of the N×N state chain per iteration, CPU,
+    scipy): a handful of iterations, stopping on the same rule.
+    ``"auto"`` picks Newton on CPU up to :data:`NEWTON_MAX_STATES` states, else VI.
+    Does not warn: the caller inspects ``converged``.
 
     Args:
         mdp: the MDP's torch arrays.
@@ -293,13 +385,34 @@ def soft_bellman(
         tol: stopping tolerance on the sup-norm of the Q change.
         max_iter: cap on the number of backups.
         q_init: (N, A) starting Q (e.g. the previous training step's).
+        method: ``"auto"``, ``"vi"`` or ``"newton"``.
 
     Returns:
         A :class:`BellmanResult` with the soft policy.
     """
-    q, v, it, res, ok = _value_iteration(
-        mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=True
-    )
+    if method == "auto":
+        small = mdp.num_states <= NEWTON_MAX_STATES and mdp.device.type == "cpu"
+        method = "newton" if small else "vi"
+    if method == "vi":
+        q, v, it, res, ok = _value_iteration(
+            mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=True
+        )
+    elif method == "newton":
+        reward, terminal_t = _check_inputs(mdp, reward, terminal)
+        if not 0.0 <= gamma < 1.0:
+            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        if q_init is not None and tuple(q_init.shape) != (mdp.num_states, mdp.num_actions):
+            raise ValueError(
+                f"q_init has shape {tuple(q_init.shape)}, "
+                f"expected ({mdp.num_states}, {mdp.num_actions})"
+            )
+        q, it, res = _soft_newton(
+            mdp, reward, gamma, terminal_t, tol, min(max_iter, 200), q_init
+        )
+        v = torch.where(mdp.absorbing, terminal_t, torch.logsumexp(q, dim=1))
+        ok = res <= tol
+    else:
+        raise ValueError(f"unknown method {method!r}; use 'auto', 'vi' or 'newton'")
     return BellmanResult(q, v, soft_policy(q, v, mdp.absorbing), it, res, ok)
 
 
@@ -383,6 +496,7 @@ def _run_public(
     device: torch.device | str | None,
     dtype: torch.dtype,
     soft: bool,
+    method: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     dev = torch.device(device) if device is not None else torch.device("cpu")
     mdp = product_to_torch(product, device=dev, dtype=dtype)
@@ -393,8 +507,13 @@ def _run_public(
         raise ValueError("reward is required: an (N, A) or (N,) array")
     t = _as_tensor(terminal, "terminal", dev, dtype)
     q0 = _as_tensor(q_init, "q_init", dev, dtype)
-    solver = soft_bellman if soft else hard_bellman
-    result = solver(mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0)
+    if soft:
+        result = soft_bellman(
+            mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0, method=method
+        )
+    else:
+        result = hard_bellman(mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter,
+                              q_init=q0)
     if not result.converged:
         warnings.warn(
             f"{'soft' if soft else 'hard'} value iteration did not converge in {max_iter} "
@@ -421,6 +540,7 @@ def soft_value_iteration(
     q0: Any = None,
     device: torch.device | str | None = None,
     dtype: torch.dtype = torch.float64,
+    method: str = "auto",
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Soft value iteration (3.4) and the MaxEnt policy (3.5) on a product MDP.
 
@@ -435,6 +555,8 @@ def soft_value_iteration(
         q_init: (N, A) warm start (``q0`` is accepted as an alias).
         device: torch device for the computation (CPU default; ``"cuda"`` works).
         dtype: torch floating dtype (float64 default).
+        method: ``"auto"``, ``"vi"`` (value iteration, torch) or ``"newton"`` (soft
+            policy iteration with sparse LU, CPU); see :func:`soft_bellman`.
 
     Returns:
         ``(Q, V, policy)`` as numpy arrays of shapes (N, A), (N,), (N, A); the
@@ -445,7 +567,7 @@ def soft_value_iteration(
     """
     return _run_public(
         product, reward, gamma, terminal, tol, max_iter,
-        q_init if q_init is not None else q0, device, dtype, soft=True,
+        q_init if q_init is not None else q0, device, dtype, soft=True, method=method,
     )
 
 

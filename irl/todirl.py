@@ -36,7 +36,7 @@ from torch import nn
 from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
 from irl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from irl.models import FeatureLayout, RewardMLP, reward_inputs
-from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman
+from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman, threads_for
 
 __all__ = ["TODIRL", "IRLOptions", "MaxEntIRL", "TrainingHistory", "demo_counts"]
 
@@ -54,6 +54,7 @@ class IRLOptions:
         hidden: hidden widths of the default :class:`~irl.models.RewardMLP`.
         vi_tol: soft value iteration tolerance (sup-norm of the Q change).
         vi_max_iter: cap on value-iteration sweeps per step (reaching it warns).
+        vi_method: ``"auto"``, ``"vi"`` or ``"newton"`` (see :func:`irl.solvers.soft_bellman`).
         adjoint_tol: relative ℓ1 tolerance of the iterative adjoint solve.
         adjoint_method: ``"auto"``, ``"iterative"`` or ``"direct"`` (see :mod:`irl.adjoint`).
         eval_every: compute L_φ on the training product every k steps (0: never).
@@ -62,6 +63,9 @@ class IRLOptions:
         device: torch device (None: CPU); ``"cuda"`` works unchanged.
         dtype: ``"float64"`` (default) or ``"float32"``, for the network and the solvers.
         progress: show a tqdm progress bar during ``fit``.
+        threads: torch CPU threads during a step (None: 1 for products with fewer
+            than 100 000 state–action pairs, where threading only costs, else torch's
+            setting); restored after each step.
     """
 
     lr: float = 0.01
@@ -70,6 +74,7 @@ class IRLOptions:
     hidden: tuple[int, ...] = (80, 80)
     vi_tol: float = 1e-8
     vi_max_iter: int = 100_000
+    vi_method: str = "auto"
     adjoint_tol: float = 1e-10
     adjoint_method: str = "auto"
     eval_every: int = 10
@@ -77,6 +82,7 @@ class IRLOptions:
     device: str | None = None
     dtype: str = "float64"
     progress: bool = True
+    threads: int | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.dtype, torch.dtype):
@@ -91,6 +97,8 @@ class IRLOptions:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         if self.optimizer not in ("adam", "sgd"):
             raise ValueError(f"optimizer must be 'adam' or 'sgd', got {self.optimizer!r}")
+        if self.vi_method not in ("auto", "vi", "newton"):
+            raise ValueError(f"unknown vi_method {self.vi_method!r}")
         if self.adjoint_method not in ("auto", "iterative", "direct"):
             raise ValueError(f"unknown adjoint_method {self.adjoint_method!r}")
         if not self.lr > 0:
@@ -207,6 +215,7 @@ def likelihood_gradient(
     vi_max_iter: int,
     adjoint_tol: float,
     adjoint_method: str,
+    vi_method: str = "auto",
     scale: float = 1.0,
 ) -> _StepResult:
     """L_D(θ) and ``scale · ∂L_D/∂θ`` accumulated into ``param.grad`` (3.4)–(3.7).
@@ -221,7 +230,7 @@ def likelihood_gradient(
         raise FloatingPointError("the reward network produced NaN or inf")
     vi = soft_bellman(
         problem.mdp, r.detach(), gamma, terminal=terminal, tol=vi_tol,
-        max_iter=vi_max_iter, q_init=q_init,
+        max_iter=vi_max_iter, q_init=q_init, method=vi_method,
     )
     mdp = problem.mdp
     value = log_likelihood(problem.counts, vi.q, vi.v, mdp.absorbing)
@@ -385,25 +394,26 @@ class _MaxEntEngine:
         previous = None
         try:
             for step in range(1, int(iterations) + 1):
-                optimizer.zero_grad(set_to_none=True)
-                try:
-                    result = likelihood_gradient(
-                        model, problem, self.gamma,
-                        q_init=self._warm.get("q"), lam_init=self._warm.get("lam"),
-                        vi_tol=o.vi_tol, vi_max_iter=o.vi_max_iter,
-                        adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
-                        scale=-scale,  # the optimiser minimises −L_D / Σn
-                    )
-                except FloatingPointError as err:
-                    raise FloatingPointError(f"step {step}: {err}") from None
-                _check_finite(model, result.log_likelihood, step)
-                if not result.vi_converged:
-                    warnings.warn(
-                        f"step {step}: soft value iteration stopped at vi_max_iter="
-                        f"{o.vi_max_iter} before reaching vi_tol={o.vi_tol}",
-                        RuntimeWarning, stacklevel=2,
-                    )
-                optimizer.step()
+                with threads_for(problem.x_actions.shape[0], self.device, o.threads):
+                    optimizer.zero_grad(set_to_none=True)
+                    try:
+                        result = likelihood_gradient(
+                            model, problem, self.gamma,
+                            q_init=self._warm.get("q"), lam_init=self._warm.get("lam"),
+                            vi_tol=o.vi_tol, vi_max_iter=o.vi_max_iter,
+                            adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
+                            vi_method=o.vi_method, scale=-scale,  # minimise −L_D / Σn
+                        )
+                    except FloatingPointError as err:
+                        raise FloatingPointError(f"step {step}: {err}") from None
+                    _check_finite(model, result.log_likelihood, step)
+                    if not result.vi_converged:
+                        warnings.warn(
+                            f"step {step}: soft value iteration stopped at vi_max_iter="
+                            f"{o.vi_max_iter} before reaching vi_tol={o.vi_tol}",
+                            RuntimeWarning, stacklevel=2,
+                        )
+                    optimizer.step()
                 self._warm = {"q": result.q, "lam": result.lam}
                 history.log_likelihood.append(result.log_likelihood)
                 history.vi_iterations.append(result.vi_iterations)
@@ -446,7 +456,7 @@ class _MaxEntEngine:
         result = likelihood_gradient(
             model, self._problem(view, view_counts), self.gamma, q_init=None, lam_init=None,
             vi_tol=o.vi_tol if vi_tol is None else vi_tol, vi_max_iter=o.vi_max_iter,
-            adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
+            adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method, vi_method=o.vi_method,
         )
         grad = torch.cat([
             (p.grad if p.grad is not None else torch.zeros_like(p)).reshape(-1)
@@ -499,15 +509,18 @@ class _MaxEntEngine:
         problem = self._problem(view, None)
         with torch.no_grad():
             r, terminal, _ = _evaluate_reward(model, problem)
-        solver = soft_bellman if kind == "soft" else hard_bellman
         o = self.options
-        q_init = None
-        if kind == "soft" and self._warm_key == id(view.transitions):
-            q_init = self._warm.get("q")
-        result = solver(
-            problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
-            max_iter=o.vi_max_iter, q_init=q_init,
-        )
+        if kind == "soft":
+            q_init = self._warm.get("q") if self._warm_key == id(view.transitions) else None
+            result = soft_bellman(
+                problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
+                max_iter=o.vi_max_iter, q_init=q_init, method=o.vi_method,
+            )
+        else:
+            result = hard_bellman(
+                problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
+                max_iter=o.vi_max_iter,
+            )
         if not result.converged:
             warnings.warn(
                 f"{kind} value iteration did not converge in {o.vi_max_iter} iterations",

@@ -121,3 +121,20 @@ def test_bad_input_is_a_clear_error(reward, kwargs, message):
     gamma = kwargs.pop("gamma")
     with pytest.raises(ValueError, match=message):
         soft_value_iteration(chain(5), reward, gamma, **kwargs)
+
+
+@pytest.mark.parametrize("gamma", [0.5, 0.95, 0.995])
+def test_newton_and_value_iteration_reach_the_same_fixed_point(gamma):
+    from irl.solvers import product_to_torch, soft_bellman
+
+    prod = random_product(15, 3, seed=7)
+    mdp = product_to_torch(prod)
+    rng = np.random.default_rng(1)
+    r = torch.from_numpy(rng.normal(size=(15, 3)))
+    t = torch.from_numpy(rng.normal(size=15))
+    vi = soft_bellman(mdp, r, gamma, terminal=t, tol=1e-10, method="vi")
+    newton = soft_bellman(mdp, r, gamma, terminal=t, tol=1e-10, method="newton")
+    assert vi.converged and newton.converged
+    assert newton.iterations < 15 < vi.iterations  # quadratic vs linear convergence
+    np.testing.assert_allclose(newton.q.numpy(), vi.q.numpy(), atol=1e-9 / (1 - gamma))
+    np.testing.assert_allclose(newton.policy.numpy(), vi.policy.numpy(), atol=1e-8)
