@@ -25,17 +25,22 @@ under the exclusive rule, so that reading it back gives the same guard), or
 the second form. Guards must be pairwise disjoint and cover every letter of
 the alphabet (deterministic and complete), one edge per target.
 
-HOA v1 (``to_hoa`` / ``from_hoa``). HOA describes ω-automata; for finite
-words we follow the convention of Spot's ``ltlf2dfa`` output with state-based
-acceptance: ``Acceptance: 1 Inf(0)`` with ``acc-name: Buchi`` where
-acceptance set 0 marks the *final* states, read on finite words (a trace is
-accepted iff the run ends in a state of set 0). Edges carry explicit labels
-over AP indices (``[0&!1]``, ``[t]``). An exclusive alphabet is written as
-labels that are exact on the at-most-one letters (so the automaton is
+HOA v1 (``to_hoa`` / ``from_hoa``). HOA describes ω-automata and has no
+finite-word acceptance; tools disagree on how to carry a DFA in it. Spot's
+own ``ltlf2dfa`` says it "does not really support any DFA output format" and
+prints a DFA as a Büchi automaton over an extra ``alive`` proposition (its
+``to_finite`` reads that back). We write by default the plain reading most
+DFA tools use: ``acc-name: Buchi`` / ``Acceptance: 1 Inf(0)``, state-based
+acceptance where set 0 marks the *final* states, read on finite words (a
+trace is accepted iff its run ends in a state of set 0); ``to_hoa(dfa,
+alive="alive")`` writes Spot's encoding instead (and a ``todirl-alive:``
+header so that ``from_hoa`` knows). Edges carry explicit labels over AP
+indices (``[0&!1]``, ``[t]``). An exclusive alphabet is written as labels
+that are exact on the at-most-one letters (so the automaton is
 deterministic for any tool) plus the header ``todirl-exclusive: t``, which
-only todirl reads (lowercase headers may be ignored by other tools); a reader
-without it sees a DFA over all subsets of the atoms that rejects any letter
-with two atoms — the same language.
+only todirl reads (HOA lets tools ignore headers that start in lower case);
+a reader without it sees a DFA over all subsets of the atoms that rejects
+any letter with two atoms — the same language.
 
 ``from_hoa`` accepts: one start state; state-based acceptance in set 0, or
 transition-based marks (accepted iff the last edge is marked; states are then
@@ -418,18 +423,32 @@ def _hoa_label(guard: Guard, index: Mapping[str, int]) -> str:
     return " | ".join(t if "&" not in t else f"({t})" for t in terms)
 
 
-def to_hoa(dfa: DFA, *, name: str | None = None) -> str:
+def to_hoa(dfa: DFA, *, name: str | None = None, alive: str | None = None) -> str:
     """The DFA in HOA v1 (finite-word reading: set 0 marks the final states).
 
     Args:
         dfa: the automaton.
         name: the automaton's ``name:`` header (optional).
+        alive: write instead Spot's encoding of a finite-word automaton as a
+            Büchi automaton over one more proposition ``alive``: a trace
+            ``w`` is accepted iff the ω-word ``w`` (with ``alive``) followed
+            by ``!alive`` forever is (``spot.to_finite(aut, alive)`` turns it
+            back into a DFA). States are those of the DFA plus one accepting
+            sink reached on ``!alive`` from the final states.
 
     Returns:
         The HOA text; ``from_hoa`` reads it back to an equal DFA.
+
+    Raises:
+        ValueError: ``alive`` is one of the DFA's atoms.
     """
+    if alive is not None and (alive in dfa.atoms or not _NAME.match(alive)):
+        raise ValueError(f"alive proposition {alive!r} must be a new atom name, not one of "
+                         f"{list(dfa.atoms)}")
     index = {a: i for i, a in enumerate(dfa.atoms)}
     care = dfa.care
+    if alive is not None:
+        return _to_hoa_alive(dfa, name, alive, index)
     lines = ["HOA: v1"]
     if name is not None:
         lines.append(f"name: {_hoa_string(name)}")
@@ -455,6 +474,36 @@ def to_hoa(dfa: DFA, *, name: str | None = None) -> str:
         lines.append(head)
         for guard, target in dfa.edges[q]:
             lines.append(f"[{_hoa_label(guard & care, index)}] {target}")
+    lines.append("--END--")
+    return "\n".join(lines) + "\n"
+
+
+def _to_hoa_alive(dfa: DFA, name: str | None, alive: str, index: dict[str, int]) -> str:
+    n, k = dfa.num_states, len(dfa.atoms)
+    lines = ["HOA: v1"]
+    if name is not None:
+        lines.append(f"name: {_hoa_string(name)}")
+    lines += ['tool: "todirl"', f"States: {n + 1}", f"Start: {dfa.initial}",
+              f"AP: {k + 1}" + "".join(" " + _hoa_string(a) for a in (*dfa.atoms, alive)),
+              "acc-name: Buchi", "Acceptance: 1 Inf(0)",
+              "properties: trans-labels explicit-labels state-acc deterministic"]
+    if dfa.exclusive:
+        lines.append("todirl-exclusive: t")
+    lines.append(f"todirl-alive: {_hoa_string(alive)}")
+    lines.append("--BODY--")
+    for q in range(n):
+        head = f"State: {q}"
+        if dfa.descriptions is not None:
+            head += " " + _hoa_string(dfa.descriptions[q])
+        lines.append(head)
+        for guard, target in dfa.edges[q]:
+            label = _hoa_label(guard & dfa.care, index)
+            label = str(k) if label == "t" else f"({label}) & {k}"
+            lines.append(f"[{label}] {target}")
+        if q in dfa.accepting:
+            lines.append(f"[!{k}] {n}")
+    lines.append(f'State: {n} "end of the trace" {{0}}')
+    lines.append(f"[!{k}] {n}")
     lines.append("--END--")
     return "\n".join(lines) + "\n"
 
@@ -606,7 +655,7 @@ class _HoaReader:
         version = self.next()
         if version.text != "v1":
             raise self.error(f"only HOA version v1 is supported, got {version.text!r}", version)
-        info: dict[str, Any] = {"start": [], "exclusive": False, "states": None}
+        info: dict[str, Any] = {"start": [], "exclusive": False, "states": None, "alive": None}
         acceptance_seen = False
         while True:
             tok = self.next()
@@ -661,6 +710,10 @@ class _HoaReader:
                     raise self.error(f"unsupported acceptance {got!r}: a finite-word DFA is "
                                      "written 'Acceptance: 1 Inf(0)' (set 0 marks final "
                                      "states)", tok)
+            elif name == "todirl-alive":
+                if len(values) != 1 or values[0].kind != "string":
+                    raise self.error("'todirl-alive:' takes one quoted proposition name", tok)
+                info["alive"] = _unquote(values[0].text)
             elif name == "todirl-exclusive":
                 if len(values) != 1 or values[0].text not in ("t", "f"):
                     raise self.error("'todirl-exclusive:' takes t or f", tok)
@@ -733,12 +786,17 @@ class _HoaReader:
             current.edges.append(_HoaEdge(label, target, marked, ttok.line))
 
 
-def from_hoa(text: str, *, file: str | None = None) -> DFA:
+def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) -> DFA:
     """Read a deterministic finite-word automaton from HOA v1 text.
 
     Args:
         text: the HOA document (one automaton).
         file: the file name, for error messages.
+        alive: read Spot's finite-word encoding (see :func:`to_hoa`) with this
+            proposition; taken from the ``todirl-alive:`` header when not given.
+            A state is final iff an edge allowing ``!alive`` leads from it to an
+            accepting state that only ``!alive`` edges leave; those end states
+            are dropped.
 
     Returns:
         The DFA. Our own output reads back exactly (same numbering); other
@@ -755,12 +813,16 @@ def from_hoa(text: str, *, file: str | None = None) -> DFA:
     if extra.kind != "eof":
         raise reader.error("only one automaton per file is read; found more after --END--",
                            extra)
-    atoms = tuple(reader.aps)
     exclusive = bool(info["exclusive"])
-    care = _care(atoms, exclusive)
     n = info["states"]
     if n is None:
         n = max([*hoa_states, info["start"][0][0]], default=-1) + 1
+    alive = alive if alive is not None else info["alive"]
+    if alive is not None and alive not in reader.aps:
+        raise reader.error(f"the alive proposition {alive!r} is not among the APs "
+                           f"{reader.aps}", reader.tokens[0])
+    atoms = tuple(a for a in reader.aps if a != alive)
+    care = _care(atoms, exclusive)
     start, start_tok = info["start"][0]
     if not 0 <= start < n:
         raise reader.error(f"Start: state {start} is out of range (States: {n})", start_tok)
@@ -772,6 +834,8 @@ def from_hoa(text: str, *, file: str | None = None) -> DFA:
             if not 0 <= e.target < n:
                 raise FormatError(f"HOA: edge target {e.target} is out of range (States: {n})",
                                   file=file, line=e.line)
+    if alive is not None:
+        hoa_states, start, n = _strip_alive(hoa_states, start, n, alive, file)
     # Merge parallel edges, check determinism; missing states have no edges.
     rows: list[list[tuple[Guard, int, bool]]] = []
     lines: list[int] = []
@@ -889,3 +953,36 @@ def load(path: str | os.PathLike[str]) -> DFA:
     if suffix == ".json":
         return from_json(text, file=str(path))
     return from_hoa(text, file=str(path))
+
+
+def _strip_alive(states: dict[int, _HoaState], start: int, n: int, alive: str,
+                 file: str | None) -> tuple[dict[int, _HoaState], int, int]:
+    """Spot's finite-word encoding -> a state-marked automaton over the other atoms."""
+    on, off = {alive: True}, {alive: False}
+
+    def is_end(t: int) -> bool:
+        st = states.get(t)
+        if st is None or not st.edges:
+            return False
+        only_dead = all((e.label & st.label).restrict(on).is_false for e in st.edges)
+        return only_dead and (st.marked or any(e.marked for e in st.edges))
+
+    ends = {t for t in range(n) if is_end(t)}
+    if start in ends:
+        raise FormatError("HOA: the start state is an end state (only !alive leaves it)",
+                          file=file, line=states[start].line)
+    keep = [q for q in range(n) if q not in ends]
+    number = {q: i for i, q in enumerate(keep)}
+    result: dict[int, _HoaState] = {}
+    for q in keep:
+        st = states.get(q, _HoaState(line=0))
+        new = _HoaState(line=st.line, name=st.name, marked=False)
+        for e in st.edges:
+            label = e.label & st.label
+            if not label.restrict(off).is_false and e.target in ends:
+                new.marked = True
+            live = label.restrict(on)
+            if not live.is_false and e.target not in ends:
+                new.edges.append(_HoaEdge(live, number[e.target], False, e.line))
+        result[number[q]] = new
+    return result, number[start], len(keep)

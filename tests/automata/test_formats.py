@@ -295,3 +295,41 @@ def test_json_baseline_and_cubes_form() -> None:
                                 {"cubes": [{"a": False}], "target": 0}],
                                [{"cubes": [{}], "target": 1}]))
     assert from_json(cubes) == d
+
+
+@settings(max_examples=40, deadline=None)
+@given(d=described_dfas())
+def test_hoa_alive_encoding_round_trip(d: DFA) -> None:
+    text = to_hoa(d, alive="alive")
+    assert from_hoa(text) == d  # the todirl-alive header says which AP it is
+    assert from_hoa(text.replace('todirl-alive: "alive"\n', ""), alive="alive") == d
+
+
+def test_hoa_alive_encoding_of_a_hand_written_spot_style_automaton() -> None:
+    # F a in Spot's finite-word encoding: the trace may end (!alive) once a was seen
+    text = """HOA: v1
+States: 3
+Start: 0
+AP: 2 "a" "alive"
+acc-name: Buchi
+Acceptance: 1 Inf(0)
+--BODY--
+State: 0
+[!0&1] 0
+[0&1] 1
+State: 1
+[1] 1
+[!1] 2
+State: 2 {0}
+[!1] 2
+--END--
+"""
+    d = from_hoa(text, alive="alive")
+    assert d.atoms == ("a",) and d.num_states == 2
+    a = Guard.atom("a")
+    fa = DFA.from_table([{a: 1, "else": 0}, {"else": 1}], [1], ("a",))
+    assert ops.equivalent(d, fa) is None
+    with pytest.raises(FormatError, match="not among the APs"):
+        from_hoa(text, alive="live")
+    with pytest.raises(ValueError, match="new atom name"):
+        to_hoa(fa, alive="a")
