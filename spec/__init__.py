@@ -1,5 +1,9 @@
-"""The task language: parse `.task` files (LTLf and regular expressions) and compile them to DFAs."""
+"""The task language: parse `.task` files (LTLf and regexes) and compile them to minimal DFAs."""
 
 from automata.errors import SpecError
+from spec.compile import compile, load, loads
+from spec.holds import holds
+from spec.parse import parse, parse_file
+from spec.task import Task
 
-__all__ = ["SpecError"]
+__all__ = ["SpecError", "Task", "compile", "holds", "load", "loads", "parse", "parse_file"]

@@ -1,0 +1,318 @@
+"""Compile formulas to minimal DFAs with symbolic transitions, and task files to ``Task``s.
+
+The states are the progression pairs of ``spec.progression`` (a hash-consed
+residual formula and whether the rest of the trace must be non-empty),
+explored breadth-first from ``(strong, formula)``. A state's outgoing edges
+split only on its *support* — the atoms the current letter can matter for —
+so a state waiting for ``O3`` has two edges whatever the alphabet. Exclusive
+alphabets are read letter by letter: the empty letter and one letter per atom
+of the support (n + 1, never 2^n). The DFA is then minimized by
+``automata.minimize`` (reachable, complete, minimal, numbered breadth-first
+from 0), and each state is described by a residual formula of one of the
+states it merges.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections import deque
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+from automata.dfa import DFA
+from automata.guards import FALSE, TRUE, Guard, disjunction
+from automata.minimize import minimize
+from spec import ast
+from spec.errors import EmptySpecError, SpecError, StateLimitError
+from spec.parse import parse, parse_file, read_text
+from spec.progression import RELEASE, UNTIL, WUNTIL, Engine
+from spec.task import Task
+
+__all__ = ["DEFAULT_MAX_STATES", "compile", "compile_formula", "load", "loads"]
+
+DEFAULT_MAX_STATES = 100_000
+
+
+def compile_formula(
+    formula: ast.Formula,
+    atoms: tuple[str, ...],
+    exclusive: bool = False,
+    *,
+    max_states: int = DEFAULT_MAX_STATES,
+    describe: bool = True,
+) -> DFA:
+    """The minimal complete DFA of a resolved formula over ``atoms``.
+
+    Args:
+        formula: an AST whose atoms are all in ``atoms``.
+        atoms: the alphabet's atoms (letters are subsets, or at most one if ``exclusive``).
+        exclusive: at most one atom per step.
+        max_states: stop with ``StateLimitError`` once exploration exceeds this many states.
+        describe: attach each state's residual formula as its description.
+
+    Returns:
+        The minimal DFA; state 0 is initial (never accepting).
+
+    Raises:
+        StateLimitError: more than ``max_states`` states before minimization.
+    """
+    engine = Engine(atoms)
+    root = engine.bdd(engine.formula(formula))
+    init = (root << 1) | 1  # the trace must have a first step
+    states = [init]
+    number = {init: 0}
+    edges: list[tuple[tuple[Guard, int], ...]] = []
+    atom_guards = [Guard.atom(a) for a in atoms]
+    prog = engine.prog
+    q = 0
+    while q < len(states):
+        formula_id = states[q] >> 1
+        support = engine.state_support(formula_id)
+        if exclusive:
+            by_target = _exclusive_successors(prog, formula_id, support)
+        else:
+            by_target = _successors(prog, formula_id, support, atom_guards)
+        out = []
+        for res, guard in by_target:
+            target = number.get(res)
+            if target is None:
+                target = len(states)
+                if target >= max_states:
+                    raise StateLimitError(
+                        f"the automaton has more than {max_states} states; simplify the "
+                        "formula or raise max_states"
+                    )
+                number[res] = target
+                states.append(res)
+            out.append((guard, target))
+        if exclusive:
+            out = _exclusive_guards(out, atom_guards)
+        edges.append(tuple(out))
+        q += 1
+    accepting = frozenset(i for i, res in enumerate(states) if not res & 1)
+    dfa = DFA._unchecked(tuple(atoms), exclusive, tuple(edges), accepting, 0, None)
+    small = minimize(dfa)
+    if describe:
+        small = DFA._unchecked(small.atoms, small.exclusive, small.edges, small.accepting, 0,
+                               _describe(engine, small, states, dfa))
+    return small
+
+
+def _successors(prog, formula_id: int, support: int, atom_guards: list[Guard]
+                ) -> list[tuple[int, Guard]]:
+    """(successor, guard) pairs by Shannon expansion over the support's atoms."""
+    bits = [i for i in range(support.bit_length()) if support >> i & 1]
+
+    def expand(depth: int, mask: int) -> dict[int, Guard]:
+        if depth == len(bits):
+            return {prog(formula_id, mask): TRUE}
+        i = bits[depth]
+        lo = expand(depth + 1, mask)
+        hi = expand(depth + 1, mask | (1 << i))
+        if lo == hi:
+            return lo
+        a = atom_guards[i]
+        na = ~a
+        merged = {t: na & g for t, g in lo.items()}
+        for t, g in hi.items():
+            merged[t] = merged[t] | (a & g) if t in merged else a & g
+        return merged
+
+    return list(expand(0, 0).items())
+
+
+def _exclusive_successors(prog, formula_id: int, support: int) -> list[tuple[int, int]]:
+    """(successor, letter) pairs: the empty letter (-1) and one per atom of the support."""
+    pairs = [(prog(formula_id, 0), -1)]
+    i = 0
+    while support:
+        if support & 1:
+            pairs.append((prog(formula_id, 1 << i), i))
+        support >>= 1
+        i += 1
+    return pairs
+
+
+def _exclusive_guards(out: list[tuple[int, int]], atom_guards: list[Guard]
+                      ) -> list[tuple[Guard, int]]:
+    """Guards (exact on the exclusive alphabet) from (letter, target) pairs."""
+    by_target: dict[int, list[int]] = {}
+    for letter, target in out:
+        by_target.setdefault(target, []).append(letter)
+    empty_target = out[0][1]  # the empty letter comes first
+    result = []
+    for target, letters in by_target.items():
+        if target == empty_target:
+            # every letter not sent elsewhere: no atom, or an atom outside the support
+            others = [atom_guards[i] for t, ls in by_target.items() if t != target for i in ls]
+            guard = ~disjunction(others)
+        else:
+            guard = disjunction(atom_guards[i] for i in letters)
+        result.append((guard, target))
+    return result
+
+
+def _describe(engine: Engine, small: DFA, states: list[int], big: DFA) -> tuple[str, ...]:
+    """The residual formula of one original state per minimized state (the first found
+    breadth-first), pretty-printed."""
+    care = small.care
+    representative = {0: 0}
+    queue = deque([0])
+    while queue:
+        q = queue.popleft()
+        for guard, target in small.edges[q]:
+            if target in representative:
+                continue
+            letter = (guard & care).pick(small.atoms)
+            representative[target] = big.step(representative[q], letter)
+            queue.append(target)
+    return tuple(_state_text(engine, states[representative[q]]) for q in range(small.num_states))
+
+
+def _state_text(engine: Engine, res: int) -> str:
+    """A state's residual as text: its BDD written as a short sum of products of leaves."""
+    node, strong = res >> 1, res & 1
+    if node == 0:
+        return "false" if strong else "end here"
+    if node == 1:
+        return "one more step" if strong else "true"
+    names: dict[str, str] = {}
+    binary: set[str] = set()
+    guards: dict[int, Guard] = {0: FALSE, 1: TRUE}
+
+    def guard(u: int) -> Guard:
+        g = guards.get(u)
+        if g is None:
+            leaf = engine.var_leaf[engine.bvar[u]]
+            name = f"§{leaf}"  # not an identifier: never collides with an atom
+            names[name] = ast.to_string(engine.to_ast(leaf))
+            if engine.kind[leaf] in (UNTIL, RELEASE, WUNTIL):
+                binary.add(name)
+            v = Guard.atom(name)
+            g = (v & guard(engine.bhi[u])) | (~v & guard(engine.blo[u]))
+            guards[u] = g
+        return g
+
+    text = guard(node).to_formula()
+    pieces = re.split(r"(§[0-9]+)", text)
+    out = []
+    # Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |:
+    # only a U/R/W leaf under ! needs parentheses.
+    for piece in pieces:
+        if piece in names:
+            negated = bool(out) and out[-1].endswith("!")
+            out.append(f"({names[piece]})" if negated and piece in binary else names[piece])
+        else:
+            out.append(piece)
+    return "".join(out)
+
+
+# ----------------------------------------------------------------------------- public API
+
+
+def compile(
+    formula: str,
+    atoms: Iterable[str] | None = None,
+    exclusive: bool = False,
+    *,
+    max_states: int = DEFAULT_MAX_STATES,
+    name: str = "task",
+) -> Task:
+    """Compile one formula to a ``Task`` with a minimal, complete DFA.
+
+    Args:
+        formula: LTLf and/or regex text, e.g. ``"F(O1 & F O2) & G !OB"``.
+        atoms: the alphabet's atoms; default: the formula's, in order of appearance.
+            Names in the formula must be among them.
+        exclusive: at most one atom holds per step (n + 1 letters).
+        max_states: the most states the construction may explore.
+        name: the task's name.
+
+    Returns:
+        The compiled task.
+
+    Raises:
+        SpecError: a syntax error, an unknown atom, or too many states.
+
+    >>> task = compile("F a & G !b")
+    >>> task.dfa.num_states, task.dfa.accepts([{"a"}]), task.dfa.accepts([{"a"}, {"b"}])
+    (3, True, False)
+    """
+    declared = None if atoms is None else _atom_names(atoms)
+    tree = parse(formula, atoms=declared)
+    alphabet = declared if declared is not None else ast.atoms_of(tree)
+    try:
+        dfa = compile_formula(tree, alphabet, bool(exclusive), max_states=max_states)
+    except RecursionError:
+        raise SpecError("the formula is nested too deeply to compile") from None
+    return Task(name=name, source=formula.strip(), atoms=alphabet, exclusive=bool(exclusive),
+                dfa=dfa, formula=tree)
+
+
+def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
+    if isinstance(atoms, str):
+        atoms = atoms.replace(",", " ").split()
+    names = tuple(atoms)
+    for a in names:
+        if not isinstance(a, str) or not a.isidentifier():
+            raise SpecError(f"atom names must be identifiers (letters, digits, _), not {a!r}")
+    if len(set(names)) != len(names):
+        raise SpecError(f"duplicate atoms in {list(names)}")
+    return names
+
+
+def loads(text: str, *, file: str | None = None, max_states: int = DEFAULT_MAX_STATES
+          ) -> dict[str, Task]:
+    """Compile every task of a ``.task`` file's text.
+
+    Returns:
+        Task name -> ``Task``, in file order.
+
+    Raises:
+        SpecError: anything wrong in the text, with file, line, column and caret.
+    """
+    spec = parse_file(text, file)
+    labeling: dict[str, frozenset[str]] = {b.label: frozenset(b.atoms) for b in spec.bindings}
+    labeling.update({name: frozenset() for name in spec.ignored})
+    tasks = {}
+    for task in spec.tasks:
+        atoms = spec.atoms if spec.atoms is not None else _task_atoms(task.formula, labeling)
+        try:
+            dfa = compile_formula(task.formula, atoms, spec.exclusive, max_states=max_states)
+        except StateLimitError as err:
+            raise StateLimitError(f"task '{task.name}': {err.message}", file=file) from None
+        except RecursionError:
+            raise SpecError(f"task '{task.name}' is nested too deeply to compile",
+                            file=file) from None
+        tasks[task.name] = Task(
+            name=task.name, source=task.source, atoms=atoms, exclusive=spec.exclusive, dfa=dfa,
+            labeling=labeling, ignore_unknown=spec.ignore_unknown, formula=task.formula,
+        )
+    return tasks
+
+
+def _task_atoms(formula: ast.Formula, labeling: Mapping[str, frozenset[str]]) -> tuple[str, ...]:
+    names = dict.fromkeys(ast.atoms_of(formula))
+    for atoms in labeling.values():
+        for a in sorted(atoms):
+            names.setdefault(a, None)
+    return tuple(names)
+
+
+def load(path: str | os.PathLike[str], *, max_states: int = DEFAULT_MAX_STATES
+         ) -> dict[str, Task]:
+    """Compile every task of a ``.task`` file. Errors name the file.
+
+    Raises:
+        SpecError: the file cannot be read, is not UTF-8, or has a mistake in it.
+    """
+    name = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as err:
+        raise SpecError(f"cannot read the task file: {err.strerror or err}", file=name) from None
+    text = read_text(data, name)
+    if not text.strip():
+        raise EmptySpecError("empty file: no atoms, definitions or tasks", file=name)
+    return loads(text, file=name, max_states=max_states)

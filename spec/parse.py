@@ -1,0 +1,643 @@
+"""Parse task files and formulas (Lark, LALR) into the typed AST of ``spec.ast``.
+
+Every Lark exception is caught here and turned into a ``SpecError`` subclass
+that names the file, line and column, shows the line with a caret, and says
+what was expected in words. The words come from ``SYNTAX_ERRORS``: a table of
+bad snippets, each row's message used for every error that leaves the parser
+in the same state as one of the row's snippets (Lark's ``match_examples``).
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from functools import cache
+from importlib import resources
+
+import lark
+from lark import Token, Tree
+
+from spec import ast
+from spec.errors import (
+    DefinitionCycleError,
+    DuplicateNameError,
+    EmptySpecError,
+    EncodingError,
+    LabelError,
+    SpecError,
+    TaskSyntaxError,
+    UnknownNameError,
+)
+
+__all__ = ["SYNTAX_ERRORS", "parse", "parse_file", "read_text"]
+
+MAX_REPEAT = 1000  # the largest bound allowed in r{m,n}
+
+# Reserved words: no atom or definition may be named like one.
+KEYWORDS = frozenset(
+    [
+        "atoms", "exclusive", "let", "task", "label", "ignore", "true", "false", "last",
+        "X", "F", "G", "U", "R", "W", "N", "WX",
+    ]
+)
+
+# ----------------------------------------------------------------------------- the parser
+
+
+@cache
+def grammar() -> str:
+    """The grammar of the task language (the text of ``spec/task.lark``)."""
+    return resources.files("spec").joinpath("task.lark").read_text(encoding="utf-8")
+
+
+class _ReservedWords:
+    """A Lark post-lexer that keeps every keyword a keyword in every context.
+
+    Lark's contextual lexer would otherwise read ``task`` as a name where no
+    statement can start (``task t = a & task u = b``); reserving the words
+    makes that error say "expected a formula after '&'".
+    """
+
+    always_accept = (
+        "EXCLUSIVE", "ATOMS", "LET", "TASK", "LABEL", "IGNORE", "TRUE", "FALSE", "LAST",
+        "F", "G", "X", "WX", "N", "U", "R", "W",
+    )
+
+    def process(self, stream: Iterable[Token]) -> Iterable[Token]:
+        return stream
+
+
+@cache
+def _parser() -> lark.Lark:
+    return lark.Lark(
+        grammar(),
+        parser="lalr",
+        lexer="contextual",
+        start=["start", "formula"],
+        propagate_positions=True,
+        postlex=_ReservedWords(),
+    )
+
+
+# ----------------------------------------------------------------------------- syntax error table
+
+# (message, bad snippets). "{op}" in a message is replaced by the token just
+# before the error. Snippets are whole files; the tests check every row.
+SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    (
+        "expected a formula after '{op}'",
+        (
+            "task t = a &", "task t = a |", "task t = a ->", "task t = a <->",
+            "task t = a U", "task t = a R", "task t = a W", "task t = a & )",
+            "task t = a | )", "task t = !", "task t = X", "task t = F", "task t = G",
+            "task t = WX", "task t = N", "task t = GF", "task t = X[!]", "task t = (",
+            "task t = ! )", "task t = F )", "task t = a & }", "task t = a U )",
+        ),
+    ),
+    (
+        "expected a formula after '='",
+        ("task t =", "let s =", "task t = )", "let s = )"),
+    ),
+    ("expected a name after '{op}'", ("task = a", "task", "let = a", "let")),
+    (
+        "expected '=' after the name (write: task name = formula)",
+        ("task t F a", "task t", "let s G a", "let s"),
+    ),
+    ("missing ')'", ("task t = (a & b", "task t = F(a", "task t = (a b")),
+    ("unbalanced ')': there is no '(' to close", ("task t = a)", "task t = (a))")),
+    (
+        "two formulas in a row: expected an operator (such as & | -> U) between them",
+        ("task t = a b", "task t = F a G b", "task t = (a) (b)", "task t = a !b"),
+    ),
+    (
+        "expected a statement: atoms, exclusive atoms, let, task, label or ignore",
+        ("a", "F a", "= a", "t = a", "(a)"),
+    ),
+    ("expected 'atoms' after 'exclusive'", ("exclusive", "exclusive O1")),
+    ("expected atom names after 'atoms'", ("atoms", "atoms task t = a", "atoms = a")),
+    (
+        "missing '}' at the end of the regular expression",
+        ("task t = {a ; b", "task t = {a", "task t = {a*", "task t = {a b}"),
+    ),
+    (
+        "expected a regular expression after '{op}'",
+        (
+            "task t = {a ;}", "task t = {a | }", "task t = {}", "task t = {a & }",
+            "task t = {!}", "task t = {(}", "task t = {a ; ;}",
+        ),
+    ),
+    (
+        "'{' cannot open a regular expression inside another; group with parentheses",
+        ("task t = {a ; {b}}", "task t = {{a}}"),
+    ),
+    (
+        "expected a repetition count: {m}, {m,}, {,n} or {m,n} with whole numbers",
+        ("task t = {a{}}", "task t = {a{x}}", "task t = {a{1,x}}", "task t = {a{1 2}}"),
+    ),
+    (
+        "expected atom names after '->' in a label binding",
+        ("label lava ->", "label lava -> task t = a"),
+    ),
+    (
+        "expected '->' and the atoms the label makes true (write: label name -> atom)",
+        ("label lava", "label lava OB = a", "label lava task t = a"),
+    ),
+    ("expected label names (or '*') after 'ignore'", ("ignore", "ignore task t = a")),
+    ("expected a label name after 'label'", ("label", "label -> OB")),
+)
+
+
+@cache
+def _error_examples() -> dict[str, list[str]]:
+    return {message: list(snippets) for message, snippets in SYNTAX_ERRORS}
+
+
+_TOKEN_RE = re.compile(
+    r'\s+|#[^\n]*|"[^"\n]*"|<->|<=>|->|=>|&&|\|\||X\[!\]|[A-Za-z_][A-Za-z0-9_]*|[0-9]+|.'
+)
+
+
+def _token_before(text: str, pos: int) -> tuple[str, int] | None:
+    """The last token (text, end offset) that ends at or before ``pos``, comments skipped."""
+    last: tuple[str, int] | None = None
+    for match in _TOKEN_RE.finditer(text, 0, pos):
+        piece = match.group()
+        if piece.isspace() or piece.startswith("#"):
+            continue
+        last = (piece, match.end())
+    return last
+
+
+def _line_col(text: str, pos: int) -> tuple[int, int]:
+    line = text.count("\n", 0, pos) + 1
+    column = pos - (text.rfind("\n", 0, pos) + 1) + 1
+    return line, column
+
+
+def _source_line(text: str, line: int) -> str:
+    lines = text.splitlines() or [""]
+    return lines[line - 1] if 0 < line <= len(lines) else ""
+
+
+def _match_examples(err: lark.exceptions.UnexpectedInput) -> str | None:
+    """The ``SYNTAX_ERRORS`` message whose snippets fail in the parser state of ``err``.
+
+    Like Lark's ``UnexpectedInput.match_examples`` (same parser state and the same
+    set of acceptable tokens; an example failing on the very same token wins),
+    written out here because Lark's own version crashes while logging a mismatch.
+    """
+    state = getattr(err, "state", None)
+    if state is None:
+        return None
+    accepts = getattr(err, "accepts", None)
+    token = getattr(err, "token", None)
+    candidate = None
+    for message, examples in _error_examples().items():
+        for example in examples:
+            try:
+                _parser().parse(example, start="start")
+            except lark.exceptions.UnexpectedInput as other:
+                if getattr(other, "state", None) != state:
+                    continue
+                if getattr(other, "accepts", None) != accepts:
+                    continue
+                if token is not None and getattr(other, "token", None) == token:
+                    return message
+                candidate = candidate or message
+    return candidate
+
+
+def _describe(token: Token | None) -> str:
+    if token is None or token.type == "$END":
+        return "the end of the input"
+    return f"'{token}'"
+
+
+def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, file: str | None,
+                  start: str) -> SpecError:
+    """Translate a Lark exception into a ``TaskSyntaxError`` with words and a caret."""
+    pos = getattr(err, "pos_in_stream", None)
+    token = getattr(err, "token", None)
+    if isinstance(token, Token) and token.start_pos is not None:
+        pos = token.start_pos
+    if pos is None or (token is not None and token.type == "$END"):
+        pos = len(text.rstrip())
+    if isinstance(err, lark.exceptions.UnexpectedCharacters):
+        char = text[pos] if pos < len(text) else ""
+        if char == '"':
+            message = "unterminated string: a label name in quotes must end on the same line"
+        elif char == "=" and text.startswith("==", pos):
+            message = "'==' is not an operator: write '<->' for 'if and only if'"
+        else:
+            message = f"unexpected character {char!r}: not part of the task language"
+    else:
+        label = _match_examples(err) if start == "start" else None
+        before = _token_before(text, pos)
+        if label is not None:
+            message = label.replace("{op}", before[0] if before else "")
+            if " after '" in label and before is not None:
+                pos = before[1]  # point just after the operator that lacks its operand
+        else:
+            message = f"unexpected {_describe(token)}"
+            if before is not None:
+                message += f" after '{before[0]}'"
+    line, column = _line_col(text, pos)
+    return TaskSyntaxError(
+        message, file=file, line=line, column=column, source_line=_source_line(text, line)
+    )
+
+
+def _lark_parse(text: str, file: str | None, start: str) -> Tree:
+    try:
+        return _parser().parse(text, start=start)
+    except lark.exceptions.UnexpectedInput as err:
+        raise _syntax_error(err, text, file, start) from None
+    except lark.exceptions.LarkError as err:  # pragma: no cover - any other Lark failure
+        raise TaskSyntaxError(f"cannot parse: {err}", file=file) from None
+    except RecursionError:
+        raise TaskSyntaxError("the input is nested too deeply", file=file) from None
+
+
+# ----------------------------------------------------------------------------- tree -> AST
+
+
+class _Builder:
+    """Turns Lark trees into AST nodes (names left unresolved as ``ast.Name``)."""
+
+    def __init__(self, text: str, file: str | None) -> None:
+        self.text = text
+        self.file = file
+
+    def error(self, cls: type[SpecError], message: str, line: int, column: int) -> SpecError:
+        return cls(message, file=self.file, line=line, column=column,
+                   source_line=_source_line(self.text, line))
+
+    def at(self, node: Tree | Token, cls: type[SpecError], message: str) -> SpecError:
+        if isinstance(node, Token):
+            return self.error(cls, message, node.line or 1, node.column or 1)
+        return self.error(cls, message, node.meta.line, node.meta.column)
+
+    def check_name(self, token: Token) -> None:
+        if str(token) in KEYWORDS:
+            raise self.at(token, TaskSyntaxError,
+                          f"'{token}' is a keyword of the language and cannot be used as a name")
+
+    # -- formulas
+
+    def formula(self, tree: Tree) -> ast.Formula:
+        kind = tree.data
+        kids = tree.children
+        if kind == "name":
+            token = kids[0]
+            self.check_name(token)
+            return ast.Name(str(token), token.line, token.column)
+        if kind == "true":
+            return ast.Const(True)
+        if kind == "false":
+            return ast.Const(False)
+        if kind == "last":
+            return ast.Last()
+        if kind == "not_":
+            return ast.Not(self.formula(kids[1]))
+        if kind == "unop":
+            op = str(kids[0])
+            arg = self.formula(kids[1])
+            return _UNARY[op](arg)
+        if kind == "strong_next":
+            return ast.Next(self.formula(kids[2]))
+        if kind == "chain":
+            node = self.formula(kids[1])
+            for op in reversed(str(kids[0])):
+                node = _UNARY[op](node)
+            return node
+        if kind in _BINARY_RULES:
+            left, op, right = kids
+            cls = _BINARY_RULES[kind] if kind != "binary" else _TEMPORAL_BINARY[str(op)]
+            return cls(self.formula(left), self.formula(right))
+        if kind == "match":
+            return ast.Match(self.regex(kids[0]))
+        raise self.at(tree, TaskSyntaxError, f"unexpected construct {kind!r}")  # pragma: no cover
+
+    # -- regular expressions
+
+    def regex(self, tree: Tree) -> ast.Regex:
+        kind = tree.data
+        kids = tree.children
+        if kind in ("name", "true", "false"):
+            return ast.Letter(self.formula(tree))
+        if kind == "r_union":
+            return ast.Union(self.regex(kids[0]), self.regex(kids[2]))
+        if kind == "r_concat":
+            return ast.Concat(self.regex(kids[0]), self.regex(kids[1]))
+        if kind == "r_and":
+            left, right = self.regex(kids[0]), self.regex(kids[2])
+            for side, node in ((left, kids[0]), (right, kids[2])):
+                if not isinstance(side, ast.Letter):
+                    raise self.at(
+                        node, TaskSyntaxError,
+                        "'&' inside a regular expression joins letters (one step each), "
+                        "not sequences; use & outside the braces: {r1} & {r2}",
+                    )
+            return ast.Letter(ast.And(left.formula, right.formula))  # type: ignore[union-attr]
+        if kind == "r_not":
+            arg = self.regex(kids[1])
+            if not isinstance(arg, ast.Letter):
+                raise self.at(
+                    kids[1], TaskSyntaxError,
+                    "'!' inside a regular expression negates a letter (one step), "
+                    "not a sequence; use ! outside the braces: !{r}",
+                )
+            return ast.Letter(ast.Not(arg.formula))
+        if kind == "r_star":
+            return ast.Star(self.regex(kids[0]))
+        if kind == "r_plus":
+            return ast.Repeat(self.regex(kids[0]), 1, None)
+        if kind == "r_optional":
+            return ast.Repeat(self.regex(kids[0]), 0, 1)
+        counts = [self.count(k) for k in kids[1:]]
+        if kind == "r_exactly":
+            low, high = counts[0], counts[0]
+        elif kind == "r_at_least":
+            low, high = counts[0], None
+        elif kind == "r_at_most":
+            low, high = 0, counts[0]
+        else:
+            low, high = counts
+            if low > high:
+                raise self.at(kids[1], TaskSyntaxError,
+                              f"empty repetition {{{low},{high}}}: the lower bound exceeds "
+                              "the upper one")
+        return ast.Repeat(self.regex(kids[0]), low, high)
+
+    def count(self, token: Token) -> int:
+        value = int(str(token))
+        if value > MAX_REPEAT:
+            raise self.at(token, TaskSyntaxError,
+                          f"repetition count {value} is too large (at most {MAX_REPEAT})")
+        return value
+
+
+_UNARY = {"X": ast.Next, "WX": ast.WeakNext, "N": ast.WeakNext, "F": ast.Eventually,
+          "G": ast.Always}
+_BINARY_RULES: dict[str, type] = {"iff": ast.Iff, "implies": ast.Implies, "or_": ast.Or,
+                                  "and_": ast.And, "binary": ast.Until}
+_TEMPORAL_BINARY = {"U": ast.Until, "R": ast.Release, "W": ast.WeakUntil}
+
+
+# ----------------------------------------------------------------------------- name resolution
+
+
+class _Resolver:
+    """Replaces ``Name`` nodes by atoms or by the (resolved) definitions they name."""
+
+    def __init__(self, builder: _Builder, atoms: tuple[str, ...] | None, exclusive: bool,
+                 definitions: dict[str, tuple[ast.Formula, Token]]) -> None:
+        self.builder = builder
+        self.atoms = atoms
+        self.atom_set = frozenset(atoms) if atoms is not None else None
+        self.exclusive = exclusive
+        self.raw = definitions
+        self.done: dict[str, ast.Formula] = {}
+        self.stack: list[str] = []
+
+    def definition(self, name: str) -> ast.Formula:
+        if name in self.done:
+            return self.done[name]
+        raw, token = self.raw[name]
+        if name in self.stack:
+            cycle = [*self.stack[self.stack.index(name):], name]
+            if len(cycle) == 2:
+                message = f"definition '{name}' refers to itself"
+            else:
+                message = "definitions refer to each other in a cycle: " + " -> ".join(cycle)
+            raise self.builder.at(token, DefinitionCycleError, message)
+        self.stack.append(name)
+        resolved = self.resolve(raw)
+        self.stack.pop()
+        self.done[name] = resolved
+        return resolved
+
+    def name(self, node: ast.Name, in_regex: bool) -> ast.Formula:
+        if node.name in self.raw:
+            resolved = self.definition(node.name)
+            if in_regex and not ast.is_propositional(resolved):
+                raise self.builder.error(
+                    SpecError if False else TaskSyntaxError,
+                    f"'{node.name}' is a temporal formula; a letter of a regular expression "
+                    "must be propositional (atoms, true, false, ! & |)",
+                    node.line, node.column)
+            return resolved
+        if self.atom_set is None or node.name in self.atom_set:
+            return ast.Atom(node.name)
+        raise self.builder.error(UnknownNameError, self.unknown(node.name), node.line,
+                                 node.column)
+
+    def unknown(self, name: str) -> str:
+        kind = "exclusive atoms" if self.exclusive else "atoms"
+        assert self.atoms is not None
+        message = (f"unknown name '{name}': not one of the declared {kind} "
+                   f"({', '.join(self.atoms) or 'none'}) nor a definition")
+        if self.exclusive:
+            message += "; every atom of an exclusive set must be declared"
+        known = self.atom_set | set(self.raw) if self.atom_set is not None else set(self.raw)
+        if len(name) > 1 and name[0] in "FGX" and name[1:] in known:
+            message += f"; did you mean '{name[0]} {name[1:]}'?"
+        return message
+
+    def resolve(self, node: ast.Formula, in_regex: bool = False) -> ast.Formula:
+        if isinstance(node, ast.Name):
+            return self.name(node, in_regex)
+        if isinstance(node, (ast.Atom, ast.Const, ast.Last)):
+            return node
+        if isinstance(node, ast.Match):
+            return ast.Match(self.regex(node.regex))
+        if isinstance(node, (ast.Not, ast.Next, ast.WeakNext, ast.Eventually, ast.Always)):
+            return type(node)(self.resolve(node.arg, in_regex))
+        return type(node)(self.resolve(node.left, in_regex),  # type: ignore[union-attr,call-arg]
+                          self.resolve(node.right, in_regex))  # type: ignore[union-attr]
+
+    def regex(self, node: ast.Regex) -> ast.Regex:
+        if isinstance(node, ast.Letter):
+            return ast.Letter(self.resolve(node.formula, in_regex=True))
+        if isinstance(node, (ast.Concat, ast.Union)):
+            return type(node)(self.regex(node.left), self.regex(node.right))
+        if isinstance(node, ast.Star):
+            return ast.Star(self.regex(node.arg))
+        return ast.Repeat(self.regex(node.arg), node.low, node.high)
+
+
+# ----------------------------------------------------------------------------- public API
+
+
+def read_text(data: bytes, file: str | None = None) -> str:
+    """Decode a task file's bytes as UTF-8 (a leading BOM is allowed).
+
+    Raises:
+        EncodingError: the bytes are not UTF-8, with the line and column of the first bad byte.
+    """
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        good = data[: err.start].decode("utf-8", errors="replace")
+        line, column = _line_col(good, len(good))
+        raise EncodingError(
+            f"not UTF-8 text: byte 0x{data[err.start]:02x} cannot be decoded",
+            file=file, line=line, column=column,
+        ) from None
+
+
+def parse(formula: str, *, atoms: Iterable[str] | None = None) -> ast.Formula:
+    """Parse one formula (no ``task``/``let`` statements) into an AST.
+
+    Args:
+        formula: e.g. ``"F(O1 & F O2) & G !OB"``.
+        atoms: if given, the only names allowed; otherwise every name is an atom.
+
+    Returns:
+        The formula's AST, with ``ast.Atom`` leaves.
+
+    Raises:
+        SpecError: a syntax error or an unknown name, with line, column and caret.
+
+    >>> parse("!a U b")
+    Until(left=Not(arg=Atom(name='a')), right=Atom(name='b'))
+    """
+    if not isinstance(formula, str):
+        raise SpecError(f"a formula must be a string, not {type(formula).__name__}")
+    if not formula.strip() or not re.sub(r"#[^\n]*", "", formula).strip():
+        raise EmptySpecError("empty formula: nothing to compile")
+    builder = _Builder(formula, None)
+    tree = _lark_parse(formula, None, "formula")
+    declared = None if atoms is None else tuple(atoms)
+    try:
+        raw = builder.formula(tree)
+        return _Resolver(builder, declared, False, {}).resolve(raw)
+    except RecursionError:
+        raise TaskSyntaxError("the formula is nested too deeply") from None
+
+
+def _clean_source(text: str) -> str:
+    return " ".join(re.sub(r"#[^\n]*", " ", text).split())
+
+
+def parse_file(text: str, file: str | None = None) -> ast.TaskFile:
+    """Parse the text of a ``.task`` file into a ``TaskFile`` with resolved names.
+
+    Raises:
+        SpecError: syntax errors, unknown names, cyclic or duplicate definitions, duplicate
+            tasks, an empty file, bad label bindings; each with file, line, column and caret.
+    """
+    if not isinstance(text, str):
+        raise SpecError(f"a task file's text must be a string, not {type(text).__name__}")
+    if not re.sub(r"#[^\n]*", "", text).strip():
+        raise EmptySpecError("empty file: no atoms, definitions or tasks", file=file)
+    tree = _lark_parse(text, file, "start")
+    builder = _Builder(text, file)
+    try:
+        return _file(tree, text, builder)
+    except RecursionError:
+        raise TaskSyntaxError("the file is nested too deeply", file=file) from None
+
+
+def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
+    atoms: tuple[str, ...] | None = None
+    exclusive = False
+    definitions: dict[str, tuple[ast.Formula, Token]] = {}
+    tasks: list[tuple[Token, ast.Formula, str]] = []
+    bindings: dict[str, tuple[tuple[str, ...], Token]] = {}
+    ignored: dict[str, Token] = {}
+    ignore_unknown = False
+    statements = tree.children
+    for index, stmt in enumerate(statements):
+        kind = stmt.data
+        if kind == "atoms_decl":
+            if atoms is not None:
+                raise builder.at(stmt, DuplicateNameError,
+                                 "atoms are declared twice; declare them once")
+            exclusive = str(stmt.children[0]) == "exclusive"
+            names = stmt.children[-1].children
+            seen: set[str] = set()
+            for token in names:
+                builder.check_name(token)
+                if str(token) in seen:
+                    raise builder.at(token, DuplicateNameError,
+                                     f"atom '{token}' is declared twice")
+                seen.add(str(token))
+            atoms = tuple(str(t) for t in names)
+        elif kind in ("let_decl", "task_decl"):
+            _, name_token, body = stmt.children
+            formula = builder.formula(body)
+            if kind == "let_decl":
+                builder.check_name(name_token)
+                if str(name_token) in definitions:
+                    raise builder.at(name_token, DuplicateNameError,
+                                     f"'{name_token}' is defined twice")
+                definitions[str(name_token)] = (formula, name_token)
+            else:
+                end = (statements[index + 1].meta.start_pos if index + 1 < len(statements)
+                       else len(text))
+                raw = text[name_token.end_pos:end].lstrip()
+                source = _clean_source(raw[1:] if raw.startswith("=") else raw)
+                if any(str(t) == str(name_token) for t, _, _ in tasks):
+                    raise builder.at(name_token, DuplicateNameError,
+                                     f"task '{name_token}' is defined twice")
+                tasks.append((name_token, formula, source))
+        elif kind == "label_decl":
+            labels = stmt.children[1].children
+            targets = tuple(str(t) for t in stmt.children[3].children)
+            for token in labels:
+                label = _label_name(token)
+                if label in bindings or label in ignored:
+                    raise builder.at(token, DuplicateNameError,
+                                     f"label '{label}' is bound twice")
+                bindings[label] = (targets, stmt.children[3].children[0])
+        elif kind == "ignore_decl":
+            if isinstance(stmt.children[1], Token) and stmt.children[1].type == "STAR":
+                ignore_unknown = True
+                continue
+            for token in stmt.children[1].children:
+                label = _label_name(token)
+                if label in bindings or label in ignored:
+                    raise builder.at(token, DuplicateNameError,
+                                     f"label '{label}' is bound twice")
+                ignored[label] = token
+    if not tasks:
+        raise EmptySpecError("no task in the file: write at least one 'task name = formula'",
+                             file=builder.file)
+    if atoms is not None:
+        for name, (_, token) in definitions.items():
+            if name in atoms:
+                raise builder.at(token, DuplicateNameError,
+                                 f"'{name}' is both an atom and a definition")
+    resolver = _Resolver(builder, atoms, exclusive, definitions)
+    resolved_defs = tuple(ast.Definition(n, resolver.definition(n)) for n in definitions)
+    resolved_tasks = tuple(
+        ast.TaskDef(str(token), resolver.resolve(formula), source)
+        for token, formula, source in tasks
+    )
+    resolved_bindings = []
+    for label, (targets, token) in bindings.items():
+        for target in targets:
+            if atoms is not None and target not in atoms:
+                raise builder.at(token, UnknownNameError,
+                                 f"label '{label}' is bound to '{target}', which is not a "
+                                 f"declared atom ({', '.join(atoms)})")
+        if exclusive and len(set(targets)) > 1:
+            raise builder.at(token, LabelError,
+                             f"label '{label}' makes {len(set(targets))} atoms true, but the "
+                             "atoms are exclusive (at most one per step)")
+        resolved_bindings.append(ast.Binding(label, tuple(dict.fromkeys(targets))))
+    return ast.TaskFile(
+        atoms=atoms,
+        exclusive=exclusive,
+        definitions=resolved_defs,
+        tasks=resolved_tasks,
+        bindings=tuple(resolved_bindings),
+        ignored=tuple(ignored),
+        ignore_unknown=ignore_unknown,
+    )
+
+
+def _label_name(token: Token) -> str:
+    text = str(token)
+    return text[1:-1] if token.type == "STRING" else text

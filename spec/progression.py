@@ -1,0 +1,624 @@
+"""The compiler's engine: hash-consed formulas, progression and regex derivatives.
+
+Formulas are turned into negation normal form over integer node ids in a
+unique table (structurally equal formulas are the same id; ``&`` and ``|`` are
+flattened, sorted and deduplicated, ``true``/``false`` absorbed, ``x & !x`` for
+literals folded). A state's residual is a boolean combination of *leaves*
+(atoms and temporal nodes); it is kept as a reduced ordered BDD over the
+leaves, so residuals equal as boolean functions of their leaves are the same
+node. That keeps the states finite (finitely many leaves, hence finitely many
+functions of them) where syntactic simplification alone can let residuals
+grow forever (``(a W last) W G a``).
+
+Progression (DESIGN.md Semantics 3). A formula ``ψ`` speaks about the current
+step, which exists. Reading that step's letter ``σ`` leaves an obligation on
+the rest of the trace, which may be empty; ``prog(ψ, σ)`` returns it as a pair
+``(strong, φ)``: the rest must satisfy ``φ`` at its first step, and
+``strong`` says whether the rest must be non-empty. This single pair is exact
+because ``X a & X b = X(a & b)``, ``X a | X b = X(a | b)``,
+``X a & WX b = X(a & b)`` and ``X a | WX b = WX(a | b)``: every boolean
+combination of "next" obligations is one strong (``X``) or weak (``WX``) next.
+So ``(strong, φ)`` is a DFA state, accepting iff the rest may be empty
+(``not strong``), and the initial state is ``(True, formula)``: the trace must
+have a first step, so the initial state never accepts.
+
+Regular expressions progress by Brzozowski derivatives in the same engine: at
+a step, ``{r}`` leaves ``{d_σ r}`` on the rest, weak iff ``d_σ r`` accepts the
+empty word; ``!{r}`` dually. Regexes live in their own unique table (union
+flattened, sorted and deduplicated; concatenation right-nested; ε and ∅
+absorbed), which keeps the derivatives finite.
+
+Letters are bit masks over the atoms (bit ``i`` = ``atoms[i]``).
+"""
+
+from __future__ import annotations
+
+from spec import ast
+
+__all__ = ["Engine"]
+
+# Formula node kinds.
+TRUE, FALSE, LIT, AND, OR, NEXT, WNEXT, EVENTUALLY, ALWAYS, UNTIL, RELEASE, WUNTIL, MATCH, \
+    NMATCH = range(14)
+# Regex node kinds.
+R_EMPTY, R_EPS, R_LETTER, R_CAT, R_UNION, R_STAR = range(6)
+
+T = 0  # the formula node id of true
+F = 1  # the formula node id of false
+# Progression results and DFA states: (state BDD << 1) | strong; BDD 1 is true, 0 false.
+RES_TRUE = (1 << 1) | 0  # true, the rest may be empty: accept everything from here
+RES_FALSE = (0 << 1) | 1  # false, and the rest must be non-empty: the trap
+
+
+class Engine:
+    """One compilation's tables: formulas, regexes and their memoised operations.
+
+    Args:
+        atoms: the alphabet's atoms; ``atoms[i]`` is bit ``i`` of a letter mask.
+    """
+
+    def __init__(self, atoms: tuple[str, ...]) -> None:
+        self.atoms = atoms
+        self.index = {a: i for i, a in enumerate(atoms)}
+        self.kind: list[int] = [TRUE, FALSE]
+        self.args: list[tuple[int, ...]] = [(), ()]
+        self.table: dict[tuple[int, tuple[int, ...]], int] = {}
+        self.rkind: list[int] = [R_EMPTY, R_EPS]
+        self.rargs: list[tuple[int, ...]] = [(), ()]
+        self.rtable: dict[tuple[int, tuple[int, ...]], int] = {}
+        self._prog: dict[tuple[int, int], int] = {}
+        self._deriv: dict[tuple[int, int], int] = {}
+        self._nullable: dict[int, bool] = {0: False, 1: True}
+        self._support: dict[int, int] = {}
+        self._rfirst: dict[int, int] = {}
+        self._nnf: dict[tuple[ast.Formula, bool], int] = {}
+        # State BDDs: node 0 false, 1 true; variables are leaf formulas in var_leaf.
+        self.bvar: list[int] = [1 << 30, 1 << 30]
+        self.blo: list[int] = [0, 1]
+        self.bhi: list[int] = [0, 1]
+        self.bunique: dict[tuple[int, int, int], int] = {}
+        self._band: dict[tuple[int, int], int] = {}
+        self._bnot: dict[int, int] = {}
+        self._bdd: dict[int, int] = {}
+        self.var_leaf: list[int] = []
+        self._var_of: dict[int, int] = {}
+        self._bsupport: dict[int, int] = {}
+        self._neg_lit: dict[int, int] = {}
+
+    # ------------------------------------------------------------------ formula table
+
+    def _node(self, kind: int, args: tuple[int, ...]) -> int:
+        key = (kind, args)
+        node = self.table.get(key)
+        if node is None:
+            node = len(self.kind)
+            self.kind.append(kind)
+            self.args.append(args)
+            self.table[key] = node
+        return node
+
+    def lit(self, atom: int, positive: bool) -> int:
+        """The literal ``atoms[atom]`` (or its negation)."""
+        node = self._node(LIT, (atom, int(positive)))
+        self._neg_lit[node] = self._node(LIT, (atom, int(not positive)))
+        return node
+
+    def mk_and(self, children: list[int] | tuple[int, ...]) -> int:
+        """``&`` of the children: flattened, deduplicated, sorted, constants absorbed."""
+        flat: set[int] = set()
+        kind, args = self.kind, self.args
+        for c in children:
+            k = kind[c]
+            if k == AND:
+                flat.update(args[c])
+            elif k == FALSE:
+                return F
+            elif k != TRUE:
+                flat.add(c)
+        if not flat:
+            return T
+        if len(flat) == 1:
+            return next(iter(flat))
+        neg = self._neg_lit
+        for c in flat:
+            if kind[c] == LIT and neg[c] in flat:
+                return F
+        return self._node(AND, tuple(sorted(flat)))
+
+    def mk_or(self, children: list[int] | tuple[int, ...]) -> int:
+        """``|`` of the children: flattened, deduplicated, sorted, constants absorbed."""
+        flat: set[int] = set()
+        kind, args = self.kind, self.args
+        for c in children:
+            k = kind[c]
+            if k == OR:
+                flat.update(args[c])
+            elif k == TRUE:
+                return T
+            elif k != FALSE:
+                flat.add(c)
+        if not flat:
+            return F
+        if len(flat) == 1:
+            return next(iter(flat))
+        neg = self._neg_lit
+        for c in flat:
+            if kind[c] == LIT and neg[c] in flat:
+                return T
+        return self._node(OR, tuple(sorted(flat)))
+
+    def mk_match(self, regex: int, positive: bool) -> int:
+        """``{regex}`` (or ``!{regex}``) at a step that exists: ∅ and ε match no such suffix."""
+        if regex in (0, 1):  # R_EMPTY, R_EPS
+            return F if positive else T
+        return self._node(MATCH if positive else NMATCH, (regex,))
+
+    # ------------------------------------------------------------------ regex table
+
+    def _rnode(self, kind: int, args: tuple[int, ...]) -> int:
+        key = (kind, args)
+        node = self.rtable.get(key)
+        if node is None:
+            node = len(self.rkind)
+            self.rkind.append(kind)
+            self.rargs.append(args)
+            self.rtable[key] = node
+        return node
+
+    def r_letter(self, prop: int) -> int:
+        return 0 if prop == F else self._rnode(R_LETTER, (prop,))
+
+    def r_cat(self, left: int, right: int) -> int:
+        if left == 0 or right == 0:
+            return 0
+        if left == 1:
+            return right
+        if right == 1:
+            return left
+        if self.rkind[left] == R_CAT:  # (a ; b) ; c  =  a ; (b ; c)
+            a, b = self.rargs[left]
+            return self.r_cat(a, self.r_cat(b, right))
+        return self._rnode(R_CAT, (left, right))
+
+    def r_union(self, parts: list[int]) -> int:
+        flat: set[int] = set()
+        for p in parts:
+            if self.rkind[p] == R_UNION:
+                flat.update(self.rargs[p])
+            elif p != 0:
+                flat.add(p)
+        if not flat:
+            return 0
+        if len(flat) == 1:
+            return next(iter(flat))
+        return self._rnode(R_UNION, tuple(sorted(flat)))
+
+    def r_star(self, arg: int) -> int:
+        if arg in (0, 1):
+            return 1
+        if self.rkind[arg] == R_STAR:
+            return arg
+        return self._rnode(R_STAR, (arg,))
+
+    def nullable(self, r: int) -> bool:
+        """Whether regex ``r`` matches the empty word."""
+        known = self._nullable.get(r)
+        if known is not None:
+            return known
+        kind, args = self.rkind[r], self.rargs[r]
+        if kind == R_LETTER:
+            value = False
+        elif kind == R_CAT:
+            value = self.nullable(args[0]) and self.nullable(args[1])
+        elif kind == R_UNION:
+            value = any(self.nullable(a) for a in args)
+        else:  # R_STAR
+            value = True
+        self._nullable[r] = value
+        return value
+
+    def deriv(self, r: int, mask: int) -> int:
+        """The Brzozowski derivative of regex ``r`` by the letter ``mask``."""
+        key = (r, mask)
+        done = self._deriv.get(key)
+        if done is not None:
+            return done
+        kind, args = self.rkind[r], self.rargs[r]
+        if kind in (R_EMPTY, R_EPS):
+            out = 0
+        elif kind == R_LETTER:
+            out = 1 if self.prog_term(args[0], mask) == RES_TRUE else 0
+        elif kind == R_CAT:
+            left, right = args
+            first = self.r_cat(self.deriv(left, mask), right)
+            out = self.r_union([first, self.deriv(right, mask)]) if self.nullable(left) else first
+        elif kind == R_UNION:
+            out = self.r_union([self.deriv(a, mask) for a in args])
+        else:  # R_STAR
+            out = self.r_cat(self.deriv(args[0], mask), r)
+        self._deriv[key] = out
+        return out
+
+    # ------------------------------------------------------------------ from the AST
+
+    def formula(self, node: ast.Formula, negated: bool = False) -> int:
+        """The NNF node of ``node`` (of ``!node`` if ``negated``)."""
+        key = (node, negated)
+        done = self._nnf.get(key)
+        if done is None:
+            done = self._formula(node, negated)
+            self._nnf[key] = done
+        return done
+
+    def _formula(self, node: ast.Formula, neg: bool) -> int:
+        f = self.formula
+        match node:
+            case ast.Atom(name):
+                return self.lit(self.index[name], not neg)
+            case ast.Const(value):
+                return T if value != neg else F
+            case ast.Last():  # last = WX false;  !last = X true
+                return self._node(NEXT, (T,)) if neg else self._node(WNEXT, (F,))
+            case ast.Not(arg):
+                return f(arg, not neg)
+            case ast.And(left, right):
+                parts = [f(left, neg), f(right, neg)]
+                return self.mk_or(parts) if neg else self.mk_and(parts)
+            case ast.Or(left, right):
+                parts = [f(left, neg), f(right, neg)]
+                return self.mk_and(parts) if neg else self.mk_or(parts)
+            case ast.Implies(left, right):
+                if neg:
+                    return self.mk_and([f(left), f(right, True)])
+                return self.mk_or([f(left, True), f(right)])
+            case ast.Iff(left, right):
+                a, na, b, nb = f(left), f(left, True), f(right), f(right, True)
+                if neg:
+                    return self.mk_or([self.mk_and([a, nb]), self.mk_and([na, b])])
+                return self.mk_or([self.mk_and([a, b]), self.mk_and([na, nb])])
+            case ast.Next(arg):
+                return self.mk_next(f(arg, neg), strong=not neg)
+            case ast.WeakNext(arg):
+                return self.mk_next(f(arg, neg), strong=neg)
+            case ast.Eventually(arg):
+                return self.mk_unary(ALWAYS if neg else EVENTUALLY, f(arg, neg))
+            case ast.Always(arg):
+                return self.mk_unary(EVENTUALLY if neg else ALWAYS, f(arg, neg))
+            case ast.Until(left, right):  # !(a U b) = !a R !b
+                return self.mk_binary(RELEASE if neg else UNTIL, f(left, neg), f(right, neg))
+            case ast.Release(left, right):  # !(a R b) = !a U !b
+                return self.mk_binary(UNTIL if neg else RELEASE, f(left, neg), f(right, neg))
+            case ast.WeakUntil(left, right):
+                if neg:  # !(a W b) = !b U (!a & !b)
+                    nb = f(right, True)
+                    return self.mk_binary(UNTIL, nb, self.mk_and([f(left, True), nb]))
+                return self.mk_binary(WUNTIL, f(left), f(right))
+            case ast.Match(regex):
+                return self.mk_match(self.regex(regex), positive=not neg)
+        raise TypeError(f"cannot compile {node!r}")
+
+    def mk_next(self, arg: int, strong: bool) -> int:
+        if strong and arg == F:
+            return F
+        if not strong and arg == T:
+            return T
+        return self._node(NEXT if strong else WNEXT, (arg,))
+
+    def mk_unary(self, kind: int, arg: int) -> int:
+        if arg in (T, F):  # F true = G true = true, F false = G false = false
+            return arg
+        if self.kind[arg] == kind:  # F F a = F a, G G a = G a
+            return arg
+        return self._node(kind, (arg,))
+
+    def mk_binary(self, kind: int, left: int, right: int) -> int:
+        if right in (T, F):  # a U true = a R true = a W true = true; ... false = ...
+            if right == T:
+                return T
+            if kind == UNTIL:
+                return F
+            if kind == RELEASE:  # a R false = false (false must hold at the first step)
+                return F
+            return self.mk_unary(ALWAYS, left)  # a W false = G a
+        if kind == UNTIL and left == T:
+            return self.mk_unary(EVENTUALLY, right)
+        if kind == UNTIL and left == F:
+            return right
+        if kind == RELEASE and left == F:
+            return self.mk_unary(ALWAYS, right)
+        if kind == RELEASE and left == T:
+            return right
+        if kind == WUNTIL and left == T:
+            return T
+        if kind == WUNTIL and left == F:
+            return right
+        if left == right:
+            return left
+        return self._node(kind, (left, right))
+
+    def regex(self, node: ast.Regex) -> int:
+        """The regex node of an AST regex (bounded repetitions unrolled)."""
+        match node:
+            case ast.Letter(formula):
+                return self.r_letter(self.formula(formula))
+            case ast.Concat(left, right):
+                return self.r_cat(self.regex(left), self.regex(right))
+            case ast.Union(left, right):
+                return self.r_union([self.regex(left), self.regex(right)])
+            case ast.Star(arg):
+                return self.r_star(self.regex(arg))
+            case ast.Repeat(arg, low, high):
+                r = self.regex(arg)
+                # r{low,high} = r ; ... ; r (low times) ; (ε | r ; (ε | r ; ...)) (high-low times)
+                tail = self.r_star(r) if high is None else 1
+                if high is not None:
+                    for _ in range(high - low):
+                        tail = self.r_union([1, self.r_cat(r, tail)])
+                for _ in range(low):
+                    tail = self.r_cat(r, tail)
+                return tail
+        raise TypeError(f"cannot compile regex {node!r}")
+
+    # ------------------------------------------------------------------ state BDDs
+
+    def _bnode(self, var: int, lo: int, hi: int) -> int:
+        if lo == hi:
+            return lo
+        key = (var, lo, hi)
+        node = self.bunique.get(key)
+        if node is None:
+            node = len(self.bvar)
+            self.bvar.append(var)
+            self.blo.append(lo)
+            self.bhi.append(hi)
+            self.bunique[key] = node
+        return node
+
+    def band(self, u: int, v: int) -> int:
+        """BDD conjunction (node 0 is false, node 1 is true)."""
+        if u == 0 or v == 0:
+            return 0
+        if u == 1:
+            return v
+        if v == 1 or u == v:
+            return u
+        if u > v:
+            u, v = v, u
+        key = (u, v)
+        done = self._band.get(key)
+        if done is None:
+            bvar, blo, bhi = self.bvar, self.blo, self.bhi
+            x, y = bvar[u], bvar[v]
+            if x == y:
+                done = self._bnode(x, self.band(blo[u], blo[v]), self.band(bhi[u], bhi[v]))
+            elif x < y:
+                done = self._bnode(x, self.band(blo[u], v), self.band(bhi[u], v))
+            else:
+                done = self._bnode(y, self.band(u, blo[v]), self.band(u, bhi[v]))
+            self._band[key] = done
+        return done
+
+    def bnot(self, u: int) -> int:
+        """BDD negation."""
+        if u < 2:
+            return 1 - u
+        done = self._bnot.get(u)
+        if done is None:
+            done = self._bnode(self.bvar[u], self.bnot(self.blo[u]), self.bnot(self.bhi[u]))
+            self._bnot[u] = done
+            self._bnot[done] = u
+        return done
+
+    def bor(self, u: int, v: int) -> int:
+        """BDD disjunction."""
+        return self.bnot(self.band(self.bnot(u), self.bnot(v)))
+
+    def leaf_var(self, t: int) -> int:
+        """The BDD variable of a leaf formula (a positive literal or a temporal node)."""
+        var = self._var_of.get(t)
+        if var is None:
+            var = len(self.var_leaf)
+            self.var_leaf.append(t)
+            self._var_of[t] = var
+        return var
+
+    def bdd(self, t: int) -> int:
+        """The BDD over leaf variables of formula node ``t``."""
+        done = self._bdd.get(t)
+        if done is not None:
+            return done
+        kind, args = self.kind[t], self.args[t]
+        if kind == TRUE:
+            done = 1
+        elif kind == FALSE:
+            done = 0
+        elif kind == AND:
+            done = 1
+            for c in args:
+                done = self.band(done, self.bdd(c))
+        elif kind == OR:
+            done = 0
+            for c in args:
+                done = self.bor(done, self.bdd(c))
+        elif kind == LIT and not args[1]:
+            done = self.bnot(self.bdd(self._neg_lit[t]))
+        else:
+            done = self._bnode(self.leaf_var(t), 0, 1)
+        self._bdd[t] = done
+        return done
+
+    # ------------------------------------------------------------------ progression
+
+    def prog(self, u: int, mask: int) -> int:
+        """Progress state BDD ``u`` through one step with letter ``mask``.
+
+        Returns:
+            ``(φ << 1) | strong`` with ``φ`` a state BDD.
+        """
+        if u < 2:
+            return RES_TRUE if u == 1 else RES_FALSE
+        key = (u, mask)
+        done = self._prog.get(key)
+        if done is not None:
+            return done
+        lit = self.prog_leaf(self.var_leaf[self.bvar[u]], mask)
+        if lit == RES_TRUE:
+            done = self.prog(self.bhi[u], mask)
+        elif lit == RES_FALSE:
+            done = self.prog(self.blo[u], mask)
+        else:
+            hi = self.prog(self.bhi[u], mask)
+            lo = self.prog(self.blo[u], mask)
+            # (v & hi) | (!v & lo); !(strong, φ) = (weak, !φ) and vice versa
+            nlit = (self.bnot(lit >> 1) << 1) | (1 - (lit & 1))
+            a = (self.band(lit >> 1, hi >> 1) << 1) | ((lit | hi) & 1)
+            b = (self.band(nlit >> 1, lo >> 1) << 1) | ((nlit | lo) & 1)
+            done = (self.bor(a >> 1, b >> 1) << 1) | (a & b & 1)
+        self._prog[key] = done
+        return done
+
+    def _and_res(self, x: int, y: int) -> int:
+        return (self.band(x >> 1, y >> 1) << 1) | ((x | y) & 1)
+
+    def _or_res(self, x: int, y: int) -> int:
+        return (self.bor(x >> 1, y >> 1) << 1) | (x & y & 1)
+
+    def prog_leaf(self, t: int, mask: int) -> int:
+        """Progress a leaf formula (positive literal or temporal node) through one step."""
+        key = (-1 - t, mask)
+        done = self._prog.get(key)
+        if done is not None:
+            return done
+        kind, args = self.kind[t], self.args[t]
+        term = self.prog_term
+        if kind == LIT:
+            done = RES_TRUE if (mask >> args[0]) & 1 else RES_FALSE
+        elif kind == NEXT:
+            done = (self.bdd(args[0]) << 1) | 1
+        elif kind == WNEXT:
+            done = self.bdd(args[0]) << 1
+        elif kind == EVENTUALLY:  # F a = a | X F a
+            done = self._or_res(term(args[0], mask), (self.bdd(t) << 1) | 1)
+        elif kind == ALWAYS:  # G a = a & WX G a
+            done = self._and_res(term(args[0], mask), self.bdd(t) << 1)
+        elif kind == UNTIL:  # a U b = b | (a & X(a U b))
+            done = self._or_res(term(args[1], mask),
+                                self._and_res(term(args[0], mask), (self.bdd(t) << 1) | 1))
+        elif kind == RELEASE:  # a R b = b & (a | WX(a R b))
+            done = self._and_res(term(args[1], mask),
+                                 self._or_res(term(args[0], mask), self.bdd(t) << 1))
+        elif kind == WUNTIL:  # a W b = b | (a & WX(a W b))
+            done = self._or_res(term(args[1], mask),
+                                self._and_res(term(args[0], mask), self.bdd(t) << 1))
+        elif kind == MATCH:
+            d = self.deriv(args[0], mask)
+            done = (self.bdd(self.mk_match(d, True)) << 1) | (0 if self.nullable(d) else 1)
+        elif kind == NMATCH:
+            d = self.deriv(args[0], mask)
+            done = (self.bdd(self.mk_match(d, False)) << 1) | (1 if self.nullable(d) else 0)
+        else:  # pragma: no cover - AND/OR/constants are never leaves
+            raise AssertionError(f"not a leaf: kind {kind}")
+        self._prog[key] = done
+        return done
+
+    def prog_term(self, t: int, mask: int) -> int:
+        """Progress formula node ``t`` through one step (via its BDD)."""
+        return self.prog(self.bdd(t), mask)
+
+    # ------------------------------------------------------------------ support
+
+    def support(self, t: int) -> int:
+        """The atoms (bit mask) that the current step's letter can matter for in ``t``."""
+        done = self._support.get(t)
+        if done is not None:
+            return done
+        kind, args = self.kind[t], self.args[t]
+        if kind == LIT:
+            out = 1 << args[0]
+        elif kind in (TRUE, FALSE, NEXT, WNEXT):
+            out = 0
+        elif kind in (MATCH, NMATCH):
+            out = self.first(args[0])
+        else:
+            out = 0
+            for c in args:
+                out |= self.support(c)
+        self._support[t] = out
+        return out
+
+    def state_support(self, u: int) -> int:
+        """The atoms (bit mask) the current letter can matter for in state BDD ``u``."""
+        if u < 2:
+            return 0
+        done = self._bsupport.get(u)
+        if done is None:
+            done = (self.support(self.var_leaf[self.bvar[u]]) | self.state_support(self.blo[u])
+                    | self.state_support(self.bhi[u]))
+            self._bsupport[u] = done
+        return done
+
+    def first(self, r: int) -> int:
+        """The atoms (bit mask) that the first letter of a word of regex ``r`` can depend on."""
+        done = self._rfirst.get(r)
+        if done is not None:
+            return done
+        kind, args = self.rkind[r], self.rargs[r]
+        if kind == R_LETTER:
+            out = self.support(args[0])
+        elif kind == R_CAT:
+            out = self.first(args[0]) | (self.first(args[1]) if self.nullable(args[0]) else 0)
+        elif kind in (R_UNION, R_STAR):
+            out = 0
+            for a in args:
+                out |= self.first(a)
+        else:
+            out = 0
+        self._rfirst[r] = out
+        return out
+
+    # ------------------------------------------------------------------ back to the AST
+
+    def to_ast(self, t: int) -> ast.Formula:
+        """An AST equal (as a formula) to node ``t``, for describing states."""
+        kind, args = self.kind[t], self.args[t]
+        if kind in (TRUE, FALSE):
+            return ast.Const(kind == TRUE)
+        if kind == LIT:
+            atom = ast.Atom(self.atoms[args[0]])
+            return atom if args[1] else ast.Not(atom)
+        if kind in (AND, OR):
+            cls = ast.And if kind == AND else ast.Or
+            parts = [self.to_ast(c) for c in args]
+            out = parts[0]
+            for p in parts[1:]:
+                out = cls(out, p)
+            return out
+        if kind == NEXT:
+            return ast.Not(ast.Last()) if args[0] == T else ast.Next(self.to_ast(args[0]))
+        if kind == WNEXT:
+            return ast.Last() if args[0] == F else ast.WeakNext(self.to_ast(args[0]))
+        if kind in (EVENTUALLY, ALWAYS):
+            return (ast.Eventually if kind == EVENTUALLY else ast.Always)(self.to_ast(args[0]))
+        if kind in (UNTIL, RELEASE, WUNTIL):
+            cls2 = {UNTIL: ast.Until, RELEASE: ast.Release, WUNTIL: ast.WeakUntil}[kind]
+            return cls2(self.to_ast(args[0]), self.to_ast(args[1]))
+        match = ast.Match(self.regex_ast(args[0]))
+        return match if kind == MATCH else ast.Not(match)
+
+    def regex_ast(self, r: int) -> ast.Regex:
+        kind, args = self.rkind[r], self.rargs[r]
+        if kind == R_EMPTY:
+            return ast.Letter(ast.Const(False))
+        if kind == R_EPS:
+            return ast.Repeat(ast.Letter(ast.Const(True)), 0, 0)
+        if kind == R_LETTER:
+            return ast.Letter(self.to_ast(args[0]))
+        if kind == R_CAT:
+            return ast.Concat(self.regex_ast(args[0]), self.regex_ast(args[1]))
+        if kind == R_UNION:
+            parts = [self.regex_ast(a) for a in args]
+            out = parts[0]
+            for p in parts[1:]:
+                out = ast.Union(out, p)
+            return out
+        return ast.Star(self.regex_ast(args[0]))
