@@ -272,7 +272,7 @@ def from_json(text: str, *, file: str | None = None) -> DFA:
             if extra:
                 raise _fail(f"{where}: unknown field(s) {sorted(extra)}", file)
             target = edge.get("target")
-            if not _is_int(target) or not 0 <= target < n:
+            if not isinstance(target, int) or isinstance(target, bool) or not 0 <= target < n:
                 raise _fail(f"{where}: 'target' must be a state index in 0..{n - 1}, "
                             f"got {target!r}", file)
             row.append((_json_guard(edge, atoms, where, file), target))
@@ -853,8 +853,8 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
                                   file=file, line=e.line)
             covered = covered | g
             if not g.is_false:
-                key = (e.target, e.marked)
-                merged[key] = merged.get(key, FALSE) | g
+                pair = (e.target, e.marked)
+                merged[pair] = merged.get(pair, FALSE) | g
         if not (care & ~covered).is_false:
             need_sink = True
         rows.append([(g, t, m) for (t, m), g in merged.items()])
@@ -889,14 +889,14 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
     queue: deque[tuple[int | None, bool]] = deque([key_start])
     out_rows: list[tuple[tuple[Guard, int], ...]] = []
     while queue:
-        q, _ = queue.popleft()
+        here, _ = queue.popleft()
         succ: dict[tuple[int | None, bool], Guard] = {}
-        if q is None:
+        if here is None:
             succ[(None, False)] = care
         else:
             covered = FALSE
-            for g, t, m in rows[q]:
-                key = (t, m or marked_state[t])
+            for g, t, m in rows[here]:
+                key: tuple[int | None, bool] = (t, m or marked_state[t])
                 succ[key] = succ.get(key, FALSE) | g
                 covered = covered | g
             missing = care & ~covered

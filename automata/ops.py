@@ -37,7 +37,7 @@ Example:
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Hashable
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from automata.dfa import DFA
@@ -65,7 +65,8 @@ Letter = frozenset[str]
 Trace = list[frozenset[str]]
 AcceptTest = Callable[[bool, bool], bool]
 
-_START: Hashable = ("start",)
+_Pair = tuple[int | None, int | None]  # (state of a, state of b); None: the sink
+_START: _Pair = (-1, -1)  # the fresh start state of a product (no DFA state is negative)
 
 
 # --------------------------------------------------------------------------- alphabets
@@ -138,16 +139,16 @@ def product(a: DFA, b: DFA, accept: AcceptTest, *, minimal: bool = True) -> DFA:
     edges_a = _read_edges(a, care)
     edges_b = _read_edges(b, care)
 
-    def acc(pair: Hashable) -> bool:
+    def acc(pair: _Pair) -> bool:
         if pair == _START:
             return False
-        p, q = pair  # type: ignore[misc]
+        p, q = pair
         return accept(p is not None and p in a.accepting, q is not None and q in b.accepting)
 
-    def out(pair: Hashable) -> list[tuple[Guard, tuple[int | None, int | None]]]:
+    def out(pair: _Pair) -> list[tuple[Guard, _Pair]]:
         # A state of None is the rejecting sink of an exclusive DFA read
         # over a non-exclusive alphabet (see _read_edges): it loops on care.
-        p, q = (a.initial, b.initial) if pair == _START else pair  # type: ignore[misc]
+        p, q = (a.initial, b.initial) if pair == _START else pair
         ra = edges_a[p] if p is not None else ((care, None),)
         rb = edges_b[q] if q is not None else ((care, None),)
         result = []
@@ -158,10 +159,10 @@ def product(a: DFA, b: DFA, accept: AcceptTest, *, minimal: bool = True) -> DFA:
                     result.append((g, (ta, tb)))
         return result
 
-    index: dict[Hashable, int] = {_START: 0}
-    order: list[Hashable] = [_START]
+    index: dict[_Pair, int] = {_START: 0}
+    order: list[_Pair] = [_START]
     rows: list[tuple[tuple[Guard, int], ...]] = []
-    queue: deque[Hashable] = deque([_START])
+    queue: deque[_Pair] = deque([_START])
     while queue:
         pair = queue.popleft()
         row_edges = []
@@ -248,10 +249,10 @@ def _pick(guard: Guard, dfa: DFA) -> Letter:
         letter = frozenset({atom})
         if g.evaluate(letter):
             return letter
-    letter = g.pick(dfa.atoms)
-    if letter is None:  # pragma: no cover - guards of a valid DFA are non-false within care
+    picked = g.pick(dfa.atoms)
+    if picked is None:  # pragma: no cover - guards of a valid DFA are non-false within care
         raise ValueError("an edge's guard is false within the alphabet's care set")
-    return frozenset(letter)
+    return frozenset(picked)
 
 
 def shortest_accepted(dfa: DFA) -> Trace | None:

@@ -36,10 +36,14 @@ Letter = frozenset[str]
 # --------------------------------------------------------------------------- errors
 
 
+class _UserError(click.ClickException):
+    """A mistake in the input: printed as ``Error: ...``, exit code 2."""
+
+    exit_code = 2
+
+
 def _fail(message: str) -> click.ClickException:
-    err = click.ClickException(message)
-    err.exit_code = 2
-    return err
+    return _UserError(message)
 
 
 def _run(action: Callable[[], bool]) -> None:
@@ -80,9 +84,9 @@ class Loaded:
 
 def _task_file(path: Path) -> dict[str, object]:
     """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily)."""
-    import spec.compile
+    from spec.compile import load as load_tasks
 
-    return dict(spec.compile.load(path))
+    return dict(load_tasks(path))
 
 
 def load(path: Path, task: str | None) -> Loaded:
