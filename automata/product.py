@@ -28,11 +28,15 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
 
 from automata.errors import LabelError, MDPError
 from automata.mdp import FiniteMDP, Label
 
 UnknownLabels = Literal["error", "warn", "ignore"]
+
+GRAPH_EDGE_BUDGET = 300_000_000
+"""Largest pair graph (edges) searched in one C call; larger products go level by level."""
 
 MAX_PAIRS = 1_500_000_000
 """Largest ``S * |Q|`` the builder indexes (a dense int32/int64 map of that size)."""
@@ -283,6 +287,78 @@ def _letters(
     return out
 
 
+def _reachable_by_levels(
+    adj: sp.csr_matrix,
+    keys0: np.ndarray,
+    next_q: np.ndarray,
+    label_id: np.ndarray,
+    stop_q: np.ndarray,
+    limit: int,
+) -> np.ndarray:
+    """Reachable pair keys ``s*Q + q``, level by level (each level sorted), numpy per level.
+
+    Memory is proportional to the reachable part; one numpy pass per BFS level.
+    """
+    Q = next_q.shape[0]
+    seen = np.zeros(adj.shape[0] * Q, dtype=bool)
+    seen[keys0] = True
+    levels = [keys0]
+    count = keys0.size
+    frontier = keys0
+    while frontier.size:
+        s, q = np.divmod(frontier, Q)
+        go = ~stop_q[q]
+        s, q = s[go], q[go]
+        lengths = adj.indptr[s + 1] - adj.indptr[s]
+        s2 = adj.indices[_ranges(adj.indptr[s], lengths)].astype(np.int64)
+        keys = s2 * Q + next_q[np.repeat(q, lengths), label_id[s2]]
+        keys = np.unique(keys[~seen[keys]])
+        count += keys.size
+        if count > limit:
+            raise MDPError(f"the product has more than max_states={limit} states")
+        seen[keys] = True
+        levels.append(keys)
+        frontier = keys
+    return np.concatenate(levels)
+
+
+def _reachable_by_graph(
+    adj: sp.csr_matrix,
+    keys0: np.ndarray,
+    next_q: np.ndarray,
+    label_id: np.ndarray,
+    stop_q: np.ndarray,
+) -> np.ndarray:
+    """Reachable pair keys ``s*Q + q`` by one breadth-first search in C over all pairs.
+
+    Builds the pair graph for every non-stopping q (``Q_live * nnz(adj)`` edges)
+    plus a virtual source pointing at the initial pairs, then runs
+    :func:`scipy.sparse.csgraph.breadth_first_order`. Fast when that graph fits.
+    """
+    S, Q = adj.shape[0], next_q.shape[0]
+    source = S * Q
+    src_s = np.repeat(np.arange(S, dtype=np.int64), np.diff(adj.indptr))
+    dst_s = adj.indices.astype(np.int64)
+    dst_label = label_id[dst_s]
+    rows = [np.full(keys0.size, source, dtype=np.int64)]
+    cols = [keys0]
+    for q in np.flatnonzero(~stop_q):
+        rows.append(src_s * Q + q)
+        cols.append(dst_s * Q + next_q[q, dst_label])
+    del src_s, dst_s, dst_label
+    row = np.concatenate(rows)
+    col = np.concatenate(cols)
+    del rows, cols
+    dtype = np.int32 if source < np.iinfo(np.int32).max else np.int64
+    graph = sp.csr_matrix(
+        (np.ones(row.size, dtype=np.int8), (row.astype(dtype), col.astype(dtype))),
+        shape=(source + 1, source + 1),
+    )
+    del row, col
+    order = csgraph.breadth_first_order(graph, source, directed=True, return_predecessors=False)
+    return order[1:].astype(np.int64)
+
+
 def product(
     mdp: FiniteMDP,
     task: Any,
@@ -356,31 +432,19 @@ def product(
     del row_of_entry
     adj.sum_duplicates()
 
+    s0 = np.flatnonzero(mdp.initial > 0)
+    keys0 = s0 * Q + next_q[dfa.initial, label_id[s0]]  # distinct, ascending by s0
+    if int((~stop_q).sum()) * adj.nnz <= GRAPH_EDGE_BUDGET:
+        all_keys = _reachable_by_graph(adj, keys0, next_q, label_id, stop_q)
+    else:
+        all_keys = _reachable_by_levels(adj, keys0, next_q, label_id, stop_q, limit)
+    del adj
+    count = all_keys.size
+    if count > limit:
+        raise MDPError(f"the product has more than max_states={max_states} states")
     index_dtype = np.int32 if num_pairs < np.iinfo(np.int32).max else np.int64
     index = np.full(num_pairs, -1, dtype=index_dtype)  # index[s*Q + q] = product index or -1
-
-    s0 = np.flatnonzero(mdp.initial > 0)
-    keys = s0 * Q + next_q[dfa.initial, label_id[s0]]  # distinct, ascending by s0
-    levels = [keys]
-    count = keys.size
-    index[keys] = np.arange(count)
-    frontier = keys
-    while frontier.size:
-        s, q = np.divmod(frontier, Q)
-        go = ~stop_q[q]
-        s, q = s[go], q[go]
-        lengths = adj.indptr[s + 1] - adj.indptr[s]
-        s2 = adj.indices[_ranges(adj.indptr[s], lengths)].astype(np.int64)
-        keys = s2 * Q + next_q[np.repeat(q, lengths), label_id[s2]]
-        keys = np.unique(keys[index[keys] < 0])
-        if count + keys.size > limit:
-            raise MDPError(f"the product has more than max_states={max_states} states")
-        index[keys] = np.arange(count, count + keys.size)
-        count += keys.size
-        levels.append(keys)
-        frontier = keys
-    all_keys = np.concatenate(levels)
-    del levels, adj
+    index[all_keys] = np.arange(count)
     N = count
     ps, pq = np.divmod(all_keys, Q)
     states = np.stack([ps, pq], axis=1)
@@ -414,7 +478,7 @@ def product(
         part.flags.writeable = False
 
     initial = np.zeros(N)
-    initial[index[s0 * Q + next_q[dfa.initial, label_id[s0]]]] = mdp.initial[s0]
+    initial[index[keys0]] = mdp.initial[s0]
     order = np.argsort(all_keys, kind="stable")
     return ProductMDP(
         mdp=mdp,

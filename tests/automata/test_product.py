@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 import warnings
 
 import numpy as np
@@ -238,3 +239,26 @@ def test_large_grid_is_vectorised() -> None:
     assert (q_of == 0).sum() == S - 2  # (n-1, q0) and (S-1, q0) never exist
     assert (q_of == 1).sum() == S - 1  # every cell with q1 except the goal cell
     assert prod.success.sum() == 1 and prod.failure.sum() == 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_level_search_agrees_with_graph_search(seed: int, monkeypatch) -> None:
+    product_module = sys.modules["automata.product"]  # `automata.product` is the function
+
+    rng = np.random.default_rng(100 + seed)
+    atoms = ["p", "q"]
+    mdp = random_mdp(rng, int(rng.integers(2, 40)), int(rng.integers(1, 4)), atoms)
+    dfa = random_dfa(rng, int(rng.integers(2, 6)), atoms)
+    by_graph = product(mdp, dfa)
+    monkeypatch.setattr(product_module, "GRAPH_EDGE_BUDGET", -1)  # force the level search
+    by_levels = product(mdp, dfa)
+    pairs = [{by.state_of(x) for x in range(by.num_states)} for by in (by_graph, by_levels)]
+    assert pairs[0] == pairs[1]
+    perm = by_levels.indices_of(by_graph.states[:, 0], by_graph.states[:, 1])
+    A = mdp.num_actions
+    rows = (perm[:, None] * A + np.arange(A)).ravel()
+    np.testing.assert_array_equal(
+        by_levels.transitions[rows][:, perm].toarray(), by_graph.transitions.toarray()
+    )
+    with pytest.raises(MDPError, match="more than max_states"):
+        product(mdp, dfa, max_states=max(0, by_levels.num_states - 1))
