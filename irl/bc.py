@@ -271,6 +271,7 @@ class BehaviourCloning:
             model = BCNet(shape, layout.num_dfa_states, layout.num_actions)
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{path}: bad configuration ({err})") from None
+        model.to(engine.device, engine._dtype)
         try:
             model.load_state_dict(state)
         except RuntimeError as err:

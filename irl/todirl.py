@@ -598,6 +598,8 @@ class _MaxEntEngine:
                     f"{path}: network input {spec['input_dim']} != layout input {layout.input_dim}"
                 )
             engine.model = RewardMLP(layout.input_dim, tuple(spec["hidden"]))
+        # cast before loading, so float64 weights are not rounded through float32
+        engine.model.to(device=engine.device, dtype=engine.options.torch_dtype)  # type: ignore[union-attr]
         try:
             engine.model.load_state_dict(state)  # type: ignore[union-attr]
         except RuntimeError as err:

@@ -1,0 +1,220 @@
+"""Speed of one TODIRL training step (soft VI + adjoint + backward) on grid task products.
+
+Usage: ``python -m benchmarks irl`` (all sizes) or
+``python benchmarks/bench_irl.py [--sizes 720,5000,...] [--device cuda] [--gamma 0.95]``.
+
+For each product size it reports seconds per training step of
+
+* the engine (``TODIRL``: warm-started soft VI, one adjoint solve, one backward
+  pass), the mean over steps 2..k of a short training run, and the first (cold)
+  step;
+* baseline (a): autograd through an unrolled soft value iteration to the same
+  tolerance (:func:`irl.adjoint.unrolled_log_likelihood`), one cold step, only
+  up to the size where its graph fits comfortably in memory;
+* baseline (b): imitation's MCE IRL is *not* run here (see README "TODIRL":
+  installing ``imitation`` would pull another torch build); the issue's numbers
+  for it are quoted in the report.
+
+Peak memory is the process's peak RSS growth over the run of that size
+(``resource.getrusage``, CPU) or ``torch.cuda.max_memory_allocated`` (CUDA).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import resource
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import torch
+
+from automata.dfa import DFA
+from automata.mdp import FiniteMDP
+from automata.product import product as make_product
+
+ACTIONS = ((-1, 0), (1, 0), (0, -1), (0, 1))  # up, down, left, right
+COLOURS = 5
+OBJECTS = ("O1", "O2", "O3", "OB")
+
+
+def sequence_dfa() -> DFA:
+    """The seed's 5-state task: O1, O2, O3 in this order, never OB (q3 accepting, q4 trap)."""
+    return DFA.from_table(
+        [
+            {"O1": 1, "OB": 4, "else": 0},
+            {"O2": 2, "OB": 4, "else": 1},
+            {"O3": 3, "OB": 4, "else": 2},
+            {"else": 3},
+            {"else": 4},
+        ],
+        accepting=[3],
+        atoms=list(OBJECTS),
+        exclusive=True,
+    )
+
+
+def grid_mdp(height: int, width: int, *, seed: int = 0, k: int = 3, gamma: float = 0.95,
+             object_density: float = 0.02) -> FiniteMDP:
+    """A deterministic 4-action grid with random colours and random object labels.
+
+    Features are the one-hot colours of the k×k neighbourhood (zero outside the
+    grid), shape (S, 5·k·k), ``feature_shape = (5, k, k)``; each of O1, O2, O3
+    labels ``object_density`` of the cells, OB as many; ρ is uniform on unlabelled cells.
+    """
+    rng = np.random.default_rng(seed)
+    s = height * width
+    rows, cols = np.divmod(np.arange(s), width)
+    targets = []
+    for dr, dc in ACTIONS:
+        r2 = np.clip(rows + dr, 0, height - 1)
+        c2 = np.clip(cols + dc, 0, width - 1)
+        targets.append(r2 * width + c2)
+    succ = np.stack(targets, axis=1).reshape(-1)  # row s*A + a
+    transitions = sp.csr_matrix(
+        (np.ones(s * 4), succ, np.arange(s * 4 + 1)), shape=(s * 4, s)
+    )
+    colour = rng.integers(0, COLOURS, size=(height, width))
+    half = k // 2
+    padded = np.full((height + 2 * half, width + 2 * half), -1)
+    padded[half:half + height, half:half + width] = colour
+    feats = np.zeros((s, COLOURS, k, k))
+    for i in range(k):
+        for j in range(k):
+            patch = padded[i:i + height, j:j + width].reshape(-1)
+            inside = patch >= 0
+            feats[np.flatnonzero(inside), patch[inside], i, j] = 1.0
+    labels: list[frozenset[str]] = [frozenset()] * s
+    n_obj = max(1, int(object_density * s))
+    cells = rng.permutation(s)[: n_obj * len(OBJECTS)]
+    for m, name in enumerate(OBJECTS):
+        for c in cells[m * n_obj:(m + 1) * n_obj]:
+            labels[int(c)] = frozenset((name,))
+    free = np.array([not lab for lab in labels], dtype=float)
+    return FiniteMDP(
+        num_states=s, num_actions=4, transitions=transitions, initial=free / free.sum(),
+        labels=tuple(labels), gamma=gamma, features=feats.reshape(s, -1),
+        feature_shape=(COLOURS, k, k),
+    )
+
+
+def grid_product(height: int, width: int, *, seed: int = 0, gamma: float = 0.95):
+    """:func:`grid_mdp` × :func:`sequence_dfa` (the reachable part)."""
+    return make_product(grid_mdp(height, width, seed=seed, gamma=gamma), sequence_dfa())
+
+
+def side_for(states: int) -> int:
+    """Grid side giving a product of about ``states`` states (about 5 DFA layers reachable)."""
+    return max(3, round(float(np.sqrt(states / 5.0))))
+
+
+@dataclass
+class Row:
+    target: int
+    states: int
+    engine_step: float
+    engine_cold: float
+    vi_iters: float
+    engine_peak_mb: float
+    unrolled_step: float | None
+    unrolled_iters: int | None
+    unrolled_peak_mb: float | None
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _peak(device: str, base: float) -> float:
+    if device.startswith("cuda"):
+        return torch.cuda.max_memory_allocated() / 2**20
+    return max(0.0, _rss_mb() - base)
+
+
+def _counts(prod, seed: int = 0) -> np.ndarray:
+    """Demonstration-like counts: 200 random-walk visits spread over non-absorbing states."""
+    rng = np.random.default_rng(seed)
+    counts = np.zeros((prod.num_states, prod.num_actions))
+    live = np.flatnonzero(~prod.absorbing)
+    xs = rng.choice(live, size=min(20_000, 40 * live.size))
+    np.add.at(counts, (xs, rng.integers(0, prod.num_actions, xs.size)), 1.0)
+    return counts
+
+
+def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_max: int) -> Row:
+    from irl.adjoint import unrolled_log_likelihood
+    from irl.models import FeatureLayout, reward_inputs
+    from irl.solvers import product_to_torch
+    from irl.todirl import TODIRL
+
+    side = side_for(target)
+    prod = grid_product(side, side, gamma=gamma)
+    counts = _counts(prod)
+    gc.collect()
+    if device.startswith("cuda"):
+        torch.cuda.reset_peak_memory_stats()
+    base = _rss_mb()
+    engine = TODIRL(gamma=gamma, seed=0, lr=1e-3, eval_every=0, progress=False, device=device)
+    history = engine.fit(prod, counts, iterations=steps)
+    times = np.diff([0.0, *history.wall_time])
+    engine_peak = _peak(device, base)
+    unrolled = unrolled_iters = unrolled_peak = None
+    if prod.num_states <= unrolled_max:
+        gc.collect()
+        if device.startswith("cuda"):
+            torch.cuda.reset_peak_memory_stats()
+        base = _rss_mb()
+        model = engine.model
+        layout = FeatureLayout.of(prod)
+        start = time.perf_counter()
+        mdp = product_to_torch(prod, device=device)
+        x_act, x_state = reward_inputs(prod, layout, device=device)
+        r = model(x_act).reshape(prod.num_states, prod.num_actions)
+        terminal = torch.where(mdp.absorbing, model(x_state), torch.zeros_like(x_state[:, 0]))
+        value, unrolled_iters = unrolled_log_likelihood(
+            mdp, r, torch.from_numpy(counts).to(device), gamma, terminal=terminal,
+            tol=engine.options.vi_tol,
+        )
+        value.backward()
+        unrolled = time.perf_counter() - start
+        unrolled_peak = _peak(device, base)
+        model.zero_grad(set_to_none=True)
+        del value, r, terminal
+    return Row(
+        target=target, states=prod.num_states,
+        engine_step=float(np.mean(times[1:])) if len(times) > 1 else float(times[0]),
+        engine_cold=float(times[0]), vi_iters=float(np.mean(history.vi_iterations[1:])),
+        engine_peak_mb=engine_peak, unrolled_step=unrolled, unrolled_iters=unrolled_iters,
+        unrolled_peak_mb=unrolled_peak,
+    )
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", default="720,5000,11520,50000,500000")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--gamma", type=float, default=0.95)
+    parser.add_argument("--steps", type=int, default=6)
+    parser.add_argument("--unrolled-max", type=int, default=60_000)
+    args = parser.parse_args(argv if argv is not None else [])
+    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
+          f"gamma {args.gamma}, float64, steps per size {args.steps}")
+    print(f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "
+          f"{'unrolled s':>11} {'unr it':>7} {'unr MB':>8} {'speed-up':>9}")
+    for target in (int(x) for x in args.sizes.split(",")):
+        row = bench_size(target, device=args.device, gamma=args.gamma, steps=args.steps,
+                         unrolled_max=args.unrolled_max)
+        unr = "-" if row.unrolled_step is None else f"{row.unrolled_step:.4f}"
+        unr_it = "-" if row.unrolled_iters is None else str(row.unrolled_iters)
+        unr_mb = "-" if row.unrolled_peak_mb is None else f"{row.unrolled_peak_mb:.0f}"
+        ratio = "-" if row.unrolled_step is None else f"{row.unrolled_step / row.engine_step:.0f}x"
+        print(f"{row.target:>8} {row.states:>8} {row.engine_step:>9.4f} {row.engine_cold:>8.3f} "
+              f"{row.vi_iters:>6.0f} {row.engine_peak_mb:>8.0f} {unr:>11} {unr_it:>7} "
+              f"{unr_mb:>8} {ratio:>9}", flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

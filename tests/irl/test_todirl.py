@@ -1,0 +1,210 @@
+"""TODIRL and the memoryless MaxEnt IRL baseline, end to end on a small task grid."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from irl import (
+    TODIRL,
+    MaxEntIRL,
+    sample_demonstrations,
+    soft_value_iteration,
+    task_performance,
+)
+from irl.models import LayoutError
+
+from ._grid import expert_reward, task_grid, task_product
+from ._tiny import chain
+
+GAMMA = 0.9
+
+
+@pytest.fixture(scope="module")
+def setting():
+    """5×5 grid, task "O1 then O2, never OB", expert = MaxEnt policy of a known reward."""
+    prod = task_product(5, gamma=GAMMA)
+    r, terminal = expert_reward(prod, step=-1.0, success=10.0, failure=-10.0)
+    _, _, pi = soft_value_iteration(prod, r, GAMMA, terminal=terminal)
+    demos = sample_demonstrations(prod, pi, 200, horizon=60, seed=0)
+    _, expert_lphi = task_performance(prod, pi)
+    return prod, demos, expert_lphi, pi
+
+
+@pytest.fixture(scope="module")
+def fitted(setting):
+    prod, demos, _, _ = setting
+    model = TODIRL(gamma=GAMMA, seed=0, lr=0.01, eval_every=40, progress=False)
+    history = model.fit(prod, demos, iterations=80)
+    return model, history
+
+
+def test_fit_reaches_the_experts_task_performance(setting, fitted):
+    prod, _, expert_lphi, _ = setting
+    model, history = fitted
+    assert expert_lphi > 0.99  # the expert does the task
+    # stated bound: the learned MaxEnt policy's L_φ is within 0.02 of the expert's
+    learned = model.task_performance(prod)
+    assert learned >= expert_lphi - 0.02
+    assert history.task_performance[-1] == (80, pytest.approx(learned, abs=1e-9))
+    # and the fit improved the likelihood substantially from the initial network
+    assert history.log_likelihood[-1] > history.log_likelihood[0] + 500
+
+
+def test_history_records_every_step(fitted):
+    _, history = fitted
+    assert history.steps == 80
+    assert len(history.wall_time) == len(history.vi_iterations) == 80
+    assert np.all(np.diff(history.wall_time) > 0)
+    assert [s for s, _ in history.task_performance] == [40, 80]
+    assert not history.stopped_early
+
+
+def test_reward_policy_and_greedy_policy_shapes(setting, fitted):
+    prod, _, _, _ = setting
+    model, _ = fitted
+    n, a = prod.num_states, prod.num_actions
+    assert model.reward(prod).shape == (n, a)
+    soft = model.policy(prod)
+    greedy = model.policy(prod, kind="greedy")
+    np.testing.assert_allclose(soft.sum(1), 1.0)
+    np.testing.assert_allclose(greedy.sum(1), 1.0)
+    live = ~prod.absorbing
+    # the greedy policy puts all its mass on the best actions of its Q
+    assert set(np.unique(np.round(greedy[live].max(1), 6))) <= {1.0, 0.5, 1 / 3, 0.25}
+    # the learned terminal reward tells success from failure
+    term = model.terminal_reward(prod)
+    assert term[prod.success].min() > term[prod.failure].max()
+    with pytest.raises(ValueError, match="kind must be 'soft' or 'greedy'"):
+        model.policy(prod, kind="hard")
+
+
+def test_policy_transfers_to_a_new_mdp_with_the_same_layout(fitted):
+    model, _ = fitted
+    other = task_product(6, seed=3, gamma=GAMMA)  # another grid: new colours and size
+    pi = model.policy(other)
+    assert pi.shape == (other.num_states, 4)
+    np.testing.assert_allclose(pi.sum(1), 1.0)
+
+
+def test_policy_on_a_product_it_cannot_read_fails_clearly(fitted):
+    from automata.dfa import DFA
+    from automata.product import product
+
+    model, _ = fitted
+    mdp = task_grid(5, gamma=GAMMA)
+    other_dfa = DFA.from_table(
+        [{"O2": 1, "OB": 3, "else": 0}, {"O1": 2, "OB": 3, "else": 1}, {"else": 2}, {"else": 3}],
+        accepting=[2], atoms=["O1", "O2", "OB"], exclusive=True,
+    )
+    with pytest.raises(LayoutError, match="not the one this TODIRL was trained on"):
+        model.policy(product(mdp, other_dfa))
+    with pytest.raises(LayoutError, match="features have dimension 3, this TODIRL reads 45"):
+        model.reward(chain(4))
+
+
+def test_memoryless_baseline_ignores_the_dfa_state(setting):
+    prod, demos, _, _ = setting
+    model = MaxEntIRL(gamma=GAMMA, seed=0, lr=0.01, eval_every=0, progress=False)
+    history = model.fit(prod, demos, iterations=20)
+    assert history.log_likelihood[-1] > history.log_likelihood[0]
+    pi = model.policy(prod)
+    assert pi.shape == (prod.num_states, prod.num_actions)
+    # the same MDP state gets the same action distribution in every DFA state
+    s = prod.states[:, 0]
+    for cell in np.unique(s):
+        rows = pi[s == cell]
+        np.testing.assert_allclose(rows, np.broadcast_to(rows[0], rows.shape), atol=1e-12)
+    # its reward has no DFA-state input: the rewards of (s, q) and (s, q') agree
+    r = model.reward(prod)
+    for cell in np.unique(s):
+        rows = r[s == cell]
+        np.testing.assert_allclose(rows, np.broadcast_to(rows[0], rows.shape))
+    assert model.layout.num_dfa_states == 0
+
+
+def test_log_likelihood_increases_monotonically_for_small_plain_gradient_steps(setting):
+    prod, demos, _, _ = setting
+    model = TODIRL(gamma=GAMMA, seed=1, optimizer="sgd", lr=0.05, eval_every=0, progress=False)
+    history = model.fit(prod, demos, iterations=12)
+    assert np.all(np.diff(history.log_likelihood) > 0)
+
+
+def test_fit_is_deterministic_under_a_seed(setting):
+    prod, demos, _, _ = setting
+    rewards = []
+    for _ in range(2):
+        model = TODIRL(gamma=GAMMA, seed=7, lr=0.01, eval_every=0, progress=False)
+        model.fit(prod, demos, iterations=3)
+        rewards.append(model.reward(prod))
+    np.testing.assert_array_equal(rewards[0], rewards[1])
+    other = TODIRL(gamma=GAMMA, seed=8, eval_every=0, progress=False)
+    other.fit(prod, demos, iterations=3)
+    assert not np.allclose(other.reward(prod), rewards[0])
+
+
+def test_early_stop_on_tolerance(setting):
+    prod, demos, _, _ = setting
+    model = TODIRL(gamma=GAMMA, lr=1e-6, early_stop_tol=1e-3, eval_every=0, progress=False)
+    history = model.fit(prod, demos, iterations=50)
+    assert history.stopped_early and history.steps == 2
+
+
+def test_a_custom_reward_model_is_used(setting):
+    prod, demos, _, _ = setting
+    linear = torch.nn.Linear(45 + 4 + 4, 1).double()
+    model = TODIRL(reward_model=linear, gamma=GAMMA, eval_every=0, progress=False)
+    before = linear.weight.detach().clone()
+    model.fit(prod, demos, iterations=2)
+    assert model.model is linear and not torch.equal(before, linear.weight)
+
+
+class _NaNAfter(torch.nn.Module):
+    """A reward network whose output turns NaN once its bias was stepped."""
+
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        self.lin = torch.nn.Linear(width, 1)
+        self.calls = 0
+
+    def forward(self, x):
+        self.calls += 1
+        out = self.lin(x).squeeze(-1)
+        return out * float("nan") if self.calls > 4 else out  # 2 calls per step + probe
+
+
+def test_nan_in_training_names_the_step(setting):
+    prod, demos, _, _ = setting
+    model = TODIRL(reward_model=_NaNAfter(53).double(), gamma=GAMMA, eval_every=0,
+                   progress=False)
+    with pytest.raises(FloatingPointError, match="step 2: the reward network produced NaN"):
+        model.fit(prod, demos, iterations=5)
+
+
+@pytest.mark.parametrize(
+    ("demos", "message"),
+    [
+        (np.ones((3, 3)), r"demonstration counts have shape \(3, 3\)"),
+        ("many", "demonstrations must be Demonstrations or an"),
+        (None, "demonstration counts have shape"),
+    ],
+    ids=["shape", "not-numeric", "none"],
+)
+def test_bad_demonstrations_are_a_clear_error(setting, demos, message):
+    prod, _, _, _ = setting
+    with pytest.raises(ValueError, match=message):
+        TODIRL(progress=False).fit(prod, demos, iterations=1)
+
+
+def test_negative_counts_and_unknown_options_are_errors(setting):
+    prod, _, _, _ = setting
+    counts = -np.ones((prod.num_states, prod.num_actions))
+    with pytest.raises(ValueError, match="finite and non-negative"):
+        TODIRL(progress=False).fit(prod, counts, iterations=1)
+    with pytest.raises(TypeError, match=r"unknown option\(s\) \['learning_rate'\]"):
+        TODIRL(learning_rate=0.1)
+    with pytest.raises(ValueError, match="gamma must be in"):
+        TODIRL(gamma=1.0)
+    with pytest.raises(RuntimeError, match="not fitted"):
+        TODIRL().policy(prod)
