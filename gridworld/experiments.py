@@ -1,0 +1,529 @@
+"""The seed's grid-world experiments: Fig. 6 (TODIRL vs the baselines) and Fig. 7 (data,
+an incomplete DFA, a 5×5 reward input), with results JSON, a markdown table and plots.
+
+Protocol (``docs/gridworld.md`` says why for each choice):
+
+* the training grid of Fig. 5a, the complete task, γ = 0.95, the soft expert of
+  :class:`~gridworld.reward.GroundTruthReward` (β = 3), demonstrations from ρ
+  (uniform over distractor cells), horizon 200;
+* repetition r draws its demonstrations with seed ``1000 + r`` and initialises
+  every learner with seed r; test grid i is ``random_test_grid(10_000 + i)``,
+  the same for every repetition and method;
+* L_φ (3.9) is exact (``irl.task_performance``), on the complete task's product;
+* means over repetitions with a 95 % Student-t interval; a repetition's test
+  score is its mean L_φ over the test grids.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gridworld.evaluation import mean_ci95, relabel_demonstrations, transfer_policy
+from gridworld.layouts import random_test_grid, training_grid
+from gridworld.reward import GroundTruthReward
+from gridworld.tasks import gridworld_tasks
+
+TEST_GRID_SEED = 10_000
+"""Test grid i is ``random_test_grid(TEST_GRID_SEED + i)``."""
+DEMO_SEED = 1000
+"""Repetition r samples its demonstrations with seed ``DEMO_SEED + r``."""
+
+TODIRL = "TODIRL"
+TODIRL_SEED_INPUT = "TODIRL, seed's R(obs, q, a)"
+MEMORYLESS = "memoryless IRL"
+BC = "memory-based BC"
+EXPERT = "expert"
+
+
+# ---------------------------------------------------------------------------------- files
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (temporary file + ``os.replace``)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def _stat(values: Sequence[float]) -> dict[str, Any]:
+    mean, half = mean_ci95(values)
+    return {"mean": mean, "ci95": half, "values": [float(v) for v in values]}
+
+
+def _fmt(stat: dict[str, Any]) -> str:
+    half = stat["ci95"]
+    return f"{stat['mean']:.3f}" + ("" if half is None else f" ± {half:.3f}")
+
+
+def _progress(iterable: Any, show: bool, desc: str) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(iterable, disable=not show, desc=desc, leave=False)
+
+
+# ------------------------------------------------------------------------------- setting
+
+
+@dataclass(frozen=True)
+class Setting:
+    """What every experiment shares: discount, expert, learners' optimisation.
+
+    Attributes:
+        gamma: discount γ of the grid MDPs and of every learner.
+        beta: the ground truth's inverse temperature β.
+        horizon: the longest demonstration.
+        iterations: TODIRL / memoryless IRL gradient steps (full batch, Adam).
+        lr: their learning rate.
+        bc_epochs: behaviour-cloning epochs (Adam 0.003, minibatch 128: the seed's).
+        eval_every: record training L_φ every this many steps.
+        progress: show tqdm progress bars.
+    """
+
+    gamma: float = 0.95
+    beta: float = 3.0
+    horizon: int = 200
+    iterations: int = 150
+    lr: float = 0.01
+    bc_epochs: int = 100
+    eval_every: int = 5
+    progress: bool = True
+
+    def reward(self) -> GroundTruthReward:
+        return GroundTruthReward(beta=self.beta)
+
+    def irl_options(self) -> dict[str, Any]:
+        return {"lr": self.lr, "eval_every": self.eval_every, "progress": self.progress}
+
+
+class World:
+    """The training grid, the test grids and their products with one task (cached)."""
+
+    def __init__(self, setting: Setting, test_grids: int) -> None:
+        from automata import product
+
+        self.setting = setting
+        self.tasks = gridworld_tasks()
+        self.train_grid = training_grid()
+        self.test_grids = [random_test_grid(TEST_GRID_SEED + i) for i in range(test_grids)]
+        self._product = product
+        self._cache: dict[tuple[str, int, str], Any] = {}
+
+    def product(self, which: str, k: int = 3, task: str = "complete") -> Any:
+        """The product of grid ``which`` ("train" or "test3") with ``task``, window ``k``."""
+        key = (which, k, task)
+        if key not in self._cache:
+            grid = self.train_grid if which == "train" else self.test_grids[int(which[4:])]
+            mdp = grid.to_mdp(k, gamma=self.setting.gamma)
+            self._cache[key] = self._product(mdp, self.tasks[task])
+        return self._cache[key]
+
+    def tests(self, k: int = 3, task: str = "complete") -> list[Any]:
+        return [self.product(f"test{i}", k, task) for i in range(len(self.test_grids))]
+
+    def demos(self, n: int, repetition: int) -> Any:
+        from gridworld.experts import expert_demonstrations
+
+        return expert_demonstrations(
+            self.product("train"), n, seed=DEMO_SEED + repetition,
+            reward=self.setting.reward(), horizon=self.setting.horizon,
+            gamma=self.setting.gamma,
+        )
+
+
+def _task_performance(product: Any, policy: np.ndarray) -> float:
+    import irl
+
+    return float(irl.task_performance(product, policy)[1])
+
+
+def _expert_scores(world: World) -> dict[str, Any]:
+    from gridworld.experts import expert_policy
+
+    def score(p: Any) -> float:
+        return _task_performance(p, expert_policy(p, world.setting.reward(),
+                                                  gamma=world.setting.gamma))
+
+    test = [score(p) for p in world.tests()]
+    return {"train": score(world.product("train")), "test": _stat(test)}
+
+
+def _curve(histories: list[list[tuple[int, float]]]) -> dict[str, Any]:
+    """Mean ± CI of (step, value) histories recorded at the same steps."""
+    steps = [s for s, _ in histories[0]]
+    values = np.array([[v for _, v in h] for h in histories])
+    stats = [mean_ci95(values[:, j]) for j in range(len(steps))]
+    return {"steps": steps, "mean": [m for m, _ in stats], "ci95": [h for _, h in stats],
+            "values": values.tolist()}
+
+
+# ---------------------------------------------------------------------------------- Fig. 6
+
+
+@dataclass(frozen=True)
+class Fig6Config:
+    """Settings of the Fig. 6 experiment (see :func:`run_fig6`)."""
+
+    seeds: int = 5
+    demos: int = 100
+    test_grids: int = 20
+    seed_input: bool = True
+    setting: Setting = field(default_factory=Setting)
+
+    @classmethod
+    def make(cls, *, seeds: int = 5, demos: int = 100, test_grids: int = 20,
+             iterations: int | None = None, quick: bool = False,
+             progress: bool = True) -> Fig6Config:
+        """The CLI's settings; ``quick`` shrinks everything to a smoke test of seconds."""
+        setting = Setting(progress=progress)
+        if quick:
+            setting = replace(setting, iterations=20, bc_epochs=10, eval_every=5)
+            seeds, demos, test_grids = min(seeds, 2), min(demos, 30), min(test_grids, 3)
+        if iterations is not None:
+            setting = replace(setting, iterations=iterations)
+        return cls(seeds=seeds, demos=demos, test_grids=test_grids, setting=setting)
+
+
+@dataclass
+class ExperimentResult:
+    """What an experiment returns: its JSON data, the files written, the markdown table."""
+
+    name: str
+    data: dict[str, Any]
+    markdown: str
+    files: list[Path]
+
+    def summary(self) -> str:
+        lines = [self.markdown, "", f"wall time: {self.data['wall_time_s']:.1f} s", "files:"]
+        lines += [f"  {p}" for p in self.files]
+        return "\n".join(lines)
+
+
+def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentResult:
+    """Fig. 6: train TODIRL, memoryless IRL and memory-based BC on the training grid.
+
+    Writes ``out/results.json``, ``out/results.md``, ``out/fig6a.png`` (training
+    L_φ per iteration of the IRL agents), ``out/fig6b.png`` (BC's training curve),
+    ``out/fig6c.png`` (test L_φ of all), the demonstrations
+    ``out/demos/seed{r}.npz`` and repetition 0's models in ``out/models/``
+    (``todirl.pt``: load with :func:`gridworld.reward_models.load_todirl`;
+    ``todirl_seed_input.pt``: with ``irl.TODIRL.load``).
+
+    Args:
+        out: the output folder (created).
+        config: the settings (default :class:`Fig6Config`).
+
+    Returns:
+        The :class:`ExperimentResult`.
+    """
+    import irl
+    from gridworld.reward_models import make_memoryless, make_todirl
+
+    config = config or Fig6Config()
+    s = config.setting
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    world = World(s, config.test_grids)
+    train = world.product("train")
+    tests = world.tests()
+    expert = _expert_scores(world)
+
+    learners: dict[str, Callable[[int], Any]] = {
+        TODIRL: lambda r: make_todirl(train, state_only=True, gamma=s.gamma, seed=r,
+                                      **s.irl_options()),
+        MEMORYLESS: lambda r: make_memoryless(train, state_only=True, gamma=s.gamma, seed=r,
+                                              **s.irl_options()),
+    }
+    if config.seed_input:
+        learners[TODIRL_SEED_INPUT] = lambda r: make_todirl(
+            train, state_only=False, gamma=s.gamma, seed=r, **s.irl_options())
+    curves: dict[str, list] = {name: [] for name in [*learners, BC]}
+    bc_loss: list[list[float]] = []
+    test_scores: dict[str, list[list[float]]] = {name: [] for name in [*learners, BC]}
+    fit_time: dict[str, list[float]] = {name: [] for name in [*learners, BC]}
+    files: list[Path] = []
+    (out / "demos").mkdir(exist_ok=True)
+    (out / "models").mkdir(exist_ok=True)
+    for r in _progress(range(config.seeds), s.progress, "fig6 repetitions"):
+        demos = world.demos(config.demos, r)
+        files.append(demos.save(out / "demos" / f"seed{r}.npz", overwrite=True))
+        models: dict[str, Any] = {}
+        for name, make in learners.items():
+            t0 = time.perf_counter()
+            model = make(r)
+            history = model.fit(train, demos, iterations=s.iterations)
+            fit_time[name].append(time.perf_counter() - t0)
+            curves[name].append(history.task_performance)
+            models[name] = model
+        t0 = time.perf_counter()
+        bc = irl.BehaviourCloning(seed=r, eval_every=1, progress=s.progress)
+        history = bc.fit(train, demos, epochs=s.bc_epochs)
+        fit_time[BC].append(time.perf_counter() - t0)
+        curves[BC].append(history.task_performance)
+        bc_loss.append([float(v) for v in history.loss])
+        models[BC] = bc
+        for name, model in models.items():
+            test_scores[name].append([_task_performance(p, model.policy(p)) for p in tests])
+        if r == 0:
+            files.append(models[TODIRL].save(out / "models" / "todirl.pt"))
+            files.append(models[MEMORYLESS].save(out / "models" / "memoryless.pt"))
+            files.append(bc.save(out / "models" / "bc.pt"))
+            if config.seed_input:
+                files.append(models[TODIRL_SEED_INPUT].save(out / "models" /
+                                                           "todirl_seed_input.pt"))
+    methods: dict[str, Any] = {}
+    for name in curves:
+        curve = _curve(curves[name])
+        per_rep = [float(np.mean(row)) for row in test_scores[name]]
+        methods[name] = {
+            "train_curve": curve,
+            "train_final": _stat([row[-1] for row in curve["values"]]),
+            "test": _stat(per_rep),
+            "test_per_grid": test_scores[name],
+            "fit_time_s": _stat(fit_time[name]),
+        }
+    methods[BC]["loss_curve"] = {"epochs": list(range(1, len(bc_loss[0]) + 1)),
+                                 "values": bc_loss}
+    data = {
+        "experiment": "fig6",
+        "config": asdict(config),
+        "expert": expert,
+        "methods": methods,
+        "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
+        "wall_time_s": time.perf_counter() - start,
+    }
+    markdown = _fig6_markdown(data)
+    files += _fig6_plots(out, data)
+    files.append(write_text(out / "results.md", markdown + "\n"))
+    data["wall_time_s"] = time.perf_counter() - start
+    files.append(write_text(out / "results.json",
+                            json.dumps(data, indent=1, default=_json_default) + "\n"))
+    return ExperimentResult("fig6", data, markdown, files)
+
+
+def _fig6_markdown(data: dict[str, Any]) -> str:
+    c = data["config"]
+    lines = [
+        f"### Fig. 6 — {c['demos']} demonstrations, {c['seeds']} repetitions, "
+        f"{c['test_grids']} test grids",
+        "",
+        "| agent | training L_φ (final) | test L_φ (mean ± 95 % CI) | fit time (s) |",
+        "|---|---|---|---|",
+        f"| {EXPERT} | {data['expert']['train']:.3f} | {_fmt(data['expert']['test'])} | – |",
+    ]
+    for name, m in data["methods"].items():
+        lines.append(f"| {name} | {_fmt(m['train_final'])} | {_fmt(m['test'])} | "
+                     f"{m['fit_time_s']['mean']:.1f} |")
+    return "\n".join(lines)
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path) -> Path:
+    from gridworld.draw import _atomic_savefig
+
+    _atomic_savefig(fig, path)
+    _plt().close(fig)
+    return path
+
+
+def _band(ax: Any, x: Sequence[float], curve: dict[str, Any], label: str) -> None:
+    mean = np.asarray(curve["mean"], dtype=float)
+    half = np.asarray([0.0 if h is None else h for h in curve["ci95"]], dtype=float)
+    (line,) = ax.plot(x, mean, marker=".", label=label)
+    ax.fill_between(x, np.clip(mean - half, 0, 1), np.clip(mean + half, 0, 1),
+                    color=line.get_color(), alpha=0.2)
+
+
+def _fig6_plots(out: Path, data: dict[str, Any]) -> list[Path]:
+    plt = _plt()
+    methods = data["methods"]
+    files = []
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name, m in methods.items():
+        if name != BC:
+            _band(ax, m["train_curve"]["steps"], m["train_curve"], name)
+    ax.set(xlabel="iteration", ylabel="training L_φ", ylim=(-0.02, 1.02),
+           title="Fig. 6a — IRL agents on the training grid")
+    ax.legend(fontsize=8)
+    files.append(_save(fig, out / "fig6a.png"))
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    bc = methods[BC]
+    _band(ax, bc["train_curve"]["steps"], bc["train_curve"], "training L_φ")
+    ax.set(xlabel="epoch", ylabel="training L_φ", ylim=(-0.02, 1.02),
+           title="Fig. 6b — memory-based BC on the training grid")
+    loss = np.asarray(bc["loss_curve"]["values"]).mean(axis=0)
+    twin = ax.twinx()
+    twin.plot(bc["loss_curve"]["epochs"], loss, color="grey", ls="--", label="loss (3.10)")
+    twin.set_ylabel("cross-entropy")
+    ax.legend(loc="lower right", fontsize=8)
+    twin.legend(loc="upper right", fontsize=8)
+    files.append(_save(fig, out / "fig6b.png"))
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    names = [EXPERT, *methods]
+    stats = [data["expert"]["test"]] + [m["test"] for m in methods.values()]
+    means = [st["mean"] for st in stats]
+    errs = [0.0 if st["ci95"] is None else st["ci95"] for st in stats]
+    ax.bar(range(len(names)), means, yerr=errs, capsize=4,
+           color=["grey", "C0", "C1", "C2", "C3"][: len(names)])
+    for i, st in enumerate(stats):
+        ax.plot([i] * len(st["values"]), st["values"], "k.", ms=4)
+    ax.set_xticks(range(len(names)), [n.replace(", ", ",\n") for n in names], fontsize=7)
+    ax.set(ylabel="test L_φ (mean over test grids)", ylim=(0, 1.05),
+           title="Fig. 6c — generalisation to random test grids")
+    files.append(_save(fig, out / "fig6c.png"))
+    return files
+
+
+# ---------------------------------------------------------------------------------- Fig. 7
+
+VARIANTS: dict[str, tuple[int, str]] = {
+    "complete DFA": (3, "complete"),
+    "incomplete DFA": (3, "incomplete"),
+    "complete DFA, 5×5 input": (5, "complete"),
+}
+"""Fig. 7's panels: (reward-input window k, task the learner is given)."""
+
+
+@dataclass(frozen=True)
+class Fig7Config:
+    """Settings of the Fig. 7 experiment (see :func:`run_fig7`)."""
+
+    seeds: int = 3
+    demo_counts: tuple[int, ...] = (10, 20, 50, 100, 200)
+    test_grids: int = 10
+    setting: Setting = field(default_factory=Setting)
+
+    @classmethod
+    def make(cls, *, seeds: int = 3, demo_counts: Sequence[int] = (10, 20, 50, 100, 200),
+             test_grids: int = 10, iterations: int | None = None, quick: bool = False,
+             progress: bool = True) -> Fig7Config:
+        setting = Setting(progress=progress, eval_every=0)
+        counts = tuple(int(n) for n in demo_counts)
+        if quick:
+            setting = replace(setting, iterations=20)
+            seeds, test_grids, counts = min(seeds, 2), min(test_grids, 3), counts[:2]
+        if iterations is not None:
+            setting = replace(setting, iterations=iterations)
+        return cls(seeds=seeds, demo_counts=counts, test_grids=test_grids, setting=setting)
+
+
+def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentResult:
+    """Fig. 7: TODIRL's test L_φ against the number of demonstrations, three ways.
+
+    (a) the complete DFA, (b) the incomplete DFA (no "never OB"; its policy is
+    judged on the complete task), (c) the complete DFA with a 5×5 reward input.
+    Every variant learns from the same demonstrations of the same expert.
+    Writes ``out/results.json``, ``out/results.md`` and ``out/fig7.png``.
+    """
+    from gridworld.reward_models import make_todirl
+
+    config = config or Fig7Config()
+    s = config.setting
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    world = World(s, config.test_grids)
+    scores: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
+    runs = [(n, r) for n in config.demo_counts for r in range(config.seeds)]
+    for n, r in _progress(runs, s.progress, "fig7 runs"):
+        demos = world.demos(n, r)
+        for variant, (k, task) in VARIANTS.items():
+            train = world.product("train", k, task)
+            variant_demos = demos if task == "complete" else relabel_demonstrations(
+                demos, train.mdp, world.tasks[task])
+            model = make_todirl(train, state_only=True, gamma=s.gamma, seed=r,
+                                **s.irl_options())
+            model.fit(train, variant_demos, iterations=s.iterations)
+            test = []
+            for i, judge in enumerate(world.tests(k, "complete")):
+                learner_product = world.product(f"test{i}", k, task)
+                policy = model.policy(learner_product)
+                if task != "complete":
+                    policy = transfer_policy(policy, learner_product, judge)
+                test.append(_task_performance(judge, policy))
+            scores[variant].setdefault(n, []).append(float(np.mean(test)))
+    results = {
+        variant: {str(n): _stat(values) for n, values in by_n.items()}
+        for variant, by_n in scores.items()
+    }
+    data = {
+        "experiment": "fig7",
+        "config": asdict(config),
+        "results": results,
+        "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
+        "wall_time_s": time.perf_counter() - start,
+    }
+    markdown = _fig7_markdown(data)
+    files = [_fig7_plot(out, data), write_text(out / "results.md", markdown + "\n")]
+    data["wall_time_s"] = time.perf_counter() - start
+    files.append(write_text(out / "results.json",
+                            json.dumps(data, indent=1, default=_json_default) + "\n"))
+    return ExperimentResult("fig7", data, markdown, files)
+
+
+def _fig7_markdown(data: dict[str, Any]) -> str:
+    c = data["config"]
+    counts = [str(n) for n in c["demo_counts"]]
+    lines = [
+        f"### Fig. 7 — TODIRL test L_φ (mean ± 95 % CI over {c['seeds']} repetitions, "
+        f"{c['test_grids']} test grids)",
+        "",
+        "| variant | " + " | ".join(f"{n} demos" for n in counts) + " |",
+        "|---|" + "---|" * len(counts),
+    ]
+    for variant, by_n in data["results"].items():
+        lines.append(f"| {variant} | " + " | ".join(_fmt(by_n[n]) for n in counts) + " |")
+    return "\n".join(lines)
+
+
+def _fig7_plot(out: Path, data: dict[str, Any]) -> Path:
+    plt = _plt()
+    results = data["results"]
+    fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 3.6), sharey=True)
+    for ax, (letter, (variant, by_n)) in zip(axes, zip("abc", results.items(), strict=False),
+                                             strict=False):
+        counts = [int(n) for n in by_n]
+        curve = {"mean": [by_n[n]["mean"] for n in by_n], "ci95": [by_n[n]["ci95"] for n in by_n]}
+        _band(ax, counts, curve, variant)
+        ax.set_xscale("log")
+        ax.set_xticks(counts, [str(n) for n in counts])
+        ax.set(xlabel="demonstrations", title=f"Fig. 7{letter} — {variant}", ylim=(-0.02, 1.02))
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("test L_φ")
+    return _save(fig, out / "fig7.png")
