@@ -147,11 +147,6 @@ SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 
-@cache
-def _error_examples() -> dict[str, list[str]]:
-    return {message: list(snippets) for message, snippets in SYNTAX_ERRORS}
-
-
 _TOKEN_RE = re.compile(
     r'\s+|#[^\n]*|"[^"\n]*"|<->|<=>|->|=>|&&|\|\||X\[!\]|[A-Za-z_][A-Za-z0-9_]*|[0-9]+|.'
 )
@@ -192,19 +187,31 @@ def _match_examples(err: lark.exceptions.UnexpectedInput) -> str | None:
     accepts = getattr(err, "accepts", None)
     token = getattr(err, "token", None)
     candidate = None
-    for message, examples in _error_examples().items():
+    # the same LR state (the stack below it may differ: errors in a later statement
+    # match the one-statement snippets of the table)
+    for message, position, other_accepts, other_token in _example_errors():
+        if position != state.position or other_accepts != accepts:
+            continue
+        if token is not None and other_token == token:
+            return message
+        candidate = candidate or message
+    return candidate
+
+
+@cache
+def _example_errors() -> tuple[tuple[str, int, object, object], ...]:
+    """(message, LR state, acceptable tokens, failing token) of every snippet of the table."""
+    rows = []
+    for message, examples in SYNTAX_ERRORS:
         for example in examples:
             try:
                 _parser().parse(example, start="start")
             except lark.exceptions.UnexpectedInput as other:
-                if getattr(other, "state", None) != state:
-                    continue
-                if getattr(other, "accepts", None) != accepts:
-                    continue
-                if token is not None and getattr(other, "token", None) == token:
-                    return message
-                candidate = candidate or message
-    return candidate
+                other_state = getattr(other, "state", None)
+                if other_state is not None:
+                    rows.append((message, other_state.position, getattr(other, "accepts", None),
+                                 getattr(other, "token", None)))
+    return tuple(rows)
 
 
 def _describe(token: Token | None) -> str:
@@ -226,12 +233,16 @@ def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, file: str | N
         char = text[pos] if pos < len(text) else ""
         if char == '"':
             message = "unterminated string: a label name in quotes must end on the same line"
-        elif char == "=" and text.startswith("==", pos):
-            message = "'==' is not an operator: write '<->' for 'if and only if'"
         else:
             message = f"unexpected character {char!r}: not part of the task language"
     else:
         label = _match_examples(err) if start == "start" else None
+        expected = getattr(err, "expected", None) or set()
+        if text.startswith("==", pos):
+            label = "'==' is not an operator: write '<->' for 'if and only if'"
+        elif (label is None and isinstance(token, Token) and str(token) in KEYWORDS
+              and "NAME" in expected):
+            label = f"'{token}' is a keyword of the language and cannot be used as a name"
         before = _token_before(text, pos)
         if label is not None:
             message = label.replace("{op}", before[0] if before else "")
