@@ -80,6 +80,7 @@ class Loaded:
     source: str | None
     letter: Callable[[Iterable[str]], Letter]
     task: object | None = None
+    path: Path | None = None
 
 
 def _task_file(path: Path) -> dict[str, object]:
@@ -116,7 +117,7 @@ def load(path: Path, task: str | None) -> Loaded:
                         file=str(path))
     t = tasks[task]
     return Loaded(t.dfa, f"{path.name}:{task}", getattr(t, "source", None),  # type: ignore[attr-defined]
-                  t.letter, t)  # type: ignore[attr-defined]
+                  t.letter, t, path)  # type: ignore[attr-defined]
 
 
 # --------------------------------------------------------------------------- printing
@@ -314,8 +315,9 @@ def _accepts(dfa: DFA, trace: list[Letter]) -> bool:
 @click.option("--task", "-t", "tasks", metavar="NAME", multiple=True,
               help="A task to compare; give it twice to compare two tasks of one file.")
 @click.option("--drop", metavar="CONJUNCT",
-              help='Compare the task with this conjunct of it removed, e.g. --drop "G !OB" '
-                   "(or its position: --drop 2).")
+              help='Compare the task with a part of it dropped: a conjunct (--drop "G !OB", '
+                   "or its position: --drop 2), a let name (--drop safe) or any sub-formula "
+                   "(replaced by true).")
 def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None) -> None:
     """What changes between two versions of a task: sizes and one shortest trace each way.
 
@@ -324,6 +326,7 @@ def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | No
       todirl diff grid.task --task complete --task incomplete   # two tasks of one file
       todirl diff old.task new.task [--task NAME]               # the same task in two files
       todirl diff grid.task --task complete --drop "G !OB"      # a task without a conjunct
+      todirl diff grid.task --task complete --drop safe         # ... or without a let
 
     Prints both sizes, how the languages relate (equal, one inside the other,
     incomparable) and a shortest trace accepted by one and not the other, in
@@ -377,12 +380,15 @@ def _diff_operands(files: tuple[Path, ...], tasks: tuple[str, ...],
 
 
 def _dropped(a: Loaded, conjunct: str) -> Loaded:
-    if a.task is None:
+    if a.task is None or a.path is None:
         raise SpecError("--drop edits a task of a .task file, not a saved DFA")
     from spec.edit import drop_conjunct
+    from spec.parse import parse_file, read_text
 
+    text = read_text(a.path.read_bytes(), str(a.path))
+    definitions = {d.name: d.formula for d in parse_file(text, str(a.path)).definitions}
     which: str | int = int(conjunct) if conjunct.strip().isdigit() else conjunct
-    edited = drop_conjunct(a.task, which)  # type: ignore[arg-type]
+    edited = drop_conjunct(a.task, which, definitions=definitions)  # type: ignore[arg-type]
     prefix = a.label.rsplit(":", 1)[0]
     return Loaded(edited.dfa, f"{prefix}:{edited.name}",  # type: ignore[attr-defined]
                   getattr(edited, "source", None), edited.letter, edited)  # type: ignore[attr-defined]

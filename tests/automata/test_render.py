@@ -42,14 +42,21 @@ def test_golden_dot_for_the_seed_task() -> None:
     assert to_dot(seed_dfa()) == (DATA / "seed_complete.dot").read_text()
 
 
-def test_golden_dot_matches_the_compiled_seed_task() -> None:
+def test_golden_dot_for_the_compiled_seed_task() -> None:
     spec = pytest.importorskip("spec")
     path = Path(__file__).parents[2] / "examples" / "tasks" / "temporal_gridworld.task"
-    if not path.exists() or not hasattr(spec, "load"):
-        pytest.skip("the seed task file or spec.load is not there yet")
     tasks = spec.load(path)
-    task = tasks["complete"] if hasattr(tasks, "__getitem__") else tasks.task("complete")
-    assert to_dot(task.dfa) == (DATA / "seed_complete.dot").read_text()
+    assert to_dot(tasks["complete"].dfa) == (DATA / "temporal_gridworld_complete.dot").read_text()
+    # seed_dfa() is "F(O1 & F(O2 & F O3)) & G !OB" (early O2/O3 ignored, OB fails even
+    # after winning): the compiler and the hand-written table agree on it ...
+    from automata.ops import equivalent
+
+    plain = spec.compile("F(O1 & F(O2 & F O3)) & G !OB", atoms=ATOMS, exclusive=True)
+    assert equivalent(plain.dfa, seed_dfa()) is None
+    # ... and the file's Table-3 reading differs from it: O2 before O1 fails there
+    early = ["O2", "O1", "O2", "O3"]
+    assert seed_dfa().accepts(early) and not tasks["complete"].dfa.accepts(early)
+    assert equivalent(tasks["complete"].dfa, seed_dfa()) is not None
 
 
 def test_dot_structure() -> None:

@@ -236,3 +236,16 @@ def test_diff_two_tasks_and_drop_agree(task_file: Path) -> None:
     assert r2.stdout.splitlines()[2:] == r.stdout.splitlines()[2:]
     r = todirl("equiv", task_file, task_file, "--task-a", "incomplete", "--task-b", "complete")
     assert r.returncode == 1 and "grid.task:incomplete accepts" in r.stdout
+
+
+def test_diff_drop_a_let_definition_on_the_seed_task_file() -> None:
+    path = ROOT / "examples" / "tasks" / "temporal_gridworld.task"
+    r = todirl("diff", path, "--task", "complete_lenient", "--drop", "safe")
+    assert r.returncode == 1, r.stderr
+    lines = r.stdout.splitlines()
+    assert "complete_lenient without safe" in lines[1] and "F (O1 & F (O2 & F O3))" in lines[1]
+    assert "  4 states" in lines[1]
+    r = todirl("equiv", path, path, "--task-a", "incomplete", "--task-b", "complete_lenient")
+    assert r.returncode == 1
+    r = todirl("diff", path, "--task", "complete", "--drop", "G O1")
+    assert r.returncode == 2 and "does not occur" in r.stderr

@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
+
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from automata import ops
 from automata.errors import SpecError
 from spec import ast
-from spec.compile import compile, loads
-from spec.edit import conjuncts, drop_conjunct, drop_diff, without
-from spec.parse import parse
+from spec.compile import compile, compile_formula, load, loads
+from spec.edit import conjuncts, drop_conjunct, drop_diff, replace_with_true, without
+from spec.parse import parse, parse_file
+from tests.spec.strategies import formulas
+
+SEED_FILE = Path(__file__).parents[2] / "examples" / "tasks" / "temporal_gridworld.task"
 
 SEED = """
 exclusive atoms O1 O2 O3 OB
@@ -52,7 +60,7 @@ def test_drop_by_position_and_by_tree_agree() -> None:
 
 
 @pytest.mark.parametrize(("conjunct", "words"), [
-    ("G O1", "is not a conjunct"),
+    ("G O1", "does not occur"),
     ("F(O1 & F(O2 & F O3)) & G !OB", "leaves no formula"),
     (3, "there is no conjunct 3"),
     ("G !O9", "O9"),
@@ -62,3 +70,65 @@ def test_drop_errors(conjunct: object, words: str) -> None:
     complete = loads(SEED)["complete"]
     with pytest.raises(SpecError, match=words):
         drop_conjunct(complete, conjunct)  # type: ignore[arg-type]
+
+
+def test_dropping_safety_inside_the_untils_gives_the_seeds_incomplete_task() -> None:
+    tasks = load(SEED_FILE)
+    definitions = {d.name: d.formula for d in parse_file(SEED_FILE.read_text()).definitions}
+    edited, change = drop_diff(tasks["complete_lenient"], "safe", definitions=definitions)
+    assert ops.equivalent(edited.dfa, tasks["incomplete"].dfa) is None
+    assert edited.source == "F (O1 & F (O2 & F O3))"
+    assert change.relation == "a ⊂ b"
+    # the seed's complete task also fails on early O2/O3: dropping safety keeps that
+    strict, change = drop_diff(tasks["complete"], "!OB")
+    assert strict.source == "(!O2 & !O3) U (O1 & (!O3 U (O2 & F O3)))"
+    assert change.only_a is None and change.only_b is not None
+    assert frozenset({"OB"}) in change.only_b
+    assert not ops.includes(strict.dfa, tasks["incomplete"].dfa)  # early O2 still fails
+
+
+def test_replace_with_true_folds_constants() -> None:
+    cases = {
+        ("a U b", "a"): "F b",
+        ("a & b & c", "a & c"): "b",
+        ("G (a -> b)", "a"): "G b",
+        ("!a | X b", "a"): "X b",
+        ("a W b", "a"): "true",
+        ("{a ; b*}", "b"): "{a ; true*}",
+    }
+    for (text, part), expected in cases.items():
+        new, count = replace_with_true(parse(text), parse(part))
+        assert count >= 1, (text, part)
+        assert ast.to_string(new) == expected, (text, part)
+    assert replace_with_true(parse("F a"), parse("b")) == (parse("F a"), 0)
+
+
+def _substitute(node: object, part: ast.Formula) -> object:
+    """Reference substitution by true, without any folding."""
+    if node == part:
+        return ast.Const(True)
+    if not dataclasses.is_dataclass(node) or isinstance(node, type):
+        return node
+    changes = {f.name: _substitute(getattr(node, f.name), part) for f in dataclasses.fields(node)
+               if dataclasses.is_dataclass(getattr(node, f.name))}
+    return dataclasses.replace(node, **changes) if changes else node  # type: ignore[type-var]
+
+
+def _subtrees(node: object) -> list[ast.Formula]:
+    found = [node] if isinstance(node, ast.Formula.__args__) else []  # type: ignore[attr-defined]
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        for f in dataclasses.fields(node):
+            found += _subtrees(getattr(node, f.name))
+    return found
+
+
+@settings(max_examples=40, deadline=None)
+@given(data=st.data())
+def test_folding_keeps_the_language_of_plain_substitution(data: st.DataObject) -> None:
+    f = data.draw(formulas(("a", "b"), max_leaves=6))
+    part = data.draw(st.sampled_from(_subtrees(f)))
+    folded, count = replace_with_true(f, part)
+    assert count >= 1
+    plain = _substitute(f, part)
+    atoms = ("a", "b")
+    assert ops.equivalent(compile_formula(folded, atoms), compile_formula(plain, atoms)) is None
