@@ -72,8 +72,8 @@ def _dfa_of(task: Any) -> Any:
 class ProductMDP:
     """The product ``M x A`` of an MDP and a task DFA over its reachable pairs ``(s, q)``.
 
-    Build it with :func:`product`. Indices ``x`` run over ``0..N-1`` in
-    breadth-first order from the initial states.
+    Build it with :func:`product`. Indices ``x`` run over ``0..N-1`` sorted by
+    ``(q, s)``: the states of one DFA state are contiguous, in MDP state order.
 
     Attributes:
         mdp: the MDP.
@@ -359,6 +359,59 @@ def _reachable_by_graph(
     return order[1:].astype(np.int64)
 
 
+def _product_transitions(
+    T: sp.csr_matrix,
+    states: np.ndarray,
+    absorbing: np.ndarray,
+    index: np.ndarray,
+    next_q: np.ndarray,
+    label_id: np.ndarray,
+) -> sp.csr_matrix:
+    """The product's CSR ``(N*A, N)``: MDP rows copied per DFA state, absorbing self-loops.
+
+    Needs ``states`` sorted by ``(q, s)``, so that the rows of one DFA state are
+    contiguous. For a fixed q the product column of an MDP entry ``s -> s'``
+    depends on ``s'`` alone (``index[s', delta(q, L(s'))]``): each DFA state's
+    rows are one C row gather of ``T`` plus one column remap, and the blocks are
+    concatenated in order.
+    """
+    S = T.shape[1]
+    A = T.shape[0] // S
+    Q = next_q.shape[0]
+    N = states.shape[0]
+    ps, pq = states[:, 0], states[:, 1]
+    bounds = np.searchsorted(pq, np.arange(Q + 1))  # states of q: bounds[q]:bounds[q+1]
+    data, indices, indptr = [], [], [np.zeros(1, dtype=np.int64)]
+    nnz = 0
+    for q in range(Q):
+        lo, hi = int(bounds[q]), int(bounds[q + 1])
+        if lo == hi:
+            continue
+        if absorbing[lo]:  # the whole q is success or failure: self-loops
+            xs = np.arange(lo, hi, dtype=np.int64)
+            data.append(np.ones(xs.size * A))
+            indices.append(np.repeat(xs, A))
+            indptr.append(nnz + np.arange(1, xs.size * A + 1, dtype=np.int64))
+        else:
+            rows = T[(ps[lo:hi, None] * A + np.arange(A)).ravel()]  # MDP columns s'
+            col_map = index[np.arange(S, dtype=np.int64) * Q + next_q[q, label_id]]  # s' -> x'
+            data.append(rows.data)
+            indices.append(col_map[rows.indices])
+            indptr.append(nnz + rows.indptr[1:].astype(np.int64))
+        nnz = int(indptr[-1][-1])
+    idx_dtype = np.int32 if max(nnz, N) < np.iinfo(np.int32).max else np.int64
+    out = sp.csr_matrix(
+        (
+            np.concatenate(data),
+            np.concatenate(indices).astype(idx_dtype),
+            np.concatenate(indptr).astype(idx_dtype),
+        ),
+        shape=(N * A, N),
+    )
+    out.sort_indices()
+    return out
+
+
 def product(
     mdp: FiniteMDP,
     task: Any,
@@ -440,6 +493,9 @@ def product(
         all_keys = _reachable_by_levels(adj, keys0, next_q, label_id, stop_q, limit)
     del adj
     count = all_keys.size
+    # number the product states by (q, s): the rows of one DFA state are contiguous
+    all_keys = np.sort((all_keys % Q) * S + all_keys // Q)
+    all_keys = (all_keys % S) * Q + all_keys // S
     if count > limit:
         raise MDPError(f"the product has more than max_states={max_states} states")
     index_dtype = np.int32 if num_pairs < np.iinfo(np.int32).max else np.int64
@@ -450,30 +506,7 @@ def product(
     states = np.stack([ps, pq], axis=1)
     absorbing = stop_q[pq]
 
-    # transitions: row x*A + a; a self-loop for absorbing x, else the MDP row s*A + a
-    mdp_rows = (ps[:, None] * A + np.arange(A)).ravel()  # (N*A,)
-    row_len = np.where(np.repeat(absorbing, A), 1, np.diff(T.indptr)[mdp_rows])
-    indptr = np.zeros(N * A + 1, dtype=np.int64)
-    np.cumsum(row_len, out=indptr[1:])
-    nnz = int(indptr[-1])
-    cols = np.empty(nnz, dtype=np.int64)
-    data = np.empty(nnz, dtype=np.float64)
-    live = np.flatnonzero(~np.repeat(absorbing, A))  # product rows copied from the MDP
-    src = _ranges(T.indptr[mdp_rows[live]], row_len[live])
-    dst = _ranges(indptr[live], row_len[live])
-    s2 = T.indices[src].astype(np.int64)
-    q_src = np.repeat(pq, A)[live]
-    cols[dst] = index[s2 * Q + next_q[np.repeat(q_src, row_len[live]), label_id[s2]]]
-    data[dst] = T.data[src]
-    del src, dst, s2, q_src
-    dead = np.flatnonzero(np.repeat(absorbing, A))
-    cols[indptr[dead]] = dead // A
-    data[indptr[dead]] = 1.0
-    idx_dtype = np.int32 if max(nnz, N) < np.iinfo(np.int32).max else np.int64
-    transitions = sp.csr_matrix(
-        (data, cols.astype(idx_dtype), indptr.astype(idx_dtype)), shape=(N * A, N)
-    )
-    transitions.sort_indices()
+    transitions = _product_transitions(mdp.transitions, states, absorbing, index, next_q, label_id)
     for part in (transitions.data, transitions.indices, transitions.indptr):
         part.flags.writeable = False
 

@@ -27,11 +27,12 @@ from ._cases import (
 def test_three_state_product_by_hand() -> None:
     prod = product(three_state_mdp(), a_then_b())
     assert isinstance(prod, ProductMDP)
-    # BFS from (s0, delta(q0, {})) = (s0, q0); each level sorted by s*|Q| + q:
-    #   level 0: (0,0)
-    #   level 1: (0,0)-a0->(1, q1 on {a}), (0,0)-a1->(2, q3 on {b} before a: trap)
-    #   level 2: (1,1)-a0->(0,1), (1,1)-a1->(2,2) success
-    expected = [(0, 0), (1, 1), (2, 3), (0, 1), (2, 2)]
+    # reachable from (s0, delta(q0, {})) = (s0, q0):
+    #   (0,0) -a0-> (1, q1: a seen)    (0,0) -a1-> (2, q3: b before a, trap)
+    #   (1,1) -a0-> (0,1)              (1,1) -a1-> (2, q2: b after a, success)
+    #   (0,1) -a0-> (1,1)              (0,1) -a1-> (2,2)
+    # numbered by (q, s):
+    expected = [(0, 0), (0, 1), (1, 1), (2, 2), (2, 3)]
     assert prod.num_states == 5 and prod.num_actions == 2
     assert [prod.state_of(x) for x in range(5)] == expected
     for x, (s, q) in enumerate(expected):
@@ -39,20 +40,20 @@ def test_three_state_product_by_hand() -> None:
     assert prod.index_of(1, 0) is None  # s1 always carries a, so q0 is never seen there
     assert prod.index_of(0, 2) is None
     assert prod.index_of(7, 0) is None and prod.index_of(0, 9) is None  # out of range
-    np.testing.assert_array_equal(prod.success, [0, 0, 0, 0, 1])
-    np.testing.assert_array_equal(prod.failure, [0, 0, 1, 0, 0])
+    np.testing.assert_array_equal(prod.success, [0, 0, 0, 1, 0])
+    np.testing.assert_array_equal(prod.failure, [0, 0, 0, 0, 1])
     np.testing.assert_array_equal(prod.absorbing, prod.success | prod.failure)
     np.testing.assert_array_equal(prod.initial, [1, 0, 0, 0, 0])
     T = prod.transitions.toarray()
     want = np.zeros((10, 5))
-    want[0, 1] = 1  # (x0, a0): (0,0) -> (1,1)
-    want[1, 2] = 1  # (x0, a1): (0,0) -> (2,3) failure
-    want[2, 3] = 1  # (x1, a0): (1,1) -> (0,1)
-    want[3, 4] = 1  # (x1, a1): (1,1) -> (2,2) success
-    want[4, 2] = want[5, 2] = 1  # x2 failure: self-loops
-    want[6, 1] = 1  # (x3, a0): (0,1) -> (1,1)
-    want[7, 4] = 1  # (x3, a1): (0,1) -> (2,2)
-    want[8, 4] = want[9, 4] = 1  # x4 success: self-loops
+    want[0, 2] = 1  # (x0, a0): (0,0) -> (1,1)
+    want[1, 4] = 1  # (x0, a1): (0,0) -> (2,3) failure
+    want[2, 2] = 1  # (x1, a0): (0,1) -> (1,1)
+    want[3, 3] = 1  # (x1, a1): (0,1) -> (2,2) success
+    want[4, 1] = 1  # (x2, a0): (1,1) -> (0,1)
+    want[5, 3] = 1  # (x2, a1): (1,1) -> (2,2) success
+    want[6, 3] = want[7, 3] = 1  # x3 success: self-loops
+    want[8, 4] = want[9, 4] = 1  # x4 failure: self-loops
     np.testing.assert_array_equal(T, want)
     assert prod.gamma == 0.9
 
@@ -60,8 +61,8 @@ def test_three_state_product_by_hand() -> None:
 def test_initial_label_is_read_on_entering_s0() -> None:
     # rho = 1/2 on s0 (label {}) and 1/2 on s1 (label {a}): (s1, delta(q0, {a})) = (s1, q1)
     prod = product(three_state_mdp((0.5, 0.5, 0.0)), a_then_b())
-    assert prod.state_of(0) == (0, 0) and prod.state_of(1) == (1, 1)
-    np.testing.assert_array_equal(prod.initial[:2], [0.5, 0.5])
+    assert prod.initial[prod.index_of(0, 0)] == 0.5
+    assert prod.initial[prod.index_of(1, 1)] == 0.5
     assert prod.initial.sum() == 1.0
     # starting on b (s2) is a failure at once: the initial state is absorbing
     prod = product(three_state_mdp((0.0, 0.0, 1.0)), a_then_b())
@@ -71,11 +72,12 @@ def test_initial_label_is_read_on_entering_s0() -> None:
 def test_four_state_stochastic_product() -> None:
     prod = product(four_state_mdp(), a_then_b())
     # (0,0) -> (1,1) 0.5 | (2,0) 0.5;  (1,1) -> (3,2) success;  (2,0) -> (3,3) 0.3 | (0,0) 0.7
-    assert [prod.state_of(x) for x in range(5)] == [(0, 0), (1, 1), (2, 0), (3, 2), (3, 3)]
+    # numbered by (q, s): (0,0) (2,0) | (1,1) | (3,2) | (3,3)
+    assert [prod.state_of(x) for x in range(5)] == [(0, 0), (2, 0), (1, 1), (3, 2), (3, 3)]
     T = prod.transitions.toarray()
-    np.testing.assert_array_equal(T[0], [0, 0.5, 0.5, 0, 0])
-    np.testing.assert_array_equal(T[1], [0, 0, 0, 1, 0])
-    np.testing.assert_array_equal(T[2], [0.7, 0, 0, 0, 0.3])
+    np.testing.assert_array_equal(T[0], [0, 0.5, 0.5, 0, 0])  # (0,0)
+    np.testing.assert_array_equal(T[1], [0.7, 0, 0, 0, 0.3])  # (2,0)
+    np.testing.assert_array_equal(T[2], [0, 0, 0, 1, 0])  # (1,1)
     np.testing.assert_array_equal(T[3], [0, 0, 0, 1, 0])  # success self-loop
     np.testing.assert_array_equal(T[4], [0, 0, 0, 0, 1])  # failure self-loop
     np.testing.assert_array_equal(prod.success, [0, 0, 0, 1, 0])
@@ -87,10 +89,10 @@ def test_features_onehot_and_read_only() -> None:
     feats = np.array([[1.0, 0.0], [0.0, 1.0], [2.0, 2.0]])
     mdp = dataclasses.replace(base, features=feats)
     prod = product(mdp, a_then_b())
-    np.testing.assert_array_equal(prod.features, feats[[0, 1, 2, 0, 2]])
+    np.testing.assert_array_equal(prod.features, feats[[0, 0, 1, 2, 2]])  # s of each x
     onehot = prod.dfa_onehot()
     assert onehot.shape == (5, 4)
-    np.testing.assert_array_equal(onehot.argmax(1), [0, 1, 3, 1, 2])
+    np.testing.assert_array_equal(onehot.argmax(1), [0, 1, 1, 2, 3])  # q of each x
     assert product(base, a_then_b()).features.shape == (5, 0)
     for arr in (prod.states, prod.initial, prod.success, prod.absorbing, prod.features, onehot):
         with pytest.raises(ValueError):

@@ -69,9 +69,19 @@ def test_transition_frequencies_match_the_kernel() -> None:
     xs = np.concatenate(per_traj)
     nxt = np.concatenate([x[1:] for x in per_traj])
     src = np.concatenate([x[:-1] for x in per_traj])
-    for x, row in ((0, [0, 0.5, 0.5, 0, 0]), (2, [0.7, 0, 0, 0, 0.3])):
+    idx = {pair: prod.index_of(*pair) for pair in [(0, 0), (1, 1), (2, 0), (3, 2), (3, 3)]}
+    kernel = {
+        (0, 0): {(1, 1): 0.5, (2, 0): 0.5},
+        (2, 0): {(0, 0): 0.7, (3, 3): 0.3},
+        (1, 1): {(3, 2): 1.0},
+    }
+    for pair, row in kernel.items():
+        x = idx[pair]
         seen = np.bincount(nxt[src == x], minlength=5) / (src == x).sum()
-        np.testing.assert_allclose(seen, row, atol=0.015)
+        want = np.zeros(5)
+        for to, p in row.items():
+            want[idx[to]] = p
+        np.testing.assert_allclose(seen, want, atol=0.015)
     assert set(np.unique(xs)) == set(range(5))
     # every trajectory ends absorbed: success fraction near y0 = 10/13
     last = np.array([x[-1] for x in per_traj])
@@ -161,7 +171,8 @@ def test_construction_errors_and_foreign_pairs() -> None:
     bad_action = Demonstrations(([0, 1],), ([0, 1],), ([5],))
     with pytest.raises(DemonstrationsError, match="action 5 is out of range"):
         bad_action.counts(prod)
-    demos = from_product_states(prod, [[0, 1, 4]], [[0, 1]])
+    path = [prod.index_of(0, 0), prod.index_of(1, 1), prod.index_of(2, 2)]
+    demos = from_product_states(prod, [path], [[0, 1]])
     assert demos.mdp_states[0].tolist() == [0, 1, 2] and demos.dfa_states[0].tolist() == [0, 1, 2]
     with pytest.raises(DemonstrationsError, match="out of range"):
         from_product_states(prod, [[0, 9]], [[0]])

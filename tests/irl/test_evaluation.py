@@ -21,34 +21,42 @@ from tests.automata._cases import (
 )
 
 
+def assert_y(prod, y: np.ndarray, expected: dict[tuple[int, int], float]) -> None:
+    """Checks y on every product state, given by its pair (s, q)."""
+    assert len(expected) == prod.num_states
+    for (s, q), value in expected.items():
+        assert y[prod.index_of(s, q)] == pytest.approx(value, abs=1e-12), (s, q)
+
+
 def test_four_state_closed_form() -> None:
     prod = product(four_state_mdp(), a_then_b())
-    # states (0,0) (1,1) (2,0) (3,2)=success (3,3)=failure, one action
-    # y0 = 0.5 y1 + 0.5 y2,  y1 = 1,  y2 = 0.3 * 0 + 0.7 y0  =>  y0 = 10/13, y2 = 7/13
+    # one action; (3,2) success, (3,3) failure
+    # y(0,0) = 0.5 y(1,1) + 0.5 y(2,0),  y(1,1) = 1,  y(2,0) = 0.3 * 0 + 0.7 y(0,0)
+    #   =>  y(0,0) = 0.5 / 0.65 = 10/13,  y(2,0) = 7/13
     y, l_phi = task_performance(prod, np.ones((5, 1)))
-    np.testing.assert_allclose(y, [10 / 13, 1, 7 / 13, 1, 0], atol=1e-12)
+    assert_y(prod, y, {(0, 0): 10 / 13, (1, 1): 1, (2, 0): 7 / 13, (3, 2): 1, (3, 3): 0})
     assert l_phi == pytest.approx(10 / 13, abs=1e-12)
 
 
 @pytest.mark.parametrize(
-    ("pi", "y_expected"),
+    ("pi", "y00", "y11", "y01"),
     [
-        # states (0,0) (1,1) (2,3)=failure (0,1) (2,2)=success
+        # (2,2) success, (2,3) failure; the (1,1) <-> (0,1) loop exits to success by a1
         # always a0: (0,0) -> (1,1) -> (0,1) -> (1,1) ... never success: all zero
-        pytest.param([1.0, 0.0], [0, 0, 0, 0, 1], id="always-a0"),
+        pytest.param([1.0, 0.0], 0, 0, 0, id="always-a0"),
         # always a1: (0,0) -> failure; (1,1) and (0,1) -> success
-        pytest.param([0.0, 1.0], [0, 1, 0, 1, 1], id="always-a1"),
-        # uniform: (0,0) half to failure, half into the (1,1)<->(0,1) loop that exits to success
-        pytest.param([0.5, 0.5], [0.5, 1, 0, 1, 1], id="uniform"),
-        # p = P(a0) = 0.8: y1 = 0.2 + 0.8 y3, y3 = 0.2 + 0.8 y1 => y1 = y3 = 1; y0 = 0.8
-        pytest.param([0.8, 0.2], [0.8, 1, 0, 1, 1], id="mostly-a0"),
+        pytest.param([0.0, 1.0], 0, 1, 1, id="always-a1"),
+        # uniform: (0,0) half to failure, half into the loop, which exits to success w.p. 1
+        pytest.param([0.5, 0.5], 0.5, 1, 1, id="uniform"),
+        # P(a0) = 0.8: y11 = 0.2 + 0.8 y01, y01 = 0.2 + 0.8 y11 => y11 = y01 = 1; y00 = 0.8
+        pytest.param([0.8, 0.2], 0.8, 1, 1, id="mostly-a0"),
     ],
 )
-def test_three_state_policies(pi: list[float], y_expected: list[float]) -> None:
+def test_three_state_policies(pi: list[float], y00: float, y11: float, y01: float) -> None:
     prod = product(three_state_mdp(), a_then_b())
     y, l_phi = task_performance(prod, np.tile(pi, (5, 1)))
-    np.testing.assert_allclose(y, y_expected, atol=1e-12)
-    assert l_phi == pytest.approx(y_expected[0])
+    assert_y(prod, y, {(0, 0): y00, (1, 1): y11, (0, 1): y01, (2, 2): 1, (2, 3): 0})
+    assert l_phi == pytest.approx(y00)
 
 
 def test_state_dependent_policy_and_initial_convention() -> None:
@@ -83,11 +91,12 @@ def test_policy_errors() -> None:
     with pytest.raises(MDPError, match=r"shape \(5, 3\), expected \(N, A\) = \(5, 2\)"):
         task_performance(prod, np.ones((5, 3)) / 3)
     bad = np.tile([0.5, 0.5], (5, 1))
-    bad[3] = [0.5, 0.2]
-    with pytest.raises(MDPError, match=r"x=3 \(s=0, q=1\) sums to 0.7"):
+    x = prod.index_of(0, 1)
+    bad[x] = [0.5, 0.2]
+    with pytest.raises(MDPError, match=rf"x={x} \(s=0, q=1\) sums to 0.7"):
         task_performance(prod, bad)
-    bad[3] = [1.5, -0.5]
-    with pytest.raises(MDPError, match=r"x=3 .* negative or non-finite"):
+    bad[x] = [1.5, -0.5]
+    with pytest.raises(MDPError, match=rf"x={x} .* negative or non-finite"):
         task_performance(prod, bad)
 
 
