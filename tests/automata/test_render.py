@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 from pathlib import Path
@@ -122,6 +123,9 @@ def test_render_dot_text_needs_no_graphviz(tmp_path: Path, monkeypatch: pytest.M
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
     out = render(seed_dfa(), tmp_path / "sub" / "seed.dot")
     assert out.read_text() == to_dot(seed_dfa())
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask  # not mkstemp's 0600
 
 
 def test_missing_dot_says_how_to_install_and_still_writes_the_dot(
