@@ -18,7 +18,7 @@ from automata.ops import (
     union,
 )
 from automata.product import ProductMDP, product
-from automata.render import render, to_dot
+from automata.render import to_dot
 
 __all__ = [
     "DFA",
@@ -43,7 +43,6 @@ __all__ = [
     "is_empty",
     "minimize",
     "product",
-    "render",
     "shortest_accepted",
     "symmetric_difference",
     "to_dot",
