@@ -164,3 +164,64 @@ def test_monte_carlo_agrees_within_confidence() -> None:
     # 4.5 standard errors (plus the tiny mass still running at the horizon)
     bound = 4.5 * np.sqrt(max(l_phi * (1 - l_phi), 1e-4) / n) + 1e-3
     assert abs(hits - l_phi) < bound, (hits, l_phi)
+
+
+def frozenlake(slippery: bool):
+    gym = pytest.importorskip("gymnasium")
+    from automata import FiniteMDP
+
+    env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=slippery)
+    desc = env.unwrapped.desc
+    names = {b"H": "hole", b"G": "goal"}
+    return FiniteMDP.from_gymnasium(env, labels=lambda s: names.get(desc.flat[s])), desc
+
+
+def goal_no_hole():
+    """``F goal & G !hole`` by hand: q0 -goal-> q1 (accepting), q0 -hole-> q2 (trap)."""
+    from automata.dfa import DFA
+
+    return DFA.from_table(
+        [{"goal": 1, "hole": 2, "else": 0}, {"else": 1}, {"else": 2}],
+        accepting=[1],
+        atoms=["goal", "hole"],
+        exclusive=True,
+    )
+
+
+@pytest.mark.parametrize("slippery", [False, True], ids=["deterministic", "slippery"])
+def test_frozenlake_product_size(slippery: bool) -> None:
+    mdp, desc = frozenlake(slippery)
+    prod = product(mdp, goal_no_hole())
+    # every one of the 53 frozen cells (start included) is reachable without a hole: q0;
+    # the 10 holes are entered into the trap, the goal into acceptance
+    assert (desc == b"H").sum() == 10
+    assert prod.num_states == 64
+    assert (prod.states[:, 1] == 0).sum() == 53
+    assert prod.failure.sum() == 10 and prod.success.sum() == 1
+    assert prod.state_of(int(np.flatnonzero(prod.success)[0])) == (63, 1)
+
+
+def test_frozenlake_known_policies() -> None:
+    mdp, _ = frozenlake(slippery=False)
+    prod = product(mdp, goal_no_hole())
+    LEFT, DOWN, RIGHT = 0, 1, 2
+    # right along the top row (all frozen), then down the last column (all frozen) to G
+    path = np.zeros((prod.num_states, 4))
+    for x in range(prod.num_states):
+        s, _ = prod.state_of(x)
+        row, col = divmod(s, 8)
+        path[x, RIGHT if row == 0 and col < 7 else DOWN if col == 7 else LEFT] = 1.0
+    assert task_performance(prod, path)[1] == pytest.approx(1.0)
+    # always LEFT: the agent stays on the start cell forever
+    always_left = np.zeros((prod.num_states, 4))
+    always_left[:, LEFT] = 1.0
+    y, l_phi = task_performance(prod, always_left)
+    assert l_phi == 0.0 and not y[~prod.success].any()  # G is in the last column: never
+    # a uniformly random action on slippery ice moves in each direction w.p. 1/4, exactly as
+    # a uniformly random action on deterministic ice: the same chain, the same y
+    slippery = product(frozenlake(slippery=True)[0], goal_no_hole())
+    uniform = np.full((64, 4), 0.25)
+    y_det, l_det = task_performance(prod, uniform)
+    y_slip, _ = task_performance(slippery, uniform)
+    np.testing.assert_allclose(y_slip, y_det, atol=1e-12)
+    assert 0 < l_det < 0.01
