@@ -90,12 +90,13 @@ def _task_file(path: Path) -> dict[str, object]:
     return dict(load_tasks(path))
 
 
-def load(path: Path, task: str | None) -> Loaded:
+def load(path: Path, task: str | None, option: str = "--task") -> Loaded:
     """Read one automaton: a task of a ``.task`` file, or a ``.json`` / ``.hoa`` DFA.
 
     Args:
         path: the file.
         task: the task's name; may be left out when the file has one task.
+        option: the command-line option that names the task (for messages).
 
     Raises:
         SpecError: the file is not valid, or the task is unknown or ambiguous.
@@ -103,14 +104,14 @@ def load(path: Path, task: str | None) -> Loaded:
     suffix = path.suffix.lower()
     if suffix in (".json", ".hoa"):
         if task is not None:
-            raise SpecError(f"--task names a task of a .task file; {path} is a {suffix} DFA")
+            raise SpecError(f"{option} names a task of a .task file; {path} is a {suffix} DFA")
         dfa = formats.load(path)
         return Loaded(dfa, str(path), None, dfa.letter)
     tasks = _task_file(path)
     if task is None:
         if len(tasks) != 1:
             raise SpecError(f"the file has {len(tasks)} tasks ({', '.join(tasks)}); "
-                            "choose one with --task NAME", file=str(path))
+                            f"choose one with {option} NAME", file=str(path))
         task = next(iter(tasks))
     if task not in tasks:
         raise SpecError(f"no task {task!r} in the file; its tasks are {', '.join(tasks)}",
@@ -284,7 +285,7 @@ def equiv_command(file_a: Path, file_b: Path, task_a: str | None, task_b: str | 
       todirl equiv grid.task complete.hoa --task-a complete
     """
     def action() -> bool:
-        a, b = load(file_a, task_a), load(file_b, task_b)
+        a, b = load(file_a, task_a, "--task-a"), load(file_b, task_b, "--task-b")
         trace = ops.equivalent(a.dfa, b.dfa)
         if trace is None:
             click.echo(f"equivalent: {a.label} and {b.label} accept the same traces")
