@@ -109,7 +109,7 @@ class Setting:
     beta: float = 3.0
     horizon: int = 200
     iterations: int = 150
-    lr: float = 0.01
+    lr: float = 0.03
     bc_epochs: int = 100
     eval_every: int = 5
     progress: bool = True

@@ -1,0 +1,126 @@
+"""The experiments end to end in tiny settings: files, repeatability, the saved model, CLI."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+from click.testing import CliRunner
+
+import irl
+from automata import product
+from gridworld.experiments import BC, MEMORYLESS, TODIRL, Fig6Config, Fig7Config, run_fig6, run_fig7
+from gridworld.layouts import random_test_grid
+from gridworld.reward_models import StateOnlyRewardMLP, load_todirl
+from gridworld.tasks import load_tasks
+
+
+def tiny_fig6() -> Fig6Config:
+    config = Fig6Config.make(seeds=2, demos=8, test_grids=1, iterations=4, quick=True,
+                             progress=False)
+    return replace(config, setting=replace(config.setting, bc_epochs=2, eval_every=2))
+
+
+def strip_times(data: dict) -> dict:
+    data = json.loads(json.dumps(data, default=float))
+    data.pop("wall_time_s")
+    for method in data.get("methods", {}).values():
+        method.pop("fit_time_s")
+    return data
+
+
+@pytest.fixture(scope="module")
+def fig6_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig6")
+    return out, run_fig6(out, tiny_fig6())
+
+
+def test_fig6_writes_everything(fig6_run) -> None:
+    out, _ = fig6_run
+    for name in ("results.json", "results.md", "fig6a.png", "fig6b.png", "fig6c.png",
+                 "demos/seed0.npz", "demos/seed1.npz", "models/todirl.pt",
+                 "models/todirl_seed_input.pt", "models/memoryless.pt", "models/bc.pt"):
+        assert (out / name).is_file(), name
+    data = json.loads((out / "results.json").read_text())
+    for name in (TODIRL, MEMORYLESS, BC):
+        m = data["methods"][name]
+        assert len(m["test"]["values"]) == 2  # one per repetition
+        assert all(0 <= v <= 1 for v in m["test"]["values"])
+        assert len(m["train_curve"]["values"]) == 2
+    assert data["methods"][TODIRL]["train_curve"]["steps"] == [2, 4]
+    assert data["methods"][BC]["train_curve"]["steps"] == [1, 2]
+    assert data["expert"]["train"] > 0.999
+    assert "| TODIRL |" in (out / "results.md").read_text()
+
+
+def test_fig6_repeats_exactly(fig6_run, tmp_path) -> None:
+    _, first = fig6_run
+    second = run_fig6(tmp_path, tiny_fig6())
+    assert strip_times(first.data) == strip_times(second.data)
+
+
+def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
+    out, _ = fig6_run
+    tasks = load_tasks()
+    new = product(random_test_grid(5).to_mdp(), tasks["complete"])
+    model = load_todirl(out / "models" / "todirl.pt")
+    policy = model.policy(new)
+    assert policy.shape == (new.num_states, 4)
+    np.testing.assert_allclose(policy[~new.absorbing].sum(axis=1), 1.0)
+    assert 0 <= irl.task_performance(new, policy)[1] <= 1
+    seed_input = irl.TODIRL.load(out / "models" / "todirl_seed_input.pt")
+    assert seed_input.policy(new).shape == (new.num_states, 4)
+
+
+def test_state_only_reward_ignores_the_action() -> None:
+    model = StateOnlyRewardMLP(10, 4, hidden=(6,), seed=1)
+    x = torch.rand(7, 10, dtype=torch.float64)
+    y = x.clone()
+    y[:, 6:] = torch.rand(7, 4, dtype=torch.float64)
+    torch.testing.assert_close(model(x), model(y))
+    z = x.clone()
+    z[:, 0] += 1.0
+    assert not torch.allclose(model(x), model(z))
+    again = StateOnlyRewardMLP(10, 4, hidden=(6,), seed=1)
+    torch.testing.assert_close(model(x), again(x))
+    with pytest.raises(ValueError, match="num_actions"):
+        StateOnlyRewardMLP(4, 4)
+
+
+def test_fig7_tiny(tmp_path) -> None:
+    config = Fig7Config.make(seeds=1, demo_counts=(4, 8), test_grids=1, iterations=3,
+                             progress=False)
+    result = run_fig7(tmp_path, config)
+    for name in ("results.json", "results.md", "fig7.png"):
+        assert (tmp_path / name).is_file()
+    results = result.data["results"]
+    assert set(results) == {"complete DFA", "incomplete DFA", "complete DFA, 5×5 input"}
+    for by_n in results.values():
+        assert set(by_n) == {"4", "8"}
+        assert all(0 <= by_n[n]["mean"] <= 1 for n in by_n)
+
+
+def test_cli_experiment_rejects_bad_counts(tmp_path) -> None:
+    from todirl.commands.experiment import experiment
+
+    result = CliRunner().invoke(experiment, ["fig7", "--out", str(tmp_path), "--demos", "a,b"])
+    assert result.exit_code == 2 and "comma-separated integers" in result.output
+
+
+def test_demo_tiny(tmp_path) -> None:
+    from gridworld.demo import run_demo
+
+    lines: list[str] = []
+    report = run_demo(tmp_path, demos=5, test_grids=1, iterations=3, echo=lines.append)
+    assert "mean test L_φ" in report
+    assert any("compiled temporal_gridworld.task" in line for line in lines)
+    for name in ("dfa_complete.dot", "dfa_incomplete.dot", "grid_train.png", "grid_test.png",
+                 "training.png", "report.md", "summary.json", "models/todirl.pt",
+                 "demos/train.npz"):
+        assert (tmp_path / name).is_file(), name
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["iterations"] == 3 and len(summary["test"]) == 1
+    assert summary["test"][0]["expert"] > 0.999
