@@ -71,6 +71,13 @@ def normalize_label(label: LabelLike, *, state: int | None = None) -> Label:
     return names
 
 
+def _normalize_labels(labels: Any) -> tuple[Label, ...]:
+    """One frozenset per state; the length is checked by :class:`FiniteMDP`."""
+    if isinstance(labels, str):
+        raise MDPError("labels must give one label per state, got a string")
+    return tuple(normalize_label(lab, state=s) for s, lab in enumerate(labels))
+
+
 def _readonly(array: np.ndarray) -> np.ndarray:
     array.flags.writeable = False
     return array
@@ -351,7 +358,7 @@ class FiniteMDP:
         if S == 0 or A == 0:
             raise MDPError(f"dense transitions must have S >= 1 and A >= 1, got {array.shape}")
         matrix = sp.csr_matrix(array.reshape(S * A, S))
-        return cls(S, A, matrix, initial, tuple(labels), gamma, features, **kwargs)
+        return cls(S, A, matrix, initial, _normalize_labels(labels), gamma, features, **kwargs)
 
     @classmethod
     def from_sparse(
@@ -410,7 +417,14 @@ class FiniteMDP:
             shape=(num_states * num_actions, num_states),
         ).tocsr()
         return cls(
-            num_states, num_actions, matrix, initial, tuple(labels), gamma, features, **kwargs
+            num_states,
+            num_actions,
+            matrix,
+            initial,
+            _normalize_labels(labels),
+            gamma,
+            features,
+            **kwargs,
         )
 
     @classmethod
@@ -462,7 +476,14 @@ class FiniteMDP:
             shape=(num_states * num_actions, num_states),
         ).tocsr()
         return cls(
-            num_states, num_actions, matrix, initial, tuple(labels), gamma, features, **kwargs
+            num_states,
+            num_actions,
+            matrix,
+            initial,
+            _normalize_labels(labels),
+            gamma,
+            features,
+            **kwargs,
         )
 
     @classmethod
@@ -512,12 +533,13 @@ class FiniteMDP:
             P, unwrapped = env_or_P, None
         else:
             unwrapped = getattr(env_or_P, "unwrapped", env_or_P)
-            P = getattr(unwrapped, "P", None)
-            if not isinstance(P, Mapping):
+            found = getattr(unwrapped, "P", None)
+            if not isinstance(found, Mapping):
                 raise MDPError(
                     f"{type(env_or_P).__name__} has no toy-text transition dictionary "
                     "env.unwrapped.P; pass P itself or a toy-text env (FrozenLake, Taxi, ...)"
                 )
+            P = found
         S = len(P)
         if S == 0 or set(P) != set(range(S)):
             raise MDPError(f"P must have the states 0..{S - 1} as keys")
@@ -568,7 +590,7 @@ class FiniteMDP:
             label_list = [labels(s) for s in range(S)]
         else:
             label_list = list(labels)
-        return cls(S, A, matrix, initial, tuple(label_list), gamma, features, **kwargs)
+        return cls(S, A, matrix, initial, _normalize_labels(label_list), gamma, features, **kwargs)
 
 
 __all__ = ["PROB_TOL", "FiniteMDP", "Label", "LabelLike", "normalize_label"]

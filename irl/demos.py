@@ -68,7 +68,7 @@ class Demonstrations:
             raise DemonstrationsError(
                 f"mdp_states, dfa_states and actions hold {counts} trajectories; they must agree"
             )
-        fields = {"mdp_states": [], "dfa_states": [], "actions": []}
+        fields: dict[str, list[np.ndarray]] = {"mdp_states": [], "dfa_states": [], "actions": []}
         for i in range(counts[0]):
             s = _int_array(self.mdp_states[i], f"mdp_states[{i}]")
             q = _int_array(self.dfa_states[i], f"dfa_states[{i}]")
@@ -161,7 +161,7 @@ class Demonstrations:
         offsets = np.zeros(len(self) + 1, dtype=np.int64)
         np.cumsum(lengths + 1, out=offsets[1:])
         empty = np.zeros(0, dtype=np.int64)
-        payload = {
+        payload: dict[str, Any] = {
             "format_version": np.int64(FORMAT_VERSION),
             "offsets": offsets,
             "mdp_states": np.concatenate(self.mdp_states) if len(self) else empty,
