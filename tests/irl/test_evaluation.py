@@ -116,22 +116,26 @@ def test_can_reach_on_a_path() -> None:
     np.testing.assert_array_equal(can_reach(chain, np.array([0, 0, 1, 0], bool)), [1, 1, 1, 0])
 
 
-def _value_iteration_reach(prod, pi: np.ndarray, iters: int = 20000) -> np.ndarray:
-    """Independent method: iterate y <- P_pi y from the success indicator (dense)."""
-    chain = policy_chain(prod, pi).toarray()
+def _dense_reach(prod, pi: np.ndarray) -> np.ndarray:
+    """Independent method: dense closure for the zeros, numpy.linalg.solve for the rest."""
+    N, A = prod.num_states, prod.num_actions
+    chain = np.einsum("xa,xay->xy", pi, prod.transitions.toarray().reshape(N, A, N))
+    chain[prod.absorbing] = 0.0  # nothing leaves an absorbing state
+    closure = (chain > 0) | np.eye(N, dtype=bool)
+    for _ in range(int(np.ceil(np.log2(max(N, 2)))) + 1):  # reachability by squaring
+        closure = (closure.astype(int) @ closure.astype(int)) > 0
+    reach = closure[:, prod.success].any(axis=1)
+    unknown = np.flatnonzero(reach & ~prod.success)
     y = prod.success.astype(float)
-    for _ in range(iters):
-        y_new = chain @ y
-        y_new[prod.success] = 1.0
-        if np.max(np.abs(y_new - y)) < 1e-14:
-            break
-        y = y_new
+    sub = chain[np.ix_(unknown, unknown)]
+    rhs = chain[np.ix_(unknown, np.flatnonzero(prod.success))].sum(axis=1)
+    y[unknown] = np.linalg.solve(np.eye(unknown.size) - sub, rhs)
     return y
 
 
 @settings(max_examples=30, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
-def test_agrees_with_value_iteration_on_random_products(seed: int) -> None:
+def test_agrees_with_a_dense_solve_on_random_products(seed: int) -> None:
     rng = np.random.default_rng(seed)
     atoms = ["p", "q"]
     mdp = random_mdp(rng, int(rng.integers(2, 25)), int(rng.integers(1, 4)), atoms)
@@ -141,7 +145,7 @@ def test_agrees_with_value_iteration_on_random_products(seed: int) -> None:
     pi[pi.sum(1) == 0, 0] = 1.0
     pi /= pi.sum(1, keepdims=True)
     y, l_phi = task_performance(prod, pi)
-    np.testing.assert_allclose(y, _value_iteration_reach(prod, pi), atol=1e-8)
+    np.testing.assert_allclose(y, _dense_reach(prod, pi), atol=1e-9)
     assert l_phi == pytest.approx(prod.initial @ y)
     assert np.all((y >= 0) & (y <= 1))
 
@@ -225,3 +229,15 @@ def test_frozenlake_known_policies() -> None:
     y_slip, _ = task_performance(slippery, uniform)
     np.testing.assert_allclose(y_slip, y_det, atol=1e-12)
     assert 0 < l_det < 0.01
+
+
+def test_policy_chain_mixes_rows_and_keeps_absorbing_loops() -> None:
+    prod = product(four_state_mdp(), a_then_b())
+    chain = policy_chain(prod, np.ones((5, 1))).toarray()
+    np.testing.assert_array_equal(chain, prod.transitions.toarray())  # one action: P itself
+    prod = product(three_state_mdp(), a_then_b())
+    pi = np.tile([0.25, 0.75], (5, 1))
+    chain = policy_chain(prod, pi).toarray()
+    x00, x11, x23 = prod.index_of(0, 0), prod.index_of(1, 1), prod.index_of(2, 3)
+    assert chain[x00, x11] == 0.25 and chain[x00, x23] == 0.75  # (0,0): a0 -> (1,1), a1 -> (2,3)
+    assert chain[x23, x23] == 1.0  # absorbing rows stay self-loops
