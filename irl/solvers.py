@@ -54,9 +54,11 @@ DEFAULT_MAX_ITER = 100_000
 #: ``method="auto"`` uses Newton (soft policy iteration with a sparse LU solve) on CPU up to
 #: this many states, value iteration above (and always on CUDA)
 NEWTON_MAX_STATES = 5_000
-#: below this many stored transitions, iterative loops run single-threaded on CPU: the
-#: per-call cost of torch's thread pool exceeds the work (and is erratic on busy machines)
-SINGLE_THREAD_NNZ = 100_000
+#: below this many elements (stored transitions, state–action rows), CPU work runs
+#: single-threaded: the per-call cost of torch's thread pool exceeds the work, and on a
+#: busy machine it is erratic (measured here on 2 shared cores: 20–40× slower steps at
+#: 29 000 states with 2 threads than with 1). Pass ``threads=`` to override.
+SINGLE_THREAD_NNZ = 4_000_000
 
 
 @contextlib.contextmanager

@@ -64,8 +64,8 @@ class IRLOptions:
         dtype: ``"float64"`` (default) or ``"float32"``, for the network and the solvers.
         progress: show a tqdm progress bar during ``fit``.
         threads: torch CPU threads during a step (None: 1 for products with fewer
-            than 100 000 state–action pairs, where threading only costs, else torch's
-            setting); restored after each step.
+            than 4 000 000 state–action pairs, see ``irl.solvers.SINGLE_THREAD_NNZ``,
+            else torch's setting); restored after each step.
     """
 
     lr: float = 0.01
