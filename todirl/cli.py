@@ -129,8 +129,8 @@ def _states(states: Iterable[int]) -> str:
     return ", ".join(f"q{q}" for q in items) if items else "none"
 
 
-def summary(loaded: Loaded) -> str:
-    """The short summary ``todirl compile`` prints."""
+def summary(loaded: Loaded, *, states: bool = False) -> str:
+    """The short summary ``todirl compile`` prints; ``states`` adds one line per state."""
     d = loaded.dfa
     lines = [f"task {loaded.label}" + (f": {loaded.source}" if loaded.source else "")]
     kind = "exclusive: at most one per step" if d.exclusive else "any subset per step"
@@ -139,6 +139,13 @@ def summary(loaded: Loaded) -> str:
     lines.append(f"accepting {_states(d.accepting)}")
     lines.append(f"traps     {_states(d.traps)}")
     lines.append(f"edges     {d.num_edges}")
+    if states:
+        for q in range(d.num_states):
+            kind = ", ".join(k for k, yes in (("initial", q == d.initial),
+                                              ("accepting", q in d.accepting),
+                                              ("trap", q in d.traps)) if yes)
+            text = d.descriptions[q] if d.descriptions is not None else ""
+            lines.append(f"  q{q:<3} {('(' + kind + ')') if kind else '':<13} {text}".rstrip())
     return "\n".join(lines)
 
 
@@ -178,7 +185,8 @@ _FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
                    ".svg .png .pdf (pictures, need graphviz), .dot, .json, .hoa.")
 @click.option("--hide-traps", is_flag=True, help="Leave trap states out of the picture.")
 @click.option("--descriptions", is_flag=True,
-              help="Show under each state the residual formula it stands for.")
+              help="List each state with the residual formula it stands for (what is still "
+                   "to be done), and show it in the picture.")
 def compile_command(file: Path, task: str | None, output: Path | None, hide_traps: bool,
                     descriptions: bool) -> None:
     """Compile a task to its minimal DFA, print a summary, and save or draw it.
@@ -203,7 +211,7 @@ def compile_command(file: Path, task: str | None, output: Path | None, hide_trap
                     f"use one of {', '.join('.' + s for s in OUTPUT_SUFFIXES)}",
                     param_hint="'-o' / '--output'")
         loaded = load(file, task)
-        click.echo(summary(loaded))
+        click.echo(summary(loaded, states=descriptions))
         if output is None:
             return True
         if output.suffix.lower() in (".json", ".hoa"):

@@ -212,6 +212,10 @@ def test_task_files_compile_check_and_name_errors(task_file: Path, tmp_path: Pat
     assert ops.equivalent(formats.load(tmp_path / "c.json"), seed()) is None
     r = todirl("check", task_file, "-t", "complete", "--trace", "O1; lava; O2; O3")
     assert r.returncode == 1 and "OB" in r.stdout  # the MDP label 'lava' is the atom OB
+    r = todirl("compile", task_file, "-t", "incomplete", "--descriptions")
+    listed = [line.split()[0] for line in r.stdout.splitlines() if line.startswith("  q")]
+    assert listed == ["q0", "q1", "q2", "q3"]
+    assert "(accepting)   true" in r.stdout and "(initial)" in r.stdout
     r = todirl("compile", task_file)
     assert r.returncode == 2 and "2 tasks (complete, incomplete)" in r.stderr
     r = todirl("compile", task_file, "-t", "nope")
