@@ -241,3 +241,43 @@ def test_policy_chain_mixes_rows_and_keeps_absorbing_loops() -> None:
     x00, x11, x23 = prod.index_of(0, 0), prod.index_of(1, 1), prod.index_of(2, 3)
     assert chain[x00, x11] == 0.25 and chain[x00, x23] == 0.75  # (0,0): a0 -> (1,1), a1 -> (2,3)
     assert chain[x23, x23] == 1.0  # absorbing rows stay self-loops
+
+
+def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
+    """End to end: Gymnasium's own simulator agrees with L_phi of a policy on the product."""
+    gym = pytest.importorskip("gymnasium")
+    import spec
+    from automata import FiniteMDP
+    from irl import hard_value_iteration
+    from tests.test_examples import ROOT
+
+    task = spec.load(ROOT / "examples" / "tasks" / "frozenlake.task")["key_then_goal"]
+    env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=True, max_episode_steps=400)
+    desc = env.unwrapped.desc
+    key = 2 * 8 + 0
+
+    def label(s: int) -> set[str]:
+        return {desc.flat[s].decode(), "key"} if s == key else {desc.flat[s].decode()}
+
+    prod = product(FiniteMDP.from_gymnasium(env, labels=label), task)
+    N, A = prod.num_states, prod.num_actions
+    # a deliberately imperfect policy: mostly the optimal one, some uniform noise
+    _, _, best = hard_value_iteration(prod, np.zeros((N, A)), 0.95, terminal=prod.success * 1.0)
+    pi = 0.9 * best + 0.1 / A
+    _, l_phi = task_performance(prod, pi)
+    rng = np.random.default_rng(0)
+    episodes, wins = 600, 0
+    for e in range(episodes):
+        s, _ = env.reset(seed=e)
+        q = task.step(task.dfa.initial, label(s))
+        x = prod.index_of(s, q)
+        done = prod.absorbing[x]
+        while not done:
+            s, _, terminated, truncated, _ = env.step(int(rng.choice(A, p=pi[x])))
+            q = task.step(q, label(s))
+            x = prod.index_of(s, q)
+            done = prod.absorbing[x] or terminated or truncated
+        wins += bool(prod.success[x])
+    bound = 4.5 * np.sqrt(max(l_phi * (1 - l_phi), 1e-3) / episodes) + 0.01  # + the time limit
+    assert 0.05 < l_phi < 0.95
+    assert abs(wins / episodes - l_phi) < bound, (wins / episodes, l_phi)
