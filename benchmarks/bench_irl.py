@@ -107,8 +107,9 @@ def grid_product(height: int, width: int, *, seed: int = 0, gamma: float = 0.95)
 
 
 def side_for(states: int) -> int:
-    """Grid side giving a product of about ``states`` states (about 5 DFA layers reachable)."""
-    return max(3, round(float(np.sqrt(states / 5.0))))
+    """Grid side giving a product of about ``states`` states: with these object densities
+    about 2.9 of the 5 DFA layers are reachable per cell (measured)."""
+    return max(3, round(float(np.sqrt(states / 2.9))))
 
 
 @dataclass
@@ -147,7 +148,7 @@ def _counts(prod, seed: int = 0) -> np.ndarray:
 def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_max: int) -> Row:
     from irl.adjoint import unrolled_log_likelihood
     from irl.models import FeatureLayout, reward_inputs
-    from irl.solvers import product_to_torch
+    from irl.solvers import product_to_torch, threads_for
     from irl.todirl import TODIRL
 
     side = side_for(target)
@@ -172,13 +173,16 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
         start = time.perf_counter()
         mdp = product_to_torch(prod, device=device)
         x_act, x_state = reward_inputs(prod, layout, device=device)
-        r = model(x_act).reshape(prod.num_states, prod.num_actions)
-        terminal = torch.where(mdp.absorbing, model(x_state), torch.zeros_like(x_state[:, 0]))
-        value, unrolled_iters = unrolled_log_likelihood(
-            mdp, r, torch.from_numpy(counts).to(device), gamma, terminal=terminal,
-            tol=engine.options.vi_tol,
-        )
-        value.backward()
+        # the same thread setting as the engine's step, for a fair comparison
+        with threads_for(x_act.shape[0], torch.device(device)):
+            r = model(x_act).reshape(prod.num_states, prod.num_actions)
+            zero = torch.zeros_like(x_state[:, 0])
+            terminal = torch.where(mdp.absorbing, model(x_state), zero)
+            value, unrolled_iters = unrolled_log_likelihood(
+                mdp, r, torch.from_numpy(counts).to(device), gamma, terminal=terminal,
+                tol=engine.options.vi_tol,
+            )
+            value.backward()
         unrolled = time.perf_counter() - start
         unrolled_peak = _peak(device, base)
         model.zero_grad(set_to_none=True)

@@ -29,8 +29,9 @@ uniform (it is never used: the chain stops there).
 from __future__ import annotations
 
 import contextlib
+import math
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -248,6 +249,81 @@ def _check_inputs(
     return reward, terminal
 
 
+def anderson(
+    step: Callable[[torch.Tensor], torch.Tensor],
+    x0: torch.Tensor,
+    *,
+    tol: float,
+    max_iter: int,
+    memory: int = 5,
+    norm: Callable[[torch.Tensor], float] | None = None,
+) -> tuple[torch.Tensor, int, float]:
+    """Anderson-accelerated fixed-point iteration ``x ← step(x)`` (type II, memory m).
+
+    Each iteration evaluates ``g = step(x)``, ``f = g − x`` and extrapolates
+    ``x ← g − ΔG γ`` with ``γ = argmin ‖f − ΔF γ‖₂`` over the last ``memory``
+    differences (regularised normal equations, m × m). With ``memory=0`` it is the
+    plain iteration. It stops when ``norm(f) <= tol`` and returns ``g`` — so the
+    stopping rule means the same as plain iteration's ``‖x_k+1 − x_k‖ <= tol``. The
+    history is dropped when the residual grows tenfold over the best seen (safeguard).
+
+    Args:
+        step: the fixed-point map (torch tensors in, same shape out).
+        x0: the start (warm start).
+        tol: stopping tolerance on ``norm(step(x) − x)``.
+        max_iter: iteration cap.
+        memory: number of past differences kept (0: no acceleration).
+        norm: residual norm (default: sup-norm).
+
+    Returns:
+        ``(x, iterations, residual)``.
+    """
+    norm = norm or (lambda f: float(f.abs().max()))
+    x = x0
+    dfs: list[torch.Tensor] = []
+    dgs: list[torch.Tensor] = []
+    f_prev = g_prev = None
+    best = residual = float("inf")
+    iterations = 0
+    for iterations in range(1, max_iter + 1):
+        g = step(x)
+        f = g - x
+        residual = norm(f)
+        if residual <= tol or not math.isfinite(residual):
+            return g, iterations, residual
+        if residual > 10.0 * best:
+            dfs.clear()
+            dgs.clear()
+            f_prev = g_prev = None
+        best = min(best, residual)
+        if memory == 0:
+            x = g
+            continue
+        if f_prev is not None and g_prev is not None:
+            dfs.append((f - f_prev).reshape(-1))
+            dgs.append((g - g_prev).reshape(-1))
+            if len(dfs) > memory:
+                dfs.pop(0)
+                dgs.pop(0)
+        f_prev, g_prev = f, g
+        if not dfs:
+            x = g
+            continue
+        big_f = torch.stack(dfs, dim=1)  # (n, k)
+        gram = big_f.T @ big_f
+        reg = 1e-12 * float(gram.diagonal().sum()) + 1e-300
+        eye = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
+        try:
+            coef = torch.linalg.solve(gram + reg * eye, big_f.T @ f.reshape(-1))
+        except RuntimeError:  # singular: fall back to the plain step and restart the history
+            dfs.clear()
+            dgs.clear()
+            x = g
+            continue
+        x = g - (torch.stack(dgs, dim=1) @ coef).reshape(g.shape)
+    return x, iterations, residual
+
+
 def _value_iteration(
     mdp: TorchMDP,
     reward: torch.Tensor,
@@ -257,6 +333,7 @@ def _value_iteration(
     max_iter: int,
     q_init: torch.Tensor | None,
     soft: bool,
+    memory: int = 0,
 ) -> tuple[torch.Tensor, torch.Tensor, int, float, bool]:
     reward, terminal = _check_inputs(mdp, reward, terminal)
     if not 0.0 <= gamma < 1.0:
@@ -272,17 +349,14 @@ def _value_iteration(
             raise ValueError(f"q_init has shape {tuple(q_init.shape)}, expected ({n}, {a})")
         q = q_init.to(device=reward.device, dtype=reward.dtype)
     p = mdp.transitions
-    residual = float("inf")
-    iterations = 0
+
+    def backup(q: torch.Tensor) -> torch.Tensor:
+        v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
+        v = torch.where(absorbing, terminal, v)
+        return reward + gamma * (p @ v).view(n, a)
+
     with loop_threads(p):
-        for iterations in range(1, max_iter + 1):  # noqa: B007
-            v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
-            v = torch.where(absorbing, terminal, v)
-            q_new = reward + gamma * (p @ v).view(n, a)
-            residual = float((q_new - q).abs().max())
-            q = q_new
-            if residual <= tol:
-                break
+        q, iterations, residual = anderson(backup, q, tol=tol, max_iter=max_iter, memory=memory)
     v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
     v = torch.where(absorbing, terminal, v)
     return q, v, iterations, residual, residual <= tol
