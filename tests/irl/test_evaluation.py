@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -249,9 +250,8 @@ def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
     import spec
     from automata import FiniteMDP
     from irl import hard_value_iteration
-    from tests.test_examples import ROOT
-
-    task = spec.load(ROOT / "examples" / "tasks" / "frozenlake.task")["key_then_goal"]
+    task_file = Path(__file__).resolve().parents[2] / "examples" / "tasks" / "frozenlake.task"
+    task = spec.load(task_file)["key_then_goal"]
     env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=True, max_episode_steps=400)
     desc = env.unwrapped.desc
     key = 2 * 8 + 0
