@@ -233,3 +233,31 @@ def test_from_gymnasium_frozenlake() -> None:
     holes = [s for s in range(64) if desc.flat[s] == b"H"]
     for s in [*holes, 63]:
         np.testing.assert_array_equal(mdp.to_dense()[s, :, s], np.ones(4))
+
+
+def test_from_gymnasium_cliffwalking_goal_becomes_absorbing() -> None:
+    gym = pytest.importorskip("gymnasium")
+    env_id = "CliffWalking-v1" if "CliffWalking-v1" in gym.registry else "CliffWalking-v0"
+    mdp = FiniteMDP.from_gymnasium(gym.make(env_id))
+    assert (mdp.num_states, mdp.num_actions) == (48, 4)
+    assert mdp.initial[36] == 1.0  # start: bottom-left of the 4 x 12 grid
+    P = mdp.to_dense()
+    np.testing.assert_array_equal(P[47, :, 47], np.ones(4))  # the goal, moves in P: absorbed
+    # actions: 0 up, 1 right, 2 down, 3 left
+    assert P[36, 1, 36] == 1.0  # right from the start steps onto the cliff: back to the start
+    assert P[36, 0, 24] == 1.0  # up from the start: (2, 0)
+    assert P[24, 2, 36] == 1.0  # down from (2, 0): the start
+    assert P[35, 2, 47] == 1.0  # down from (2, 11): the goal
+
+
+def test_from_gymnasium_taxi() -> None:
+    gym = pytest.importorskip("gymnasium")
+    env_id = "Taxi-v4" if "Taxi-v4" in gym.registry else "Taxi-v3"
+    env = gym.make(env_id).unwrapped
+    mdp = FiniteMDP.from_gymnasium(env)
+    assert (mdp.num_states, mdp.num_actions) == (500, 6)
+    # the only terminal states: passenger delivered, taxi at the destination (4 of them)
+    delivered = [s for s in range(500) if env.decode(s)[2] == env.decode(s)[3]]
+    absorbing = [s for s in range(500) if np.all(mdp.to_dense()[s, :, s] == 1.0)]
+    assert len(absorbing) == 4 and set(absorbing) <= set(delivered)
+    assert mdp.initial.sum() == pytest.approx(1.0) and (mdp.initial > 0).sum() == 300
