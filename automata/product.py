@@ -297,7 +297,8 @@ def _reachable_by_levels(
 ) -> np.ndarray:
     """Reachable pair keys ``s*Q + q``, level by level (each level sorted), numpy per level.
 
-    Memory is proportional to the reachable part; one numpy pass per BFS level.
+    Memory: one byte per pair ``(s, q)`` plus the reachable part; one numpy pass
+    per BFS level (slow when there are very many levels, e.g. long corridors).
     """
     Q = next_q.shape[0]
     seen = np.zeros(adj.shape[0] * Q, dtype=bool)
