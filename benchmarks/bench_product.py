@@ -22,7 +22,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-SIZES = (250, 500, 1000)
+SIZES = (250, 1000)
 ROOT = Path(__file__).resolve().parent.parent
 
 

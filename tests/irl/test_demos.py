@@ -185,3 +185,20 @@ def test_argument_errors() -> None:
         sample_demonstrations(prod, pi, -1)
     with pytest.raises(ValueError, match="horizon must be"):
         sample_demonstrations(prod, pi, 1, horizon=-2)
+
+
+def test_frozen_read_only_and_generator_seed() -> None:
+    import dataclasses
+
+    prod = product(four_state_mdp(), a_then_b())
+    demos = sample_demonstrations(prod, np.ones((5, 1)), 5, seed=np.random.default_rng(4))
+    again = sample_demonstrations(prod, np.ones((5, 1)), 5, seed=np.random.default_rng(4))
+    assert all(
+        np.array_equal(a, b) for a, b in zip(demos.mdp_states, again.mdp_states, strict=True)
+    )
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        demos.actions = ()  # type: ignore[misc]
+    with pytest.raises(ValueError):
+        demos.mdp_states[0][0] = 3
+    # every trajectory starts where rho puts its mass: (s0, q0)
+    assert {int(s[0]) for s in demos.mdp_states} == {0}
