@@ -99,7 +99,7 @@ def run_demo(
 
     echo(f"training TODIRL for {setting.iterations} iterations on {demos} demonstrations")
     t0 = time.perf_counter()
-    model = make_todirl(train, state_only=True, gamma=setting.gamma, seed=seed,
+    model = make_todirl(train, network="stagewise", gamma=setting.gamma, seed=seed,
                         **setting.irl_options())
     history = model.fit(train, demonstrations, iterations=setting.iterations)
     fit_s = time.perf_counter() - t0

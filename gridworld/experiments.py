@@ -38,6 +38,7 @@ DEMO_SEED = 1000
 """Repetition r samples its demonstrations with seed ``DEMO_SEED + r``."""
 
 TODIRL = "TODIRL"
+TODIRL_ONE_MLP = "TODIRL, one MLP R(obs, q)"
 TODIRL_SEED_INPUT = "TODIRL, seed's R(obs, q, a)"
 MEMORYLESS = "memoryless IRL"
 BC = "memory-based BC"
@@ -156,10 +157,45 @@ class World:
         )
 
 
+FALLBACKS: list[str] = []
+"""Messages of ``irl.task_performance`` failures that :func:`_task_performance` worked around."""
+
+
 def _task_performance(product: Any, policy: np.ndarray) -> float:
+    """L_φ by ``irl.task_performance``; if its sparse LU fails ("exactly singular", seen on
+    a few transferred policies), by the monotone fixed-point iteration y ← M y instead."""
     import irl
 
-    return float(irl.task_performance(product, policy)[1])
+    try:
+        return float(irl.task_performance(product, policy)[1])
+    except RuntimeError as err:
+        FALLBACKS.append(str(err))
+        return reach_probability(product, policy)
+
+
+def reach_probability(product: Any, policy: np.ndarray, *, tol: float = 1e-12,
+                      max_iter: int = 200_000) -> float:
+    """L_φ (3.8)-(3.9) by iterating y ← Σ_a π(a|x) Σ_x' P(x'|x, a) y(x') from y = 1[success].
+
+    The iterates increase to the least fixed point, the probability of reaching
+    success (exact in the limit; the LU solve of ``irl.task_performance`` is faster).
+    """
+    import scipy.sparse as sp
+
+    n, a = product.num_states, product.num_actions
+    pi = sp.csr_matrix((np.asarray(policy, dtype=np.float64).ravel(),
+                        (np.repeat(np.arange(n), a), np.arange(n * a))), shape=(n, n * a))
+    chain = (pi @ product.transitions).tocsr()
+    success = np.asarray(product.success, dtype=bool)
+    live = ~np.asarray(product.absorbing, dtype=bool)
+    y = success.astype(np.float64)
+    for _ in range(max_iter):
+        new = np.where(live, chain @ y, y)
+        if np.max(np.abs(new - y)) <= tol:
+            y = new
+            break
+        y = new
+    return float(np.asarray(product.initial) @ y)
 
 
 def _expert_scores(world: World) -> dict[str, Any]:
@@ -249,20 +285,23 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    fallbacks_before = len(FALLBACKS)
     world = World(s, config.test_grids)
     train = world.product("train")
     tests = world.tests()
     expert = _expert_scores(world)
 
     learners: dict[str, Callable[[int], Any]] = {
-        TODIRL: lambda r: make_todirl(train, state_only=True, gamma=s.gamma, seed=r,
+        TODIRL: lambda r: make_todirl(train, network="stagewise", gamma=s.gamma, seed=r,
                                       **s.irl_options()),
         MEMORYLESS: lambda r: make_memoryless(train, state_only=True, gamma=s.gamma, seed=r,
                                               **s.irl_options()),
     }
     if config.seed_input:
+        learners[TODIRL_ONE_MLP] = lambda r: make_todirl(
+            train, network="state", gamma=s.gamma, seed=r, **s.irl_options())
         learners[TODIRL_SEED_INPUT] = lambda r: make_todirl(
-            train, state_only=False, gamma=s.gamma, seed=r, **s.irl_options())
+            train, network="seed", gamma=s.gamma, seed=r, **s.irl_options())
     curves: dict[str, list] = {name: [] for name in [*learners, BC]}
     bc_loss: list[list[float]] = []
     test_scores: dict[str, list[list[float]]] = {name: [] for name in [*learners, BC]}
@@ -295,6 +334,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
             files.append(models[MEMORYLESS].save(out / "models" / "memoryless.pt"))
             files.append(bc.save(out / "models" / "bc.pt"))
             if config.seed_input:
+                files.append(models[TODIRL_ONE_MLP].save(out / "models" / "todirl_one_mlp.pt"))
                 files.append(models[TODIRL_SEED_INPUT].save(out / "models" /
                                                            "todirl_seed_input.pt"))
     methods: dict[str, Any] = {}
@@ -316,6 +356,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
         "expert": expert,
         "methods": methods,
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
+        "task_performance_fallbacks": len(FALLBACKS) - fallbacks_before,
         "wall_time_s": time.perf_counter() - start,
     }
     markdown = _fig6_markdown(data)
@@ -390,8 +431,8 @@ def _fig6_plots(out: Path, data: dict[str, Any]) -> list[Path]:
     twin = ax.twinx()
     twin.plot(bc["loss_curve"]["epochs"], loss, color="grey", ls="--", label="loss (3.10)")
     twin.set_ylabel("cross-entropy")
-    ax.legend(loc="lower right", fontsize=8)
-    twin.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="center right", fontsize=8)
+    twin.legend(loc="upper center", fontsize=8)
     files.append(_save(fig, out / "fig6b.png"))
 
     fig, ax = plt.subplots(figsize=(6.5, 4))
@@ -400,7 +441,7 @@ def _fig6_plots(out: Path, data: dict[str, Any]) -> list[Path]:
     means = [st["mean"] for st in stats]
     errs = [0.0 if st["ci95"] is None else st["ci95"] for st in stats]
     ax.bar(range(len(names)), means, yerr=errs, capsize=4,
-           color=["grey", "C0", "C1", "C2", "C3"][: len(names)])
+           color=["grey"] + [f"C{i}" for i in range(len(names) - 1)])
     for i, st in enumerate(stats):
         ax.plot([i] * len(st["values"]), st["values"], "k.", ms=4)
     ax.set_xticks(range(len(names)), [n.replace(", ", ",\n") for n in names], fontsize=7)
@@ -458,6 +499,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    fallbacks_before = len(FALLBACKS)
     world = World(s, config.test_grids)
     scores: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
     runs = [(n, r) for n in config.demo_counts for r in range(config.seeds)]
@@ -467,7 +509,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
             train = world.product("train", k, task)
             variant_demos = demos if task == "complete" else relabel_demonstrations(
                 demos, train.mdp, world.tasks[task])
-            model = make_todirl(train, state_only=True, gamma=s.gamma, seed=r,
+            model = make_todirl(train, network="stagewise", gamma=s.gamma, seed=r,
                                 **s.irl_options())
             model.fit(train, variant_demos, iterations=s.iterations)
             test = []
@@ -487,6 +529,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
         "config": asdict(config),
         "results": results,
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
+        "task_performance_fallbacks": len(FALLBACKS) - fallbacks_before,
         "wall_time_s": time.perf_counter() - start,
     }
     markdown = _fig7_markdown(data)

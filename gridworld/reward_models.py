@@ -1,14 +1,17 @@
-"""A state-only reward network for TODIRL on the grid-world: R_θ(obs(s), q), no action input.
+"""Reward networks for TODIRL on the grid-world, without the action input.
 
-Why (``docs/gridworld.md``, "Reward input"): with the seed's input
+* :class:`StagewiseRewardMLP` — one MLP per DFA state on obs(s) (the experiments'
+  TODIRL): "the agent learns a different reward function at each stage" (seed §3.3.1).
+* :class:`StateOnlyRewardMLP` — the seed's single MLP on obs(s) ⊕ onehot(q).
+
+Why no action (``docs/gridworld.md``, "Learners"): with the seed's input
 ``obs(s) ⊕ onehot(q) ⊕ onehot(a)`` the maximum-likelihood reward is free to
 absorb a shaping term γΦ(x') − Φ(x) of the *training* grid (the next cell is
 fixed by s and a in a deterministic grid), which reproduces the demonstrations
 exactly and transfers badly: on a new grid a self-loop (a move into the border)
 collects −(1 − γ)Φ(x) > 0 forever. A reward of the state alone cannot express
 action-dependent shaping (deterministic dynamics: Fu et al., AIRL, 2018), and the
-ground truth here does not depend on the action either. The network is the
-seed's otherwise: 2 hidden layers of 80, ReLU, one output.
+ground truth here does not depend on the action either.
 
 This module imports torch: import it only where the model is built.
 """
@@ -21,6 +24,21 @@ from typing import Any
 
 import torch
 from torch import nn
+
+
+def _mlp(width: int, hidden: Sequence[int], generator: torch.Generator) -> nn.Sequential:
+    """Linear/ReLU layers ``width → hidden… → 1`` in float64, initialised from ``generator``
+    with PyTorch's default uniform bound 1/√fan_in."""
+    layers: list[nn.Module] = []
+    for h in (*hidden, 1):
+        linear = nn.Linear(width, h, dtype=torch.float64)
+        bound = 1.0 / width**0.5
+        with torch.no_grad():
+            linear.weight.uniform_(-bound, bound, generator=generator)
+            linear.bias.uniform_(-bound, bound, generator=generator)
+        layers += [linear, nn.ReLU()]
+        width = h
+    return nn.Sequential(*layers[:-1])
 
 
 class StateOnlyRewardMLP(nn.Module):
@@ -47,21 +65,59 @@ class StateOnlyRewardMLP(nn.Module):
         self.num_actions = int(num_actions)
         self.hidden = tuple(int(h) for h in hidden)
         generator = torch.Generator().manual_seed(int(seed))
-        layers: list[nn.Module] = []
-        width = self.input_dim - self.num_actions
-        for h in (*self.hidden, 1):
-            linear = nn.Linear(width, h, dtype=torch.float64)
-            bound = 1.0 / width**0.5  # PyTorch's default uniform bound, drawn from our generator
-            with torch.no_grad():
-                linear.weight.uniform_(-bound, bound, generator=generator)
-                linear.bias.uniform_(-bound, bound, generator=generator)
-            layers += [linear, nn.ReLU()]
-            width = h
-        self.net = nn.Sequential(*layers[:-1])
+        self.net = _mlp(self.input_dim - self.num_actions, self.hidden, generator)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards (the last ``num_actions`` columns are ignored)."""
         return self.net(x[..., : self.input_dim - self.num_actions]).squeeze(-1)
+
+
+class StagewiseRewardMLP(nn.Module):
+    """One reward MLP per DFA state: R_θ(s, q) = MLP_q(obs(s)), no action input.
+
+    The seed: "The agent learns a different reward function and thus derives a
+    different policy at each stage." Each head is the seed's MLP (2 × 80, ReLU) on
+    obs(s); the DFA one-hot selects the head. A window never seen in stage q is
+    extrapolated by head q alone, not by what other stages learned about it (with
+    one shared MLP, the attraction learned near O3 in the last stage leaked into
+    stage q1 on test grids where O1 lies next to O3, and the agent parked there).
+
+    Inputs as the engine builds them, ``obs(s) ⊕ onehot(q) ⊕ onehot(a)``; the
+    action part is ignored (see :class:`StateOnlyRewardMLP`), so an absorbing
+    state's terminal reward (action zeroed) is ``MLP_q(obs(s))`` too.
+
+    Args:
+        input_dim: D = d + |Q| + A.
+        num_actions: A.
+        num_dfa_states: |Q|, the number of heads.
+        hidden: hidden widths of every head.
+        seed: seeds the initialisation.
+    """
+
+    def __init__(self, input_dim: int, num_actions: int, num_dfa_states: int,
+                 hidden: Sequence[int] = (80, 80), *, seed: int = 0) -> None:
+        super().__init__()
+        feature_dim = int(input_dim) - int(num_dfa_states) - int(num_actions)
+        if num_actions < 1 or num_dfa_states < 1 or feature_dim < 1:
+            raise ValueError(f"need positive feature, DFA and action widths; got input_dim "
+                             f"{input_dim}, num_dfa_states {num_dfa_states}, "
+                             f"num_actions {num_actions}")
+        self.input_dim = int(input_dim)
+        self.num_actions = int(num_actions)
+        self.num_dfa_states = int(num_dfa_states)
+        self.feature_dim = feature_dim
+        self.hidden = tuple(int(h) for h in hidden)
+        generator = torch.Generator().manual_seed(int(seed))
+        self.heads = nn.ModuleList(
+            [_mlp(feature_dim, self.hidden, generator) for _ in range(self.num_dfa_states)]
+        )
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, D) inputs → (B,) rewards: the head of each row's DFA state."""
+        obs = x[..., : self.feature_dim]
+        onehot_q = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
+        per_head = torch.stack([head(obs).squeeze(-1) for head in self.heads], dim=-1)
+        return (per_head * onehot_q).sum(-1)
 
 
 def input_dim(product: Any, *, with_dfa_state: bool = True) -> int:
@@ -70,14 +126,25 @@ def input_dim(product: Any, *, with_dfa_state: bool = True) -> int:
     return d + (int(product.dfa.num_states) if with_dfa_state else 0) + int(product.num_actions)
 
 
-def make_todirl(product: Any, *, state_only: bool = True, gamma: float = 0.95, seed: int = 0,
-                **options: Any) -> Any:
-    """A TODIRL learner for ``product``: state-only reward (default) or the seed's R(obs, q, a)."""
+REWARD_NETWORKS: tuple[str, ...] = ("stagewise", "state", "seed")
+"""TODIRL reward networks: a head per DFA state on obs(s) (the experiments' default);
+one MLP on obs(s) ⊕ onehot(q); the seed's MLP on obs(s) ⊕ onehot(q) ⊕ onehot(a)."""
+
+
+def make_todirl(product: Any, *, network: str = "stagewise", gamma: float = 0.95,
+                seed: int = 0, **options: Any) -> Any:
+    """A TODIRL learner for ``product`` with one of :data:`REWARD_NETWORKS`."""
     import irl
 
-    model = None
-    if state_only:
+    if network == "stagewise":
+        model: nn.Module | None = StagewiseRewardMLP(
+            input_dim(product), product.num_actions, product.dfa.num_states, seed=seed)
+    elif network == "state":
         model = StateOnlyRewardMLP(input_dim(product), product.num_actions, seed=seed)
+    elif network == "seed":
+        model = None  # irl's RewardMLP on obs ⊕ q ⊕ a
+    else:
+        raise ValueError(f"unknown reward network {network!r}; expected one of {REWARD_NETWORKS}")
     return irl.TODIRL(model, gamma=gamma, seed=seed, **options)
 
 
@@ -111,7 +178,13 @@ def load_todirl(path: Path | str) -> Any:
     if config.get("model", {}).get("class") == "RewardMLP":
         return irl.TODIRL.load(path)
     layout = FeatureLayout.from_json(config["layout"])
-    weights = [k for k in state if k.endswith(".weight")]
-    hidden = tuple(int(state[k].shape[0]) for k in weights[:-1])
-    model = StateOnlyRewardMLP(layout.input_dim, layout.num_actions, hidden)
+    if any(key.startswith("heads.") for key in state):
+        weights = [k for k in state if k.startswith("heads.0.") and k.endswith(".weight")]
+        hidden = tuple(int(state[k].shape[0]) for k in weights[:-1])
+        model: nn.Module = StagewiseRewardMLP(layout.input_dim, layout.num_actions,
+                                              layout.num_dfa_states, hidden)
+    else:
+        weights = [k for k in state if k.endswith(".weight")]
+        hidden = tuple(int(state[k].shape[0]) for k in weights[:-1])
+        model = StateOnlyRewardMLP(layout.input_dim, layout.num_actions, hidden)
     return irl.TODIRL.load(path, reward_model=model)

@@ -12,9 +12,19 @@ from click.testing import CliRunner
 
 import irl
 from automata import product
-from gridworld.experiments import BC, MEMORYLESS, TODIRL, Fig6Config, Fig7Config, run_fig6, run_fig7
+from gridworld.experiments import (
+    BC,
+    MEMORYLESS,
+    TODIRL,
+    Fig6Config,
+    Fig7Config,
+    reach_probability,
+    run_fig6,
+    run_fig7,
+)
+from gridworld.experts import expert_policy
 from gridworld.layouts import random_test_grid
-from gridworld.reward_models import StateOnlyRewardMLP, load_todirl
+from gridworld.reward_models import StagewiseRewardMLP, StateOnlyRewardMLP, load_todirl
 from gridworld.tasks import load_tasks
 
 
@@ -42,7 +52,8 @@ def test_fig6_writes_everything(fig6_run) -> None:
     out, _ = fig6_run
     for name in ("results.json", "results.md", "fig6a.png", "fig6b.png", "fig6c.png",
                  "demos/seed0.npz", "demos/seed1.npz", "models/todirl.pt",
-                 "models/todirl_seed_input.pt", "models/memoryless.pt", "models/bc.pt"):
+                 "models/todirl_seed_input.pt", "models/todirl_one_mlp.pt",
+                 "models/memoryless.pt", "models/bc.pt"):
         assert (out / name).is_file(), name
     data = json.loads((out / "results.json").read_text())
     for name in (TODIRL, MEMORYLESS, BC):
@@ -71,8 +82,33 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     assert policy.shape == (new.num_states, 4)
     np.testing.assert_allclose(policy[~new.absorbing].sum(axis=1), 1.0)
     assert 0 <= irl.task_performance(new, policy)[1] <= 1
+    assert isinstance(model.model, StagewiseRewardMLP)
+    assert isinstance(load_todirl(out / "models" / "todirl_one_mlp.pt").model, StateOnlyRewardMLP)
     seed_input = irl.TODIRL.load(out / "models" / "todirl_seed_input.pt")
     assert seed_input.policy(new).shape == (new.num_states, 4)
+
+
+def test_stagewise_reward_uses_the_head_of_the_dfa_state() -> None:
+    model = StagewiseRewardMLP(3 + 2 + 4, 4, 2, hidden=(5,), seed=0)
+    obs = torch.rand(6, 3, dtype=torch.float64)
+    q0 = torch.tensor([[1.0, 0.0]], dtype=torch.float64).expand(6, 2)
+    q1 = torch.tensor([[0.0, 1.0]], dtype=torch.float64).expand(6, 2)
+    act = torch.zeros(6, 4, dtype=torch.float64)
+    act[:, 2] = 1
+    r0 = model(torch.cat([obs, q0, act], dim=1))
+    r1 = model(torch.cat([obs, q1, act], dim=1))
+    torch.testing.assert_close(r0, model.heads[0](obs).squeeze(-1))
+    torch.testing.assert_close(r1, model.heads[1](obs).squeeze(-1))
+    # the action part is ignored (terminal rows have it zeroed)
+    torch.testing.assert_close(r0, model(torch.cat([obs, q0, torch.zeros_like(act)], dim=1)))
+
+
+def test_reach_probability_agrees_with_task_performance() -> None:
+    tasks = load_tasks()
+    p = product(random_test_grid(3).to_mdp(), tasks["complete"])
+    for policy in (expert_policy(p), np.full((p.num_states, 4), 0.25)):
+        exact = irl.task_performance(p, policy)[1]
+        assert reach_probability(p, policy) == pytest.approx(exact, abs=1e-8)
 
 
 def test_state_only_reward_ignores_the_action() -> None:
