@@ -32,13 +32,12 @@ against; the engine never uses it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 import torch
 
-from irl.solvers import TorchMDP, _to_host, loop_threads, state_chain
+from irl.solvers import TorchMDP, _to_host, chain_factor, loop_threads
 
 __all__ = [
     "DIRECT_MAX_STATES",
@@ -49,7 +48,7 @@ __all__ = [
     "unrolled_log_likelihood",
 ]
 
-DIRECT_MAX_STATES = 5_000
+DIRECT_MAX_STATES = 20_000
 
 
 @dataclass(frozen=True)
@@ -145,16 +144,23 @@ def _iterative(
     return AdjointResult(lam, _pull_back(mdp, lam), iterations, residual, residual <= tol)
 
 
-def _direct(mdp: TorchMDP, policy: torch.Tensor, g: torch.Tensor, gamma: float) -> AdjointResult:
+def _direct(
+    mdp: TorchMDP,
+    policy: torch.Tensor,
+    g: torch.Tensor,
+    gamma: float,
+    cache: dict[str, Any] | None,
+) -> AdjointResult:
     n = mdp.num_states
     p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)  # (N*A, N)
     pi = policy.detach().cpu().to(torch.float64).numpy()
     live = ~mdp.absorbing.cpu().numpy()
-    p_pi = state_chain(mdp, pi)  # Σ_a π(a|x) P(·|x, a) on non-absorbing x
     g_np = g.detach().cpu().to(torch.float64).numpy()
     rhs = p.T @ g_np.reshape(-1)
-    system = (sp.identity(n, format="csc") - gamma * p_pi.T.tocsc()).tocsc()
-    mu = spla.spsolve(system, rhs)
+    lu = chain_factor(mdp, pi, gamma)  # I − γ P_π; the adjoint needs its transpose
+    mu = lu.solve(rhs, trans="T")
+    if cache is not None:  # the next soft VI (Newton) starts from this factorisation
+        cache.update(lu=lu, gamma=gamma, n=n)
     lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
     lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
     mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
@@ -171,6 +177,7 @@ def adjoint_solve(
     max_iter: int = 100_000,
     lam_init: torch.Tensor | None = None,
     method: str = "auto",
+    cache: dict[str, Any] | None = None,
 ) -> AdjointResult:
     """Solve the adjoint system ``(I − γM)ᵀ λ = g``, ``M = P Π`` (3.6)–(3.7), matrix-free.
 
@@ -183,6 +190,8 @@ def adjoint_solve(
         max_iter: cap on iterative sweeps.
         lam_init: (N, A) warm start for the iterative method.
         method: ``"auto"``, ``"iterative"`` or ``"direct"`` (see the module doc).
+        cache: a dict shared with :func:`irl.solvers.soft_bellman`; the direct
+            solve leaves its LU there for the next step's Newton iterations.
 
     Returns:
         An :class:`AdjointResult` (torch tensors on ``g``'s device).
@@ -199,7 +208,7 @@ def adjoint_solve(
         small = mdp.num_states <= DIRECT_MAX_STATES
         method = "direct" if small and mdp.device.type == "cpu" else "iterative"
     if method == "direct":
-        return _direct(mdp, policy, g, gamma)
+        return _direct(mdp, policy, g, gamma, cache)
     if method == "iterative":
         return _iterative(mdp, policy, g, gamma, tol, max_iter, lam_init)
     raise ValueError(f"unknown adjoint method {method!r}; use 'auto', 'iterative' or 'direct'")

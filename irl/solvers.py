@@ -54,7 +54,7 @@ DEFAULT_TOL = 1e-8
 DEFAULT_MAX_ITER = 100_000
 #: ``method="auto"`` uses Newton (soft policy iteration with a sparse LU solve) on CPU up to
 #: this many states, value iteration above (and always on CUDA)
-NEWTON_MAX_STATES = 5_000
+NEWTON_MAX_STATES = 20_000
 #: below this many elements (stored transitions, state–action rows), CPU work runs
 #: single-threaded: the per-call cost of torch's thread pool exceeds the work, and on a
 #: busy machine it is erratic (measured here on 2 shared cores: 20–40× slower steps at
@@ -389,6 +389,22 @@ def _to_host(matrix: torch.Tensor) -> sp.csr_matrix:
     return sp.csr_matrix((val, col, crow), shape=tuple(matrix.shape))
 
 
+def _log_softmax(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(logsumexp(q, axis=1), log_softmax(q))`` in numpy, stably."""
+    top = q.max(axis=1, keepdims=True)
+    logz = top + np.log(np.exp(q - top).sum(axis=1, keepdims=True))
+    return logz[:, 0], q - logz
+
+
+def chain_factor(mdp: TorchMDP, policy: np.ndarray, gamma: float) -> spla.SuperLU:
+    """Sparse LU of ``J = I − γ P_π`` (absorbing rows: identity), the Jacobian of
+    ``V − T(V)`` for the soft Bellman operator T at policy π; ``.solve(b, trans="T")``
+    solves the adjoint's transposed system."""
+    n = mdp.num_states
+    system = (sp.identity(n, format="csr") - gamma * state_chain(mdp, policy)).tocsc()
+    return spla.splu(system)
+
+
 def _soft_newton(
     mdp: TorchMDP,
     reward: torch.Tensor,
@@ -397,35 +413,49 @@ def _soft_newton(
     tol: float,
     max_iter: int,
     q_init: torch.Tensor | None,
+    cache: dict[str, Any] | None,
 ) -> tuple[torch.Tensor, int, float]:
-    """Soft policy iteration = Newton's method on (3.4); quadratic convergence.
+    """Newton's method on ``V = T(V)`` (3.4), with the Jacobian ``I − γ P_π`` factorised
+    once and reused while it keeps converging fast.
 
-    Each iteration evaluates the current soft policy exactly,
-    ``(I − γ P_π) V = Σ_a π (R − log π)`` on non-absorbing states and ``V = terminal``
-    on absorbing ones (one sparse LU solve), then ``Q ← R + γ P V``.
+    ``V ← V − J⁻¹ (V − T(V))`` with ``T(V) = logsumexp(R + γ P V)`` on non-absorbing
+    states and the terminal reward on absorbing ones. With J at the current policy
+    this is soft policy iteration (quadratic convergence); a factorisation from a
+    nearby policy (``cache["lu"]``, e.g. the last training step's) converges
+    linearly at a small rate and costs only triangular solves; J is refactorised
+    whenever the residual falls by less than 10× in an iteration. Stops when
+    ``γ ‖V − T(V)‖∞ <= tol`` (the largest Q change one more backup could make) and
+    returns ``Q = R + γ P T(V)``.
     """
     n, a = mdp.num_states, mdp.num_actions
     r = reward.detach().cpu().to(torch.float64).numpy()
     term = terminal.detach().cpu().to(torch.float64).numpy()
     absorbing = mdp.absorbing.cpu().numpy()
     p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
-    q = r.copy() if q_init is None else q_init.detach().cpu().to(torch.float64).numpy().copy()
-    eye = sp.identity(n, format="csr")
-    residual = float("inf")
+    q = r if q_init is None else q_init.detach().cpu().to(torch.float64).numpy()
+    v = np.where(absorbing, term, _log_softmax(q)[0])
+    lu = None
+    if cache is not None and cache.get("gamma") == gamma and cache.get("n") == n:
+        lu = cache.get("lu")
+    residual = previous = float("inf")
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007
-        top = q.max(axis=1, keepdims=True)
-        logz = top + np.log(np.exp(q - top).sum(axis=1, keepdims=True))
-        logpi = q - logz
-        pi = np.exp(logpi)
-        b = np.where(absorbing, term, (pi * (r - logpi)).sum(axis=1))
-        system = (eye - gamma * state_chain(mdp, pi)).tocsc()
-        v = spla.spsolve(system, b)
-        q_new = r + gamma * (p @ v).reshape(n, a)
-        residual = float(np.abs(q_new - q).max())
-        q = q_new
+        q = r + gamma * (p @ v).reshape(n, a)
+        logz, logpi = _log_softmax(q)
+        t = np.where(absorbing, term, logz)
+        f = v - t
+        size = float(np.abs(f).max())
+        residual = gamma * size
         if residual <= tol or not np.isfinite(residual):
+            v = t
             break
+        if lu is None or size > 0.1 * previous:
+            lu = chain_factor(mdp, np.exp(logpi), gamma)
+        v = v - lu.solve(f)
+        previous = size
+    if cache is not None and lu is not None:
+        cache.update(lu=lu, gamma=gamma, n=n)
+    q = r + gamma * (p @ v).reshape(n, a)
     out = torch.from_numpy(q).to(device=reward.device, dtype=reward.dtype)
     return out, iterations, residual
 
@@ -440,6 +470,7 @@ def soft_bellman(
     max_iter: int = DEFAULT_MAX_ITER,
     q_init: torch.Tensor | None = None,
     method: str = "auto",
+    cache: dict[str, Any] | None = None,
 ) -> BellmanResult:
     """Soft value iteration (3.4) to tolerance, on torch tensors; policy (3.5).
 
@@ -447,9 +478,10 @@ def soft_bellman(
     default R) until ``max |Q_k+1 − Q_k| <= tol``; the distance to the fixed point
     is then at most ``γ tol / (1 − γ)``. It converges at rate γ, so it needs about
     ``log(tol / ‖ΔR‖) / log γ`` sweeps even when warm-started.
-    ``method="newton"`` runs soft policy iteration (Newton's method on the same
-    fixed point, one sparse LU solve of the N×N state chain per iteration, CPU,
-    scipy): a handful of iterations, stopping on the same rule.
+    ``method="newton"`` runs Newton's method on the same fixed point (soft policy
+    iteration; sparse LU of the N×N state chain, CPU, scipy), reusing the LU in
+    ``cache`` across calls while it converges fast: a handful of iterations,
+    stopping when one more backup would change Q by at most ``tol``.
     ``"auto"`` picks Newton on CPU up to :data:`NEWTON_MAX_STATES` states, else VI.
     Does not warn: the caller inspects ``converged``.
 
@@ -462,6 +494,8 @@ def soft_bellman(
         max_iter: cap on the number of backups.
         q_init: (N, A) starting Q (e.g. the previous training step's).
         method: ``"auto"``, ``"vi"`` or ``"newton"``.
+        cache: a dict kept by the caller between calls on the same MDP (Newton
+            stores its LU factorisation there; the adjoint's direct solve too).
 
     Returns:
         A :class:`BellmanResult` with the soft policy.
@@ -483,7 +517,7 @@ def soft_bellman(
                 f"expected ({mdp.num_states}, {mdp.num_actions})"
             )
         q, it, res = _soft_newton(
-            mdp, reward, gamma, terminal_t, tol, min(max_iter, 200), q_init
+            mdp, reward, gamma, terminal_t, tol, min(max_iter, 500), q_init, cache
         )
         v = torch.where(mdp.absorbing, terminal_t, torch.logsumexp(q, dim=1))
         ok = res <= tol

@@ -217,6 +217,7 @@ def likelihood_gradient(
     adjoint_method: str,
     vi_method: str = "auto",
     scale: float = 1.0,
+    cache: dict[str, Any] | None = None,
 ) -> _StepResult:
     """L_D(θ) and ``scale · ∂L_D/∂θ`` accumulated into ``param.grad`` (3.4)–(3.7).
 
@@ -230,13 +231,14 @@ def likelihood_gradient(
         raise FloatingPointError("the reward network produced NaN or inf")
     vi = soft_bellman(
         problem.mdp, r.detach(), gamma, terminal=terminal, tol=vi_tol,
-        max_iter=vi_max_iter, q_init=q_init, method=vi_method,
+        max_iter=vi_max_iter, q_init=q_init, method=vi_method, cache=cache,
     )
     mdp = problem.mdp
     value = log_likelihood(problem.counts, vi.q, vi.v, mdp.absorbing)
     g = likelihood_residual(problem.counts, vi.policy, mdp.absorbing)
     adj = adjoint_solve(
-        mdp, vi.policy, g, gamma, tol=adjoint_tol, lam_init=lam_init, method=adjoint_method
+        mdp, vi.policy, g, gamma, tol=adjoint_tol, lam_init=lam_init, method=adjoint_method,
+        cache=cache,
     )
     surrogate = (adj.lam * r).sum() + gamma * (adj.mu[problem.absorbing_index] * t_abs).sum()
     (scale * surrogate).backward()
@@ -271,8 +273,9 @@ class _MaxEntEngine:
         self.layout: FeatureLayout | None = None
         self.task_name: str | None = None
         self._custom_model = reward_model is not None
-        self._warm: dict[str, torch.Tensor] = {}
+        self._warm: dict[str, Any] = {}
         self._warm_key: int | None = None
+        self._factor: dict[str, Any] = {}  # LU of I − γP_π shared by Newton and the adjoint
 
     # --------------------------------------------------------------- hooks
 
@@ -383,7 +386,7 @@ class _MaxEntEngine:
         problem = self._problem(view, view_counts)
         key = id(view.transitions)
         if key != self._warm_key:
-            self._warm, self._warm_key = {}, key
+            self._warm, self._warm_key, self._factor = {}, key, {}
         optimizer = self._make_optimizer(model)
         o = self.options
         scale = 1.0 / float(view_counts.sum())
@@ -403,6 +406,7 @@ class _MaxEntEngine:
                             vi_tol=o.vi_tol, vi_max_iter=o.vi_max_iter,
                             adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
                             vi_method=o.vi_method, scale=-scale,  # minimise −L_D / Σn
+                            cache=self._factor,
                         )
                     except FloatingPointError as err:
                         raise FloatingPointError(f"step {step}: {err}") from None
