@@ -354,8 +354,8 @@ class _MaxEntEngine:
     ) -> TrainingHistory:
         """Learn R_θ by full-batch gradient ascent on L_D (seed Algorithm 1).
 
-        Calling ``fit`` again continues training (same model and optimiser
-        state is not kept; warm starts are kept for the same product).
+        Calling ``fit`` again continues from the current weights (with a fresh
+        optimiser; the warm starts are kept when the product is the same).
 
         Args:
             product: the task product (ProductMDP).
@@ -601,16 +601,19 @@ class _MaxEntEngine:
                 raise CheckpointError(
                     f"{path}: network input {spec['input_dim']} != layout input {layout.input_dim}"
                 )
-            engine.model = RewardMLP(layout.input_dim, tuple(spec["hidden"]))
+        if reward_model is not None:
+            model = reward_model
+        else:
+            model = RewardMLP(layout.input_dim, tuple(spec["hidden"]))
         # cast before loading, so float64 weights are not rounded through float32
-        engine.model.to(device=engine.device, dtype=engine.options.torch_dtype)  # type: ignore[union-attr]
+        model.to(device=engine.device, dtype=engine.options.torch_dtype)
         try:
-            engine.model.load_state_dict(state)  # type: ignore[union-attr]
+            model.load_state_dict(state)
         except RuntimeError as err:
             raise CheckpointError(f"{path}: weights do not fit the reward model: {err}") from None
+        engine.model = model
         engine.layout = layout
         engine.task_name = config["task"].get("name")
-        engine.model.to(device=engine.device, dtype=engine.options.torch_dtype)
         return engine
 
 
