@@ -41,6 +41,9 @@ from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman, 
 __all__ = ["TODIRL", "IRLOptions", "MaxEntIRL", "TrainingHistory", "demo_counts"]
 
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
+#: above this many (x, a) rows the reward network runs in chunks: a no-grad forward for
+#: the solvers, then forward + backward chunk by chunk (memory O(chunk), one extra forward)
+CHUNK_ROWS = 262_144
 
 
 @dataclass(frozen=True)
@@ -192,13 +195,19 @@ class _StepResult:
     vi_converged: bool
 
 
+def _forward(model: nn.Module, x: torch.Tensor, chunk: int | None) -> torch.Tensor:
+    if chunk is None or x.shape[0] <= chunk:
+        return model(x).reshape(-1)
+    return torch.cat([model(x[lo:lo + chunk]).reshape(-1) for lo in range(0, x.shape[0], chunk)])
+
+
 def _evaluate_reward(
-    model: nn.Module, problem: _Problem
+    model: nn.Module, problem: _Problem, chunk: int | None = None
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Forward pass: (N, A) rewards, (N,) terminal rewards (0 off absorbing), (N_abs,) raw."""
     n, a = problem.mdp.num_states, problem.mdp.num_actions
-    r = model(problem.x_actions).reshape(n, a)
-    t_abs = model(problem.x_terminal).reshape(-1)
+    r = _forward(model, problem.x_actions, chunk).reshape(n, a)
+    t_abs = _forward(model, problem.x_terminal, chunk)
     terminal = torch.zeros(n, dtype=r.dtype, device=r.device)
     terminal = terminal.index_put((problem.absorbing_index,), t_abs.detach())
     return r, terminal, t_abs
@@ -226,7 +235,12 @@ def likelihood_gradient(
     """
     if problem.counts is None:
         raise ValueError("the problem has no demonstration counts")
-    r, terminal, t_abs = _evaluate_reward(model, problem)
+    chunked = problem.x_actions.shape[0] > CHUNK_ROWS
+    if chunked:  # no graph now; the backward pass below recomputes chunk by chunk
+        with torch.no_grad():
+            r, terminal, t_abs = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
+    else:
+        r, terminal, t_abs = _evaluate_reward(model, problem)
     if not bool(torch.isfinite(r).all()) or not bool(torch.isfinite(t_abs).all()):
         raise FloatingPointError("the reward network produced NaN or inf")
     vi = soft_bellman(
@@ -240,8 +254,18 @@ def likelihood_gradient(
         mdp, vi.policy, g, gamma, tol=adjoint_tol, lam_init=lam_init, method=adjoint_method,
         cache=cache,
     )
-    surrogate = (adj.lam * r).sum() + gamma * (adj.mu[problem.absorbing_index] * t_abs).sum()
-    (scale * surrogate).backward()
+    flow = gamma * adj.mu[problem.absorbing_index]  # upstream gradient of terminal rewards
+    if not chunked:
+        surrogate = (adj.lam * r).sum() + (flow * t_abs).sum()
+        (scale * surrogate).backward()
+    else:
+        lam = adj.lam.reshape(-1)
+        for lo in range(0, lam.shape[0], CHUNK_ROWS):
+            part = model(problem.x_actions[lo:lo + CHUNK_ROWS]).reshape(-1)
+            (scale * (lam[lo:lo + CHUNK_ROWS] * part).sum()).backward()
+        for lo in range(0, flow.shape[0], CHUNK_ROWS):
+            part = model(problem.x_terminal[lo:lo + CHUNK_ROWS]).reshape(-1)
+            (scale * (flow[lo:lo + CHUNK_ROWS] * part).sum()).backward()
     return _StepResult(
         float(value), vi.q, adj.lam, vi.iterations, adj.iterations, vi.converged
     )
@@ -479,7 +503,7 @@ class _MaxEntEngine:
         layout.check(product, what=f"this {type(self).__name__}")
         problem = self._problem(product, None)
         with torch.no_grad():
-            r, _, _ = _evaluate_reward(model, problem)
+            r, _, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
         return r.cpu().numpy()
 
     def terminal_reward(self, product: Any) -> np.ndarray:
@@ -487,7 +511,7 @@ class _MaxEntEngine:
         model, layout = self._require_fitted()
         layout.check(product, what=f"this {type(self).__name__}")
         with torch.no_grad():
-            _, terminal, _ = _evaluate_reward(model, self._problem(product, None))
+            _, terminal, _ = _evaluate_reward(model, self._problem(product, None), CHUNK_ROWS)
         return terminal.cpu().numpy()
 
     def policy(self, product: Any, kind: str = "soft") -> np.ndarray:
@@ -512,7 +536,7 @@ class _MaxEntEngine:
         view = self._policy_view(product)
         problem = self._problem(view, None)
         with torch.no_grad():
-            r, terminal, _ = _evaluate_reward(model, problem)
+            r, terminal, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
         o = self.options
         if kind == "soft":
             q_init = self._warm.get("q") if self._warm_key == id(view.transitions) else None

@@ -112,3 +112,14 @@ def test_unknown_method_is_an_error(problem):
     z = torch.zeros(12, 3, dtype=torch.float64)
     with pytest.raises(ValueError, match="unknown adjoint method 'lu'"):
         adjoint_solve(mdp, z, z, 0.9, method="lu")
+
+
+def test_chunked_backward_gives_the_same_gradient(problem, monkeypatch):
+    import irl.todirl
+
+    prod, counts = problem
+    value, grad = _engine("direct").log_likelihood_and_gradient(prod, counts)
+    monkeypatch.setattr(irl.todirl, "CHUNK_ROWS", 7)  # 36 rows → 6 chunks (and a short one)
+    value_c, grad_c = _engine("direct").log_likelihood_and_gradient(prod, counts)
+    assert value_c == pytest.approx(value, rel=1e-12)
+    np.testing.assert_allclose(grad_c, grad, rtol=1e-10, atol=1e-12)
