@@ -33,12 +33,14 @@ prints a DFA as a Büchi automaton over an extra ``alive`` proposition (its
 DFA tools use: ``acc-name: Buchi`` / ``Acceptance: 1 Inf(0)``, state-based
 acceptance where set 0 marks the *final* states, read on finite words (a
 trace is accepted iff its run ends in a state of set 0); ``to_hoa(dfa,
-alive="alive")`` writes Spot's encoding instead (and a ``todirl-alive:``
-header so that ``from_hoa`` knows). Edges carry explicit labels over AP
+alive="alive")`` writes Spot's encoding instead (and the property
+``todirl-alive``: the last AP is the alive proposition, so that ``from_hoa``
+knows). Edges carry explicit labels over AP
 indices (``[0&!1]``, ``[t]``). An exclusive alphabet is written as labels
 that are exact on the at-most-one letters (so the automaton is
-deterministic for any tool) plus the header ``todirl-exclusive: t``, which
-only todirl reads (HOA lets tools ignore headers that start in lower case);
+deterministic for any tool) plus the property ``todirl-exclusive``, which
+only todirl reads (HOA lets tools ignore properties they do not know; the
+header ``todirl-exclusive: t`` is read as well);
 a reader without it sees a DFA over all subsets of the atoms that rejects
 any letter with two atoms — the same language.
 
@@ -459,11 +461,8 @@ def to_hoa(dfa: DFA, *, name: str | None = None, alive: str | None = None) -> st
     lines.append("acc-name: Buchi")
     lines.append("Acceptance: 1 Inf(0)")
     props = "properties: trans-labels explicit-labels state-acc deterministic"
-    if not dfa.exclusive:
-        props += " complete"
+    props += " todirl-exclusive" if dfa.exclusive else " complete"
     lines.append(props)
-    if dfa.exclusive:
-        lines.append("todirl-exclusive: t")
     lines.append("--BODY--")
     for q in range(dfa.num_states):
         head = f"State: {q}"
@@ -486,10 +485,8 @@ def _to_hoa_alive(dfa: DFA, name: str | None, alive: str, index: dict[str, int])
     lines += ['tool: "todirl"', f"States: {n + 1}", f"Start: {dfa.initial}",
               f"AP: {k + 1}" + "".join(" " + _hoa_string(a) for a in (*dfa.atoms, alive)),
               "acc-name: Buchi", "Acceptance: 1 Inf(0)",
-              "properties: trans-labels explicit-labels state-acc deterministic"]
-    if dfa.exclusive:
-        lines.append("todirl-exclusive: t")
-    lines.append(f"todirl-alive: {_hoa_string(alive)}")
+              "properties: trans-labels explicit-labels state-acc deterministic todirl-alive"
+              + (" todirl-exclusive" if dfa.exclusive else "")]
     lines.append("--BODY--")
     for q in range(n):
         head = f"State: {q}"
@@ -720,6 +717,8 @@ class _HoaReader:
                 info["exclusive"] = values[0].text == "t"
             elif name == "properties":
                 props = {v.text for v in values}
+                info["exclusive"] = info["exclusive"] or "todirl-exclusive" in props
+                info["alive_last"] = info.get("alive_last", False) or "todirl-alive" in props
                 if "implicit-labels" in props:
                     raise self.error("implicit labels are not supported; write explicit "
                                      "[labels]", tok)
@@ -793,7 +792,8 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
         text: the HOA document (one automaton).
         file: the file name, for error messages.
         alive: read Spot's finite-word encoding (see :func:`to_hoa`) with this
-            proposition; taken from the ``todirl-alive:`` header when not given.
+            proposition; when not given, the last AP if the ``todirl-alive``
+            property is listed (or the AP a ``todirl-alive: "name"`` header names).
             A state is final iff an edge allowing ``!alive`` leads from it to an
             accepting state that only ``!alive`` edges leave; those end states
             are dropped.
@@ -817,7 +817,10 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
     n = info["states"]
     if n is None:
         n = max([*hoa_states, info["start"][0][0]], default=-1) + 1
-    alive = alive if alive is not None else info["alive"]
+    if alive is None:
+        alive = info["alive"]
+    if alive is None and info.get("alive_last") and reader.aps:
+        alive = reader.aps[-1]
     if alive is not None and alive not in reader.aps:
         raise reader.error(f"the alive proposition {alive!r} is not among the APs "
                            f"{reader.aps}", reader.tokens[0])

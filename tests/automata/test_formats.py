@@ -72,8 +72,8 @@ def test_hoa_of_an_exclusive_dfa_is_deterministic_for_tools_that_ignore_the_head
     # guards written loosely (TRUE outside care) on purpose
     d = DFA(("O1", "O2"), True, (((o1, 1), (~o1, 0)), ((TRUE, 1),)), frozenset({1}))
     text = to_hoa(d)
-    assert "todirl-exclusive: t" in text
-    plain = from_hoa(text.replace("todirl-exclusive: t\n", ""))
+    assert " todirl-exclusive" in text
+    plain = from_hoa(text.replace(" todirl-exclusive", ""))
     assert not plain.exclusive
     # same language on all 2^AP letters: a letter with both atoms is rejected
     assert not plain.accepts([{"O1", "O2"}])
@@ -301,8 +301,8 @@ def test_json_baseline_and_cubes_form() -> None:
 @given(d=described_dfas())
 def test_hoa_alive_encoding_round_trip(d: DFA) -> None:
     text = to_hoa(d, alive="alive")
-    assert from_hoa(text) == d  # the todirl-alive header says which AP it is
-    assert from_hoa(text.replace('todirl-alive: "alive"\n', ""), alive="alive") == d
+    assert from_hoa(text) == d  # the todirl-alive property: the last AP is alive
+    assert from_hoa(text.replace(" todirl-alive", ""), alive="alive") == d
 
 
 def test_hoa_alive_encoding_of_a_hand_written_spot_style_automaton() -> None:
@@ -333,3 +333,24 @@ State: 2 {0}
         from_hoa(text, alive="live")
     with pytest.raises(ValueError, match="new atom name"):
         to_hoa(fa, alive="a")
+
+
+def test_hoa_header_form_of_the_exclusive_marker_is_read_too() -> None:
+    o1 = Guard.atom("O1")
+    d = DFA.from_table([{o1: 1, "else": 0}, {"else": 1}], [1], ("O1", "O2"), exclusive=True)
+    text = to_hoa(d).replace(" todirl-exclusive", "").replace("--BODY--",
+                                                               "todirl-exclusive: t\n--BODY--")
+    assert from_hoa(text) == d
+
+
+@settings(max_examples=30, deadline=None)
+@given(d=described_dfas(), alive=st.booleans())
+def test_an_independent_hoa_parser_reads_our_output(d: DFA, alive: bool) -> None:
+    """hoa-utils (whitemech's Lark grammar of HOA v1) agrees on states, APs and edges."""
+    hoa_parsers = pytest.importorskip("hoa.parsers")
+    text = to_hoa(d, alive="alive" if alive else None)
+    aut = hoa_parsers.HOAParser()(text)
+    assert aut.header.nb_states == d.num_states + alive
+    assert tuple(aut.header.propositions) == (*d.atoms, *(["alive"] if alive else []))
+    edges = sum(len(v) for v in aut.body.state2edges.values())
+    assert edges == d.num_edges + len(d.accepting) * alive + alive
