@@ -176,7 +176,7 @@ def main() -> None:
 _FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
 
 
-@main.command(name="compile")
+@main.command(name="compile", short_help="Compile a task; print a summary; draw or save its DFA.")
 @click.argument("file", type=_FILE)
 @click.option("--task", "-t", "task", metavar="NAME",
               help="The task to compile (needed when FILE has several).")
@@ -226,7 +226,7 @@ def compile_command(file: Path, task: str | None, output: Path | None, hide_trap
     _run(action)
 
 
-@main.command(name="check")
+@main.command(name="check", short_help="Run a trace: accepted or rejected, and the states.")
 @click.argument("file", type=_FILE)
 @click.option("--task", "-t", "task", metavar="NAME",
               help="The task (needed when FILE has several).")
@@ -272,7 +272,7 @@ def check_command(file: Path, task: str | None, trace_text: str) -> None:
     _run(action)
 
 
-@main.command(name="equiv")
+@main.command(name="equiv", short_help="Same language? If not, a shortest trace that differs.")
 @click.argument("file_a", type=_FILE)
 @click.argument("file_b", type=_FILE)
 @click.option("--task-a", metavar="NAME", help="The task of FILE_A.")
@@ -319,7 +319,7 @@ def _accepts(dfa: DFA, trace: list[Letter]) -> bool:
     return q in dfa.accepting
 
 
-@main.command(name="diff")
+@main.command(name="diff", short_help="Compare two versions of a task (or one minus --drop).")
 @click.argument("files", type=_FILE, nargs=-1, required=True)
 @click.option("--task", "-t", "tasks", metavar="NAME", multiple=True,
               help="A task to compare; give it twice to compare two tasks of one file.")
