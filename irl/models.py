@@ -24,8 +24,10 @@ __all__ = [
     "BCNet",
     "FeatureLayout",
     "LayoutError",
+    "PairInputs",
     "RewardMLP",
     "dfa_fingerprint",
+    "pair_inputs",
     "reward_inputs",
 ]
 
@@ -172,6 +174,51 @@ def reward_inputs(
     )
     x_terminal = torch.cat([base, torch.zeros(n, a, dtype=dtype, device=base.device)], dim=1)
     return x_actions, x_terminal
+
+
+@dataclass(frozen=True)
+class PairInputs:
+    """The inputs of all (x, a) pairs, row ``x*A + a`` = ``state part of x ⊕ onehot(a)``,
+    built slice by slice instead of held as one (N*A, D) tensor (4× less memory for A = 4).
+
+    Attributes:
+        states: (N, D − A) per-state part ``obs(s) ⊕ onehot(q)``.
+        num_actions: A.
+    """
+
+    states: torch.Tensor
+    num_actions: int
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.states.shape[0] * self.num_actions, self.states.shape[1] + self.num_actions)
+
+    def __getitem__(self, rows: slice) -> torch.Tensor:
+        """Rows ``rows.start : rows.stop`` (step 1) as a dense (k, D) tensor."""
+        lo, hi, _ = rows.indices(self.shape[0])
+        idx = torch.arange(lo, hi, device=self.states.device)
+        a = self.num_actions
+        onehot = torch.nn.functional.one_hot(idx % a, a).to(self.states.dtype)
+        return torch.cat([self.states[idx // a], onehot], dim=1)
+
+
+def pair_inputs(
+    product: Any,
+    layout: FeatureLayout,
+    *,
+    device: torch.device | str | None = None,
+    dtype: torch.dtype = torch.float64,
+) -> tuple[PairInputs, torch.Tensor]:
+    """Like :func:`reward_inputs`, with the (x, a) inputs as a lazy :class:`PairInputs`.
+
+    Returns:
+        ``(pairs, x_terminal)``: pairs of shape (N*A, D), and (N, D) with the
+        action part zeroed.
+    """
+    base = torch.from_numpy(np.ascontiguousarray(state_inputs(product, layout)))
+    base = base.to(device=device, dtype=dtype)
+    zeros = torch.zeros(base.shape[0], layout.num_actions, dtype=dtype, device=base.device)
+    return PairInputs(base, layout.num_actions), torch.cat([base, zeros], dim=1)
 
 
 class RewardMLP(nn.Module):

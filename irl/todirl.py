@@ -35,7 +35,7 @@ from torch import nn
 
 from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
 from irl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from irl.models import FeatureLayout, RewardMLP, reward_inputs
+from irl.models import FeatureLayout, PairInputs, RewardMLP, pair_inputs
 from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman, threads_for
 
 __all__ = ["TODIRL", "IRLOptions", "MaxEntIRL", "TrainingHistory", "demo_counts"]
@@ -179,7 +179,7 @@ class _Problem:
     """One product's arrays on the engine's device: what a training step needs."""
 
     mdp: TorchMDP
-    x_actions: torch.Tensor  # (N*A, D)
+    x_actions: torch.Tensor | PairInputs  # (N*A, D); lazy above CHUNK_ROWS rows
     x_terminal: torch.Tensor  # (N_abs, D), rows of the absorbing states
     absorbing_index: torch.Tensor  # (N_abs,) int64
     counts: torch.Tensor | None  # (N, A)
@@ -195,9 +195,9 @@ class _StepResult:
     vi_converged: bool
 
 
-def _forward(model: nn.Module, x: torch.Tensor, chunk: int | None) -> torch.Tensor:
+def _forward(model: nn.Module, x: torch.Tensor | PairInputs, chunk: int | None) -> torch.Tensor:
     if chunk is None or x.shape[0] <= chunk:
-        return model(x).reshape(-1)
+        return model(x[0:x.shape[0]]).reshape(-1)
     return torch.cat([model(x[lo:lo + chunk]).reshape(-1) for lo in range(0, x.shape[0], chunk)])
 
 
@@ -349,7 +349,10 @@ class _MaxEntEngine:
         _, layout = self._require_fitted()
         dtype, device = self.options.torch_dtype, self.device
         mdp = product_to_torch(view, device=device, dtype=dtype)
-        x_actions, x_states = reward_inputs(view, layout, device=device, dtype=dtype)
+        pairs, x_states = pair_inputs(view, layout, device=device, dtype=dtype)
+        x_actions: torch.Tensor | PairInputs = pairs
+        if pairs.shape[0] <= CHUNK_ROWS:
+            x_actions = pairs[0:pairs.shape[0]]  # small: materialise once
         index = torch.nonzero(mdp.absorbing).reshape(-1)
         x_terminal = x_states[index]
         c = None if counts is None else torch.from_numpy(counts).to(device=device, dtype=dtype)

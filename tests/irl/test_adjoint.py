@@ -123,3 +123,17 @@ def test_chunked_backward_gives_the_same_gradient(problem, monkeypatch):
     value_c, grad_c = _engine("direct").log_likelihood_and_gradient(prod, counts)
     assert value_c == pytest.approx(value, rel=1e-12)
     np.testing.assert_allclose(grad_c, grad, rtol=1e-10, atol=1e-12)
+
+
+def test_lazy_pair_inputs_equal_the_materialised_inputs(problem):
+    from irl.models import pair_inputs
+
+    prod, _ = problem
+    layout = FeatureLayout.of(prod)
+    dense, terminal = reward_inputs(prod, layout)
+    lazy, terminal_lazy = pair_inputs(prod, layout)
+    assert lazy.shape == tuple(dense.shape) == (36, 4 + 4 + 3)
+    assert torch.equal(lazy[0:36], dense) and torch.equal(lazy[5:17], dense[5:17])
+    assert torch.equal(terminal_lazy, terminal)
+    # row x*A + a ends in onehot(a)
+    np.testing.assert_array_equal(dense[:, -3:].argmax(1).numpy(), np.tile(np.arange(3), 12))
