@@ -542,10 +542,11 @@ class _MaxEntEngine:
             r, terminal, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
         o = self.options
         if kind == "soft":
-            q_init = self._warm.get("q") if self._warm_key == id(view.transitions) else None
+            same = self._warm_key == id(view.transitions)  # the training product: warm start
             result = soft_bellman(
                 problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
-                max_iter=o.vi_max_iter, q_init=q_init, method=o.vi_method,
+                max_iter=o.vi_max_iter, q_init=self._warm.get("q") if same else None,
+                method=o.vi_method, cache=self._factor if same else None,
             )
         else:
             result = hard_bellman(
