@@ -59,7 +59,10 @@ def compile_formula(
     """
     engine = Engine(atoms)
     root = engine.bdd(engine.formula(formula))
-    init = (root << 1) | 1  # the trace must have a first step
+    engine.care = engine.invariants()
+    canonical = engine.canon
+
+    init = canonical((root << 1) | 1)  # the trace must have a first step
     states = [init]
     number = {init: 0}
     edges: list[tuple[tuple[Guard, int], ...]] = []
@@ -72,9 +75,10 @@ def compile_formula(
         if exclusive:
             by_target = _exclusive_successors(prog, formula_id, support)
         else:
-            by_target = _successors(prog, formula_id, support, atom_guards)
+            by_target = [(res, guard) for guard, res in engine.psym(formula_id)]
         out = []
         for res, guard in by_target:
+            res = canonical(res)
             target = number.get(res)
             if target is None:
                 target = len(states)
@@ -88,6 +92,11 @@ def compile_formula(
             out.append((guard, target))
         if exclusive:
             out = _exclusive_guards(out, atom_guards)
+        elif len({t for _, t in out}) < len(out):  # two results, one canonical state
+            merged: dict[int, Guard] = {}
+            for guard, target in out:
+                merged[target] = merged[target] | guard if target in merged else guard
+            out = [(g, t) for t, g in merged.items()]
         edges.append(tuple(out))
         q += 1
     accepting = frozenset(i for i, res in enumerate(states) if not res & 1)

@@ -33,6 +33,9 @@ Letters are bit masks over the atoms (bit ``i`` = ``atoms[i]``).
 
 from __future__ import annotations
 
+from automata.guards import FALSE as G_FALSE
+from automata.guards import TRUE as G_TRUE
+from automata.guards import Guard
 from spec import ast
 
 __all__ = ["Engine"]
@@ -48,6 +51,9 @@ F = 1  # the formula node id of false
 # Progression results and DFA states: (state BDD << 1) | strong; BDD 1 is true, 0 false.
 RES_TRUE = (1 << 1) | 0  # true, the rest may be empty: accept everything from here
 RES_FALSE = (0 << 1) | 1  # false, and the rest must be non-empty: the trap
+
+
+Partition = tuple[tuple[Guard, int], ...]
 
 
 class Engine:
@@ -83,6 +89,12 @@ class Engine:
         self.var_leaf: list[int] = []
         self._var_of: dict[int, int] = {}
         self._bsupport: dict[int, int] = {}
+        self._psym: dict[int, Partition] = {}
+        self._constrain: dict[tuple[int, int], int] = {}
+        self._canon: dict[int, int] = {}
+        self.care = 1  # set from invariants() by the compiler
+        self._psym_leaf: dict[int, Partition] = {}
+        self._dsym: dict[int, tuple[tuple[Guard, int], ...]] = {}
         self._neg_lit: dict[int, int] = {}
 
     # ------------------------------------------------------------------ formula table
@@ -524,6 +536,235 @@ class Engine:
     def prog_term(self, t: int, mask: int) -> int:
         """Progress formula node ``t`` through one step (via its BDD)."""
         return self.prog(self.bdd(t), mask)
+
+    # ------------------------------------------------------------------ canonical states
+
+    def invariants(self, max_nodes: int = 20_000) -> int:
+        """The conjunction C of facts valid at every step, one or two per leaf.
+
+        ``b -> a U b``, ``a U b -> a | b``, ``b -> F b``, ``G a -> a``, ``a R b -> b``,
+        ``a & b -> a R b``, ``b -> a W b``, ``a W b -> a | b``. A state ``φ`` is then
+        replaced by the generalized cofactor ``φ ↓ C`` (Coudert & Madre), which is equal
+        to ``φ`` wherever C holds — everywhere that matters — and is the same node for
+        any two states equal under C. So ``(a U (b U c)) | (b U c)`` and ``a U (b U c)``
+        become one state. Gives up (C = true) past ``max_nodes`` BDD nodes.
+        """
+        c = 1
+        implies = self.bor
+        for t in range(2, len(self.kind)):
+            kind, args = self.kind[t], self.args[t]
+            if kind not in (EVENTUALLY, ALWAYS, UNTIL, RELEASE, WUNTIL):
+                continue
+            v = self.bdd(t)
+            nv = self.bnot(v)
+            facts = []
+            if kind == EVENTUALLY:
+                facts.append(implies(self.bnot(self.bdd(args[0])), v))
+            elif kind == ALWAYS:
+                facts.append(implies(nv, self.bdd(args[0])))
+            else:
+                a, b = self.bdd(args[0]), self.bdd(args[1])
+                if kind == RELEASE:
+                    facts.append(implies(nv, b))
+                    facts.append(implies(self.bnot(self.band(a, b)), v))
+                else:
+                    facts.append(implies(self.bnot(b), v))
+                    facts.append(implies(nv, self.bor(a, b)))
+            for fact in facts:
+                c = self.band(c, fact)
+            if len(self.bvar) > max_nodes:
+                return 1
+        return c
+
+    def canon(self, res: int) -> int:
+        """A progression result with its BDD cofactored by ``self.care`` (see invariants)."""
+        if self.care == 1 or res < 4:
+            return res
+        out = self._canon.get(res)
+        if out is None:
+            out = (self.constrain(res >> 1, self.care) << 1) | (res & 1)
+            self._canon[res] = out
+        return out
+
+    def constrain(self, f: int, c: int) -> int:
+        """The generalized cofactor ``f ↓ c`` (``c`` not false)."""
+        if c == 1 or f < 2:
+            return f
+        if f == c:
+            return 1
+        key = (f, c)
+        done = self._constrain.get(key)
+        if done is not None:
+            return done
+        bvar, blo, bhi = self.bvar, self.blo, self.bhi
+        v = min(bvar[f], bvar[c])
+        f0, f1 = (blo[f], bhi[f]) if bvar[f] == v else (f, f)
+        c0, c1 = (blo[c], bhi[c]) if bvar[c] == v else (c, c)
+        if c1 == 0:
+            done = self.constrain(f0, c0)
+        elif c0 == 0:
+            done = self.constrain(f1, c1)
+        else:
+            done = self._bnode(v, self.constrain(f0, c0), self.constrain(f1, c1))
+        self._constrain[key] = done
+        return done
+
+    # ------------------------------------------------------------------ symbolic progression
+
+    # A *partition* is a tuple of (guard, result) pairs: guards over the atoms, non-false,
+    # pairwise disjoint and covering every letter, one pair per distinct result. It is
+    # prog(·, σ) for all letters σ at once, computed compositionally, so a state's
+    # edges split only on the atoms that matter there (never 2^n letters unless the
+    # successors really differ that much).
+
+    def _combine(self, left: Partition, right: Partition, op, canon: bool = True
+                 ) -> Partition:
+        acc: dict[int, Guard] = {}
+        for g1, r1 in left:
+            for g2, r2 in right:
+                g = g1 & g2
+                if g.is_false:
+                    continue
+                r = op(r1, r2)
+                if canon:
+                    r = self.canon(r)
+                old = acc.get(r)
+                acc[r] = g if old is None else old | g
+        return tuple((g, r) for r, g in acc.items())
+
+    def psym(self, u: int) -> Partition:
+        """The partition of state BDD ``u``'s progression over all letters."""
+        if u < 2:
+            return ((G_TRUE, RES_TRUE if u == 1 else RES_FALSE),)
+        done = self._psym.get(u)
+        if done is not None:
+            return done
+        leaf = self.psym_leaf(self.var_leaf[self.bvar[u]])
+        hi = self.psym(self.bhi[u])
+        lo = self.psym(self.blo[u])
+        acc: dict[int, Guard] = {}
+
+        def add(g: Guard, r: int) -> None:
+            r = self.canon(r)
+            old = acc.get(r)
+            acc[r] = g if old is None else old | g
+
+        for gl, rl in leaf:
+            if rl in (RES_TRUE, RES_FALSE):
+                for g2, r2 in (hi if rl == RES_TRUE else lo):
+                    g = gl & g2
+                    if not g.is_false:
+                        add(g, r2)
+                continue
+            nl = (self.bnot(rl >> 1) << 1) | (1 - (rl & 1))
+            for gh, rh in hi:
+                g = gl & gh
+                if g.is_false:
+                    continue
+                a = self._and_res(rl, rh)
+                for go, ro in lo:
+                    g2 = g & go
+                    if not g2.is_false:
+                        add(g2, self._or_res(a, self._and_res(nl, ro)))
+        done = tuple((g, r) for r, g in acc.items())
+        self._psym[u] = done
+        return done
+
+    def psym_term(self, t: int) -> Partition:
+        return self.psym(self.bdd(t))
+
+    def psym_leaf(self, t: int) -> Partition:
+        """The partition of a leaf's progression over all letters."""
+        done = self._psym_leaf.get(t)
+        if done is not None:
+            return done
+        kind, args = self.kind[t], self.args[t]
+        term = self.psym_term
+        And, Or = self._and_res, self._or_res
+        if kind == LIT:
+            g = Guard.atom(self.atoms[args[0]])
+            done = ((g, RES_TRUE), (~g, RES_FALSE))
+        elif kind == NEXT:
+            done = ((G_TRUE, (self.bdd(args[0]) << 1) | 1),)
+        elif kind == WNEXT:
+            done = ((G_TRUE, self.bdd(args[0]) << 1),)
+        elif kind == EVENTUALLY:
+            done = self._combine(term(args[0]), ((G_TRUE, (self.bdd(t) << 1) | 1),), Or)
+        elif kind == ALWAYS:
+            done = self._combine(term(args[0]), ((G_TRUE, self.bdd(t) << 1),), And)
+        elif kind == UNTIL:
+            rest = self._combine(term(args[0]), ((G_TRUE, (self.bdd(t) << 1) | 1),), And)
+            done = self._combine(term(args[1]), rest, Or)
+        elif kind == RELEASE:
+            rest = self._combine(term(args[0]), ((G_TRUE, self.bdd(t) << 1),), Or)
+            done = self._combine(term(args[1]), rest, And)
+        elif kind == WUNTIL:
+            rest = self._combine(term(args[0]), ((G_TRUE, self.bdd(t) << 1),), And)
+            done = self._combine(term(args[1]), rest, Or)
+        else:  # MATCH / NMATCH: one result per derivative
+            positive = kind == MATCH
+            acc: dict[int, Guard] = {}
+            for g, d in self.dsym(args[0]):
+                weak = self.nullable(d) == positive
+                r = (self.bdd(self.mk_match(d, positive)) << 1) | (0 if weak else 1)
+                old = acc.get(r)
+                acc[r] = g if old is None else old | g
+            done = tuple((g, r) for r, g in acc.items())
+        self._psym_leaf[t] = done
+        return done
+
+    def prop_guard(self, t: int) -> Guard:
+        """The guard of a propositional formula node."""
+        kind, args = self.kind[t], self.args[t]
+        if kind == TRUE:
+            return G_TRUE
+        if kind == FALSE:
+            return G_FALSE
+        if kind == LIT:
+            g = Guard.atom(self.atoms[args[0]])
+            return g if args[1] else ~g
+        parts = [self.prop_guard(c) for c in args]
+        out = parts[0]
+        for p in parts[1:]:
+            out = (out & p) if kind == AND else (out | p)
+        return out
+
+    def dsym(self, r: int) -> tuple[tuple[Guard, int], ...]:
+        """The derivatives of regex ``r`` by all letters: (guard, derivative) pairs."""
+        done = self._dsym.get(r)
+        if done is not None:
+            return done
+        kind, args = self.rkind[r], self.rargs[r]
+        if kind in (R_EMPTY, R_EPS):
+            done = ((G_TRUE, 0),)
+        elif kind == R_LETTER:
+            g = self.prop_guard(args[0])
+            done = tuple((h, d) for h, d in ((g, 1), (~g, 0)) if not h.is_false)
+        elif kind == R_CAT:
+            left, right = args
+            first = tuple((g, self.r_cat(d, right)) for g, d in self.dsym(left))
+            if self.nullable(left):
+                done = self._combine(first, self.dsym(right),
+                                     lambda x, y: self.r_union([x, y]), canon=False)
+            else:
+                done = self._merge(first)
+        elif kind == R_UNION:
+            done = ((G_TRUE, 0),)
+            for a in args:
+                done = self._combine(done, self.dsym(a), lambda x, y: self.r_union([x, y]),
+                                     canon=False)
+        else:  # R_STAR
+            done = self._merge(tuple((g, self.r_cat(d, r)) for g, d in self.dsym(args[0])))
+        self._dsym[r] = done
+        return done
+
+    @staticmethod
+    def _merge(pairs: tuple[tuple[Guard, int], ...]) -> tuple[tuple[Guard, int], ...]:
+        acc: dict[int, Guard] = {}
+        for g, x in pairs:
+            old = acc.get(x)
+            acc[x] = g if old is None else old | g
+        return tuple((g, x) for x, g in acc.items())
 
     # ------------------------------------------------------------------ support
 
