@@ -119,8 +119,9 @@ def parse(text: str, resolve: Resolver) -> Guard:
             g = expr()
             close = advance()
             if close.text != ")":
-                raise ExprError(f"expected ')' to close the '(' at column {tok.column}",
-                                close.column)
+                raise ExprError(
+                    f"expected ')' to close the '(' at column {tok.column}", close.column
+                )
             return g
         if tok.kind in ("name", "int", "alias"):
             return resolve(tok)

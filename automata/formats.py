@@ -77,7 +77,14 @@ if TYPE_CHECKING:  # networkx takes ~0.4 s to import: only the networkx function
     import networkx as nx
 
 __all__ = [
-    "from_hoa", "from_json", "from_networkx", "load", "save", "to_hoa", "to_json", "to_networkx",
+    "from_hoa",
+    "from_json",
+    "from_networkx",
+    "load",
+    "save",
+    "to_hoa",
+    "to_json",
+    "to_networkx",
 ]
 
 FORMAT_NAME = "todirl-dfa"
@@ -139,8 +146,9 @@ def _fail(message: str, file: str | None = None, line: int | None = None) -> For
     return FormatError(message, file=file, line=line)
 
 
-def _json_guard(edge: Mapping[str, Any], atoms: tuple[str, ...], where: str,
-                file: str | None) -> Guard:
+def _json_guard(
+    edge: Mapping[str, Any], atoms: tuple[str, ...], where: str, file: str | None
+) -> Guard:
     known = set(atoms)
     if ("guard" in edge) == ("cubes" in edge):
         raise _fail(f"{where}: give exactly one of 'guard' (a formula) or 'cubes'", file)
@@ -154,29 +162,34 @@ def _json_guard(edge: Mapping[str, Any], atoms: tuple[str, ...], where: str,
                 return _CONSTANTS[tok.text]
             if tok.kind == "name" and tok.text in known:
                 return Guard.atom(tok.text)
-            raise ExprError(f"unknown atom {tok.text!r} (atoms: {', '.join(atoms)})",
-                            tok.column)
+            raise ExprError(f"unknown atom {tok.text!r} (atoms: {', '.join(atoms)})", tok.column)
 
         try:
             return parse(text, resolve)
         except ExprError as err:
-            raise _fail(f"{where}: guard {text!r}, column {err.column}: {err.message}",
-                        file) from None
+            raise _fail(
+                f"{where}: guard {text!r}, column {err.column}: {err.message}", file
+            ) from None
     cubes = edge["cubes"]
     if not isinstance(cubes, list):
         raise _fail(f"{where}: 'cubes' must be a list of objects {{atom: true|false}}", file)
     literal_cubes = []
     for i, cube in enumerate(cubes):
         if not isinstance(cube, dict):
-            raise _fail(f"{where}: cube {i} must be an object {{atom: true|false}}, got {cube!r}",
-                        file)
+            raise _fail(
+                f"{where}: cube {i} must be an object {{atom: true|false}}, got {cube!r}", file
+            )
         for name, polarity in cube.items():
             if name not in known:
-                raise _fail(f"{where}: cube {i} names unknown atom {name!r} "
-                            f"(atoms: {', '.join(atoms)})", file)
+                raise _fail(
+                    f"{where}: cube {i} names unknown atom {name!r} (atoms: {', '.join(atoms)})",
+                    file,
+                )
             if not isinstance(polarity, bool):
-                raise _fail(f"{where}: cube {i}: atom {name!r} must map to true or false, "
-                            f"got {polarity!r}", file)
+                raise _fail(
+                    f"{where}: cube {i}: atom {name!r} must map to true or false, got {polarity!r}",
+                    file,
+                )
         literal_cubes.append(list(cube.items()))
     return Guard.from_cubes(literal_cubes)
 
@@ -202,17 +215,27 @@ def from_json(text: str, *, file: str | None = None) -> DFA:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
-        raise FormatError(f"not valid JSON: {err.msg}", file=file, line=err.lineno,
-                          column=err.colno) from None
+        raise FormatError(
+            f"not valid JSON: {err.msg}", file=file, line=err.lineno, column=err.colno
+        ) from None
     if not isinstance(doc, dict):
         raise _fail("a DFA document must be a JSON object", file)
     if doc.get("format") != FORMAT_NAME:
         raise _fail(f"'format' must be {FORMAT_NAME!r}, got {doc.get('format')!r}", file)
     if doc.get("version") != FORMAT_VERSION:
-        raise _fail(f"unsupported 'version' {doc.get('version')!r} (this reader knows "
-                    f"{FORMAT_VERSION})", file)
-    unknown = set(doc) - {"format", "version", "atoms", "exclusive", "initial", "accepting",
-                          "states"}
+        raise _fail(
+            f"unsupported 'version' {doc.get('version')!r} (this reader knows {FORMAT_VERSION})",
+            file,
+        )
+    unknown = set(doc) - {
+        "format",
+        "version",
+        "atoms",
+        "exclusive",
+        "initial",
+        "accepting",
+        "states",
+    }
     if unknown:
         raise _fail(f"unknown field(s) {sorted(unknown)}", file)
     for key in ("atoms", "exclusive", "initial", "accepting", "states"):
@@ -245,9 +268,11 @@ def from_json(text: str, *, file: str | None = None) -> DFA:
         if not 0 <= q < n:
             raise _fail(f"'accepting': {q} is not a state index in 0..{n - 1}", file)
     if initial in accepting:
-        raise _fail(f"the initial state {initial} is accepting, but the empty trace is never "
-                    "accepted (give the initial state no incoming edges and make it rejecting)",
-                    file)
+        raise _fail(
+            f"the initial state {initial} is accepting, but the empty trace is never "
+            "accepted (give the initial state no incoming edges and make it rejecting)",
+            file,
+        )
     edges = []
     descriptions: list[str] = []
     any_description = False
@@ -275,17 +300,30 @@ def from_json(text: str, *, file: str | None = None) -> DFA:
                 raise _fail(f"{where}: unknown field(s) {sorted(extra)}", file)
             target = edge.get("target")
             if not isinstance(target, int) or isinstance(target, bool) or not 0 <= target < n:
-                raise _fail(f"{where}: 'target' must be a state index in 0..{n - 1}, "
-                            f"got {target!r}", file)
+                raise _fail(
+                    f"{where}: 'target' must be a state index in 0..{n - 1}, got {target!r}", file
+                )
             row.append((_json_guard(edge, atoms, where, file), target))
         edges.append(tuple(row))
     _check_rows(edges, atoms, exclusive, file)
-    return _build(atoms, exclusive, tuple(edges), frozenset(accepting), initial,
-                  tuple(descriptions) if any_description else None, file)
+    return _build(
+        atoms,
+        exclusive,
+        tuple(edges),
+        frozenset(accepting),
+        initial,
+        tuple(descriptions) if any_description else None,
+        file,
+    )
 
 
-def _check_rows(edges: list[tuple[tuple[Guard, int], ...]], atoms: tuple[str, ...],
-                exclusive: bool, file: str | None, lines: list[int] | None = None) -> None:
+def _check_rows(
+    edges: list[tuple[tuple[Guard, int], ...]],
+    atoms: tuple[str, ...],
+    exclusive: bool,
+    file: str | None,
+    lines: list[int] | None = None,
+) -> None:
     """Deterministic, complete, one edge per target: say which state breaks it."""
     care = _care(atoms, exclusive)
     for q, row in enumerate(edges):
@@ -294,24 +332,35 @@ def _check_rows(edges: list[tuple[tuple[Guard, int], ...]], atoms: tuple[str, ..
         covered = FALSE
         for guard, target in row:
             if target in seen_targets:
-                raise _fail(f"state {q} has two edges to state {target} (merge their guards "
-                            "with '|')", file, line)
+                raise _fail(
+                    f"state {q} has two edges to state {target} (merge their guards with '|')",
+                    file,
+                    line,
+                )
             seen_targets.add(target)
             g = guard & care
             if g.is_false:
-                raise _fail(f"state {q}: the edge to {target} has a guard that is false on "
-                            "every letter", file, line)
+                raise _fail(
+                    f"state {q}: the edge to {target} has a guard that is false on every letter",
+                    file,
+                    line,
+                )
             overlap = g & covered
             if not overlap.is_false:
                 letter = overlap.pick(atoms)
-                raise _fail(f"state {q} is not deterministic: the edge to {target} overlaps an "
-                            f"earlier edge on letter {_show(letter)}", file, line)
+                raise _fail(
+                    f"state {q} is not deterministic: the edge to {target} overlaps an "
+                    f"earlier edge on letter {_show(letter)}",
+                    file,
+                    line,
+                )
             covered = covered | g
         missing = care & ~covered
         if not missing.is_false:
             letter = missing.pick(atoms)
-            raise _fail(f"state {q} is not complete: no edge for letter {_show(letter)}",
-                        file, line)
+            raise _fail(
+                f"state {q} is not complete: no edge for letter {_show(letter)}", file, line
+            )
 
 
 def _show(letter: frozenset[str] | None) -> str:
@@ -323,12 +372,24 @@ def _show(letter: frozenset[str] | None) -> str:
 _Rows = tuple[tuple[tuple[Guard, int], ...], ...]
 
 
-def _build(atoms: tuple[str, ...], exclusive: bool, edges: _Rows,
-           accepting: frozenset[int], initial: int, descriptions: tuple[str, ...] | None,
-           file: str | None) -> DFA:
+def _build(
+    atoms: tuple[str, ...],
+    exclusive: bool,
+    edges: _Rows,
+    accepting: frozenset[int],
+    initial: int,
+    descriptions: tuple[str, ...] | None,
+    file: str | None,
+) -> DFA:
     try:
-        return DFA(atoms=atoms, exclusive=exclusive, edges=edges, accepting=accepting,
-                   initial=initial, descriptions=descriptions)
+        return DFA(
+            atoms=atoms,
+            exclusive=exclusive,
+            edges=edges,
+            accepting=accepting,
+            initial=initial,
+            descriptions=descriptions,
+        )
     except AutomatonError as err:
         raise _fail(f"not a valid DFA: {err}", file) from None
 
@@ -365,8 +426,9 @@ def to_networkx(dfa: DFA) -> nx.DiGraph:
         )
     for q in range(dfa.num_states):
         for guard, target in dfa.edges[q]:
-            graph.add_edge(q, target, guard=guard.to_formula(care=dfa.care, atoms=dfa.atoms),
-                           guard_obj=guard)
+            graph.add_edge(
+                q, target, guard=guard.to_formula(care=dfa.care, atoms=dfa.atoms), guard_obj=guard
+            )
     return graph
 
 
@@ -397,8 +459,15 @@ def from_networkx(graph: nx.DiGraph) -> DFA:
     descriptions = tuple(graph.nodes[q].get("description") or "" for q in range(n))
     has_desc = any(graph.nodes[q].get("description") is not None for q in range(n))
     accepting = frozenset(q for q in range(n) if graph.nodes[q].get("accepting"))
-    return _build(atoms, exclusive, tuple(edges), accepting, int(graph.graph["initial"]),
-                  descriptions if has_desc else None, None)
+    return _build(
+        atoms,
+        exclusive,
+        tuple(edges),
+        accepting,
+        int(graph.graph["initial"]),
+        descriptions if has_desc else None,
+        None,
+    )
 
 
 # =========================================================================== HOA out
@@ -417,8 +486,10 @@ def _hoa_label(guard: Guard, index: Mapping[str, int]) -> str:
     cover = sorted(guard.cover(), key=lambda c: [index[n] for n, _ in c])
     terms = []
     for cube in cover:
-        lits = [("" if pol else "!") + str(index[name])
-                for name, pol in sorted(cube, key=lambda lit: index[lit[0]])]
+        lits = [
+            ("" if pol else "!") + str(index[name])
+            for name, pol in sorted(cube, key=lambda lit: index[lit[0]])
+        ]
         terms.append("&".join(lits) if lits else "t")
     if len(terms) == 1:
         return terms[0]
@@ -445,8 +516,9 @@ def to_hoa(dfa: DFA, *, name: str | None = None, alive: str | None = None) -> st
         ValueError: ``alive`` is one of the DFA's atoms.
     """
     if alive is not None and (alive in dfa.atoms or not _NAME.match(alive)):
-        raise ValueError(f"alive proposition {alive!r} must be a new atom name, not one of "
-                         f"{list(dfa.atoms)}")
+        raise ValueError(
+            f"alive proposition {alive!r} must be a new atom name, not one of {list(dfa.atoms)}"
+        )
     index = {a: i for i, a in enumerate(dfa.atoms)}
     care = dfa.care
     if alive is not None:
@@ -482,11 +554,16 @@ def _to_hoa_alive(dfa: DFA, name: str | None, alive: str, index: dict[str, int])
     lines = ["HOA: v1"]
     if name is not None:
         lines.append(f"name: {_hoa_string(name)}")
-    lines += ['tool: "todirl"', f"States: {n + 1}", f"Start: {dfa.initial}",
-              f"AP: {k + 1}" + "".join(" " + _hoa_string(a) for a in (*dfa.atoms, alive)),
-              "acc-name: Buchi", "Acceptance: 1 Inf(0)",
-              "properties: trans-labels explicit-labels state-acc deterministic todirl-alive"
-              + (" todirl-exclusive" if dfa.exclusive else "")]
+    lines += [
+        'tool: "todirl"',
+        f"States: {n + 1}",
+        f"Start: {dfa.initial}",
+        f"AP: {k + 1}" + "".join(" " + _hoa_string(a) for a in (*dfa.atoms, alive)),
+        "acc-name: Buchi",
+        "Acceptance: 1 Inf(0)",
+        "properties: trans-labels explicit-labels state-acc deterministic todirl-alive"
+        + (" todirl-exclusive" if dfa.exclusive else ""),
+    ]
     lines.append("--BODY--")
     for q in range(n):
         head = f"State: {q}"
@@ -533,7 +610,7 @@ def _hoa_tokens(text: str, file: str | None) -> list[_Tok]:
     while pos < len(text):
         m = _HOA_TOKEN.match(text, pos)
         if m is None:
-            snippet = text[pos:pos + 10].split("\n")[0]
+            snippet = text[pos : pos + 10].split("\n")[0]
             raise FormatError(f"HOA: unexpected text {snippet!r}", file=file, line=line)
         kind = m.lastgroup or ""
         value = m.group(0)
@@ -616,8 +693,9 @@ class _HoaReader:
             if tok.kind == "int":
                 i = int(tok.text)
                 if i >= len(self.aps):
-                    raise ExprError(f"AP index {i} out of range (AP: {len(self.aps)} "
-                                    "propositions)", tok.column)
+                    raise ExprError(
+                        f"AP index {i} out of range (AP: {len(self.aps)} propositions)", tok.column
+                    )
                 return Guard.atom(self.aps[i])
             if tok.kind == "alias":
                 if tok.text not in self.aliases:
@@ -640,8 +718,10 @@ class _HoaReader:
         self.next()
         bad = [s for s in sets if s != 0]
         if bad:
-            raise self.error(f"acceptance set {bad[0]} does not exist (Acceptance: 1 Inf(0) "
-                             "has only set 0)", start)
+            raise self.error(
+                f"acceptance set {bad[0]} does not exist (Acceptance: 1 Inf(0) has only set 0)",
+                start,
+            )
         return 0 in sets
 
     # ---- header
@@ -671,8 +751,11 @@ class _HoaReader:
                 info["states"] = int(values[0].text)
             elif name == "Start":
                 if len(values) != 1 or values[0].kind != "int":
-                    raise self.error("'Start:' must name one state (a DFA has one initial "
-                                     "state, no conjunctions)", tok)
+                    raise self.error(
+                        "'Start:' must name one state (a DFA has one initial "
+                        "state, no conjunctions)",
+                        tok,
+                    )
                 info["start"].append((int(values[0].text), tok))
             elif name == "AP":
                 if not values or values[0].kind != "int":
@@ -682,8 +765,9 @@ class _HoaReader:
                 if any(v.kind != "string" for v in names):
                     raise self.error("'AP:' names must be quoted strings", tok)
                 if len(names) != count:
-                    raise self.error(f"'AP:' announces {count} propositions but lists "
-                                     f"{len(names)}", tok)
+                    raise self.error(
+                        f"'AP:' announces {count} propositions but lists {len(names)}", tok
+                    )
                 self.aps = [_unquote(v.text) for v in names]
                 for ap in self.aps:
                     if not _NAME.match(ap) or ap in _CONSTANTS:
@@ -704,9 +788,12 @@ class _HoaReader:
                 acceptance_seen = True
                 got = " ".join(v.text for v in values)
                 if got.replace(" ", "") not in ("1Inf(0)",):
-                    raise self.error(f"unsupported acceptance {got!r}: a finite-word DFA is "
-                                     "written 'Acceptance: 1 Inf(0)' (set 0 marks final "
-                                     "states)", tok)
+                    raise self.error(
+                        f"unsupported acceptance {got!r}: a finite-word DFA is "
+                        "written 'Acceptance: 1 Inf(0)' (set 0 marks final "
+                        "states)",
+                        tok,
+                    )
             elif name == "todirl-alive":
                 if len(values) != 1 or values[0].kind != "string":
                     raise self.error("'todirl-alive:' takes one quoted proposition name", tok)
@@ -720,20 +807,26 @@ class _HoaReader:
                 info["exclusive"] = info["exclusive"] or "todirl-exclusive" in props
                 info["alive_last"] = info.get("alive_last", False) or "todirl-alive" in props
                 if "implicit-labels" in props:
-                    raise self.error("implicit labels are not supported; write explicit "
-                                     "[labels]", tok)
+                    raise self.error(
+                        "implicit labels are not supported; write explicit [labels]", tok
+                    )
             elif name[0].isupper() and name not in ("HOA",):
-                raise self.error(f"unknown header {name!r} (header names starting with an "
-                                 "upper-case letter must be understood)", tok)
+                raise self.error(
+                    f"unknown header {name!r} (header names starting with an "
+                    "upper-case letter must be understood)",
+                    tok,
+                )
             # other lowercase headers (name, tool, acc-name, ...) are ignored, as HOA allows
         if not acceptance_seen:
-            raise self.error("missing 'Acceptance:' header (write 'Acceptance: 1 Inf(0)')",
-                             body_tok)
+            raise self.error(
+                "missing 'Acceptance:' header (write 'Acceptance: 1 Inf(0)')", body_tok
+            )
         if not info["start"]:
             raise self.error("missing 'Start:' header")
         if len(info["start"]) > 1:
-            raise self.error("several 'Start:' headers: a DFA has one initial state",
-                             info["start"][1][1])
+            raise self.error(
+                "several 'Start:' headers: a DFA has one initial state", info["start"][1][1]
+            )
         return info
 
     # ---- body
@@ -769,15 +862,16 @@ class _HoaReader:
             if tok.text == "[":
                 label = self.label() & current.label
             elif tok.kind == "int":
-                raise self.error("implicit labels are not supported; write explicit [labels]",
-                                 tok)
+                raise self.error("implicit labels are not supported; write explicit [labels]", tok)
             else:
-                raise self.error(f"expected an edge '[label] target' or 'State:', found "
-                                 f"{tok.text!r}", tok)
+                raise self.error(
+                    f"expected an edge '[label] target' or 'State:', found {tok.text!r}", tok
+                )
             target, ttok = self.expect_int("an edge target")
             if self.peek().text == "&":
-                raise self.error("alternating automata (conjunctions of targets) are not DFAs",
-                                 self.peek())
+                raise self.error(
+                    "alternating automata (conjunctions of targets) are not DFAs", self.peek()
+                )
             marked = False
             if self.peek().text == "{":
                 self.next()
@@ -811,8 +905,7 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
     hoa_states = reader.body()
     extra = reader.peek()
     if extra.kind != "eof":
-        raise reader.error("only one automaton per file is read; found more after --END--",
-                           extra)
+        raise reader.error("only one automaton per file is read; found more after --END--", extra)
     exclusive = bool(info["exclusive"])
     n = info["states"]
     if n is None:
@@ -822,8 +915,9 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
     if alive is None and info.get("alive_last") and reader.aps:
         alive = reader.aps[-1]
     if alive is not None and alive not in reader.aps:
-        raise reader.error(f"the alive proposition {alive!r} is not among the APs "
-                           f"{reader.aps}", reader.tokens[0])
+        raise reader.error(
+            f"the alive proposition {alive!r} is not among the APs {reader.aps}", reader.tokens[0]
+        )
     atoms = tuple(a for a in reader.aps if a != alive)
     care = _care(atoms, exclusive)
     start, start_tok = info["start"][0]
@@ -831,12 +925,16 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
         raise reader.error(f"Start: state {start} is out of range (States: {n})", start_tok)
     for q, st in hoa_states.items():
         if not 0 <= q < n:
-            raise FormatError(f"HOA: state {q} is out of range (States: {n})", file=file,
-                              line=st.line)
+            raise FormatError(
+                f"HOA: state {q} is out of range (States: {n})", file=file, line=st.line
+            )
         for e in st.edges:
             if not 0 <= e.target < n:
-                raise FormatError(f"HOA: edge target {e.target} is out of range (States: {n})",
-                                  file=file, line=e.line)
+                raise FormatError(
+                    f"HOA: edge target {e.target} is out of range (States: {n})",
+                    file=file,
+                    line=e.line,
+                )
     if alive is not None:
         hoa_states, start, n = _strip_alive(hoa_states, start, n, alive, file)
     # Merge parallel edges, check determinism; missing states have no edges.
@@ -851,9 +949,12 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
             g = e.label & care
             overlap = g & covered
             if not overlap.is_false:
-                raise FormatError(f"HOA: state {q} is not deterministic: this edge overlaps an "
-                                  f"earlier one on letter {_show(overlap.pick(atoms))}",
-                                  file=file, line=e.line)
+                raise FormatError(
+                    f"HOA: state {q} is not deterministic: this edge overlaps an "
+                    f"earlier one on letter {_show(overlap.pick(atoms))}",
+                    file=file,
+                    line=e.line,
+                )
             covered = covered | g
             if not g.is_false:
                 pair = (e.target, e.marked)
@@ -882,8 +983,15 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
             edges.append(((care, sink),))
             descriptions.append("")
         has_names = any(name is not None for name in names)
-        return _build(atoms, exclusive, tuple(edges), accepting, start,
-                      tuple(descriptions) if has_names else None, file)
+        return _build(
+            atoms,
+            exclusive,
+            tuple(edges),
+            accepting,
+            start,
+            tuple(descriptions) if has_names else None,
+            file,
+        )
 
     # General reading: a state is (q, accepted-on-arrival); the start is fresh.
     key_start: tuple[int | None, bool] = (start, False)
@@ -932,8 +1040,9 @@ def save(dfa: DFA, path: str | os.PathLike[str], *, name: str | None = None) -> 
         return write_atomic(path, to_json(dfa))
     if suffix == ".hoa":
         return write_atomic(path, to_hoa(dfa, name=name))
-    raise ValueError(f"cannot save a DFA as {suffix or 'a file without suffix'!r}; "
-                     "use .json or .hoa")
+    raise ValueError(
+        f"cannot save a DFA as {suffix or 'a file without suffix'!r}; use .json or .hoa"
+    )
 
 
 def load(path: str | os.PathLike[str]) -> DFA:
@@ -946,20 +1055,24 @@ def load(path: str | os.PathLike[str]) -> DFA:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".json", ".hoa"):
-        raise FormatError(f"cannot read a DFA from {suffix or 'a file without suffix'!r}; "
-                          "use .json or .hoa", file=str(path))
+        raise FormatError(
+            f"cannot read a DFA from {suffix or 'a file without suffix'!r}; use .json or .hoa",
+            file=str(path),
+        )
     try:
         text = path.read_bytes().decode("utf-8")
     except UnicodeDecodeError as err:
-        raise FormatError(f"not UTF-8 text ({err.reason} at byte {err.start})",
-                          file=str(path)) from None
+        raise FormatError(
+            f"not UTF-8 text ({err.reason} at byte {err.start})", file=str(path)
+        ) from None
     if suffix == ".json":
         return from_json(text, file=str(path))
     return from_hoa(text, file=str(path))
 
 
-def _strip_alive(states: dict[int, _HoaState], start: int, n: int, alive: str,
-                 file: str | None) -> tuple[dict[int, _HoaState], int, int]:
+def _strip_alive(
+    states: dict[int, _HoaState], start: int, n: int, alive: str, file: str | None
+) -> tuple[dict[int, _HoaState], int, int]:
     """Spot's finite-word encoding -> a state-marked automaton over the other atoms."""
     on, off = {alive: True}, {alive: False}
 
@@ -972,8 +1085,11 @@ def _strip_alive(states: dict[int, _HoaState], start: int, n: int, alive: str,
 
     ends = {t for t in range(n) if is_end(t)}
     if start in ends:
-        raise FormatError("HOA: the start state is an end state (only !alive leaves it)",
-                          file=file, line=states[start].line)
+        raise FormatError(
+            "HOA: the start state is an end state (only !alive leaves it)",
+            file=file,
+            line=states[start].line,
+        )
     keep = [q for q in range(n) if q not in ends]
     number = {q: i for i, q in enumerate(keep)}
     result: dict[int, _HoaState] = {}

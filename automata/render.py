@@ -141,10 +141,12 @@ def to_dot(
         if title is not None:
             caption.append(title)
         if hidden:
-            caption.append(f"({len(hidden)} trap state{'s' if len(hidden) > 1 else ''} "
-                           "hidden: letters with no edge lead to rejection)")
+            caption.append(
+                f"({len(hidden)} trap state{'s' if len(hidden) > 1 else ''} "
+                "hidden: letters with no edge lead to rejection)"
+            )
         lines.append(f"  labelloc=t; label={_quote(chr(10).join(caption))}; fontsize=14;")
-    shape = 'shape=box, style=rounded' if boxes else "shape=circle"
+    shape = "shape=box, style=rounded" if boxes else "shape=circle"
     lines.append(f'  node [{shape}, fontname="Helvetica", fontsize=12];')
     lines.append('  edge [fontname="Helvetica", fontsize=11];')
     lines.append('  start [shape=point, width=0.08, label=""];')
@@ -155,8 +157,9 @@ def to_dot(
         if q in dfa.accepting:
             attrs.append("shape=doublecircle" if not boxes else "peripheries=2")
         if q in traps:
-            attrs.append('color=grey50, fontcolor=grey50, style="dashed' +
-                         (',rounded"' if boxes else '"'))
+            attrs.append(
+                'color=grey50, fontcolor=grey50, style="dashed' + (',rounded"' if boxes else '"')
+            )
         lines.append(f"  q{q} [{', '.join(attrs)}];")
     visible_traps = sorted(traps - hidden)
     if visible_traps and len(visible_traps) < dfa.num_states:
@@ -215,10 +218,13 @@ def render(
     path = Path(path)
     fmt = (format or path.suffix.lstrip(".")).lower()
     if fmt not in FORMATS:
-        raise ValueError(f"cannot render to {fmt or 'a file without suffix'!r}; "
-                         f"choose one of {', '.join(FORMATS)}")
-    text = to_dot(dfa, hide_traps=hide_traps, descriptions=descriptions, title=title,
-                  use_else=use_else)
+        raise ValueError(
+            f"cannot render to {fmt or 'a file without suffix'!r}; "
+            f"choose one of {', '.join(FORMATS)}"
+        )
+    text = to_dot(
+        dfa, hide_traps=hide_traps, descriptions=descriptions, title=title, use_else=use_else
+    )
     if fmt == "dot":
         write_atomic(path, text.encode())
         return path
@@ -234,12 +240,19 @@ def render(
         )
     try:
         extra = ["-Gdpi=120"] if fmt == "png" else []
-        done = subprocess.run([binary, f"-T{fmt}", *extra], input=text.encode(),
-                              capture_output=True, check=False, timeout=120)
+        done = subprocess.run(
+            [binary, f"-T{fmt}", *extra],
+            input=text.encode(),
+            capture_output=True,
+            check=False,
+            timeout=120,
+        )
     except (OSError, subprocess.TimeoutExpired) as err:
         raise RenderError(f"running {binary} failed: {err}") from err
     if done.returncode != 0 or not done.stdout:
-        raise RenderError(f"{binary} -T{fmt} failed (exit {done.returncode}): "
-                          f"{done.stderr.decode(errors='replace').strip()}")
+        raise RenderError(
+            f"{binary} -T{fmt} failed (exit {done.returncode}): "
+            f"{done.stderr.decode(errors='replace').strip()}"
+        )
     write_atomic(path, done.stdout)
     return path

@@ -30,8 +30,9 @@ from automata.render import to_dot
 
 
 def _eventually(atom: str, atoms: tuple[str, ...], exclusive: bool = False) -> DFA:
-    return DFA.from_table([{Guard.atom(atom): 1, "else": 0}, {"else": 1}], [1], atoms,
-                          exclusive=exclusive)
+    return DFA.from_table(
+        [{Guard.atom(atom): 1, "else": 0}, {"else": 1}], [1], atoms, exclusive=exclusive
+    )
 
 
 def _ordered(k: int) -> DFA:
@@ -57,8 +58,10 @@ def _time(fn: Callable[[], object], repeat: int = 3) -> tuple[float, object]:
 
 def main() -> None:
     print("conjunction of k 'F a_i' (non-exclusive, 2^k states)")
-    print(f"{'k':>3} {'states':>7} {'intersect s':>12} {'equiv(=) s':>11} {'equiv(≠) s':>11} "
-          f"{'witness len':>11}")
+    print(
+        f"{'k':>3} {'states':>7} {'intersect s':>12} {'equiv(=) s':>11} {'equiv(≠) s':>11} "
+        f"{'witness len':>11}"
+    )
     biggest = None
     for k in (4, 6, 8):
         atoms = tuple(f"a{i}" for i in range(k))
@@ -69,8 +72,10 @@ def main() -> None:
         t_eq, same = _time(lambda conj=conj, other=other: ops.equivalent(conj, other), repeat=1)
         t_ne, witness = _time(lambda conj=conj, m=missing: ops.equivalent(conj, m), repeat=1)
         assert same is None and witness is not None
-        print(f"{k:>3} {conj.num_states:>7} {t_int:>12.3f} {t_eq:>11.3f} {t_ne:>11.3f} "
-              f"{len(witness):>11}")
+        print(
+            f"{k:>3} {conj.num_states:>7} {t_int:>12.3f} {t_eq:>11.3f} {t_ne:>11.3f} "
+            f"{len(witness):>11}"
+        )
         biggest = conj
 
     print("\nordered task F(a1 & F(a2 & ... F ak)) & G !b (exclusive), complement + equivalence")
@@ -86,8 +91,10 @@ def main() -> None:
     t_json, _ = _time(lambda: formats.from_json(formats.to_json(biggest)))
     t_hoa, _ = _time(lambda: formats.from_hoa(formats.to_hoa(biggest)))
     t_dot, _ = _time(lambda: to_dot(biggest))
-    print(f"\n{biggest.num_states}-state DFA, {biggest.num_edges} edges: JSON round trip "
-          f"{t_json:.3f} s, HOA round trip {t_hoa:.3f} s, DOT text {t_dot:.3f} s")
+    print(
+        f"\n{biggest.num_states}-state DFA, {biggest.num_edges} edges: JSON round trip "
+        f"{t_json:.3f} s, HOA round trip {t_hoa:.3f} s, DOT text {t_dot:.3f} s"
+    )
 
     todirl = Path(sys.executable).parent / "todirl"
     if todirl.exists():
@@ -100,8 +107,10 @@ def main() -> None:
                     t0 = time.perf_counter()
                     subprocess.run([str(todirl), *args], capture_output=True, check=True)
                     walls.append(time.perf_counter() - t0)
-                print(f"todirl {args[0]}: median {statistics.median(walls):.3f} s wall "
-                      f"(min {min(walls):.3f} s) over 5 fresh processes")
+                print(
+                    f"todirl {args[0]}: median {statistics.median(walls):.3f} s wall "
+                    f"(min {min(walls):.3f} s) over 5 fresh processes"
+                )
 
 
 if __name__ == "__main__":

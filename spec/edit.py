@@ -66,6 +66,18 @@ def _conjoin(parts: Sequence[ast.Formula]) -> ast.Formula:
     return result
 
 
+def _remove_each(
+    parts: Sequence[ast.Formula], wanted: Sequence[ast.Formula]
+) -> list[ast.Formula] | None:
+    """``parts`` with each of ``wanted`` removed once (as a multiset), or None if one is missing."""
+    rest = list(parts)
+    for w in wanted:
+        if w not in rest:
+            return None
+        rest.remove(w)
+    return rest
+
+
 def without(formula: ast.Formula, drop: ast.Formula) -> ast.Formula:
     """The formula with the top-level conjunct(s) ``drop`` removed.
 
@@ -85,12 +97,15 @@ def without(formula: ast.Formula, drop: ast.Formula) -> ast.Formula:
     for target in conjuncts(drop):
         if target not in remaining:
             listed = "; ".join(f"{i}. {ast.to_string(p)}" for i, p in enumerate(parts, start=1))
-            raise SpecError(f"{ast.to_string(target)!r} is not a conjunct of "
-                            f"{ast.to_string(formula)!r}; its conjuncts are: {listed}")
+            raise SpecError(
+                f"{ast.to_string(target)!r} is not a conjunct of "
+                f"{ast.to_string(formula)!r}; its conjuncts are: {listed}"
+            )
         remaining.remove(target)
     if not remaining:
-        raise SpecError(f"dropping {ast.to_string(drop)!r} from {ast.to_string(formula)!r} "
-                        "leaves no formula")
+        raise SpecError(
+            f"dropping {ast.to_string(drop)!r} from {ast.to_string(formula)!r} leaves no formula"
+        )
     return _conjoin(remaining)
 
 
@@ -102,11 +117,15 @@ def _simplify(node: ast.Formula) -> ast.Formula:
     match node:
         case ast.Not(arg=ast.Const(value=v)):
             return ast.Const(not v)
-        case ast.And(left=ast.Const(value=v), right=other) | ast.And(left=other,
-                                                                     right=ast.Const(value=v)):
+        case (
+            ast.And(left=ast.Const(value=v), right=other)
+            | ast.And(left=other, right=ast.Const(value=v))
+        ):
             return other if v else FALSE
-        case ast.Or(left=ast.Const(value=v), right=other) | ast.Or(left=other,
-                                                                   right=ast.Const(value=v)):
+        case (
+            ast.Or(left=ast.Const(value=v), right=other)
+            | ast.Or(left=other, right=ast.Const(value=v))
+        ):
             return TRUE if v else other
         case ast.Implies(left=ast.Const(value=v), right=other):
             return other if v else TRUE
@@ -145,12 +164,9 @@ def replace_with_true(node: ast.Formula, part: ast.Formula) -> tuple[ast.Formula
             count += 1
             return TRUE
         if isinstance(n, ast.And) and len(wanted) > 1:
-            parts = conjuncts(n)
-            if all(w in parts for w in wanted):
+            rest = _remove_each(conjuncts(n), wanted)
+            if rest is not None:
                 count += 1
-                rest = list(parts)
-                for w in wanted:
-                    rest.remove(w)
                 return go(_conjoin(rest)) if rest else TRUE
         if not dataclasses.is_dataclass(n) or isinstance(n, type):
             return n
@@ -172,17 +188,24 @@ def replace_with_true(node: ast.Formula, part: ast.Formula) -> tuple[ast.Formula
 # --------------------------------------------------------------------------- tasks
 
 
-def _target(task: Task, formula: ast.Formula, part: str | ast.Formula | int,
-            definitions: Mapping[str, ast.Formula] | None) -> ast.Formula:
+def _target(
+    task: Task,
+    formula: ast.Formula,
+    part: str | ast.Formula | int,
+    definitions: Mapping[str, ast.Formula] | None,
+) -> ast.Formula:
     node_types = ast.Formula.__args__  # type: ignore[attr-defined]
     if isinstance(part, bool) or not isinstance(part, (str, int, *node_types)):
-        raise SpecError(f"a part to drop is given as text, a syntax tree or a position, "
-                        f"not {type(part).__name__}")
+        raise SpecError(
+            f"a part to drop is given as text, a syntax tree or a position, "
+            f"not {type(part).__name__}"
+        )
     if isinstance(part, int):
         parts = conjuncts(formula)
         if not 1 <= part <= len(parts):
-            raise SpecError(f"task {task.name!r} has {len(parts)} conjunct(s); "
-                            f"there is no conjunct {part}")
+            raise SpecError(
+                f"task {task.name!r} has {len(parts)} conjunct(s); there is no conjunct {part}"
+            )
         return parts[part - 1]
     if isinstance(part, str):
         if definitions is not None and part.strip() in definitions:
@@ -191,8 +214,12 @@ def _target(task: Task, formula: ast.Formula, part: str | ast.Formula | int,
     return part
 
 
-def drop_conjunct(task: Task, part: str | ast.Formula | int, *,
-                  definitions: Mapping[str, ast.Formula] | None = None) -> Task:
+def drop_conjunct(
+    task: Task,
+    part: str | ast.Formula | int,
+    *,
+    definitions: Mapping[str, ast.Formula] | None = None,
+) -> Task:
     """The task without one of its constraints, compiled again.
 
     Args:
@@ -217,17 +244,20 @@ def drop_conjunct(task: Task, part: str | ast.Formula | int, *,
         raise SpecError(f"task {task.name!r} kept no syntax tree to edit")
     target = _target(task, task.formula, part, definitions)
     parts = conjuncts(task.formula)
-    if all(t in parts for t in conjuncts(target)):
+    if _remove_each(parts, conjuncts(target)) is not None:
         edited = without(task.formula, target)
     else:
         edited, count = replace_with_true(task.formula, target)
         if count == 0:
             listed = "; ".join(f"{i}. {ast.to_string(p)}" for i, p in enumerate(parts, start=1))
-            raise SpecError(f"{ast.to_string(target)!r} does not occur in task {task.name!r} "
-                            f"({ast.to_string(task.formula)}); its conjuncts are: {listed}")
+            raise SpecError(
+                f"{ast.to_string(target)!r} does not occur in task {task.name!r} "
+                f"({ast.to_string(task.formula)}); its conjuncts are: {listed}"
+            )
         if edited == TRUE:
-            raise SpecError(f"dropping {ast.to_string(target)!r} leaves nothing of task "
-                            f"{task.name!r}")
+            raise SpecError(
+                f"dropping {ast.to_string(target)!r} leaves nothing of task {task.name!r}"
+            )
     dfa = compile_formula(edited, task.atoms, task.exclusive)
     what = part.strip() if isinstance(part, str) else ast.to_string(target)
     return Task(
@@ -242,8 +272,12 @@ def drop_conjunct(task: Task, part: str | ast.Formula | int, *,
     )
 
 
-def drop_diff(task: Task, part: str | ast.Formula | int, *,
-              definitions: Mapping[str, ast.Formula] | None = None) -> tuple[Task, DiffSummary]:
+def drop_diff(
+    task: Task,
+    part: str | ast.Formula | int,
+    *,
+    definitions: Mapping[str, ast.Formula] | None = None,
+) -> tuple[Task, DiffSummary]:
     """Drop a part of a task and say what changed: ``(edited task, diff(task, edited))``.
 
     In the summary, ``a`` is the original task and ``b`` the edited one; when

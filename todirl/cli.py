@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -26,6 +27,9 @@ from automata.render import RenderError, render
 from todirl.commands.demo import demo
 from todirl.commands.experiment import experiment
 from todirl.traces import format_trace, parse_trace
+
+if TYPE_CHECKING:  # spec loads lark: imported only when a .task file is read
+    from spec.task import Task
 
 __all__ = ["main"]
 
@@ -79,11 +83,11 @@ class Loaded:
     label: str
     source: str | None
     letter: Callable[[Iterable[str]], Letter]
-    task: object | None = None
+    task: Task | None = None
     path: Path | None = None
 
 
-def _task_file(path: Path) -> dict[str, object]:
+def _task_file(path: Path) -> dict[str, Task]:
     """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily)."""
     from spec.compile import load as load_tasks
 
@@ -110,15 +114,18 @@ def load(path: Path, task: str | None, option: str = "--task") -> Loaded:
     tasks = _task_file(path)
     if task is None:
         if len(tasks) != 1:
-            raise SpecError(f"the file has {len(tasks)} tasks ({', '.join(tasks)}); "
-                            f"choose one with {option} NAME", file=str(path))
+            raise SpecError(
+                f"the file has {len(tasks)} tasks ({', '.join(tasks)}); "
+                f"choose one with {option} NAME",
+                file=str(path),
+            )
         task = next(iter(tasks))
     if task not in tasks:
-        raise SpecError(f"no task {task!r} in the file; its tasks are {', '.join(tasks)}",
-                        file=str(path))
+        raise SpecError(
+            f"no task {task!r} in the file; its tasks are {', '.join(tasks)}", file=str(path)
+        )
     t = tasks[task]
-    return Loaded(t.dfa, f"{path.name}:{task}", getattr(t, "source", None),  # type: ignore[attr-defined]
-                  t.letter, t, path)  # type: ignore[attr-defined]
+    return Loaded(t.dfa, f"{path.name}:{task}", t.source, t.letter, t, path)
 
 
 # --------------------------------------------------------------------------- printing
@@ -141,9 +148,15 @@ def summary(loaded: Loaded, *, states: bool = False) -> str:
     lines.append(f"edges     {d.num_edges}")
     if states:
         for q in range(d.num_states):
-            kind = ", ".join(k for k, yes in (("initial", q == d.initial),
-                                              ("accepting", q in d.accepting),
-                                              ("trap", q in d.traps)) if yes)
+            kind = ", ".join(
+                k
+                for k, yes in (
+                    ("initial", q == d.initial),
+                    ("accepting", q in d.accepting),
+                    ("trap", q in d.traps),
+                )
+                if yes
+            )
             text = d.descriptions[q] if d.descriptions is not None else ""
             lines.append(f"  q{q:<3} {('(' + kind + ')') if kind else '':<13} {text}".rstrip())
     return "\n".join(lines)
@@ -178,17 +191,31 @@ _FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
 
 @main.command(name="compile", short_help="Compile a task; print a summary; draw or save its DFA.")
 @click.argument("file", type=_FILE)
-@click.option("--task", "-t", "task", metavar="NAME",
-              help="The task to compile (needed when FILE has several).")
-@click.option("--output", "-o", "output", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the DFA here; the suffix picks the format: "
-                   ".svg .png .pdf (pictures, need graphviz), .dot, .json, .hoa.")
+@click.option(
+    "--task",
+    "-t",
+    "task",
+    metavar="NAME",
+    help="The task to compile (needed when FILE has several).",
+)
+@click.option(
+    "--output",
+    "-o",
+    "output",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the DFA here; the suffix picks the format: "
+    ".svg .png .pdf (pictures, need graphviz), .dot, .json, .hoa.",
+)
 @click.option("--hide-traps", is_flag=True, help="Leave trap states out of the picture.")
-@click.option("--descriptions", is_flag=True,
-              help="List each state with the residual formula it stands for (what is still "
-                   "to be done), and show it in the picture.")
-def compile_command(file: Path, task: str | None, output: Path | None, hide_traps: bool,
-                    descriptions: bool) -> None:
+@click.option(
+    "--descriptions",
+    is_flag=True,
+    help="List each state with the residual formula it stands for (what is still "
+    "to be done), and show it in the picture.",
+)
+def compile_command(
+    file: Path, task: str | None, output: Path | None, hide_traps: bool, descriptions: bool
+) -> None:
     """Compile a task to its minimal DFA, print a summary, and save or draw it.
 
     FILE is a .task file, or a DFA saved as .json or .hoa (then it is only
@@ -202,6 +229,7 @@ def compile_command(file: Path, task: str | None, output: Path | None, hide_trap
       todirl compile grid.task -t complete -o complete.hoa    # for Spot / Owl
       todirl compile complete.json -o complete.pdf
     """
+
     def action() -> bool:
         if output is not None:
             suffix = output.suffix.lower().lstrip(".")
@@ -209,7 +237,8 @@ def compile_command(file: Path, task: str | None, output: Path | None, hide_trap
                 raise click.BadParameter(
                     f"unknown output format {output.suffix or '(no suffix)'!r}; "
                     f"use one of {', '.join('.' + s for s in OUTPUT_SUFFIXES)}",
-                    param_hint="'-o' / '--output'")
+                    param_hint="'-o' / '--output'",
+                )
         loaded = load(file, task)
         click.echo(summary(loaded, states=descriptions))
         if output is None:
@@ -218,8 +247,9 @@ def compile_command(file: Path, task: str | None, output: Path | None, hide_trap
             formats.save(loaded.dfa, output, name=loaded.source or loaded.label)
         else:
             title = f"{loaded.label}: {loaded.source}" if loaded.source else loaded.label
-            render(loaded.dfa, output, hide_traps=hide_traps, descriptions=descriptions,
-                   title=title)
+            render(
+                loaded.dfa, output, hide_traps=hide_traps, descriptions=descriptions, title=title
+            )
         click.echo(f"wrote     {output}")
         return True
 
@@ -228,10 +258,16 @@ def compile_command(file: Path, task: str | None, output: Path | None, hide_trap
 
 @main.command(name="check", short_help="Run a trace: accepted or rejected, and the states.")
 @click.argument("file", type=_FILE)
-@click.option("--task", "-t", "task", metavar="NAME",
-              help="The task (needed when FILE has several).")
-@click.option("--trace", "trace_text", required=True, metavar="TRACE",
-              help='The labels of the visited states, e.g. "O1; {}; O2; O3".')
+@click.option(
+    "--task", "-t", "task", metavar="NAME", help="The task (needed when FILE has several)."
+)
+@click.option(
+    "--trace",
+    "trace_text",
+    required=True,
+    metavar="TRACE",
+    help='The labels of the visited states, e.g. "O1; {}; O2; O3".',
+)
 def check_command(file: Path, task: str | None, trace_text: str) -> None:
     """Run a trace through a task's DFA: accepted or rejected, and the states visited.
 
@@ -249,6 +285,7 @@ def check_command(file: Path, task: str | None, trace_text: str) -> None:
       todirl check grid.task -t complete --trace "{}; O1; OB; O2; O3"
       todirl check dfa.json --trace "a, b; none; b"
     """
+
     def action() -> bool:
         loaded = load(file, task)
         dfa = loaded.dfa
@@ -292,6 +329,7 @@ def equiv_command(file_a: Path, file_b: Path, task_a: str | None, task_b: str | 
       todirl equiv grid.task grid.task --task-a complete --task-b incomplete
       todirl equiv grid.task complete.hoa --task-a complete
     """
+
     def action() -> bool:
         a, b = load(file_a, task_a, "--task-a"), load(file_b, task_b, "--task-b")
         trace = ops.equivalent(a.dfa, b.dfa)
@@ -321,12 +359,21 @@ def _accepts(dfa: DFA, trace: list[Letter]) -> bool:
 
 @main.command(name="diff", short_help="Compare two versions of a task (or one minus --drop).")
 @click.argument("files", type=_FILE, nargs=-1, required=True)
-@click.option("--task", "-t", "tasks", metavar="NAME", multiple=True,
-              help="A task to compare; give it twice to compare two tasks of one file.")
-@click.option("--drop", metavar="CONJUNCT",
-              help='Compare the task with a part of it dropped: a conjunct (--drop "G !OB", '
-                   "or its position: --drop 2), a let name (--drop safe) or any sub-formula "
-                   "(replaced by true).")
+@click.option(
+    "--task",
+    "-t",
+    "tasks",
+    metavar="NAME",
+    multiple=True,
+    help="A task to compare; give it twice to compare two tasks of one file.",
+)
+@click.option(
+    "--drop",
+    metavar="CONJUNCT",
+    help='Compare the task with a part of it dropped: a conjunct (--drop "G !OB", '
+    "or its position: --drop 2), a let name (--drop safe) or any sub-formula "
+    "(replaced by true).",
+)
 def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None) -> None:
     """What changes between two versions of a task: sizes and one shortest trace each way.
 
@@ -342,6 +389,7 @@ def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | No
     each direction. Exit code 0 when the languages are equal, 1 otherwise
     (like diff(1)).
     """
+
     def action() -> bool:
         a, b = _diff_operands(files, tasks, drop)
         s = ops.diff(a.dfa, b.dfa)
@@ -349,9 +397,12 @@ def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | No
         width = max(len(a.label), len(b.label))
         for tag, side, n in (("A", a, s.states_a), ("B", b, s.states_b)):
             click.echo(f"{tag}  {side.label:<{width}}  {n:>3} states  {side.source or ''}".rstrip())
-        relation = {"equal": "L(A) = L(B)", "a ⊂ b": "L(A) ⊂ L(B): B allows more",
-                    "b ⊂ a": "L(B) ⊂ L(A): A allows more",
-                    "incomparable": "incomparable: each allows something the other does not"}
+        relation = {
+            "equal": "L(A) = L(B)",
+            "a ⊂ b": "L(A) ⊂ L(B): B allows more",
+            "b ⊂ a": "L(B) ⊂ L(A): A allows more",
+            "incomparable": "incomparable: each allows something the other does not",
+        }
         click.echo(relation[s.relation])
         click.echo(f"only A accepts: {_trace_or_none(s.only_a, atoms)}")
         click.echo(f"only B accepts: {_trace_or_none(s.only_b, atoms)}")
@@ -366,22 +417,26 @@ def _trace_or_none(trace: list[Letter] | None, atoms: tuple[str, ...]) -> str:
     return f"{format_trace(trace, atoms)}   (shortest, {len(trace)} step{'s' * (len(trace) != 1)})"
 
 
-def _diff_operands(files: tuple[Path, ...], tasks: tuple[str, ...],
-                   drop: str | None) -> tuple[Loaded, Loaded]:
+def _diff_operands(
+    files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None
+) -> tuple[Loaded, Loaded]:
     if len(files) > 2:
         raise click.UsageError("give one FILE (with two --task, or --drop) or two FILEs")
     if len(tasks) > 2:
         raise click.UsageError("give --task at most twice")
     if drop is not None:
         if len(files) != 1 or len(tasks) > 1:
-            raise click.UsageError("--drop compares one task with itself minus a conjunct: "
-                                   "give one FILE and at most one --task")
+            raise click.UsageError(
+                "--drop compares one task with itself minus a conjunct: "
+                "give one FILE and at most one --task"
+            )
         a = load(files[0], tasks[0] if tasks else None)
         return a, _dropped(a, drop)
     if len(files) == 1:
         if len(tasks) != 2:
-            raise click.UsageError("with one FILE, name two tasks (--task A --task B) "
-                                   "or use --drop")
+            raise click.UsageError(
+                "with one FILE, name two tasks (--task A --task B) or use --drop"
+            )
         return load(files[0], tasks[0]), load(files[0], tasks[1])
     task_a = tasks[0] if tasks else None
     task_b = tasks[-1] if tasks else None
@@ -397,10 +452,15 @@ def _dropped(a: Loaded, conjunct: str) -> Loaded:
     text = read_text(a.path.read_bytes(), str(a.path))
     definitions = {d.name: d.formula for d in parse_file(text, str(a.path)).definitions}
     which: str | int = int(conjunct) if conjunct.strip().isdigit() else conjunct
-    edited = drop_conjunct(a.task, which, definitions=definitions)  # type: ignore[arg-type]
+    edited = drop_conjunct(a.task, which, definitions=definitions)
     prefix = a.label.rsplit(":", 1)[0]
-    return Loaded(edited.dfa, f"{prefix}:{edited.name}",  # type: ignore[attr-defined]
-                  getattr(edited, "source", None), edited.letter, edited)  # type: ignore[attr-defined]
+    return Loaded(
+        edited.dfa,
+        f"{prefix}:{edited.name}",
+        edited.source,
+        edited.letter,
+        edited,
+    )
 
 
 main.add_command(demo)

@@ -37,19 +37,22 @@ def parse_trace(text: str, letter: Callable[[list[str]], Letter] | None = None) 
             (unknown atom, two atoms under an exclusive alphabet), with the step.
     """
     if not text.strip():
-        raise LabelError("the trace is empty: give at least one letter, e.g. \"O1; O2\" "
-                         "(write {} for a step where no atom holds)")
+        raise LabelError(
+            'the trace is empty: give at least one letter, e.g. "O1; O2" '
+            "(write {} for a step where no atom holds)"
+        )
     letters = []
     for step, piece in enumerate(text.split(";"), start=1):
         body = piece.strip()
         if body.startswith("{") and body.endswith("}"):
             body = body[1:-1].strip()
-        names = [] if body.lower() in ("", "none") else [n.strip() for n in
-                                                         re.split(r"[,&]", body)]
+        names = [] if body.lower() in ("", "none") else [n.strip() for n in re.split(r"[,&]", body)]
         for name in names:
             if not _NAME.match(name):
-                raise LabelError(f"step {step} ({piece.strip()}): {name!r} is not an atom name; "
-                                 "separate steps with ';' and atoms with ',' or '&'")
+                raise LabelError(
+                    f"step {step} ({piece.strip()}): {name!r} is not an atom name; "
+                    "separate steps with ';' and atoms with ',' or '&'"
+                )
         try:
             letters.append(frozenset(names) if letter is None else frozenset(letter(names)))
         except LabelError as err:

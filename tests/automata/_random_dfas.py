@@ -54,8 +54,12 @@ def language(dfa: DFA, letters: list[Letter], max_len: int) -> dict[tuple[Letter
 
 
 @st.composite
-def dfas(draw: st.DrawFn, atoms: tuple[str, ...] | None = None, exclusive: bool | None = None,
-         max_states: int = 4) -> DFA:
+def dfas(
+    draw: st.DrawFn,
+    atoms: tuple[str, ...] | None = None,
+    exclusive: bool | None = None,
+    max_states: int = 4,
+) -> DFA:
     """A random complete DFA built with ``DFA.from_table`` (initial state 0, never accepting)."""
     if atoms is None:
         pool = ["p", "q", "r"]

@@ -190,8 +190,12 @@ HOA_ERRORS = [
     ("two-starts", _edit("Start: 0", "Start: 0\nStart: 1"), 4, "one initial state"),
     ("conj-start", _edit("Start: 0", "Start: 0 & 1"), 3, "one state"),
     ("ap-count", _edit('AP: 1 "a"', 'AP: 2 "a"'), 4, "announces 2"),
-    ("acceptance", _edit("Acceptance: 1 Inf(0)", "Acceptance: 2 Inf(0) & Inf(1)"), 5,
-     "unsupported acceptance"),
+    (
+        "acceptance",
+        _edit("Acceptance: 1 Inf(0)", "Acceptance: 2 Inf(0) & Inf(1)"),
+        5,
+        "unsupported acceptance",
+    ),
     ("no-acceptance", _edit("Acceptance: 1 Inf(0)\n", ""), 5, "missing 'Acceptance:'"),
     ("unknown-upper", _edit("--BODY--", "Foo: 1\n--BODY--"), 6, "unknown header 'Foo'"),
     ("bad-ap-index", _edit("[0] 1", "[3] 1"), 8, "AP index 3"),
@@ -208,8 +212,9 @@ HOA_ERRORS = [
 ]
 
 
-@pytest.mark.parametrize(("text", "line", "words"), [r[1:] for r in HOA_ERRORS],
-                         ids=[r[0] for r in HOA_ERRORS])
+@pytest.mark.parametrize(
+    ("text", "line", "words"), [r[1:] for r in HOA_ERRORS], ids=[r[0] for r in HOA_ERRORS]
+)
 def test_hoa_errors_name_the_problem_and_the_line(text: str, line: int, words: str) -> None:
     with pytest.raises(FormatError) as info:
         from_hoa(text, file="bad.hoa")
@@ -227,10 +232,16 @@ def test_hoa_ok_baseline_loads() -> None:
 
 def _doc(**changes: object) -> str:
     base: dict[str, object] = {
-        "format": "todirl-dfa", "version": 1, "atoms": ["a"], "exclusive": False,
-        "initial": 0, "accepting": [1],
-        "states": [{"edges": [{"guard": "a", "target": 1}, {"guard": "!a", "target": 0}]},
-                   {"edges": [{"guard": "true", "target": 1}]}],
+        "format": "todirl-dfa",
+        "version": 1,
+        "atoms": ["a"],
+        "exclusive": False,
+        "initial": 0,
+        "accepting": [1],
+        "states": [
+            {"edges": [{"guard": "a", "target": 1}, {"guard": "!a", "target": 0}]},
+            {"edges": [{"guard": "true", "target": 1}]},
+        ],
     }
     base.update(changes)
     return json.dumps(base)
@@ -253,34 +264,87 @@ JSON_ERRORS = [
     ("initial", _doc(initial=5), "'initial' must be"),
     ("accepting", _doc(accepting=[9]), "'accepting': 9"),
     ("initial-accepting", _doc(accepting=[0, 1]), "empty trace"),
-    ("unknown-atom", _doc(states=_edges([{"guard": "b", "target": 1},
-                                         {"guard": "!b", "target": 0}],
-                                        [{"guard": "true", "target": 1}])), "unknown atom 'b'"),
-    ("bad-formula", _doc(states=_edges([{"guard": "a &", "target": 1},
-                                        {"guard": "!a", "target": 0}],
-                                       [{"guard": "true", "target": 1}])), "column 4"),
-    ("target", _doc(states=_edges([{"guard": "a", "target": 3},
-                                   {"guard": "!a", "target": 0}],
-                                  [{"guard": "true", "target": 1}])), "'target' must be"),
-    ("overlap", _doc(states=_edges([{"guard": "a", "target": 1},
-                                    {"guard": "true", "target": 0}],
-                                   [{"guard": "true", "target": 1}])), "not deterministic"),
-    ("incomplete", _doc(states=_edges([{"guard": "a", "target": 1}],
-                                      [{"guard": "true", "target": 1}])), "not complete"),
-    ("both-guards", _doc(states=_edges([{"guard": "a", "cubes": [], "target": 1},
-                                        {"guard": "!a", "target": 0}],
-                                       [{"guard": "true", "target": 1}])), "exactly one"),
-    ("bad-cube", _doc(states=_edges([{"cubes": [{"a": 1}], "target": 1},
-                                     {"guard": "!a", "target": 0}],
-                                    [{"guard": "true", "target": 1}])), "true or false"),
-    ("two-edges", _doc(states=_edges([{"guard": "a", "target": 1},
-                                      {"guard": "!a", "target": 1}],
-                                     [{"guard": "true", "target": 1}])), "two edges"),
+    (
+        "unknown-atom",
+        _doc(
+            states=_edges(
+                [{"guard": "b", "target": 1}, {"guard": "!b", "target": 0}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "unknown atom 'b'",
+    ),
+    (
+        "bad-formula",
+        _doc(
+            states=_edges(
+                [{"guard": "a &", "target": 1}, {"guard": "!a", "target": 0}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "column 4",
+    ),
+    (
+        "target",
+        _doc(
+            states=_edges(
+                [{"guard": "a", "target": 3}, {"guard": "!a", "target": 0}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "'target' must be",
+    ),
+    (
+        "overlap",
+        _doc(
+            states=_edges(
+                [{"guard": "a", "target": 1}, {"guard": "true", "target": 0}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "not deterministic",
+    ),
+    (
+        "incomplete",
+        _doc(states=_edges([{"guard": "a", "target": 1}], [{"guard": "true", "target": 1}])),
+        "not complete",
+    ),
+    (
+        "both-guards",
+        _doc(
+            states=_edges(
+                [{"guard": "a", "cubes": [], "target": 1}, {"guard": "!a", "target": 0}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "exactly one",
+    ),
+    (
+        "bad-cube",
+        _doc(
+            states=_edges(
+                [{"cubes": [{"a": 1}], "target": 1}, {"guard": "!a", "target": 0}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "true or false",
+    ),
+    (
+        "two-edges",
+        _doc(
+            states=_edges(
+                [{"guard": "a", "target": 1}, {"guard": "!a", "target": 1}],
+                [{"guard": "true", "target": 1}],
+            )
+        ),
+        "two edges",
+    ),
 ]
 
 
-@pytest.mark.parametrize(("text", "words"), [r[1:] for r in JSON_ERRORS],
-                         ids=[r[0] for r in JSON_ERRORS])
+@pytest.mark.parametrize(
+    ("text", "words"), [r[1:] for r in JSON_ERRORS], ids=[r[0] for r in JSON_ERRORS]
+)
 def test_json_errors_name_the_problem(text: str, words: str) -> None:
     with pytest.raises(FormatError) as info:
         from_json(text, file="bad.json")
@@ -291,9 +355,12 @@ def test_json_errors_name_the_problem(text: str, words: str) -> None:
 def test_json_baseline_and_cubes_form() -> None:
     d = from_json(_doc())
     assert d.accepts([set(), {"a"}])
-    cubes = _doc(states=_edges([{"cubes": [{"a": True}], "target": 1},
-                                {"cubes": [{"a": False}], "target": 0}],
-                               [{"cubes": [{}], "target": 1}]))
+    cubes = _doc(
+        states=_edges(
+            [{"cubes": [{"a": True}], "target": 1}, {"cubes": [{"a": False}], "target": 0}],
+            [{"cubes": [{}], "target": 1}],
+        )
+    )
     assert from_json(cubes) == d
 
 
@@ -338,8 +405,11 @@ State: 2 {0}
 def test_hoa_header_form_of_the_exclusive_marker_is_read_too() -> None:
     o1 = Guard.atom("O1")
     d = DFA.from_table([{o1: 1, "else": 0}, {"else": 1}], [1], ("O1", "O2"), exclusive=True)
-    text = to_hoa(d).replace(" todirl-exclusive", "").replace("--BODY--",
-                                                               "todirl-exclusive: t\n--BODY--")
+    text = (
+        to_hoa(d)
+        .replace(" todirl-exclusive", "")
+        .replace("--BODY--", "todirl-exclusive: t\n--BODY--")
+    )
     assert from_hoa(text) == d
 
 

@@ -31,8 +31,9 @@ def _alphabet(a: DFA, b: DFA) -> list[frozenset[str]]:
 
 def eventually(atom: str, atoms: tuple[str, ...] = ("a",), exclusive: bool = False) -> DFA:
     """F atom: state 0 waits, state 1 accepting sink."""
-    return DFA.from_table([{Guard.atom(atom): 1, "else": 0}, {"else": 1}], [1], atoms,
-                          exclusive=exclusive)
+    return DFA.from_table(
+        [{Guard.atom(atom): 1, "else": 0}, {"else": 1}], [1], atoms, exclusive=exclusive
+    )
 
 
 pairs = st.one_of(
@@ -163,8 +164,13 @@ def test_laws_on_hand_built_automata() -> None:
     fa = eventually("a", ("a", "b"))
     fb = eventually("b", ("a", "b"))
     # De Morgan, double complement, x \ y = x ∩ ¬y
-    assert ops.equivalent(ops.complement(ops.union(fa, fb)),
-                          ops.intersection(ops.complement(fa), ops.complement(fb))) is None
+    assert (
+        ops.equivalent(
+            ops.complement(ops.union(fa, fb)),
+            ops.intersection(ops.complement(fa), ops.complement(fb)),
+        )
+        is None
+    )
     assert ops.equivalent(ops.complement(ops.complement(fa)), fa) is None
     assert ops.equivalent(ops.difference(fa, fb), ops.intersection(fa, ops.complement(fb))) is None
     assert ops.is_empty(ops.intersection(fa, ops.complement(fa)))

@@ -17,8 +17,13 @@ DATA = Path(__file__).parent / "data"
 HAS_DOT = shutil.which("dot") is not None
 ATOMS = ("O1", "O2", "O3", "OB")
 O1, O2, O3, OB = (Guard.atom(a) for a in ATOMS)
-DESCRIPTIONS = ("F(O1 & F(O2 & F O3)) & G !OB", "F(O2 & F O3) & G !OB", "F O3 & G !OB",
-                "G !OB", "false")
+DESCRIPTIONS = (
+    "F(O1 & F(O2 & F O3)) & G !OB",
+    "F(O2 & F O3) & G !OB",
+    "F O3 & G !OB",
+    "G !OB",
+    "false",
+)
 
 
 def seed_dfa() -> DFA:
@@ -31,7 +36,10 @@ def seed_dfa() -> DFA:
             {OB: 4, "else": 3},  # q3: done (stays done unless OB)
             {"else": 4},  # q4: OB touched
         ],
-        [3], ATOMS, exclusive=True, descriptions=DESCRIPTIONS,
+        [3],
+        ATOMS,
+        exclusive=True,
+        descriptions=DESCRIPTIONS,
     )
 
 
@@ -110,8 +118,9 @@ def test_else_is_the_complement_of_the_other_edges() -> None:
 
 
 @pytest.mark.skipif(not HAS_DOT, reason="graphviz's dot is not installed")
-@pytest.mark.parametrize(("suffix", "magic"), [("png", b"\x89PNG"), ("svg", b"<svg"),
-                                              ("pdf", b"%PDF")])
+@pytest.mark.parametrize(
+    ("suffix", "magic"), [("png", b"\x89PNG"), ("svg", b"<svg"), ("pdf", b"%PDF")]
+)
 def test_render_pictures(tmp_path: Path, suffix: str, magic: bytes) -> None:
     out = render(seed_dfa(), tmp_path / f"seed.{suffix}", descriptions=True)
     data = out.read_bytes()

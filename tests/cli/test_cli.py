@@ -28,15 +28,29 @@ O1, O2, O3, OB = (Guard.atom(a) for a in ATOMS)
 def seed(never_ob: bool = True) -> DFA:
     """The seed's task; without ``never_ob`` OB is ignored (the "incomplete" task)."""
     if not never_ob:
-        return DFA.from_table([{O1: 1, "else": 0}, {O2: 2, "else": 1}, {O3: 3, "else": 2},
-                               {"else": 3}], [3], ATOMS, exclusive=True)
-    return DFA.from_table([{O1: 1, OB: 4, "else": 0}, {O2: 2, OB: 4, "else": 1},
-                           {O3: 3, OB: 4, "else": 2}, {OB: 4, "else": 3}, {"else": 4}],
-                          [3], ATOMS, exclusive=True)
+        return DFA.from_table(
+            [{O1: 1, "else": 0}, {O2: 2, "else": 1}, {O3: 3, "else": 2}, {"else": 3}],
+            [3],
+            ATOMS,
+            exclusive=True,
+        )
+    return DFA.from_table(
+        [
+            {O1: 1, OB: 4, "else": 0},
+            {O2: 2, OB: 4, "else": 1},
+            {O3: 3, OB: 4, "else": 2},
+            {OB: 4, "else": 3},
+            {"else": 4},
+        ],
+        [3],
+        ATOMS,
+        exclusive=True,
+    )
 
 
-def todirl(*args: str | Path, env: dict[str, str] | None = None,
-           real: bool = False) -> subprocess.CompletedProcess:
+def todirl(
+    *args: str | Path, env: dict[str, str] | None = None, real: bool = False
+) -> subprocess.CompletedProcess:
     """Run ``todirl ARGS``: as a real subprocess (``real=True``) or in-process with click's runner.
 
     Both give ``returncode``, ``stdout`` and ``stderr``; a handful of tests use the
@@ -45,16 +59,25 @@ def todirl(*args: str | Path, env: dict[str, str] | None = None,
     if real:
         if not TODIRL.exists():
             pytest.skip("the todirl console script is not installed in this environment")
-        return subprocess.run([str(TODIRL), *map(str, args)], capture_output=True, text=True,
-                              timeout=60, env=env, cwd=ROOT)
+        return subprocess.run(
+            [str(TODIRL), *map(str, args)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env=env,
+            cwd=ROOT,
+        )
     result = CliRunner().invoke(main, [str(a) for a in args], env=env, catch_exceptions=False)
     return subprocess.CompletedProcess(args, result.exit_code, result.stdout, result.stderr)
 
 
 @pytest.fixture
 def files(tmp_path: Path) -> dict[str, Path]:
-    out = {"complete.json": tmp_path / "complete.json", "complete.hoa": tmp_path / "complete.hoa",
-           "incomplete.json": tmp_path / "incomplete.json"}
+    out = {
+        "complete.json": tmp_path / "complete.json",
+        "complete.hoa": tmp_path / "complete.hoa",
+        "incomplete.json": tmp_path / "incomplete.json",
+    }
     formats.save(seed(), out["complete.json"])
     formats.save(seed(), out["complete.hoa"])
     formats.save(seed(never_ob=False), out["incomplete.json"])
@@ -114,19 +137,27 @@ def test_check_accepts_rejects_and_shows_the_states(files: dict[str, Path]) -> N
     r = todirl("check", files["complete.hoa"], "--trace", "O1; {}; O2; O3", real=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.startswith("accepted")
-    assert [line.split()[-1] for line in r.stdout.splitlines()[3:]] == ["q1", "q1", "q2",
-                                                                       "(accepting)"]
+    assert [line.split()[-1] for line in r.stdout.splitlines()[3:]] == [
+        "q1",
+        "q1",
+        "q2",
+        "(accepting)",
+    ]
     r = todirl("check", files["complete.hoa"], "--trace", "O1; OB; O2; O3", real=True)
     assert r.returncode == 1, r.stderr
     assert r.stdout.startswith("rejected") and "q4 (trap: can never accept)" in r.stdout
 
 
-@pytest.mark.parametrize(("trace", "words"), [
-    ("O1; O5", "step 2 (O5): unknown atom(s) ['O5']"),
-    ("O1 & O2", "exclusive"),
-    ("", "the trace is empty"),
-    ("O1; O-2", "'O-2' is not an atom name"),
-], ids=["unknown-atom", "two-atoms", "empty", "bad-name"])
+@pytest.mark.parametrize(
+    ("trace", "words"),
+    [
+        ("O1; O5", "step 2 (O5): unknown atom(s) ['O5']"),
+        ("O1 & O2", "exclusive"),
+        ("", "the trace is empty"),
+        ("O1; O-2", "'O-2' is not an atom name"),
+    ],
+    ids=["unknown-atom", "two-atoms", "empty", "bad-name"],
+)
 def test_check_bad_traces_exit_2(files: dict[str, Path], trace: str, words: str) -> None:
     r = todirl("check", files["complete.json"], "--trace", trace, real=trace == "")
     assert r.returncode == 2
@@ -169,10 +200,13 @@ def test_help_is_a_manual_page(command: str) -> None:
 
 
 def test_the_cli_does_not_import_torch_or_networkx_at_start_up() -> None:
-    code = ("import sys, todirl.cli; bad = [m for m in ('torch', 'networkx', 'irl', 'gridworld')"
-            " if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
-                       timeout=60)
+    code = (
+        "import sys, todirl.cli; bad = [m for m in ('torch', 'networkx', 'irl', 'gridworld')"
+        " if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60
+    )
     assert r.returncode == 0, r.stdout + r.stderr
 
 

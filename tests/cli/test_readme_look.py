@@ -25,10 +25,12 @@ def test_the_section_has_transcripts() -> None:
     assert len(_transcripts()) >= 3
 
 
-@pytest.mark.parametrize(("command", "expected"), _transcripts(),
-                         ids=[c.split()[1] for c, _ in _transcripts()])
-def test_transcript_matches_the_real_output(command: str, expected: str, tmp_path: Path,
-                                            monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(
+    ("command", "expected"), _transcripts(), ids=[c.split()[1] for c, _ in _transcripts()]
+)
+def test_transcript_matches_the_real_output(
+    command: str, expected: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     args = shlex.split(command)[1:]
     if any(a.endswith((".svg", ".png", ".pdf")) for a in args) and not shutil.which("dot"):
         pytest.skip("graphviz's dot is not installed")

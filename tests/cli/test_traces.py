@@ -14,13 +14,16 @@ from todirl.traces import format_trace, parse_trace
 F = frozenset
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    ("O1; O2; O3", [F({"O1"}), F({"O2"}), F({"O3"})]),
-    ("a, b; {}; none; ; {a & b}", [F({"a", "b"}), F(), F(), F(), F({"a", "b"})]),
-    ("  a  ", [F({"a"})]),
-    ("{ }", [F()]),
-    ("a;", [F({"a"}), F()]),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("O1; O2; O3", [F({"O1"}), F({"O2"}), F({"O3"})]),
+        ("a, b; {}; none; ; {a & b}", [F({"a", "b"}), F(), F(), F(), F({"a", "b"})]),
+        ("  a  ", [F({"a"})]),
+        ("{ }", [F()]),
+        ("a;", [F({"a"}), F()]),
+    ],
+)
 def test_parse(text: str, expected: list[frozenset[str]]) -> None:
     assert parse_trace(text) == expected
 

@@ -55,17 +55,23 @@ def test_drop_by_position_and_by_tree_agree() -> None:
     by_tree = drop_conjunct(complete, parse("G !OB"))
     assert by_text.dfa == by_pos.dfa == by_tree.dfa
     first = drop_conjunct(complete, 1)
-    assert ops.equivalent(first.dfa, compile("G !OB", atoms=complete.atoms,
-                                             exclusive=True).dfa) is None
+    assert (
+        ops.equivalent(first.dfa, compile("G !OB", atoms=complete.atoms, exclusive=True).dfa)
+        is None
+    )
 
 
-@pytest.mark.parametrize(("conjunct", "words"), [
-    ("G O1", "does not occur"),
-    ("F(O1 & F(O2 & F O3)) & G !OB", "leaves no formula"),
-    (3, "there is no conjunct 3"),
-    ("G !O9", "O9"),
-    (2.5, "not float"),
-], ids=["not-a-conjunct", "nothing-left", "bad-position", "unknown-atom", "bad-type"])
+@pytest.mark.parametrize(
+    ("conjunct", "words"),
+    [
+        ("G O1", "does not occur"),
+        ("F(O1 & F(O2 & F O3)) & G !OB", "leaves no formula"),
+        (3, "there is no conjunct 3"),
+        ("G !O9", "O9"),
+        (2.5, "not float"),
+    ],
+    ids=["not-a-conjunct", "nothing-left", "bad-position", "unknown-atom", "bad-type"],
+)
 def test_drop_errors(conjunct: object, words: str) -> None:
     complete = loads(SEED)["complete"]
     with pytest.raises(SpecError, match=words):
@@ -109,8 +115,11 @@ def _substitute(node: object, part: ast.Formula) -> object:
         return ast.Const(True)
     if not dataclasses.is_dataclass(node) or isinstance(node, type):
         return node
-    changes = {f.name: _substitute(getattr(node, f.name), part) for f in dataclasses.fields(node)
-               if dataclasses.is_dataclass(getattr(node, f.name))}
+    changes = {
+        f.name: _substitute(getattr(node, f.name), part)
+        for f in dataclasses.fields(node)
+        if dataclasses.is_dataclass(getattr(node, f.name))
+    }
     return dataclasses.replace(node, **changes) if changes else node  # type: ignore[type-var]
 
 
