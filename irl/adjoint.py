@@ -248,12 +248,13 @@ def unrolled_log_likelihood(
         terminal = torch.zeros(n, dtype=reward.dtype, device=reward.device)
     q = reward
     iterations = 0
-    for iterations in range(1, max_iter + 1):  # noqa: B007
-        v = torch.where(mdp.absorbing, terminal, torch.logsumexp(q, dim=1))
-        q_new = reward + gamma * (mdp.transitions @ v).view(n, a)
-        done = float((q_new - q).detach().abs().max()) <= tol
-        q = q_new
-        if done:
-            break
+    with loop_threads(mdp.transitions):  # the engine's thread setting, for fair comparisons
+        for iterations in range(1, max_iter + 1):  # noqa: B007
+            v = torch.where(mdp.absorbing, terminal, torch.logsumexp(q, dim=1))
+            q_new = reward + gamma * (mdp.transitions @ v).view(n, a)
+            done = float((q_new - q).detach().abs().max()) <= tol
+            q = q_new
+            if done:
+                break
     v = torch.where(mdp.absorbing, terminal, torch.logsumexp(q, dim=1))
     return log_likelihood(counts, q, v, mdp.absorbing), iterations

@@ -22,6 +22,7 @@ that has no DFA state; its policies are lifted back to the task product.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 import warnings
@@ -358,6 +359,9 @@ class _MaxEntEngine:
         c = None if counts is None else torch.from_numpy(counts).to(device=device, dtype=dtype)
         return _Problem(mdp, x_actions, x_terminal, index, c)
 
+    def _threads(self, problem: _Problem) -> contextlib.AbstractContextManager[None]:
+        return threads_for(problem.x_actions.shape[0], self.device, self.options.threads)
+
     def _require_fitted(self) -> tuple[nn.Module, FeatureLayout]:
         if self.model is None or self.layout is None:
             raise RuntimeError(f"{type(self).__name__} is not fitted: call fit() or load() first")
@@ -424,7 +428,7 @@ class _MaxEntEngine:
         previous = None
         try:
             for step in range(1, int(iterations) + 1):
-                with threads_for(problem.x_actions.shape[0], self.device, o.threads):
+                with self._threads(problem):
                     optimizer.zero_grad(set_to_none=True)
                     try:
                         result = likelihood_gradient(
@@ -505,7 +509,7 @@ class _MaxEntEngine:
         model, layout = self._require_fitted()
         layout.check(product, what=f"this {type(self).__name__}")
         problem = self._problem(product, None)
-        with torch.no_grad():
+        with self._threads(problem), torch.no_grad():
             r, _, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
         return r.cpu().numpy()
 
@@ -513,8 +517,9 @@ class _MaxEntEngine:
         """R_θ^term(x) on the absorbing states of a product, 0 elsewhere, shape (N,)."""
         model, layout = self._require_fitted()
         layout.check(product, what=f"this {type(self).__name__}")
-        with torch.no_grad():
-            _, terminal, _ = _evaluate_reward(model, self._problem(product, None), CHUNK_ROWS)
+        problem = self._problem(product, None)
+        with self._threads(problem), torch.no_grad():
+            _, terminal, _ = _evaluate_reward(model, problem, CHUNK_ROWS)
         return terminal.cpu().numpy()
 
     def policy(self, product: Any, kind: str = "soft") -> np.ndarray:
@@ -538,21 +543,22 @@ class _MaxEntEngine:
         layout.check(product, what=f"this {type(self).__name__}")
         view = self._policy_view(product)
         problem = self._problem(view, None)
-        with torch.no_grad():
-            r, terminal, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
         o = self.options
-        if kind == "soft":
-            same = self._warm_key == id(view.transitions)  # the training product: warm start
-            result = soft_bellman(
-                problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
-                max_iter=o.vi_max_iter, q_init=self._warm.get("q") if same else None,
-                method=o.vi_method, cache=self._factor if same else None,
-            )
-        else:
-            result = hard_bellman(
-                problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
-                max_iter=o.vi_max_iter,
-            )
+        with self._threads(problem):
+            with torch.no_grad():
+                r, terminal, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
+            if kind == "soft":
+                same = self._warm_key == id(view.transitions)  # training product: warm start
+                result = soft_bellman(
+                    problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
+                    max_iter=o.vi_max_iter, q_init=self._warm.get("q") if same else None,
+                    method=o.vi_method, cache=self._factor if same else None,
+                )
+            else:
+                result = hard_bellman(
+                    problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
+                    max_iter=o.vi_max_iter,
+                )
         if not result.converged:
             warnings.warn(
                 f"{kind} value iteration did not converge in {o.vi_max_iter} iterations",
