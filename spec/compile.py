@@ -32,6 +32,7 @@ from spec.task import Task
 __all__ = ["DEFAULT_MAX_STATES", "compile", "compile_formula", "load", "loads"]
 
 DEFAULT_MAX_STATES = 100_000
+DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (text costs ~0.3 ms)
 
 
 def compile_formula(
@@ -49,7 +50,8 @@ def compile_formula(
         atoms: the alphabet's atoms (letters are subsets, or at most one if ``exclusive``).
         exclusive: at most one atom per step.
         max_states: stop with ``StateLimitError`` once exploration exceeds this many states.
-        describe: attach each state's residual formula as its description.
+        describe: attach each state's residual formula as its description (DFAs of at
+            most ``DESCRIBE_LIMIT`` states; larger ones get none).
 
     Returns:
         The minimal DFA; state 0 is initial (never accepting).
@@ -102,33 +104,10 @@ def compile_formula(
     accepting = frozenset(i for i, res in enumerate(states) if not res & 1)
     dfa = DFA._unchecked(tuple(atoms), exclusive, tuple(edges), accepting, 0, None)
     small = minimize(dfa)
-    if describe:
+    if describe and small.num_states <= DESCRIBE_LIMIT:
         small = DFA._unchecked(small.atoms, small.exclusive, small.edges, small.accepting, 0,
                                _describe(engine, small, states, dfa))
     return small
-
-
-def _successors(prog, formula_id: int, support: int, atom_guards: list[Guard]
-                ) -> list[tuple[int, Guard]]:
-    """(successor, guard) pairs by Shannon expansion over the support's atoms."""
-    bits = [i for i in range(support.bit_length()) if support >> i & 1]
-
-    def expand(depth: int, mask: int) -> dict[int, Guard]:
-        if depth == len(bits):
-            return {prog(formula_id, mask): TRUE}
-        i = bits[depth]
-        lo = expand(depth + 1, mask)
-        hi = expand(depth + 1, mask | (1 << i))
-        if lo == hi:
-            return lo
-        a = atom_guards[i]
-        na = ~a
-        merged = {t: na & g for t, g in lo.items()}
-        for t, g in hi.items():
-            merged[t] = merged[t] | (a & g) if t in merged else a & g
-        return merged
-
-    return list(expand(0, 0).items())
 
 
 def _exclusive_successors(prog, formula_id: int, support: int) -> list[tuple[int, int]]:

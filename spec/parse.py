@@ -76,6 +76,7 @@ def _parser() -> lark.Lark:
         start=["start", "formula"],
         propagate_positions=True,
         postlex=_ReservedWords(),
+        cache=True,  # LALR tables cached in the temp dir: ~0.2 s saved per process
     )
 
 

@@ -1,0 +1,247 @@
+"""Benchmark: compiling formula families to minimal DFAs, against MONA and ltlf2dfa.
+
+Each row: the family and size n, our minimal state count and seconds
+(in-process ``spec.compile``, best of a few runs), and in the same run, where
+installed, MONA's (``mona -q -u -w`` on the program ltlf2dfa writes; its count
+includes a dummy initial state, so we print MONA − 1, and MONA accepts the
+empty trace for G/WX/R formulas where we never do, so ours may be one more)
+and ltlf2dfa's ``to_dfa()`` (what its users call: MONA plus DOT through sympy).
+``ratio`` is their seconds over ours (> 1: we are faster).
+
+Run: ``python -m benchmarks spec`` (``BENCH_SPEC_QUICK=1`` for a short run).
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+
+import spec
+
+MONA_TIMEOUT = float(os.environ.get("BENCH_MONA_TIMEOUT", "60"))
+QUICK = os.environ.get("BENCH_SPEC_QUICK") == "1"
+
+
+# ----------------------------------------------------------------------------- families
+
+
+def f_conj(n: int) -> str:
+    return " & ".join(f"F p{i}" for i in range(1, n + 1))
+
+
+def g_and_f(n: int) -> str:
+    return " & ".join(["G p1", *(f"F p{i}" for i in range(2, n + 1))])
+
+
+def ordered(n: int) -> str:
+    text = f"F p{n}"
+    for i in range(n - 1, 0, -1):
+        text = f"F(p{i} & {text})"
+    return text
+
+
+def ordered_safe(n: int) -> str:
+    return f"{ordered(n)} & G !q"
+
+
+def response(n: int) -> str:
+    return " & ".join(f"G(p{i} -> F q{i})" for i in range(1, n + 1))
+
+
+def until_right(n: int) -> str:
+    text = f"p{n}"
+    for i in range(n - 1, 0, -1):
+        text = f"p{i} U ({text})"
+    return text
+
+
+def until_left(n: int) -> str:
+    text = "p1"
+    for i in range(2, n + 1):
+        text = f"({text}) U p{i}"
+    return text
+
+
+def x_chain(n: int) -> str:
+    return "X " * n + "p"
+
+
+def nth_from_end(n: int) -> str:
+    # p holds at the n-th step from the end: F(p & X X ... X last) with n - 1 X's
+    return "F(p & " + "X " * (n - 1) + "last)" if n > 1 else "F(p & last)"
+
+
+def declare(n: int) -> str:
+    """A conjunction of n Declare templates over a, b, c, d (cycled)."""
+    templates = [
+        "F a", "G(a -> F b)", "(!b U a) | G !b", "G(b -> X c)", "!(F c & F d)",
+        "G(c -> F d)", "F d | F a", "G(d -> X !d)",
+    ]
+    return " & ".join(f"({t})" for t in templates[:n])
+
+
+def chain_response(n: int) -> str:
+    return " & ".join(f"G(p{i} -> X q{i})" for i in range(1, n + 1))
+
+
+def random_formula(rng: random.Random, depth: int, atoms: tuple[str, ...]) -> str:
+    if depth == 0 or rng.random() < 0.2:
+        return rng.choice(atoms)
+    op = rng.choice(["!", "X", "F", "G", "&", "|", "->", "U", "R"])
+    if op in ("!", "X", "F", "G"):
+        return f"{op}({random_formula(rng, depth - 1, atoms)})"
+    left = random_formula(rng, depth - 1, atoms)
+    right = random_formula(rng, depth - 1, atoms)
+    return f"({left}) {op} ({right})"
+
+
+# ----------------------------------------------------------------------------- runners
+
+
+def ours(formula: str, exclusive: bool = False, repeat: int = 3) -> tuple[int, float]:
+    best = float("inf")
+    states = 0
+    for _ in range(repeat):
+        start = time.perf_counter()
+        task = spec.compile(formula, exclusive=exclusive)
+        best = min(best, time.perf_counter() - start)
+        states = task.dfa.num_states
+    return states, best
+
+
+def _mona_program(formula: str) -> str | None:
+    try:
+        from ltlf2dfa.ltlf2dfa import MonaProgram
+        from ltlf2dfa.parser.ltlf import LTLfParser
+    except ImportError:
+        return None
+    return MonaProgram(LTLfParser()(formula)).mona_program()
+
+
+def mona(formula: str) -> tuple[int | None, float | None]:
+    """MONA's state count minus its dummy initial state, and its seconds (process)."""
+    if shutil.which("mona") is None:
+        return None, None
+    program = _mona_program(formula)
+    if program is None:
+        return None, None
+    with tempfile.NamedTemporaryFile("w", suffix=".mona", delete=False) as handle:
+        handle.write(program)
+        path = handle.name
+    try:
+        start = time.perf_counter()
+        out = subprocess.run(["mona", "-q", "-u", "-w", path], capture_output=True, text=True,
+                             timeout=MONA_TIMEOUT, check=False).stdout
+        seconds = time.perf_counter() - start
+    except subprocess.TimeoutExpired:
+        return None, float("inf")
+    finally:
+        os.unlink(path)
+    if "unsatisfiable" in out:
+        return 1, seconds
+    match = re.search(r"Automaton has (\d+) states", out)
+    return (int(match.group(1)) - 1 if match else None), seconds
+
+
+def ltlf2dfa(formula: str) -> float | None:
+    """Seconds of ltlf2dfa's to_dfa() in-process (None if not installed)."""
+    try:
+        from ltlf2dfa.parser.ltlf import LTLfParser
+    except ImportError:
+        return None
+    start = time.perf_counter()
+    LTLfParser()(formula).to_dfa()
+    return time.perf_counter() - start
+
+
+# ----------------------------------------------------------------------------- table
+
+
+def _fmt(x: float | None) -> str:
+    if x is None:
+        return "-"
+    if x == float("inf"):
+        return f">{MONA_TIMEOUT:.0f}s"
+    return f"{x:.4f}" if x < 10 else f"{x:.1f}"
+
+
+def row(name: str, n: int, formula: str, *, exclusive: bool = False, use_mona: bool = True,
+        use_ltlf2dfa: bool = False) -> dict:
+    states, seconds = ours(formula, exclusive, repeat=1 if QUICK else 3)
+    m_states, m_seconds = mona(formula) if use_mona and not exclusive else (None, None)
+    l_seconds = ltlf2dfa(formula) if use_ltlf2dfa and not exclusive else None
+    if m_states is None:
+        same = "-"
+    elif m_states == states:
+        same = "="
+    elif m_states + 1 == states:
+        same = "+1 (ε)"
+    else:
+        same = f"DIFF {m_states}"
+    ratio = (m_seconds / seconds) if m_seconds not in (None, float("inf")) else None
+    print(f"{name:<16}{n:>4}{' ex' if exclusive else '   '} {states:>7} {_fmt(seconds):>9} | "
+          f"{(m_states if m_states is not None else '-')!s:>7} {_fmt(m_seconds):>9} {same:<9}"
+          f"{(f'{ratio:.1f}x' if ratio else '-'):>8} | ltlf2dfa {_fmt(l_seconds):>8}",
+          flush=True)
+    return {"name": name, "n": n, "states": states, "seconds": seconds, "mona_states": m_states,
+            "mona_seconds": m_seconds, "ltlf2dfa_seconds": l_seconds}
+
+
+def main() -> None:
+    print("family          n  ex  states   seconds | MONA-1   seconds  count    MONA/us |")
+    spec.compile("F a")  # build the parser once
+    sizes: dict[str, tuple[Callable[[int], str], list[int]]] = {
+        "F-conj": (f_conj, [2, 4, 6, 8, 10]),
+        "G p1 & F..": (g_and_f, [2, 4, 6, 8, 10]),
+        "ordered": (ordered, [4, 8, 12, 16, 18]),
+        "ordered & G!q": (ordered_safe, [4, 8, 12, 16, 18]),
+        "response": (response, [1, 2, 3, 4, 5]),
+        "until right": (until_right, [4, 8, 12, 16, 18]),
+        "until left": (until_left, [3, 4, 5, 6]),
+        "X-chain": (x_chain, [5, 10, 20, 40]),
+        "n-th from end": (nth_from_end, [2, 4, 6, 8, 10]),
+        "declare": (declare, [2, 4, 6, 8]),
+        "chain response": (chain_response, [1, 2, 3, 4, 5]),
+    }
+    if QUICK:
+        sizes = {k: (f, ns[:3]) for k, (f, ns) in sizes.items()}
+    rows = []
+    for name, (family, ns) in sizes.items():
+        for n in ns:
+            rows.append(row(name, n, family(n), use_ltlf2dfa=n <= 4))
+    for n in ([8, 14] if not QUICK else [8]):
+        rows.append(row("F-conj", n, f_conj(n), exclusive=True))
+    rng = random.Random(2026)
+    small_times = []
+    mismatches = 0
+    for i in range(10 if QUICK else 60):
+        formula = random_formula(rng, 4, ("a", "b", "c", "d"))
+        r = row("random", i, formula, use_ltlf2dfa=i < 5)
+        if r["mona_states"] is not None and r["states"] - r["mona_states"] not in (0, 1):
+            mismatches += 1
+            print(f"    count differs on: {formula}")
+        if r["states"] <= 13:
+            small_times.append(r["seconds"])
+    if small_times:
+        small_times.sort()
+        print(f"\nsmall formulas (<= 13 states): {len(small_times)}, median "
+              f"{1000 * small_times[len(small_times) // 2]:.2f} ms, max "
+              f"{1000 * small_times[-1]:.2f} ms in-process")
+    print(f"random formulas whose count differs from MONA-1 by more than the ε state: "
+          f"{mismatches}")
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import spec; spec.load("
+                    "'examples/tasks/temporal_gridworld.task')"], check=True)
+    print(f"fresh process: import spec + load the seed task: "
+          f"{time.perf_counter() - start:.3f} s")
+
+
+if __name__ == "__main__":
+    main()
