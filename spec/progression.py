@@ -550,26 +550,33 @@ class Engine:
         become one state. Gives up (C = true) past ``max_nodes`` BDD nodes.
         """
         c = 1
-        implies = self.bor
+        either = self.bor  # either(!x, y) is the fact x -> y
         for t in range(2, len(self.kind)):
             kind, args = self.kind[t], self.args[t]
             if kind not in (EVENTUALLY, ALWAYS, UNTIL, RELEASE, WUNTIL):
                 continue
             v = self.bdd(t)
             nv = self.bnot(v)
-            facts = []
+            lit = [self._top_literal(x) for x in args]  # literals rarely sit in states:
+            facts = []  # facts about them would only cost time
             if kind == EVENTUALLY:
-                facts.append(implies(self.bnot(self.bdd(args[0])), v))
+                if not lit[0]:
+                    facts.append(either(self.bnot(self.bdd(args[0])), v))
             elif kind == ALWAYS:
-                facts.append(implies(nv, self.bdd(args[0])))
+                if not lit[0]:
+                    facts.append(either(nv, self.bdd(args[0])))
             else:
                 a, b = self.bdd(args[0]), self.bdd(args[1])
                 if kind == RELEASE:
-                    facts.append(implies(nv, b))
-                    facts.append(implies(self.bnot(self.band(a, b)), v))
+                    if not lit[1]:
+                        facts.append(either(nv, b))
+                    if not (lit[0] or lit[1]):
+                        facts.append(either(self.bnot(self.band(a, b)), v))
                 else:
-                    facts.append(implies(self.bnot(b), v))
-                    facts.append(implies(nv, self.bor(a, b)))
+                    if not lit[1]:
+                        facts.append(either(self.bnot(b), v))
+                    if not (lit[0] or lit[1]):
+                        facts.append(either(nv, self.bor(a, b)))
             for fact in facts:
                 c = self.band(c, fact)
             if len(self.bvar) > max_nodes:
@@ -585,6 +592,15 @@ class Engine:
             out = (self.constrain(res >> 1, self.care) << 1) | (res & 1)
             self._canon[res] = out
         return out
+
+    def _top_literal(self, t: int) -> bool:
+        """Whether node ``t``'s BDD has a literal variable (a literal under & | only)."""
+        kind = self.kind[t]
+        if kind == LIT:
+            return True
+        if kind in (AND, OR):
+            return any(self._top_literal(c) for c in self.args[t])
+        return False
 
     def constrain(self, f: int, c: int) -> int:
         """The generalized cofactor ``f ↓ c`` (``c`` not false)."""
