@@ -173,12 +173,23 @@ def _task_performance(product: Any, policy: np.ndarray) -> float:
         return reach_probability(product, policy)
 
 
+def success_within(product: Any, policy: np.ndarray, steps: int) -> float:
+    """Σ_s ρ(s) · P(success within ``steps`` steps from (s, q)): L_φ with a time limit.
+
+    L_φ (3.8) counts success after any number of steps, so a policy that dawdles in a
+    loop it leaves with probability 1e-9 per step still scores 1; this does not.
+    """
+    return reach_probability(product, policy, tol=0.0, max_iter=steps)
+
+
 def reach_probability(product: Any, policy: np.ndarray, *, tol: float = 1e-12,
                       max_iter: int = 200_000) -> float:
     """L_φ (3.8)-(3.9) by iterating y ← Σ_a π(a|x) Σ_x' P(x'|x, a) y(x') from y = 1[success].
 
-    The iterates increase to the least fixed point, the probability of reaching
-    success (exact in the limit; the LU solve of ``irl.task_performance`` is faster).
+    The k-th iterate is the probability of reaching success within k steps; they
+    increase to the exact value. After ``max_iter`` steps this is a lower bound: a
+    policy that leaves a loop with probability 1e-20 per step succeeds eventually
+    (the exact L_φ counts that) but not within any practical horizon (this does not).
     """
     import scipy.sparse as sp
 
@@ -201,12 +212,17 @@ def reach_probability(product: Any, policy: np.ndarray, *, tol: float = 1e-12,
 def _expert_scores(world: World) -> dict[str, Any]:
     from gridworld.experts import expert_policy
 
-    def score(p: Any) -> float:
-        return _task_performance(p, expert_policy(p, world.setting.reward(),
-                                                  gamma=world.setting.gamma))
+    def policy(p: Any) -> np.ndarray:
+        return expert_policy(p, world.setting.reward(), gamma=world.setting.gamma)
 
-    test = [score(p) for p in world.tests()]
-    return {"train": score(world.product("train")), "test": _stat(test)}
+    tests = world.tests()
+    policies = [policy(p) for p in tests]
+    return {
+        "train": _task_performance(world.product("train"), policy(world.product("train"))),
+        "test": _stat([_task_performance(p, pi) for p, pi in zip(tests, policies, strict=True)]),
+        "test_within_horizon": _stat([success_within(p, pi, world.setting.horizon)
+                                      for p, pi in zip(tests, policies, strict=True)]),
+    }
 
 
 def _curve(histories: list[list[tuple[int, float]]]) -> dict[str, Any]:
@@ -305,6 +321,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     curves: dict[str, list] = {name: [] for name in [*learners, BC]}
     bc_loss: list[list[float]] = []
     test_scores: dict[str, list[list[float]]] = {name: [] for name in [*learners, BC]}
+    bounded: dict[str, list[list[float]]] = {name: [] for name in [*learners, BC]}
     fit_time: dict[str, list[float]] = {name: [] for name in [*learners, BC]}
     files: list[Path] = []
     (out / "demos").mkdir(exist_ok=True)
@@ -328,7 +345,11 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
         bc_loss.append([float(v) for v in history.loss])
         models[BC] = bc
         for name, model in models.items():
-            test_scores[name].append([_task_performance(p, model.policy(p)) for p in tests])
+            policies = [model.policy(p) for p in tests]
+            test_scores[name].append([_task_performance(p, pi)
+                                      for p, pi in zip(tests, policies, strict=True)])
+            bounded[name].append([success_within(p, pi, s.horizon)
+                                  for p, pi in zip(tests, policies, strict=True)])
         if r == 0:
             files.append(models[TODIRL].save(out / "models" / "todirl.pt"))
             files.append(models[MEMORYLESS].save(out / "models" / "memoryless.pt"))
@@ -346,6 +367,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
             "train_final": _stat([row[-1] for row in curve["values"]]),
             "test": _stat(per_rep),
             "test_per_grid": test_scores[name],
+            "test_within_horizon": _stat([float(np.mean(row)) for row in bounded[name]]),
             "fit_time_s": _stat(fit_time[name]),
         }
     methods[BC]["loss_curve"] = {"epochs": list(range(1, len(bc_loss[0]) + 1)),
@@ -374,13 +396,15 @@ def _fig6_markdown(data: dict[str, Any]) -> str:
         f"### Fig. 6 — {c['demos']} demonstrations, {c['seeds']} repetitions, "
         f"{c['test_grids']} test grids",
         "",
-        "| agent | training L_φ (final) | test L_φ (mean ± 95 % CI) | fit time (s) |",
-        "|---|---|---|---|",
-        f"| {EXPERT} | {data['expert']['train']:.3f} | {_fmt(data['expert']['test'])} | – |",
+        "| agent | training L_φ (final) | test L_φ (mean ± 95 % CI) "
+        f"| test success within {c['setting']['horizon']} steps | fit time (s) |",
+        "|---|---|---|---|---|",
+        f"| {EXPERT} | {data['expert']['train']:.3f} | {_fmt(data['expert']['test'])} "
+        f"| {_fmt(data['expert']['test_within_horizon'])} | – |",
     ]
     for name, m in data["methods"].items():
-        lines.append(f"| {name} | {_fmt(m['train_final'])} | {_fmt(m['test'])} | "
-                     f"{m['fit_time_s']['mean']:.1f} |")
+        lines.append(f"| {name} | {_fmt(m['train_final'])} | {_fmt(m['test'])} "
+                     f"| {_fmt(m['test_within_horizon'])} | {m['fit_time_s']['mean']:.1f} |")
     return "\n".join(lines)
 
 

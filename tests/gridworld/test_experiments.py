@@ -21,6 +21,7 @@ from gridworld.experiments import (
     reach_probability,
     run_fig6,
     run_fig7,
+    success_within,
 )
 from gridworld.experts import expert_policy
 from gridworld.layouts import random_test_grid
@@ -160,3 +161,15 @@ def test_demo_tiny(tmp_path) -> None:
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["iterations"] == 3 and len(summary["test"]) == 1
     assert summary["test"][0]["expert"] > 0.999
+
+
+def test_success_within_a_time_limit() -> None:
+    tasks = load_tasks()
+    p = product(random_test_grid(3).to_mdp(), tasks["complete"])
+    expert = expert_policy(p)
+    exact = irl.task_performance(p, expert)[1]
+    assert success_within(p, expert, 0) == 0.0  # no start state is a success
+    # the nearest start needs at least 3 object visits: nothing succeeds within 2 steps
+    assert success_within(p, expert, 2) == 0.0
+    assert 0 < success_within(p, expert, 25) < success_within(p, expert, 60) <= exact + 1e-12
+    assert success_within(p, expert, 400) == pytest.approx(exact, abs=1e-6)
