@@ -1,24 +1,65 @@
-"""Minimal complete DFAs with symbolic guards, finite MDPs and their products (no torch here)."""
+"""Minimal complete DFAs with symbolic guards, finite MDPs and their products (no torch here).
+
+The DFA core and the MDP layer are imported eagerly; the operations, the
+formats and the renderer on first use, so that ``import automata`` stays fast.
+"""
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
 
 from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError, LabelError, MDPError, SpecError
-from automata.formats import from_hoa, from_json, to_hoa, to_json, to_networkx
 from automata.guards import FALSE, TRUE, Guard, exclusive_care
 from automata.mdp import FiniteMDP
 from automata.minimize import minimize
-from automata.ops import (
-    complement,
-    difference,
-    equivalent,
-    includes,
-    intersection,
-    is_empty,
-    shortest_accepted,
-    symmetric_difference,
-    union,
-)
 from automata.product import ProductMDP, product
-from automata.render import to_dot
+
+if TYPE_CHECKING:
+    from automata.formats import from_hoa, from_json, to_hoa, to_json, to_networkx
+    from automata.ops import (
+        complement,
+        difference,
+        equivalent,
+        includes,
+        intersection,
+        is_empty,
+        shortest_accepted,
+        symmetric_difference,
+        union,
+    )
+    from automata.render import to_dot
+
+_LAZY = {
+    "from_hoa": "automata.formats",
+    "from_json": "automata.formats",
+    "to_hoa": "automata.formats",
+    "to_json": "automata.formats",
+    "to_networkx": "automata.formats",
+    "complement": "automata.ops",
+    "difference": "automata.ops",
+    "equivalent": "automata.ops",
+    "includes": "automata.ops",
+    "intersection": "automata.ops",
+    "is_empty": "automata.ops",
+    "shortest_accepted": "automata.ops",
+    "symmetric_difference": "automata.ops",
+    "union": "automata.ops",
+    "to_dot": "automata.render",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'automata' has no attribute {name!r}")
+    value = getattr(import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "DFA",

@@ -22,8 +22,10 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 Letter = frozenset[str]
 Cube = tuple[tuple[str, bool], ...]  # ((atom, polarity), ...) in variable order
@@ -329,6 +331,8 @@ class Guard:
         Returns:
             bool array of shape (2**len(atoms),).
         """
+        import numpy as np  # only here: guards are used where numpy is not loaded
+
         n = len(atoms)
         position = {name: i for i, name in enumerate(atoms)}
         missing = self.support - position.keys()

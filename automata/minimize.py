@@ -16,13 +16,16 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from automata.dfa import DFA
 from automata.guards import FALSE, Guard
 
+if TYPE_CHECKING:
+    import numpy as np
+
+_MAX_SMALL_LETTERS = 64
+_MAX_SMALL_CELLS = 20_000
 _MAX_TABLE_CELLS = 50_000_000
 _MAX_POWERSET_ATOMS = 12
 
@@ -49,12 +52,21 @@ def minimize(dfa: DFA) -> DFA:
     breadth-first order) are kept. The initial state of the result is 0.
     """
     states = reachable_states(dfa)
+    guards = {g for q in states for g, _ in dfa.edges[q]}
     num_letters = (len(dfa.atoms) + 1) if dfa.exclusive else (1 << len(dfa.atoms))
+    if num_letters <= _MAX_SMALL_LETTERS and num_letters * len(states) <= _MAX_SMALL_CELLS:
+        letters = dfa.letters()
+        rows = {g: tuple(g.evaluate(x) for x in letters) for g in guards}
+        block = _refine_small(dfa, states, rows)
+        first = {g: row.index(True) for g, row in rows.items()}
+        return _quotient(dfa, states, block, first.__getitem__)
     tabulate = (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS) and (
         num_letters * len(states) <= _MAX_TABLE_CELLS
     )
     if tabulate:
-        vectors = _letter_vectors(dfa, {g for q in states for g, _ in dfa.edges[q]})
+        import numpy as np  # only here: compiling small tasks never loads numpy
+
+        vectors = _letter_vectors(dfa, guards)
         block = _refine_table(dfa, states, vectors)
         first_letter = {g: int(np.argmax(v)) for g, v in vectors.items()}
         return _quotient(dfa, states, block, first_letter.__getitem__)
@@ -62,8 +74,37 @@ def minimize(dfa: DFA) -> DFA:
     return _quotient(dfa, states, block, lambda g: (g & dfa.care).canonical(dfa.atoms))
 
 
+def _refine_small(
+    dfa: DFA, states: list[int], rows: dict[Guard, tuple[bool, ...]]
+) -> dict[int, int]:
+    """Moore's refinement in plain Python, for a few thousand table cells."""
+    index = {q: i for i, q in enumerate(states)}
+    width = len(next(iter(rows.values())))
+    table = []
+    for q in states:
+        row = [0] * width
+        for g, t in dfa.edges[q]:
+            for letter, holds in enumerate(rows[g]):
+                if holds:
+                    row[letter] = index[t]
+        table.append(row)
+    block = [int(q in dfa.accepting) for q in states]
+    count = len(set(block))
+    while True:
+        signatures: dict[tuple[int, ...], int] = {}
+        block = [
+            signatures.setdefault((block[i], *(block[t] for t in table[i])), len(signatures))
+            for i in range(len(states))
+        ]
+        if len(signatures) == count:
+            return {q: block[i] for i, q in enumerate(states)}
+        count = len(signatures)
+
+
 def _letter_vectors(dfa: DFA, guards: set[Guard]) -> dict[Guard, np.ndarray]:
     """Each guard's truth values on the alphabet's letters (a fixed order of letters)."""
+    import numpy as np
+
     if dfa.exclusive:
         letters = dfa.letters()
         return {
@@ -73,6 +114,8 @@ def _letter_vectors(dfa: DFA, guards: set[Guard]) -> dict[Guard, np.ndarray]:
 
 
 def _refine_table(dfa: DFA, states: list[int], vectors: dict[Guard, np.ndarray]) -> dict[int, int]:
+    import numpy as np
+
     index = {q: i for i, q in enumerate(states)}
     num_letters = len(next(iter(vectors.values())))
     table = np.empty((len(states), num_letters), dtype=np.int64)
@@ -141,6 +184,13 @@ def _quotient(
                 number[tb] = len(order)
                 order.append(tb)
                 queue.append(tb)
+    # The trap block (all states with an empty residual language are one block)
+    # goes last, so the seed's task reads q0, q1, q2, q3 (winning), qf (failure).
+    trap = next((b for b in order if representative[b] in dfa.traps), None)
+    if trap is not None and order[-1] != trap and trap != order[0]:
+        order.remove(trap)
+        order.append(trap)
+        number = {b: i for i, b in enumerate(order)}
     edges = tuple(
         tuple(sorted(((g, number[tb]) for tb, g in merged_edges[b].items()), key=lambda e: e[1]))
         for b in order

@@ -17,7 +17,7 @@ with this module that is one call::
     >>> change.states_a, change.states_b, change.relation
     (5, 4, 'a ⊂ b')
     >>> change.only_b   # a shortest trace the edit newly allows
-    [frozenset({'O1'}), frozenset({'OB'}), frozenset({'O2'}), frozenset({'O3'})]
+    [frozenset({'O1'}), frozenset({'O2'}), frozenset({'O3'}), frozenset({'OB'})]
 
 The same with the safety constraint written inside the ``U``'s::
 
