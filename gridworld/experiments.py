@@ -526,6 +526,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     fallbacks_before = len(FALLBACKS)
     world = World(s, config.test_grids)
     scores: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
+    bounded: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
     runs = [(n, r) for n in config.demo_counts for r in range(config.seeds)]
     for n, r in _progress(runs, s.progress, "fig7 runs"):
         demos = world.demos(n, r)
@@ -536,22 +537,29 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
             model = make_todirl(train, network="stagewise", gamma=s.gamma, seed=r,
                                 **s.irl_options())
             model.fit(train, variant_demos, iterations=s.iterations)
-            test = []
+            test, within = [], []
             for i, judge in enumerate(world.tests(k, "complete")):
                 learner_product = world.product(f"test{i}", k, task)
                 policy = model.policy(learner_product)
                 if task != "complete":
                     policy = transfer_policy(policy, learner_product, judge)
                 test.append(_task_performance(judge, policy))
+                within.append(success_within(judge, policy, s.horizon))
             scores[variant].setdefault(n, []).append(float(np.mean(test)))
+            bounded[variant].setdefault(n, []).append(float(np.mean(within)))
     results = {
         variant: {str(n): _stat(values) for n, values in by_n.items()}
         for variant, by_n in scores.items()
+    }
+    results_within = {
+        variant: {str(n): _stat(values) for n, values in by_n.items()}
+        for variant, by_n in bounded.items()
     }
     data = {
         "experiment": "fig7",
         "config": asdict(config),
         "results": results,
+        "results_within_horizon": results_within,
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
         "task_performance_fallbacks": len(FALLBACKS) - fallbacks_before,
         "wall_time_s": time.perf_counter() - start,
@@ -575,6 +583,11 @@ def _fig7_markdown(data: dict[str, Any]) -> str:
         "|---|" + "---|" * len(counts),
     ]
     for variant, by_n in data["results"].items():
+        lines.append(f"| {variant} | " + " | ".join(_fmt(by_n[n]) for n in counts) + " |")
+    lines += ["", f"Success within {c['setting']['horizon']} steps:", "",
+              "| variant | " + " | ".join(f"{n} demos" for n in counts) + " |",
+              "|---|" + "---|" * len(counts)]
+    for variant, by_n in data["results_within_horizon"].items():
         lines.append(f"| {variant} | " + " | ".join(_fmt(by_n[n]) for n in counts) + " |")
     return "\n".join(lines)
 

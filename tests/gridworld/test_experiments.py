@@ -138,6 +138,7 @@ def test_fig7_tiny(tmp_path) -> None:
     for by_n in results.values():
         assert set(by_n) == {"4", "8"}
         assert all(0 <= by_n[n]["mean"] <= 1 for n in by_n)
+    assert set(result.data["results_within_horizon"]) == set(results)
 
 
 def test_cli_experiment_rejects_bad_counts(tmp_path) -> None:
