@@ -81,3 +81,34 @@ def test_symbolic_refinement_on_a_large_alphabet_agrees():
     small = minimize(dfa)
     assert small.num_states == 3
     assert small.accepts([{"p0"}, {"p5"}]) and not small.accepts([{"p1"}])
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_dfas(max_states=6))
+def test_the_three_refinements_agree(dfa):
+    """Plain-Python, numpy-table and symbolic refinement give the same partition."""
+    from automata import minimize as m
+
+    states = reachable_states(dfa)
+    guards = {g for q in states for g, _ in dfa.edges[q]}
+    letters = dfa.letters()
+    rows = {g: tuple(g.evaluate(x) for x in letters) for g in guards}
+
+    def partition(block):
+        groups = {}
+        for q, b in block.items():
+            groups.setdefault(b, set()).add(q)
+        return sorted(map(sorted, groups.values()))
+
+    small = partition(m._refine_small(dfa, states, rows))
+    table = partition(m._refine_table(dfa, states, m._letter_vectors(dfa, guards)))
+    symbolic = partition(m._refine_symbolic(dfa, states))
+    assert small == table == symbolic
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_dfas(max_states=6))
+def test_the_trap_is_numbered_last(dfa):
+    small = minimize(dfa)
+    if small.traps and small.num_states > 1 and small.initial not in small.traps:
+        assert small.traps == frozenset({small.num_states - 1})
