@@ -87,7 +87,7 @@ def test_symbolic_refinement_on_a_large_alphabet_agrees():
 @given(random_dfas(max_states=6))
 def test_the_three_refinements_agree(dfa):
     """Plain-Python, numpy-table and symbolic refinement give the same partition."""
-    from automata import minimize as m
+    from automata.minimize import _letter_vectors, _refine_small, _refine_symbolic, _refine_table
 
     states = reachable_states(dfa)
     guards = {g for q in states for g, _ in dfa.edges[q]}
@@ -100,9 +100,9 @@ def test_the_three_refinements_agree(dfa):
             groups.setdefault(b, set()).add(q)
         return sorted(map(sorted, groups.values()))
 
-    small = partition(m._refine_small(dfa, states, rows))
-    table = partition(m._refine_table(dfa, states, m._letter_vectors(dfa, guards)))
-    symbolic = partition(m._refine_symbolic(dfa, states))
+    small = partition(_refine_small(dfa, states, rows))
+    table = partition(_refine_table(dfa, states, _letter_vectors(dfa, guards)))
+    symbolic = partition(_refine_symbolic(dfa, states))
     assert small == table == symbolic
 
 
