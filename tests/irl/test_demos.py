@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from automata import product
 from irl.demos import (
@@ -202,3 +204,34 @@ def test_frozen_read_only_and_generator_seed() -> None:
         demos.mdp_states[0][0] = 3
     # every trajectory starts where rho puts its mass: (s0, q0)
     assert {int(s[0]) for s in demos.mdp_states} == {0}
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    lengths=st.lists(st.integers(0, 6), max_size=6),
+    data=st.data(),
+)
+def test_save_load_round_trips_any_demonstrations(lengths, data) -> None:
+    import tempfile
+    from pathlib import Path
+
+    ints = st.integers(0, 50)
+    trajs = [
+        (
+            data.draw(st.lists(ints, min_size=t + 1, max_size=t + 1)),
+            data.draw(st.lists(ints, min_size=t + 1, max_size=t + 1)),
+            data.draw(st.lists(ints, min_size=t, max_size=t)),
+        )
+        for t in lengths
+    ]
+    demos = Demonstrations(
+        tuple(np.array(s, dtype=np.int64) for s, _, _ in trajs),
+        tuple(np.array(q, dtype=np.int64) for _, q, _ in trajs),
+        tuple(np.array(a, dtype=np.int64) for _, _, a in trajs),
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        back = Demonstrations.load(demos.save(Path(tmp) / "d.npz"))
+    assert len(back) == len(demos)
+    for name in ("mdp_states", "dfa_states", "actions"):
+        for a, b in zip(getattr(demos, name), getattr(back, name), strict=True):
+            assert a.tolist() == b.tolist()
