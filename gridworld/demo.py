@@ -20,7 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from gridworld.experiments import DEMO_SEED, TEST_GRID_SEED, Setting, World, write_text
+from gridworld.experiments import (
+    DEMO_SEED,
+    TEST_GRID_SEED,
+    Setting,
+    World,
+    success_within,
+    write_text,
+)
 
 
 def _compile_tasks(echo: Callable[[str], Any]) -> dict[str, Any]:
@@ -109,10 +116,12 @@ def run_demo(
 
     rows = []
     for i, product in enumerate(world.tests()):
-        learned = float(irl.task_performance(product, model.policy(product))[1])
+        policy = model.policy(product)
+        learned = float(irl.task_performance(product, policy)[1])
         expert = float(irl.task_performance(product, expert_policy(
             product, setting.reward(), gamma=setting.gamma))[1])
-        rows.append({"grid_seed": TEST_GRID_SEED + i, "todirl": learned, "expert": expert})
+        rows.append({"grid_seed": TEST_GRID_SEED + i, "todirl": learned, "expert": expert,
+                     "todirl_within_horizon": success_within(product, policy, setting.horizon)})
     test_product = world.product("test0")
     rollouts = irl.sample_demonstrations(test_product, model.policy(test_product), 5,
                                          horizon=setting.horizon, seed=seed)
@@ -136,9 +145,11 @@ def run_demo(
         f"TODIRL, {demos} demonstrations, {setting.iterations} iterations "
         f"({fit_s:.1f} s): training L_φ = {train_l:.3f}",
         "",
-        "| test grid | TODIRL L_φ | expert L_φ |",
-        "|---|---|---|",
-        *[f"| {r['grid_seed']} | {r['todirl']:.3f} | {r['expert']:.3f} |" for r in rows],
+        f"| test grid | TODIRL L_φ | TODIRL success within {setting.horizon} steps "
+        "| expert L_φ |",
+        "|---|---|---|---|",
+        *[f"| {r['grid_seed']} | {r['todirl']:.3f} | {r['todirl_within_horizon']:.3f} "
+          f"| {r['expert']:.3f} |" for r in rows],
         "",
         f"mean test L_φ = {mean_test:.3f}; wall time {summary['wall_time_s']:.1f} s",
     ]
