@@ -4,7 +4,8 @@ Each row: the family and size n, our minimal state count and seconds
 (in-process ``spec.compile``, best of a few runs), and in the same run, where
 installed, MONA's (``mona -q -u -w`` on the program ltlf2dfa writes; its count
 includes a dummy initial state, so we print MONA − 1, and MONA accepts the
-empty trace for G/WX/R formulas where we never do, so ours may be one more)
+empty trace for G/WX/R formulas where we never do: there we compare with the
+minimal DFA of our language plus the empty trace)
 and ltlf2dfa's ``to_dfa()`` (what its users call: MONA plus DOT through sympy).
 ``ratio`` is their seconds over ours (> 1: we are faster).
 
@@ -24,6 +25,8 @@ import time
 from collections.abc import Callable
 
 import spec
+from automata.dfa import DFA
+from automata.minimize import minimize
 
 MONA_TIMEOUT = float(os.environ.get("BENCH_MONA_TIMEOUT", "60"))
 QUICK = os.environ.get("BENCH_SPEC_QUICK") == "1"
@@ -79,12 +82,13 @@ def nth_from_end(n: int) -> str:
 
 
 def declare(n: int) -> str:
-    """A conjunction of n Declare templates over a, b, c, d (cycled)."""
+    """A conjunction of n Declare templates, template i over its own atoms a_i, b_i:
+    existence, response, precedence, not-coexistence, chain response, in turn."""
     templates = [
-        "F a", "G(a -> F b)", "(!b U a) | G !b", "G(b -> X c)", "!(F c & F d)",
-        "G(c -> F d)", "F d | F a", "G(d -> X !d)",
+        "F a{i}", "G(a{i} -> F b{i})", "(!b{i} U a{i}) | G !b{i}", "!(F a{i} & F b{i})",
+        "G(a{i} -> X b{i})",
     ]
-    return " & ".join(f"({t})" for t in templates[:n])
+    return " & ".join(f"({templates[i % len(templates)].format(i=i)})" for i in range(n))
 
 
 def chain_response(n: int) -> str:
@@ -105,15 +109,13 @@ def random_formula(rng: random.Random, depth: int, atoms: tuple[str, ...]) -> st
 # ----------------------------------------------------------------------------- runners
 
 
-def ours(formula: str, exclusive: bool = False, repeat: int = 3) -> tuple[int, float]:
+def ours(formula: str, exclusive: bool = False, repeat: int = 3) -> tuple[DFA, float]:
     best = float("inf")
-    states = 0
     for _ in range(repeat):
         start = time.perf_counter()
         task = spec.compile(formula, exclusive=exclusive)
         best = min(best, time.perf_counter() - start)
-        states = task.dfa.num_states
-    return states, best
+    return task.dfa, best
 
 
 def _mona_program(formula: str) -> str | None:
@@ -125,13 +127,14 @@ def _mona_program(formula: str) -> str | None:
     return MonaProgram(LTLfParser()(formula)).mona_program()
 
 
-def mona(formula: str) -> tuple[int | None, float | None]:
-    """MONA's state count minus its dummy initial state, and its seconds (process)."""
+def mona(formula: str) -> tuple[int | None, float | None, bool]:
+    """MONA's state count minus its dummy initial state, its seconds (process), and
+    whether its automaton accepts the empty trace."""
     if shutil.which("mona") is None:
-        return None, None
+        return None, None, False
     program = _mona_program(formula)
     if program is None:
-        return None, None
+        return None, None, False
     with tempfile.NamedTemporaryFile("w", suffix=".mona", delete=False) as handle:
         handle.write(program)
         path = handle.name
@@ -141,13 +144,23 @@ def mona(formula: str) -> tuple[int | None, float | None]:
                              timeout=MONA_TIMEOUT, check=False).stdout
         seconds = time.perf_counter() - start
     except subprocess.TimeoutExpired:
-        return None, float("inf")
+        return None, float("inf"), False
     finally:
         os.unlink(path)
     if "unsatisfiable" in out:
-        return 1, seconds
+        return 1, seconds, False
     match = re.search(r"Automaton has (\d+) states", out)
-    return (int(match.group(1)) - 1 if match else None), seconds
+    first = re.search(r"State 0: X+ -> state (\d+)", out)
+    accepting = re.search(r"Accepting states: ([0-9 ]*)", out)
+    eps = bool(first and accepting and first.group(1) in accepting.group(1).split())
+    return (int(match.group(1)) - 1 if match else None), seconds, eps
+
+
+def with_empty_trace(dfa: DFA) -> int:
+    """States of the minimal DFA of our language plus the empty trace (MONA's reading)."""
+    n = dfa.num_states
+    edges = (*dfa.edges, dfa.edges[dfa.initial])
+    return minimize(DFA(dfa.atoms, dfa.exclusive, edges, dfa.accepting | {n}, n)).num_states
 
 
 def ltlf2dfa(formula: str) -> float | None:
@@ -174,15 +187,18 @@ def _fmt(x: float | None) -> str:
 
 def row(name: str, n: int, formula: str, *, exclusive: bool = False, use_mona: bool = True,
         use_ltlf2dfa: bool = False) -> dict:
-    states, seconds = ours(formula, exclusive, repeat=1 if QUICK else 3)
-    m_states, m_seconds = mona(formula) if use_mona and not exclusive else (None, None)
+    dfa, seconds = ours(formula, exclusive, repeat=1 if QUICK else 3)
+    states = dfa.num_states
+    m_states, m_seconds, m_eps = (mona(formula) if use_mona and not exclusive
+                                  else (None, None, False))
+    use_ltlf2dfa = use_ltlf2dfa and states <= 16  # its DOT output through sympy is slow
     l_seconds = ltlf2dfa(formula) if use_ltlf2dfa and not exclusive else None
     if m_states is None:
         same = "-"
-    elif m_states == states:
+    elif m_states == states and not m_eps:
         same = "="
-    elif m_states + 1 == states:
-        same = "+1 (ε)"
+    elif m_eps and states <= 20_000 and with_empty_trace(dfa) == m_states:
+        same = "= with ε"  # equal once we add the empty trace to ours, as MONA does
     else:
         same = f"DIFF {m_states}"
     ratio = (m_seconds / seconds) if m_seconds not in (None, float("inf")) else None
@@ -191,6 +207,7 @@ def row(name: str, n: int, formula: str, *, exclusive: bool = False, use_mona: b
           f"{(f'{ratio:.1f}x' if ratio else '-'):>8} | ltlf2dfa {_fmt(l_seconds):>8}",
           flush=True)
     return {"name": name, "n": n, "states": states, "seconds": seconds, "mona_states": m_states,
+            "same": same,
             "mona_seconds": m_seconds, "ltlf2dfa_seconds": l_seconds}
 
 
@@ -224,7 +241,7 @@ def main() -> None:
     for i in range(10 if QUICK else 60):
         formula = random_formula(rng, 4, ("a", "b", "c", "d"))
         r = row("random", i, formula, use_ltlf2dfa=i < 5)
-        if r["mona_states"] is not None and r["states"] - r["mona_states"] not in (0, 1):
+        if r["same"].startswith("DIFF"):
             mismatches += 1
             print(f"    count differs on: {formula}")
         if r["states"] <= 13:
@@ -234,8 +251,7 @@ def main() -> None:
         print(f"\nsmall formulas (<= 13 states): {len(small_times)}, median "
               f"{1000 * small_times[len(small_times) // 2]:.2f} ms, max "
               f"{1000 * small_times[-1]:.2f} ms in-process")
-    print(f"random formulas whose count differs from MONA-1 by more than the ε state: "
-          f"{mismatches}")
+    print(f"formulas whose count differs from MONA's (ε taken into account): {mismatches}")
     start = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import spec; spec.load("
                     "'examples/tasks/temporal_gridworld.task')"], check=True)
