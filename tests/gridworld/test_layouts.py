@@ -102,3 +102,29 @@ def test_reference_dfa_distances() -> None:
     np.testing.assert_array_equal(distance_to_acceptance(dfa), [3, 2, 1, 0])
     assert dfa.run(["O2", "O1", "OB", "O3", "O2", "O3"]) == [0, 0, 1, 1, 1, 2, 3]
     assert reference_dfa().run(["O1", "OB", "O2"]) == [0, 1, 4, 4]
+
+
+def optimal_success(grid) -> float:
+    """max over policies of L_φ on the compiled task's product, by value iteration on
+    y(x) = max_a Σ P(x'|x, a) y(x') from y = 1[success] (independent of is_solvable)."""
+    from automata import product
+    from gridworld.tasks import load_tasks
+
+    p = product(grid.to_mdp(), load_tasks()["complete"])
+    y = p.success.astype(float)
+    live = ~p.absorbing
+    for _ in range(400):
+        y = np.where(live, (p.transitions @ y).reshape(p.num_states, 4).max(axis=1), y)
+    return float(p.initial @ y)
+
+
+def test_is_solvable_agrees_with_the_optimal_task_performance() -> None:
+    for seed in (10_000, 10_001, 10_002):
+        assert optimal_success(random_test_grid(seed)) == pytest.approx(1.0)
+    assert optimal_success(training_grid()) == pytest.approx(1.0)
+    background = np.full((14, 14), int(Colour.PURPLE))
+    ring = [(r, c) for r in range(1, 10) for c in range(1, 10) if max(abs(r - 5), abs(c - 5)) == 4]
+    objects = {Category.O1: (12, 12), Category.O2: (12, 2), Category.O3: (5, 5)}
+    enclosed = paint(background, objects, ring)
+    assert not is_solvable(enclosed)
+    assert optimal_success(enclosed) == pytest.approx(0.0)
