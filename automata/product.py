@@ -129,6 +129,16 @@ class ProductMDP:
             self._cache["features"] = feats
         return feats
 
+    @property
+    def success_indices(self) -> np.ndarray:
+        """The product indices of the success states, ascending (int64)."""
+        return np.flatnonzero(self.success)
+
+    @property
+    def failure_indices(self) -> np.ndarray:
+        """The product indices of the failure states, ascending (int64)."""
+        return np.flatnonzero(self.failure)
+
     def state_of(self, x: int) -> tuple[int, int]:
         """The pair ``(s, q)`` of product state ``x``.
 

@@ -43,6 +43,7 @@ def test_three_state_product_by_hand() -> None:
     np.testing.assert_array_equal(prod.success, [0, 0, 0, 1, 0])
     np.testing.assert_array_equal(prod.failure, [0, 0, 0, 0, 1])
     np.testing.assert_array_equal(prod.absorbing, prod.success | prod.failure)
+    assert prod.success_indices.tolist() == [3] and prod.failure_indices.tolist() == [4]
     np.testing.assert_array_equal(prod.initial, [1, 0, 0, 0, 0])
     T = prod.transitions.toarray()
     want = np.zeros((10, 5))
