@@ -33,6 +33,7 @@ __all__ = ["DEFAULT_MAX_STATES", "compile", "compile_formula", "load", "loads"]
 
 DEFAULT_MAX_STATES = 100_000
 DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (text costs ~0.3 ms)
+SIMPLIFY_LIMIT = 32  # simplify descriptions of DFAs up to this size (when asked)
 
 
 def compile_formula(
@@ -42,6 +43,7 @@ def compile_formula(
     *,
     max_states: int = DEFAULT_MAX_STATES,
     describe: bool = True,
+    simplify_descriptions: bool = False,
 ) -> DFA:
     """The minimal complete DFA of a resolved formula over ``atoms``.
 
@@ -52,6 +54,9 @@ def compile_formula(
         max_states: stop with ``StateLimitError`` once exploration exceeds this many states.
         describe: attach each state's residual formula as its description (DFAs of at
             most ``DESCRIBE_LIMIT`` states; larger ones get none).
+        simplify_descriptions: drop the disjuncts of a description that the others imply
+            (checked by compiling both; DFAs of at most ``SIMPLIFY_LIMIT`` states). Turns
+            Table 3's q1 into ``(!O3 & !OB) U (O2 & (!OB U O3))``. Costs a few ms.
 
     Returns:
         The minimal DFA; state 0 is initial (never accepting).
@@ -106,7 +111,8 @@ def compile_formula(
     small = minimize(dfa)
     if describe and small.num_states <= DESCRIBE_LIMIT:
         small = DFA._unchecked(small.atoms, small.exclusive, small.edges, small.accepting, 0,
-                               _describe(engine, small, states, dfa))
+                               _describe(engine, small, states, dfa, simplify_descriptions
+                                         and small.num_states <= SIMPLIFY_LIMIT))
     return small
 
 
@@ -141,7 +147,8 @@ def _exclusive_guards(out: list[tuple[int, int]], atom_guards: list[Guard]
     return result
 
 
-def _describe(engine: Engine, small: DFA, states: list[int], big: DFA) -> tuple[str, ...]:
+def _describe(engine: Engine, small: DFA, states: list[int], big: DFA, simplify: bool = False
+              ) -> tuple[str, ...]:
     """The residual formula of one original state per minimized state (the first found
     breadth-first), pretty-printed."""
     care = small.care
@@ -155,11 +162,15 @@ def _describe(engine: Engine, small: DFA, states: list[int], big: DFA) -> tuple[
             letter = (guard & care).pick(small.atoms)
             representative[target] = big.step(representative[q], letter)
             queue.append(target)
-    return tuple(_state_text(engine, states[representative[q]]) for q in range(small.num_states))
+    alphabet = (small.atoms, small.exclusive) if simplify else None
+    return tuple(_state_text(engine, states[representative[q]], alphabet)
+                 for q in range(small.num_states))
 
 
-def _state_text(engine: Engine, res: int) -> str:
-    """A state's residual as text: its BDD written as a short sum of products of leaves."""
+def _state_text(engine: Engine, res: int,
+                alphabet: tuple[tuple[str, ...], bool] | None = None) -> str:
+    """A state's residual as text: its BDD written as a short sum of products of leaves
+    (with ``alphabet``: minus the products that the others imply there)."""
     node, strong = res >> 1, res & 1
     if node == 0:
         return "false" if strong else "end here"
@@ -182,7 +193,12 @@ def _state_text(engine: Engine, res: int) -> str:
             guards[u] = g
         return g
 
-    text = guard(node).to_formula()
+    g = guard(node)
+    if alphabet is not None:
+        cubes = g.cover()
+        if 1 < len(cubes) <= 6:
+            return _simplified(cubes, names, binary, engine, alphabet)
+    text = g.to_formula()
     pieces = re.split(r"(§[0-9]+)", text)
     out = []
     # Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |:
@@ -194,6 +210,45 @@ def _state_text(engine: Engine, res: int) -> str:
         else:
             out.append(piece)
     return "".join(out)
+
+
+def _simplified(cubes: list, names: dict[str, str], binary: set[str], engine: Engine,
+                alphabet: tuple[tuple[str, ...], bool]) -> str:
+    """Drop products implied by the others (same minimal DFA), then print the rest."""
+    atoms, exclusive = alphabet
+    leaf_of = {name: engine.to_ast(int(name[1:])) for name in names}
+
+    def formula(products: list) -> ast.Formula:
+        terms = []
+        for cube in products:
+            lits = [leaf_of[n] if positive else ast.Not(leaf_of[n]) for n, positive in cube]
+            term = lits[0]
+            for lit in lits[1:]:
+                term = ast.And(term, lit)
+            terms.append(term)
+        out = terms[0]
+        for term in terms[1:]:
+            out = ast.Or(out, term)
+        return out
+
+    def language(products: list) -> tuple:
+        dfa = compile_formula(formula(products), atoms, exclusive, describe=False)
+        return dfa.edges, dfa.accepting
+
+    def text(cube: tuple) -> str:
+        parts = []
+        for n, positive in cube:
+            leaf = names[n]
+            parts.append(leaf if positive else "!" + (f"({leaf})" if n in binary else leaf))
+        return " & ".join(parts)
+
+    keep = list(cubes)
+    reference = language(keep)
+    for cube in sorted(cubes, key=lambda c: -len(text(c))):
+        trial = [c for c in keep if c != cube]
+        if trial and language(trial) == reference:
+            keep = trial
+    return " | ".join(text(c) for c in keep)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -267,7 +322,8 @@ def loads(text: str, *, file: str | None = None, max_states: int = DEFAULT_MAX_S
     for task in spec.tasks:
         atoms = spec.atoms if spec.atoms is not None else _task_atoms(task.formula, labeling)
         try:
-            dfa = compile_formula(task.formula, atoms, spec.exclusive, max_states=max_states)
+            dfa = compile_formula(task.formula, atoms, spec.exclusive, max_states=max_states,
+                                  simplify_descriptions=True)
         except StateLimitError as err:
             raise StateLimitError(f"task '{task.name}': {err.message}", file=file) from None
         except RecursionError:
