@@ -15,7 +15,6 @@ states it merges.
 from __future__ import annotations
 
 import os
-import re
 from collections import deque
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -176,53 +175,80 @@ def _state_text(engine: Engine, res: int,
         return "false" if strong else "end here"
     if node == 1:
         return "one more step" if strong else "true"
-    names: dict[str, str] = {}
-    binary: set[str] = set()
+    cubes = _monotone_cover(engine, node, {})
+    if cubes is None or len(cubes) > 64:
+        cubes = _isop_cover(engine, node)
+    if alphabet is not None and 1 < len(cubes) <= 6:
+        cubes = _drop_implied(cubes, engine, alphabet)
+    return " | ".join(_cube_text(engine, c) for c in cubes)
+
+
+Cube = tuple[tuple[int, bool], ...]  # ((leaf formula id, polarity), ...)
+
+
+def _monotone_cover(engine: Engine, u: int, memo: dict[int, list[Cube] | None]
+                    ) -> list[Cube] | None:
+    """The prime products of a BDD that is monotone in its leaves (None if it is not):
+    cover(u) = cover(lo) + leaf & cover(hi), minus the products cover(lo) subsumes."""
+    if u < 2:
+        return [()] if u == 1 else []
+    if u in memo:
+        return memo[u]
+    lo, hi = engine.blo[u], engine.bhi[u]
+    out: list[Cube] | None = None
+    if engine.band(lo, engine.bnot(hi)) == 0:  # lo implies hi: monotone at this node
+        low, high = _monotone_cover(engine, lo, memo), _monotone_cover(engine, hi, memo)
+        if low is not None and high is not None:
+            leaf = engine.var_leaf[engine.bvar[u]]
+            low_sets = [frozenset(c) for c in low]
+            out = list(low)
+            for cube in high:
+                if not any(ls <= frozenset(cube) for ls in low_sets):
+                    out.append(((leaf, True), *cube))
+    memo[u] = out
+    return out
+
+
+def _isop_cover(engine: Engine, node: int) -> list[Cube]:
+    """An irredundant sum of products of any BDD (through ``Guard.cover``)."""
     guards: dict[int, Guard] = {0: FALSE, 1: TRUE}
 
     def guard(u: int) -> Guard:
         g = guards.get(u)
         if g is None:
-            leaf = engine.var_leaf[engine.bvar[u]]
-            name = f"§{leaf}"  # not an identifier: never collides with an atom
-            names[name] = ast.to_string(engine.to_ast(leaf))
-            if engine.kind[leaf] in (UNTIL, RELEASE, WUNTIL):
-                binary.add(name)
-            v = Guard.atom(name)
+            v = Guard.atom(f"§{engine.var_leaf[engine.bvar[u]]}")  # never an atom's name
             g = (v & guard(engine.bhi[u])) | (~v & guard(engine.blo[u]))
             guards[u] = g
         return g
 
-    g = guard(node)
-    if alphabet is not None:
-        cubes = g.cover()
-        if 1 < len(cubes) <= 6:
-            return _simplified(cubes, names, binary, engine, alphabet)
-    text = g.to_formula()
-    pieces = re.split(r"(§[0-9]+)", text)
-    out = []
-    # Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |:
-    # only a U/R/W leaf under ! needs parentheses.
-    for piece in pieces:
-        if piece in names:
-            negated = bool(out) and out[-1].endswith("!")
-            out.append(f"({names[piece]})" if negated and piece in binary else names[piece])
-        else:
-            out.append(piece)
-    return "".join(out)
+    return [tuple((int(name[1:]), positive) for name, positive in cube)
+            for cube in guard(node).cover()]
 
 
-def _simplified(cubes: list, names: dict[str, str], binary: set[str], engine: Engine,
-                alphabet: tuple[tuple[str, ...], bool]) -> str:
-    """Drop products implied by the others (same minimal DFA), then print the rest."""
+def _cube_text(engine: Engine, cube: Cube) -> str:
+    """Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |: only a
+    U/R/W leaf under ! needs parentheses."""
+    parts = []
+    for leaf, positive in cube:
+        text = ast.to_string(engine.to_ast(leaf))
+        if not positive:
+            binary = engine.kind[leaf] in (UNTIL, RELEASE, WUNTIL)
+            text = "!" + (f"({text})" if binary else text)
+        parts.append(text)
+    return " & ".join(parts) if parts else "true"
+
+
+def _drop_implied(cubes: list[Cube], engine: Engine, alphabet: tuple[tuple[str, ...], bool]
+                  ) -> list[Cube]:
+    """Drop products implied by the others: same minimal DFA without them."""
     atoms, exclusive = alphabet
-    leaf_of = {name: engine.to_ast(int(name[1:])) for name in names}
 
-    def formula(products: list) -> ast.Formula:
+    def formula(products: list[Cube]) -> ast.Formula:
         terms = []
         for cube in products:
-            lits = [leaf_of[n] if positive else ast.Not(leaf_of[n]) for n, positive in cube]
-            term = lits[0]
+            lits = [engine.to_ast(leaf) if positive else ast.Not(engine.to_ast(leaf))
+                    for leaf, positive in cube]
+            term = lits[0] if lits else ast.Const(True)
             for lit in lits[1:]:
                 term = ast.And(term, lit)
             terms.append(term)
@@ -231,24 +257,17 @@ def _simplified(cubes: list, names: dict[str, str], binary: set[str], engine: En
             out = ast.Or(out, term)
         return out
 
-    def language(products: list) -> tuple:
+    def language(products: list[Cube]) -> tuple:
         dfa = compile_formula(formula(products), atoms, exclusive, describe=False)
         return dfa.edges, dfa.accepting
 
-    def text(cube: tuple) -> str:
-        parts = []
-        for n, positive in cube:
-            leaf = names[n]
-            parts.append(leaf if positive else "!" + (f"({leaf})" if n in binary else leaf))
-        return " & ".join(parts)
-
     keep = list(cubes)
     reference = language(keep)
-    for cube in sorted(cubes, key=lambda c: -len(text(c))):
+    for cube in sorted(cubes, key=lambda c: -len(_cube_text(engine, c))):
         trial = [c for c in keep if c != cube]
         if trial and language(trial) == reference:
             keep = trial
-    return " | ".join(text(c) for c in keep)
+    return keep
 
 
 # ----------------------------------------------------------------------------- public API
