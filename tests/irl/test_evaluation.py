@@ -281,3 +281,28 @@ def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
     bound = 4.5 * np.sqrt(max(l_phi * (1 - l_phi), 1e-3) / episodes) + 0.01  # + the time limit
     assert 0.05 < l_phi < 0.95
     assert abs(wins / episodes - l_phi) < bound, (wins / episodes, l_phi)
+
+
+def test_a_state_left_with_negligible_probability_is_solved_exactly():
+    """Staying has probability 1.0 in floating point, leaving 1e-20: still y = 1.
+
+    States: 0 start, 1 goal (label g). Action 0 stays, action 1 moves to the goal.
+    A policy that moves with probability 1e-20 reaches the goal with probability 1
+    eventually; written as 1 - P(0|0) the system would be exactly singular.
+    """
+    from automata import DFA, TRUE, FiniteMDP, Guard, product
+    from irl import task_performance
+
+    g = Guard.atom("g")
+    eventually_g = DFA(("g",), False, (((g, 1), (~g, 0)), ((TRUE, 1),)), frozenset({1}))
+    stay_or_go = np.zeros((2, 2, 2))
+    stay_or_go[0, 0, 0] = stay_or_go[0, 1, 1] = 1.0
+    stay_or_go[1, :, 1] = 1.0
+    mdp = FiniteMDP.from_dense(stay_or_go, np.array([1.0, 0.0]), [set(), {"g"}])
+    prod = product(mdp, eventually_g)
+    policy = np.tile([1.0, 1e-20], (prod.num_states, 1))
+    y, l_phi = task_performance(prod, policy)
+    assert l_phi == pytest.approx(1.0, abs=1e-12) and y.max() == pytest.approx(1.0)
+    # and a policy that never moves cannot succeed
+    _, never = task_performance(prod, np.tile([1.0, 0.0], (prod.num_states, 1)))
+    assert never == 0.0
