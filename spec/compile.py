@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import os
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
+from typing import Any
 
 from automata.dfa import DFA
 from automata.guards import FALSE, TRUE, Guard, disjunction
@@ -78,11 +79,12 @@ def compile_formula(
     while q < len(states):
         formula_id = states[q] >> 1
         support = engine.state_support(formula_id)
+        by_target: list[tuple[int, Any]]  # (successor, letter index or guard)
         if exclusive:
             by_target = _exclusive_successors(prog, formula_id, support)
         else:
             by_target = [(res, guard) for guard, res in engine.psym(formula_id)]
-        out = []
+        out: list[tuple[Any, int]] = []
         for res, guard in by_target:
             res = canonical(res)
             target = number.get(res)
@@ -100,8 +102,8 @@ def compile_formula(
             out = _exclusive_guards(out, atom_guards)
         elif len({t for _, t in out}) < len(out):  # two results, one canonical state
             merged: dict[int, Guard] = {}
-            for guard, target in out:
-                merged[target] = merged[target] | guard if target in merged else guard
+            for edge_guard, target in out:
+                merged[target] = merged[target] | edge_guard if target in merged else edge_guard
             out = [(g, t) for t, g in merged.items()]
         edges.append(tuple(out))
         q += 1
@@ -115,7 +117,8 @@ def compile_formula(
     return small
 
 
-def _exclusive_successors(prog, formula_id: int, support: int) -> list[tuple[int, int]]:
+def _exclusive_successors(prog: Callable[[int, int], int], formula_id: int, support: int
+                          ) -> list[tuple[int, int]]:
     """(successor, letter) pairs: the empty letter (-1) and one per atom of the support."""
     pairs = [(prog(formula_id, 0), -1)]
     i = 0

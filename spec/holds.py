@@ -25,7 +25,7 @@ def _letter(label: object) -> Letter:
         return frozenset()
     if isinstance(label, str):
         return frozenset((label,))
-    return frozenset(label)  # type: ignore[arg-type]
+    return frozenset(label)  # type: ignore[call-overload]
 
 
 def holds(formula: str | ast.Formula, trace: Iterable[object]) -> bool:

@@ -10,9 +10,10 @@ in the same state as one of the row's snippets (Lark's ``match_examples``).
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from functools import cache
 from importlib import resources
+from typing import Any
 
 import lark
 from lark import Token, Tree
@@ -298,7 +299,7 @@ class _Builder:
 
     def formula(self, tree: Tree) -> ast.Formula:
         kind = tree.data
-        kids = tree.children
+        kids: list[Any] = tree.children
         if kind == "name":
             token = kids[0]
             self.check_name(token)
@@ -334,7 +335,7 @@ class _Builder:
 
     def regex(self, tree: Tree) -> ast.Regex:
         kind = tree.data
-        kids = tree.children
+        kids: list[Any] = tree.children
         if kind in ("name", "true", "false"):
             return ast.Letter(self.formula(tree))
         if kind == "r_union":
@@ -389,11 +390,12 @@ class _Builder:
         return value
 
 
-_UNARY = {"X": ast.Next, "WX": ast.WeakNext, "N": ast.WeakNext, "F": ast.Eventually,
-          "G": ast.Always}
-_BINARY_RULES: dict[str, type] = {"iff": ast.Iff, "implies": ast.Implies, "or_": ast.Or,
+_UNARY: dict[str, Callable[[ast.Formula], ast.Formula]] = {
+    "X": ast.Next, "WX": ast.WeakNext, "N": ast.WeakNext, "F": ast.Eventually, "G": ast.Always,
+}
+_BINARY_RULES: dict[str, Any] = {"iff": ast.Iff, "implies": ast.Implies, "or_": ast.Or,
                                   "and_": ast.And, "binary": ast.Until}
-_TEMPORAL_BINARY = {"U": ast.Until, "R": ast.Release, "W": ast.WeakUntil}
+_TEMPORAL_BINARY: dict[str, Any] = {"U": ast.Until, "R": ast.Release, "W": ast.WeakUntil}
 
 
 # ----------------------------------------------------------------------------- name resolution
@@ -559,7 +561,7 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
     bindings: dict[str, tuple[tuple[str, ...], Token]] = {}
     ignored: dict[str, Token] = {}
     ignore_unknown = False
-    statements = tree.children
+    statements: list[Any] = tree.children
     for index, stmt in enumerate(statements):
         kind = stmt.data
         if kind == "atoms_decl":

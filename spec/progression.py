@@ -33,6 +33,8 @@ Letters are bit masks over the atoms (bit ``i`` = ``atoms[i]``).
 
 from __future__ import annotations
 
+from typing import Any
+
 from automata.guards import FALSE as G_FALSE
 from automata.guards import TRUE as G_TRUE
 from automata.guards import Guard
@@ -857,7 +859,7 @@ class Engine:
         if kind in (EVENTUALLY, ALWAYS):
             return (ast.Eventually if kind == EVENTUALLY else ast.Always)(self.to_ast(args[0]))
         if kind in (UNTIL, RELEASE, WUNTIL):
-            cls2 = {UNTIL: ast.Until, RELEASE: ast.Release, WUNTIL: ast.WeakUntil}[kind]
+            cls2: Any = {UNTIL: ast.Until, RELEASE: ast.Release, WUNTIL: ast.WeakUntil}[kind]
             return cls2(self.to_ast(args[0]), self.to_ast(args[1]))
         match = ast.Match(self.regex_ast(args[0]))
         return match if kind == MATCH else ast.Not(match)
