@@ -1,7 +1,9 @@
 """Minimal complete DFAs with symbolic guards, finite MDPs and their products (no torch here).
 
-The DFA core and the MDP layer are imported eagerly; the operations, the
-formats and the renderer on first use, so that ``import automata`` stays fast.
+The DFA core is imported eagerly; the MDP layer (scipy), the operations, the
+formats and the renderer on first use, so that ``import automata`` — and with
+it ``todirl compile`` — stays fast. (The MDP × task product lives in
+``automata.product_mdp``, so that ``automata.product`` is only ever the function.)
 """
 
 from importlib import import_module
@@ -10,12 +12,11 @@ from typing import TYPE_CHECKING, Any
 from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError, LabelError, MDPError, SpecError
 from automata.guards import FALSE, TRUE, Guard, exclusive_care
-from automata.mdp import FiniteMDP
 from automata.minimize import minimize
-from automata.product import ProductMDP, product
 
 if TYPE_CHECKING:
     from automata.formats import from_hoa, from_json, to_hoa, to_json, to_networkx
+    from automata.mdp import FiniteMDP
     from automata.ops import (
         complement,
         difference,
@@ -27,9 +28,13 @@ if TYPE_CHECKING:
         symmetric_difference,
         union,
     )
+    from automata.product_mdp import ProductMDP, product
     from automata.render import to_dot
 
 _LAZY = {
+    "FiniteMDP": "automata.mdp",
+    "ProductMDP": "automata.product_mdp",
+    "product": "automata.product_mdp",
     "from_hoa": "automata.formats",
     "from_json": "automata.formats",
     "to_hoa": "automata.formats",

@@ -34,7 +34,7 @@ import torch
 
 from automata.dfa import DFA
 from automata.mdp import FiniteMDP
-from automata.product import product as make_product
+from automata.product_mdp import product as make_product
 
 ACTIONS = ((-1, 0), (1, 0), (0, -1), (0, 1))  # up, down, left, right
 COLOURS = 5
@@ -145,7 +145,8 @@ def _counts(prod, seed: int = 0) -> np.ndarray:
     return counts
 
 
-def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_max: int) -> Row:
+def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_max: int,
+               dtype: str = "float64") -> Row:
     from irl.adjoint import unrolled_log_likelihood
     from irl.models import FeatureLayout, reward_inputs
     from irl.solvers import product_to_torch, threads_for
@@ -158,7 +159,8 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
     if device.startswith("cuda"):
         torch.cuda.reset_peak_memory_stats()
     base = _rss_mb()
-    engine = TODIRL(gamma=gamma, seed=0, lr=1e-3, eval_every=0, progress=False, device=device)
+    engine = TODIRL(gamma=gamma, seed=0, lr=1e-3, eval_every=0, progress=False, device=device,
+                    dtype=dtype, vi_tol=1e-8 if dtype == "float64" else 1e-5)
     history = engine.fit(prod, counts, iterations=steps)
     times = np.diff([0.0, *history.wall_time])
     engine_peak = _peak(device, base)
@@ -171,15 +173,16 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
         model = engine.model
         layout = FeatureLayout.of(prod)
         start = time.perf_counter()
-        mdp = product_to_torch(prod, device=device)
-        x_act, x_state = reward_inputs(prod, layout, device=device)
+        mdp = product_to_torch(prod, device=device, dtype=engine.options.torch_dtype)
+        x_act, x_state = reward_inputs(prod, layout, device=device,
+                                       dtype=engine.options.torch_dtype)
         # the same thread setting as the engine's step, for a fair comparison
         with threads_for(x_act.shape[0], torch.device(device)):
             r = model(x_act).reshape(prod.num_states, prod.num_actions)
             zero = torch.zeros_like(x_state[:, 0])
             terminal = torch.where(mdp.absorbing, model(x_state), zero)
             value, unrolled_iters = unrolled_log_likelihood(
-                mdp, r, torch.from_numpy(counts).to(device), gamma, terminal=terminal,
+                mdp, r, torch.from_numpy(counts).to(device, r.dtype), gamma, terminal=terminal,
                 tol=engine.options.vi_tol,
             )
             value.backward()
@@ -198,19 +201,21 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", default="720,5000,11520,50000,500000")
+    parser.add_argument("--sizes", default="720,5000,11520,50000")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--gamma", type=float, default=0.95)
     parser.add_argument("--steps", type=int, default=6)
-    parser.add_argument("--unrolled-max", type=int, default=60_000)
+    parser.add_argument("--unrolled-max", type=int, default=12_000)
+    parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
     args = parser.parse_args(argv if argv is not None else [])
     print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
-          f"gamma {args.gamma}, float64, steps per size {args.steps}")
+          f"gamma {args.gamma}, {args.dtype}, steps per size {args.steps}")
+    print("VI it = soft-VI sweeps per warm step (Newton iterations up to 20 000 states on CPU)")
     print(f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "
           f"{'unrolled s':>11} {'unr it':>7} {'unr MB':>8} {'speed-up':>9}")
     for target in (int(x) for x in args.sizes.split(",")):
         row = bench_size(target, device=args.device, gamma=args.gamma, steps=args.steps,
-                         unrolled_max=args.unrolled_max)
+                         unrolled_max=args.unrolled_max, dtype=args.dtype)
         unr = "-" if row.unrolled_step is None else f"{row.unrolled_step:.4f}"
         unr_it = "-" if row.unrolled_iters is None else str(row.unrolled_iters)
         unr_mb = "-" if row.unrolled_peak_mb is None else f"{row.unrolled_peak_mb:.0f}"

@@ -81,7 +81,7 @@ def run_one(n: int, solve: bool = True) -> dict:
 
     import numpy as np
 
-    from automata.product import product
+    from automata.product_mdp import product
     from irl.demos import sample_demonstrations
     from irl.evaluation import task_performance
 

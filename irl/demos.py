@@ -285,7 +285,7 @@ def sample_demonstrations(
     entering an absorbing state or after ``horizon`` actions.
 
     Args:
-        product: a :class:`~automata.product.ProductMDP`.
+        product: a :class:`~automata.product_mdp.ProductMDP`.
         policy: ``(N, A)`` action probabilities (absorbing rows ignored).
         n: the number of trajectories (``>= 0``).
         horizon: the most actions per trajectory. ``None`` runs every trajectory

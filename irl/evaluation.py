@@ -40,7 +40,7 @@ def check_policy(product: Any, policy: Any) -> np.ndarray:
     Rows of absorbing states are not checked (they take no action).
 
     Args:
-        product: a :class:`~automata.product.ProductMDP` (``num_states``,
+        product: a :class:`~automata.product_mdp.ProductMDP` (``num_states``,
             ``num_actions``, ``absorbing``, ``states``).
         policy: ``(N, A)`` action probabilities ``policy[x, a] = pi(a | x)``.
 
@@ -162,7 +162,7 @@ def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
     Semantics 1: ``L_phi = product.initial @ y``.
 
     Args:
-        product: a :class:`~automata.product.ProductMDP`.
+        product: a :class:`~automata.product_mdp.ProductMDP`.
         policy: ``(N, A)`` action probabilities; rows of absorbing states are
             ignored. A memoryless policy over S can be lifted first with
             ``product.lift_policy(pi_s)``.

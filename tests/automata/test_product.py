@@ -246,7 +246,7 @@ def test_large_grid_is_vectorised() -> None:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_level_search_agrees_with_graph_search(seed: int, monkeypatch) -> None:
-    product_module = sys.modules["automata.product"]  # `automata.product` is the function
+    product_module = sys.modules["automata.product_mdp"]
 
     rng = np.random.default_rng(100 + seed)
     atoms = ["p", "q"]

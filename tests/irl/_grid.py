@@ -6,7 +6,7 @@ import numpy as np
 
 from automata.dfa import DFA
 from automata.mdp import FiniteMDP
-from automata.product import product as make_product
+from automata.product_mdp import product as make_product
 from benchmarks.bench_irl import grid_mdp
 
 

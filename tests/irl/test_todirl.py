@@ -90,7 +90,7 @@ def test_policy_transfers_to_a_new_mdp_with_the_same_layout(fitted):
 
 def test_policy_on_a_product_it_cannot_read_fails_clearly(fitted):
     from automata.dfa import DFA
-    from automata.product import product
+    from automata.product_mdp import product
 
     model, _ = fitted
     mdp = task_grid(5, gamma=GAMMA)
