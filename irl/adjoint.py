@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from irl.solvers import TorchMDP, _to_host, chain_factor, loop_threads
+from irl.solvers import TorchMDP, _to_host, chain_factor, loop_threads, precision_floor
 
 __all__ = [
     "DIRECT_MAX_STATES",
@@ -131,6 +131,7 @@ def _iterative(
     if scale == 0.0:
         zero = torch.zeros_like(g)
         return AdjointResult(zero, _pull_back(mdp, zero), 0, 0.0, True)
+    tol = max(tol, precision_floor(g.dtype, 1.0 / (1.0 - gamma)))  # relative ℓ1: no better
     residual = float("inf")
     iterations = 0
     with loop_threads(mdp.transitions_t):

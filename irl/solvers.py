@@ -249,6 +249,13 @@ def _check_inputs(
     return reward, terminal
 
 
+def precision_floor(dtype: torch.dtype, magnitude: float) -> float:
+    """The smallest change an iteration on values of size ``magnitude`` can resolve in
+    ``dtype`` (16 ulps): tolerances are raised to it so float32 runs stop instead of
+    stalling at rounding noise until the iteration cap."""
+    return 16.0 * float(torch.finfo(dtype).eps) * (1.0 + abs(magnitude))
+
+
 def anderson(
     step: Callable[[torch.Tensor], torch.Tensor],
     x0: torch.Tensor,
@@ -355,6 +362,9 @@ def _value_iteration(
         v = torch.where(absorbing, terminal, v)
         return reward + gamma * (p @ v).view(n, a)
 
+    # below a few ulps of |Q| the change cannot shrink further (float32 especially)
+    magnitude = float(reward.abs().max()) / (1.0 - gamma) + float(terminal.abs().max())
+    tol = max(tol, precision_floor(q.dtype, magnitude))
     with loop_threads(p):
         q, iterations, residual = anderson(backup, q, tol=tol, max_iter=max_iter, memory=memory)
     v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values

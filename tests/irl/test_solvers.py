@@ -138,3 +138,23 @@ def test_newton_and_value_iteration_reach_the_same_fixed_point(gamma):
     assert newton.iterations < 15 < vi.iterations  # quadratic vs linear convergence
     np.testing.assert_allclose(newton.q.numpy(), vi.q.numpy(), atol=1e-9 / (1 - gamma))
     np.testing.assert_allclose(newton.policy.numpy(), vi.policy.numpy(), atol=1e-8)
+
+
+def test_float32_iterations_stop_at_their_precision_instead_of_stalling():
+    from irl.adjoint import adjoint_solve, likelihood_residual
+    from irl.solvers import product_to_torch, soft_bellman
+
+    prod = random_product(15, 3, seed=2)
+    rng = np.random.default_rng(3)
+    r64 = torch.from_numpy(rng.normal(size=(15, 3)))
+    ref = soft_bellman(product_to_torch(prod), r64, 0.95, tol=1e-12, method="vi")
+    mdp32 = product_to_torch(prod, dtype=torch.float32)
+    # 1e-12 is below float32 resolution: the solver must stop early, not run to max_iter
+    res = soft_bellman(mdp32, r64.float(), 0.95, tol=1e-12, max_iter=5_000, method="vi")
+    assert res.converged and res.iterations < 1_000
+    # stopped at the floor f = 16 ulps·(1 + |R|∞/(1 − γ)): |Q − Q*| <= γ f / (1 − γ) < 5e-3
+    np.testing.assert_allclose(res.q.numpy(), ref.q.numpy(), atol=5e-3)
+    counts = torch.ones(15, 3)
+    g = likelihood_residual(counts, res.policy, mdp32.absorbing)
+    adj = adjoint_solve(mdp32, res.policy, g, 0.95, tol=1e-14, max_iter=5_000, method="iterative")
+    assert adj.converged and adj.iterations < 1_000
