@@ -1,7 +1,8 @@
 """Speed of one TODIRL training step (soft VI + adjoint + backward) on grid task products.
 
-Usage: ``python -m benchmarks irl`` (all sizes) or
-``python benchmarks/bench_irl.py [--sizes 720,5000,...] [--device cuda] [--gamma 0.95]``.
+Usage: ``python -m benchmarks irl`` (720 to 50 000 states) or
+``python benchmarks/bench_irl.py [--sizes 500000,1000000] [--steps 3] [--device cuda]
+[--dtype float32] [--gamma 0.95]``.
 
 For each product size it reports seconds per training step of
 
@@ -11,9 +12,10 @@ For each product size it reports seconds per training step of
 * baseline (a): autograd through an unrolled soft value iteration to the same
   tolerance (:func:`irl.adjoint.unrolled_log_likelihood`), one cold step, only
   up to the size where its graph fits comfortably in memory;
-* baseline (b): imitation's MCE IRL is *not* run here (see README "TODIRL":
-  installing ``imitation`` would pull another torch build); the issue's numbers
-  for it are quoted in the report.
+* baseline (b): imitation's MCE IRL is *not* run here: it needs its own
+  environment (another torch build, stable-baselines3, gymnasium) and a dense
+  (S, A, S) transition array; issue 5 quotes its times on one core (0.038 s per
+  step at 720 states, 53 s at 11 520, MemoryError at 50 000).
 
 Peak memory is the process's peak RSS growth over the run of that size
 (``resource.getrusage``, CPU) or ``torch.cuda.max_memory_allocated`` (CUDA).
