@@ -188,26 +188,27 @@ def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
     y[success] = 1.0
     if unknown.any():
         idx = np.flatnonzero(unknown)
-        # The diagonal of I - P_uu is written as the probability of *leaving* each
-        # state (the sum of its off-diagonal entries), not as 1 - P(x|x): a state
-        # left with probability 1e-20 has P(x|x) == 1.0 in floating point, and
-        # 1 - P(x|x) would make the system exactly singular.
-        off = chain[idx]
-        off = (
-            off
-            - sp.csr_matrix(
-                (off[np.arange(idx.size), idx].A1, (np.arange(idx.size), idx)), shape=off.shape
-            )
-        ).tocsr()
-        off.eliminate_zeros()
-        leave = np.asarray(off.sum(axis=1)).ravel()
-        P_uu = off[:, idx].tocsr()  # transient part without self-loops, positions in idx
-        b = np.asarray(off[:, np.flatnonzero(success)].sum(axis=1)).ravel()
+        # Solve on the *jump chain*: each state's row is conditioned on leaving it
+        # (self-loops removed, the rest divided by the probability of leaving),
+        # which has the same probabilities of reaching success. Written as
+        # 1 - P(x|x), a state left with probability 1e-20 has P(x|x) == 1.0 in
+        # floating point and the system is singular; and rows scaled by a tiny
+        # leaving probability ruin the LU's pivoting. Every state here can reach
+        # success, so it leaves itself with positive probability.
+        off = chain[idx].tocoo()
+        keep = off.col != idx[off.row]
+        leave = np.bincount(off.row[keep], weights=off.data[keep], minlength=idx.size)
+        jump = sp.csr_matrix(
+            (off.data[keep] / leave[off.row[keep]], (off.row[keep], off.col[keep])),
+            shape=(idx.size, product.num_states),
+        )
+        P_uu = jump[:, idx].tocsr()  # transient part, indexed by positions in idx
+        b = np.asarray(jump[:, np.flatnonzero(success)].sum(axis=1)).ravel()
         y_u = np.zeros(idx.size)
         done = np.zeros(idx.size, dtype=bool)
         for block in _solve_order(product, idx):
             rhs = b[block] + P_uu[block][:, done] @ y_u[done] if done.any() else b[block]
-            system = (sp.diags(leave[block]) - P_uu[block][:, block]).tocsc()
+            system = sp.identity(block.size, format="csc") - P_uu[block][:, block].tocsc()
             y_u[block] = spla.splu(system, permc_spec="MMD_AT_PLUS_A").solve(rhs)
             done[block] = True
         y[idx] = np.clip(y_u, 0.0, 1.0)

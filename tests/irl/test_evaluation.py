@@ -306,3 +306,66 @@ def test_a_state_left_with_negligible_probability_is_solved_exactly():
     # and a policy that never moves cannot succeed
     _, never = task_performance(prod, np.tile([1.0, 0.0], (prod.num_states, 1)))
     assert never == 0.0
+
+
+@pytest.mark.parametrize("eps", [1e-8, 1e-17, 1e-20, 1e-300])
+def test_lingering_does_not_change_where_the_chain_ends(eps):
+    """A corridor 0..6 with the bad cell 0 and the goal 6, task "!bad U goal".
+
+    Everywhere the policy steps left or right with probability 1/2, except at
+    cells 2 and 4, where it stays with probability 1 - 2 eps. How long it lingers
+    does not change where it ends, so L_phi must equal the eps = 1/4 answer
+    (closed form of the symmetric walk from cell 3: 1/2).
+    """
+    from automata import DFA, TRUE, FiniteMDP, Guard, product
+    from irl import task_performance
+
+    bad, goal = Guard.atom("bad"), Guard.atom("goal")
+    task = DFA(
+        ("bad", "goal"),
+        True,
+        (((goal, 1), (bad, 2), (~bad & ~goal, 0)), ((TRUE, 1),), ((TRUE, 2),)),
+        frozenset({1}),
+    )
+    n = 7
+    moves = np.zeros((n, 3, n))  # actions: left, right, stay
+    for s in range(n):
+        moves[s, 0, max(s - 1, 0)] = moves[s, 1, min(s + 1, n - 1)] = moves[s, 2, s] = 1.0
+    labels = [{"bad"}] + [set()] * (n - 2) + [{"goal"}]
+    start = np.eye(n)[3]
+    prod = product(FiniteMDP.from_dense(moves, start, labels), task)
+
+    def l_phi(e):
+        policy = np.tile([0.5, 0.5, 0.0], (prod.num_states, 1))
+        lingering = np.isin(prod.states[:, 0], [2, 4])
+        policy[lingering] = [e, e, 1 - 2 * e]
+        return task_performance(prod, policy)[1]
+
+    assert l_phi(0.25) == pytest.approx(0.5, abs=1e-12)
+    assert l_phi(eps) == pytest.approx(0.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("eps", [1e-17, 1e-300])
+def test_lingering_on_a_grid_keeps_the_exact_answer(eps):
+    """The grid-world expert, made to bump into the top wall with probability 1 - 3 eps.
+
+    Rows scaled by a tiny leaving probability once made the LU pivot badly
+    (0.96 and 0.84 instead of 0.9926); the answer cannot depend on eps.
+    """
+    import automata
+    from gridworld import random_test_grid
+    from gridworld.experts import expert_policy
+    from gridworld.tasks import load_tasks
+    from irl import task_performance
+
+    grid = random_test_grid(10000)
+    prod = automata.product(grid.to_mdp(k=3), load_tasks()["complete"])
+    expert = expert_policy(prod)
+    top_row = prod.states[:, 0] < 12  # cells (0, c) of the 12-column grid
+
+    def l_phi(e):
+        policy = expert.copy()
+        policy[top_row] = [1 - 3 * e, e, e, e]  # action 0 is "up": a bump, the cell stays
+        return task_performance(prod, policy)[1]
+
+    assert l_phi(eps) == pytest.approx(l_phi(1e-3), abs=1e-9)
