@@ -157,20 +157,11 @@ class World:
         )
 
 
-FALLBACKS: list[str] = []
-"""Messages of ``irl.task_performance`` failures that :func:`_task_performance` worked around."""
-
-
 def _task_performance(product: Any, policy: np.ndarray) -> float:
-    """L_φ by ``irl.task_performance``; if its sparse LU fails ("exactly singular", seen on
-    a few transferred policies), by the monotone fixed-point iteration y ← M y instead."""
+    """L_φ (3.9), exactly, by ``irl.task_performance``."""
     import irl
 
-    try:
-        return float(irl.task_performance(product, policy)[1])
-    except RuntimeError as err:
-        FALLBACKS.append(str(err))
-        return reach_probability(product, policy)
+    return float(irl.task_performance(product, policy)[1])
 
 
 def success_within(product: Any, policy: np.ndarray, steps: int) -> float:
@@ -301,7 +292,6 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    fallbacks_before = len(FALLBACKS)
     world = World(s, config.test_grids)
     train = world.product("train")
     tests = world.tests()
@@ -378,7 +368,6 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
         "expert": expert,
         "methods": methods,
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
-        "task_performance_fallbacks": len(FALLBACKS) - fallbacks_before,
         "wall_time_s": time.perf_counter() - start,
     }
     markdown = _fig6_markdown(data)
@@ -523,7 +512,6 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    fallbacks_before = len(FALLBACKS)
     world = World(s, config.test_grids)
     scores: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
     bounded: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
@@ -561,7 +549,6 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
         "results": results,
         "results_within_horizon": results_within,
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
-        "task_performance_fallbacks": len(FALLBACKS) - fallbacks_before,
         "wall_time_s": time.perf_counter() - start,
     }
     markdown = _fig7_markdown(data)
