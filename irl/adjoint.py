@@ -20,11 +20,16 @@ Two solvers, both warm-startable (the engine passes the previous step's λ):
   at most 1), so the stopping rule is ``‖Δλ‖₁ <= tol ‖g‖₁``.
 * ``"direct"`` — eliminate the action dimension: ``(I − γ P_πᵀ) μ = Pᵀ g`` with
   the N×N state chain ``P_π``, one sparse LU solve (scipy) and
-  ``λ = g + γ Π μ``. Exact, independent of γ (good when γ → 1), CPU only.
+  ``λ = g + γ Π μ``. Exact, independent of γ (good when γ → 1), CPU only; its LU
+  is shared with the Newton solver of :mod:`irl.solvers`.
+* ``"state"`` — the fixed point of that N×N system, ``μ ← Pᵀg + γ P_πᵀ μ``, in
+  scipy (CPU), warm-started: the same rate γ as ``"iterative"`` but each sweep
+  is one N×N sparse matvec, several times cheaper than the N·A-sized torch sweep.
 
 ``"auto"`` takes ``"direct"`` on CPU for products up to
-:data:`DIRECT_MAX_STATES` states and ``"iterative"`` otherwise (and always on
-CUDA). The module also holds :func:`unrolled_log_likelihood`, autograd through
+:data:`DIRECT_MAX_STATES` states (LU fill grows fast beyond: 0.24 s at 29 000
+states, 2.8 s at 95 000, measured), ``"state"`` on larger CPU products, and
+``"iterative"`` on CUDA. The module also holds :func:`unrolled_log_likelihood`, autograd through
 an unrolled value iteration — the reference the tests and the benchmark compare
 against; the engine never uses it.
 """
@@ -37,7 +42,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from irl.solvers import TorchMDP, _to_host, chain_factor, loop_threads, precision_floor
+from irl.solvers import (
+    TorchMDP,
+    _to_host,
+    chain_factor,
+    loop_threads,
+    precision_floor,
+    state_chain,
+)
 
 __all__ = [
     "DIRECT_MAX_STATES",
@@ -168,6 +180,46 @@ def _direct(
     return AdjointResult(lam_t, mu_t, 1, 0.0, bool(np.isfinite(lam).all()))
 
 
+def _state_iterative(
+    mdp: TorchMDP,
+    policy: torch.Tensor,
+    g: torch.Tensor,
+    gamma: float,
+    tol: float,
+    max_iter: int,
+    lam_init: torch.Tensor | None,
+) -> AdjointResult:
+    """The fixed point on the N-dimensional state chain, in scipy (CPU):
+    ``μ ← Pᵀg + γ P_πᵀ μ``, then ``λ = g + γ Π μ``. The same contraction as
+    ``"iterative"``, but each sweep is one N×N sparse matvec instead of N·A-sized
+    torch work. Warm start: ``μ = Pᵀ lam_init``. Stops when ``‖Δμ‖₁ <= tol ‖Pᵀg‖₁``."""
+    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
+    pi = policy.detach().cpu().to(torch.float64).numpy()
+    live = ~mdp.absorbing.cpu().numpy()
+    g_np = g.detach().cpu().to(torch.float64).numpy()
+    rhs = p.T @ g_np.reshape(-1)
+    chain_t = (gamma * state_chain(mdp, pi)).T.tocsr()  # γ P_πᵀ
+    if lam_init is None:
+        mu = rhs.copy()
+    else:
+        mu = p.T @ lam_init.detach().cpu().to(torch.float64).numpy().reshape(-1)
+    scale = float(np.abs(rhs).sum())
+    tol = max(tol, precision_floor(g.dtype, 1.0 / (1.0 - gamma)))
+    residual = 0.0 if scale == 0.0 else float("inf")
+    iterations = 0
+    if scale > 0.0:
+        for iterations in range(1, max_iter + 1):  # noqa: B007
+            mu_new = rhs + chain_t @ mu
+            residual = float(np.abs(mu_new - mu).sum()) / scale
+            mu = mu_new
+            if residual <= tol:
+                break
+    lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
+    lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
+    mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
+    return AdjointResult(lam_t, mu_t, iterations, residual, residual <= tol)
+
+
 def adjoint_solve(
     mdp: TorchMDP,
     policy: torch.Tensor,
@@ -190,7 +242,7 @@ def adjoint_solve(
         tol: iterative stopping rule ``‖Δλ‖₁ <= tol ‖g‖₁``.
         max_iter: cap on iterative sweeps.
         lam_init: (N, A) warm start for the iterative method.
-        method: ``"auto"``, ``"iterative"`` or ``"direct"`` (see the module doc).
+        method: ``"auto"``, ``"iterative"``, ``"state"`` or ``"direct"`` (module doc).
         cache: a dict shared with :func:`irl.solvers.soft_bellman`; the direct
             solve leaves its LU there for the next step's Newton iterations.
 
@@ -206,13 +258,19 @@ def adjoint_solve(
             f"policy {tuple(policy.shape)} and g {tuple(g.shape)} must both have shape {shape}"
         )
     if method == "auto":
-        small = mdp.num_states <= DIRECT_MAX_STATES
-        method = "direct" if small and mdp.device.type == "cpu" else "iterative"
+        if mdp.device.type != "cpu":
+            method = "iterative"
+        else:
+            method = "direct" if mdp.num_states <= DIRECT_MAX_STATES else "state"
     if method == "direct":
         return _direct(mdp, policy, g, gamma, cache)
     if method == "iterative":
         return _iterative(mdp, policy, g, gamma, tol, max_iter, lam_init)
-    raise ValueError(f"unknown adjoint method {method!r}; use 'auto', 'iterative' or 'direct'")
+    if method == "state":
+        return _state_iterative(mdp, policy, g, gamma, tol, max_iter, lam_init)
+    raise ValueError(
+        f"unknown adjoint method {method!r}; use 'auto', 'iterative', 'state' or 'direct'"
+    )
 
 
 def unrolled_log_likelihood(

@@ -415,6 +415,20 @@ def chain_factor(mdp: TorchMDP, policy: np.ndarray, gamma: float) -> spla.SuperL
     return spla.splu(system)
 
 
+def _richardson(chain: sp.csr_matrix, f: np.ndarray, forcing: float) -> np.ndarray:
+    """Approximately solve ``(I − chain) δ = f`` by ``δ ← f + chain δ`` (chain = γ P_π),
+    until a sweep changes δ by at most ``forcing · ‖f‖∞``."""
+    delta = f.copy()
+    stop = forcing * float(np.abs(f).max())
+    for _ in range(100_000):
+        new = f + chain @ delta
+        change = float(np.abs(new - delta).max())
+        delta = new
+        if change <= stop:
+            break
+    return delta
+
+
 def _soft_newton(
     mdp: TorchMDP,
     reward: torch.Tensor,
@@ -424,9 +438,14 @@ def _soft_newton(
     max_iter: int,
     q_init: torch.Tensor | None,
     cache: dict[str, Any] | None,
+    inner: str = "lu",
+    forcing: float = 1e-2,
 ) -> tuple[torch.Tensor, int, float]:
     """Newton's method on ``V = T(V)`` (3.4), with the Jacobian ``I − γ P_π`` factorised
-    once and reused while it keeps converging fast.
+    once and reused while it keeps converging fast (``inner="lu"``), or solved
+    inexactly by Richardson sweeps on the N×N state chain (``inner="richardson"``,
+    to ``forcing`` times the residual: inexact Newton, for products too big to
+    factorise).
 
     ``V ← V − J⁻¹ (V − T(V))`` with ``T(V) = logsumexp(R + γ P V)`` on non-absorbing
     states and the terminal reward on absorbing ones. With J at the current policy
@@ -459,9 +478,12 @@ def _soft_newton(
         if residual <= tol or not np.isfinite(residual):
             v = t
             break
-        if lu is None or size > 0.1 * previous:
-            lu = chain_factor(mdp, np.exp(logpi), gamma)
-        v = v - lu.solve(f)
+        if inner == "richardson":
+            v = v - _richardson(gamma * state_chain(mdp, np.exp(logpi)), f, forcing)
+        else:
+            if lu is None or size > 0.1 * previous:
+                lu = chain_factor(mdp, np.exp(logpi), gamma)
+            v = v - lu.solve(f)
         previous = size
     if cache is not None and lu is not None:
         cache.update(lu=lu, gamma=gamma, n=n)
@@ -492,7 +514,11 @@ def soft_bellman(
     iteration; sparse LU of the N×N state chain, CPU, scipy), reusing the LU in
     ``cache`` across calls while it converges fast: a handful of iterations,
     stopping when one more backup would change Q by at most ``tol``.
-    ``"auto"`` picks Newton on CPU up to :data:`NEWTON_MAX_STATES` states, else VI.
+    ``method="inexact-newton"`` does the same Newton iterations with each linear
+    solve done approximately by Richardson sweeps on the N×N state chain (scipy,
+    CPU): no factorisation, each sweep one N×N sparse matvec.
+    ``"auto"`` picks Newton on CPU up to :data:`NEWTON_MAX_STATES` states,
+    inexact Newton on larger CPU products, and VI on CUDA.
     Does not warn: the caller inspects ``converged``.
 
     Args:
@@ -503,7 +529,7 @@ def soft_bellman(
         tol: stopping tolerance on the sup-norm of the Q change.
         max_iter: cap on the number of backups.
         q_init: (N, A) starting Q (e.g. the previous training step's).
-        method: ``"auto"``, ``"vi"`` or ``"newton"``.
+        method: ``"auto"``, ``"vi"``, ``"newton"`` or ``"inexact-newton"``.
         cache: a dict kept by the caller between calls on the same MDP (Newton
             stores its LU factorisation there; the adjoint's direct solve too).
 
@@ -511,13 +537,15 @@ def soft_bellman(
         A :class:`BellmanResult` with the soft policy.
     """
     if method == "auto":
-        small = mdp.num_states <= NEWTON_MAX_STATES and mdp.device.type == "cpu"
-        method = "newton" if small else "vi"
+        if mdp.device.type != "cpu":
+            method = "vi"
+        else:
+            method = "newton" if mdp.num_states <= NEWTON_MAX_STATES else "inexact-newton"
     if method == "vi":
         q, v, it, res, ok = _value_iteration(
             mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=True
         )
-    elif method == "newton":
+    elif method in ("newton", "inexact-newton"):
         reward, terminal_t = _check_inputs(mdp, reward, terminal)
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"gamma must be in [0, 1), got {gamma}")
@@ -526,13 +554,16 @@ def soft_bellman(
                 f"q_init has shape {tuple(q_init.shape)}, "
                 f"expected ({mdp.num_states}, {mdp.num_actions})"
             )
+        inner = "lu" if method == "newton" else "richardson"
         q, it, res = _soft_newton(
-            mdp, reward, gamma, terminal_t, tol, min(max_iter, 500), q_init, cache
+            mdp, reward, gamma, terminal_t, tol, min(max_iter, 500), q_init, cache, inner
         )
         v = torch.where(mdp.absorbing, terminal_t, torch.logsumexp(q, dim=1))
         ok = res <= tol
     else:
-        raise ValueError(f"unknown method {method!r}; use 'auto', 'vi' or 'newton'")
+        raise ValueError(
+            f"unknown method {method!r}; use 'auto', 'vi', 'newton' or 'inexact-newton'"
+        )
     return BellmanResult(q, v, soft_policy(q, v, mdp.absorbing), it, res, ok)
 
 

@@ -58,9 +58,11 @@ class IRLOptions:
         hidden: hidden widths of the default :class:`~irl.models.RewardMLP`.
         vi_tol: soft value iteration tolerance (sup-norm of the Q change).
         vi_max_iter: cap on value-iteration sweeps per step (reaching it warns).
-        vi_method: ``"auto"``, ``"vi"`` or ``"newton"`` (see :func:`irl.solvers.soft_bellman`).
+        vi_method: ``"auto"``, ``"vi"``, ``"newton"`` or ``"inexact-newton"``
+            (see :func:`irl.solvers.soft_bellman`).
         adjoint_tol: relative ℓ1 tolerance of the iterative adjoint solve.
-        adjoint_method: ``"auto"``, ``"iterative"`` or ``"direct"`` (see :mod:`irl.adjoint`).
+        adjoint_method: ``"auto"``, ``"iterative"``, ``"state"`` or ``"direct"``
+            (see :mod:`irl.adjoint`).
         eval_every: compute L_φ on the training product every k steps (0: never).
         early_stop_tol: stop when the relative change of L_D over one step is
             below this (None: never stop early).
@@ -101,9 +103,9 @@ class IRLOptions:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         if self.optimizer not in ("adam", "sgd"):
             raise ValueError(f"optimizer must be 'adam' or 'sgd', got {self.optimizer!r}")
-        if self.vi_method not in ("auto", "vi", "newton"):
+        if self.vi_method not in ("auto", "vi", "newton", "inexact-newton"):
             raise ValueError(f"unknown vi_method {self.vi_method!r}")
-        if self.adjoint_method not in ("auto", "iterative", "direct"):
+        if self.adjoint_method not in ("auto", "iterative", "state", "direct"):
             raise ValueError(f"unknown adjoint_method {self.adjoint_method!r}")
         if not self.lr > 0:
             raise ValueError(f"lr must be positive, got {self.lr}")

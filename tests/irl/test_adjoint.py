@@ -28,7 +28,7 @@ def _engine(method: str) -> TODIRL:
                   adjoint_method=method, progress=False)
 
 
-@pytest.mark.parametrize("method", ["iterative", "direct"])
+@pytest.mark.parametrize("method", ["iterative", "state", "direct"])
 def test_adjoint_gradient_equals_central_finite_differences(problem, method):
     prod, counts = problem
     engine = _engine(method)
@@ -87,7 +87,7 @@ def test_adjoint_solves_the_linear_system_exactly(problem):
     m = p[:, :, None] * pi[None, :, :]  # M[(x,a), x', a'] = P(x'|x,a) π(a'|x')
     m = m.reshape(36, 36)
     lam_dense = np.linalg.solve((np.eye(36) - 0.8 * m).T, g.numpy().reshape(-1))
-    for method in ("iterative", "direct"):
+    for method in ("iterative", "state", "direct"):
         adj = adjoint_solve(mdp, vi.policy, g, 0.8, tol=1e-14, method=method)
         np.testing.assert_allclose(adj.lam.numpy().reshape(-1), lam_dense, atol=1e-10)
         np.testing.assert_allclose(adj.mu.numpy(), p.T @ lam_dense, atol=1e-10)

@@ -133,11 +133,12 @@ def test_newton_and_value_iteration_reach_the_same_fixed_point(gamma):
     r = torch.from_numpy(rng.normal(size=(15, 3)))
     t = torch.from_numpy(rng.normal(size=15))
     vi = soft_bellman(mdp, r, gamma, terminal=t, tol=1e-10, method="vi")
-    newton = soft_bellman(mdp, r, gamma, terminal=t, tol=1e-10, method="newton")
-    assert vi.converged and newton.converged
-    assert newton.iterations < 15 < vi.iterations  # quadratic vs linear convergence
-    np.testing.assert_allclose(newton.q.numpy(), vi.q.numpy(), atol=1e-9 / (1 - gamma))
-    np.testing.assert_allclose(newton.policy.numpy(), vi.policy.numpy(), atol=1e-8)
+    for method in ("newton", "inexact-newton"):
+        newton = soft_bellman(mdp, r, gamma, terminal=t, tol=1e-10, method=method)
+        assert vi.converged and newton.converged
+        assert newton.iterations < 15 < vi.iterations  # superlinear vs linear convergence
+        np.testing.assert_allclose(newton.q.numpy(), vi.q.numpy(), atol=1e-9 / (1 - gamma))
+        np.testing.assert_allclose(newton.policy.numpy(), vi.policy.numpy(), atol=1e-8)
 
 
 def test_float32_iterations_stop_at_their_precision_instead_of_stalling():
