@@ -46,6 +46,7 @@ _XOR: dict[tuple[int, int], int] = {}
 _NOT: dict[int, int] = {}
 _GUARDS: list[Guard] = []
 _LETTERS: dict[tuple[frozenset[str], tuple[str, ...]], Guard] = {}
+_BITS: dict[tuple[str, ...], dict[int, int]] = {}
 _SUPPORT: dict[int, frozenset[str]] = {0: frozenset(), 1: frozenset()}
 
 
@@ -413,6 +414,35 @@ class Guard:
                 yield from go(_HI[node], (*path, (name, True)))
 
         return go(self._node, ())
+
+    def cube_bits(self, atoms: Sequence[str]) -> list[tuple[int, int]]:
+        """The BDD's paths to TRUE as ``(mask, value)`` pairs over bit ``i`` = ``atoms[i]``.
+
+        A letter (as a bitmask) satisfies the guard iff ``letter & mask == value``
+        for one of the (disjoint) pairs. ``atoms`` must cover the support.
+        """
+        key = tuple(atoms)
+        bit = _BITS.get(key)
+        if bit is None:
+            bit = _BITS[key] = {_var_index(name): 1 << i for i, name in enumerate(key)}
+        out: list[tuple[int, int]] = []
+        stack = [(self._node, 0, 0)]
+        while stack:
+            node, mask, value = stack.pop()
+            if node == 1:
+                out.append((mask, value))
+            elif node > 1:
+                b = bit.get(_VAR[node])
+                if b is None:
+                    raise ValueError(
+                        f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}"
+                    )
+                hi, lo = _HI[node], _LO[node]
+                if hi:
+                    stack.append((hi, mask | b, value | b))
+                if lo:
+                    stack.append((lo, mask | b, value))
+        return out
 
     def cover(self, care: Guard | None = None) -> list[Cube]:
         """An irredundant sum of products equal to the guard wherever ``care`` holds.

@@ -63,12 +63,10 @@ def minimize(dfa: DFA) -> DFA:
     tabulate = (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS) and (
         num_letters * len(states) <= _MAX_TABLE_CELLS
     )
-    if tabulate:
-        import numpy as np  # only here: compiling small tasks never loads numpy
-
-        vectors = _letter_vectors(dfa, guards)
-        block = _refine_table(dfa, states, vectors)
-        first_letter = {g: int(np.argmax(v)) for g, v in vectors.items()}
+    if tabulate:  # numpy is imported only on this path: small tasks never load it
+        letters_of = _letter_indices(dfa, guards)
+        block = _refine_table(dfa, states, letters_of, num_letters)
+        first_letter = {g: int(v.min()) for g, v in letters_of.items()}
         return _quotient(dfa, states, block, first_letter.__getitem__)
     block = _refine_symbolic(dfa, states)
     return _quotient(dfa, states, block, lambda g: (g & dfa.care).canonical(dfa.atoms))
@@ -101,27 +99,55 @@ def _refine_small(
         count = len(signatures)
 
 
-def _letter_vectors(dfa: DFA, guards: set[Guard]) -> dict[Guard, np.ndarray]:
-    """Each guard's truth values on the alphabet's letters (a fixed order of letters)."""
+def _letter_indices(dfa: DFA, guards: set[Guard]) -> dict[Guard, np.ndarray]:
+    """The letters on which each guard holds, as indices into a fixed order of letters.
+
+    Exclusive alphabets: the order of ``dfa.letters()``. Otherwise letter ``m``
+    is the set ``{atoms[i] : bit i of m}``, and a guard's letters are read off
+    its BDD paths: a path fixing some atoms holds on every letter that agrees
+    with it there, whatever the free atoms are.
+    """
     import numpy as np
 
     if dfa.exclusive:
         letters = dfa.letters()
         return {
-            g: np.fromiter((g.evaluate(x) for x in letters), bool, len(letters)) for g in guards
+            g: np.flatnonzero(np.fromiter((g.evaluate(x) for x in letters), bool, len(letters)))
+            for g in guards
         }
-    return {g: g.truth_table(dfa.atoms) for g in guards}
+    n = len(dfa.atoms)
+    spreads: dict[int, np.ndarray] = {}
+
+    def spread(free: int) -> np.ndarray:
+        # all sums of subsets of the free bits, e.g. free 0b101 -> [0, 1, 4, 5]
+        out = spreads.get(free)
+        if out is None:
+            bits = [b for b in range(n) if free >> b & 1]
+            count = np.arange(1 << len(bits), dtype=np.int64)
+            out = np.zeros(1 << len(bits), dtype=np.int64)
+            for j, b in enumerate(bits):
+                out |= ((count >> j) & 1) << b
+            spreads[free] = out
+        return out
+
+    full = (1 << n) - 1
+    result = {}
+    for g in guards:
+        parts = [value + spread(full & ~mask) for mask, value in g.cube_bits(dfa.atoms)]
+        result[g] = np.concatenate(parts) if len(parts) > 1 else parts[0]
+    return result
 
 
-def _refine_table(dfa: DFA, states: list[int], vectors: dict[Guard, np.ndarray]) -> dict[int, int]:
+def _refine_table(
+    dfa: DFA, states: list[int], letters_of: dict[Guard, np.ndarray], num_letters: int
+) -> dict[int, int]:
     import numpy as np
 
     index = {q: i for i, q in enumerate(states)}
-    num_letters = len(next(iter(vectors.values())))
     table = np.empty((len(states), num_letters), dtype=np.int64)
     for i, q in enumerate(states):
         for g, t in dfa.edges[q]:
-            table[i, vectors[g]] = index[t]
+            table[i, letters_of[g]] = index[t]
     block = np.fromiter((q in dfa.accepting for q in states), np.int64, len(states))
     count = len(np.unique(block))
     while True:

@@ -75,6 +75,9 @@ def test_guard_agrees_with_direct_evaluation(f):
     for m in range(16):
         letter = frozenset(a for i, a in enumerate(ATOMS) if m >> i & 1)
         assert bool(table[m]) == value(f, letter)
+    for m in range(16):
+        hits = [mask for mask, v in g.cube_bits(ATOMS) if m & mask == v]
+        assert len(hits) == bool(table[m])  # the paths are disjoint and cover the guard
     picked = g.pick()
     assert (picked is None) == (not any(truth))
     if picked is not None:

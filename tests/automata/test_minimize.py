@@ -87,7 +87,7 @@ def test_symbolic_refinement_on_a_large_alphabet_agrees():
 @given(random_dfas(max_states=6))
 def test_the_three_refinements_agree(dfa):
     """Plain-Python, numpy-table and symbolic refinement give the same partition."""
-    from automata.minimize import _letter_vectors, _refine_small, _refine_symbolic, _refine_table
+    from automata.minimize import _letter_indices, _refine_small, _refine_symbolic, _refine_table
 
     states = reachable_states(dfa)
     guards = {g for q in states for g, _ in dfa.edges[q]}
@@ -101,7 +101,7 @@ def test_the_three_refinements_agree(dfa):
         return sorted(map(sorted, groups.values()))
 
     small = partition(_refine_small(dfa, states, rows))
-    table = partition(_refine_table(dfa, states, _letter_vectors(dfa, guards)))
+    table = partition(_refine_table(dfa, states, _letter_indices(dfa, guards), len(letters)))
     symbolic = partition(_refine_symbolic(dfa, states))
     assert small == table == symbolic
 
