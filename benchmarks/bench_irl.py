@@ -12,10 +12,9 @@ For each product size it reports seconds per training step of
 * baseline (a): autograd through an unrolled soft value iteration to the same
   tolerance (:func:`irl.adjoint.unrolled_log_likelihood`), one cold step, only
   up to the size where its graph fits comfortably in memory;
-* baseline (b): imitation's MCE IRL is *not* run here: it needs its own
-  environment (another torch build, stable-baselines3, gymnasium) and a dense
-  (S, A, S) transition array; issue 5 quotes its times on one core (0.038 s per
-  step at 720 states, 53 s at 11 520, MemoryError at 50 000).
+* baseline (b): imitation's MCE IRL runs in its own environment (it pulls
+  stable-baselines3, gymnasium, seals) on exported dense arrays:
+  ``benchmarks/imitation_mce.py`` (export here, run there).
 
 Peak memory is the process's peak RSS growth over the run of that size
 (``resource.getrusage``, CPU) or ``torch.cuda.max_memory_allocated`` (CUDA).
