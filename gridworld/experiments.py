@@ -274,8 +274,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     L_φ per iteration of the IRL agents), ``out/fig6b.png`` (BC's training curve),
     ``out/fig6c.png`` (test L_φ of all), the demonstrations
     ``out/demos/seed{r}.npz`` and repetition 0's models in ``out/models/``
-    (``todirl.pt``: load with :func:`gridworld.reward_models.load_todirl`;
-    ``todirl_seed_input.pt``: with ``irl.TODIRL.load``).
+    (each loads with ``irl.TODIRL.load``, which rebuilds the reward network).
 
     Args:
         out: the output folder (created).

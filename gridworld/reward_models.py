@@ -19,7 +19,6 @@ This module imports torch: import it only where the model is built.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import torch
@@ -67,6 +66,11 @@ class StateOnlyRewardMLP(nn.Module):
         generator = torch.Generator().manual_seed(int(seed))
         self.net = _mlp(self.input_dim - self.num_actions, self.hidden, generator)
 
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor arguments, saved with a checkpoint so ``irl.TODIRL.load`` rebuilds it."""
+        return {"input_dim": self.input_dim, "num_actions": self.num_actions,
+                "hidden": list(self.hidden)}
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards (the last ``num_actions`` columns are ignored)."""
         return self.net(x[..., : self.input_dim - self.num_actions]).squeeze(-1)
@@ -111,6 +115,11 @@ class StagewiseRewardMLP(nn.Module):
         self.heads = nn.ModuleList(
             [_mlp(feature_dim, self.hidden, generator) for _ in range(self.num_dfa_states)]
         )
+
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor arguments, saved with a checkpoint so ``irl.TODIRL.load`` rebuilds it."""
+        return {"input_dim": self.input_dim, "num_actions": self.num_actions,
+                "num_dfa_states": self.num_dfa_states, "hidden": list(self.hidden)}
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards: the head of each row's DFA state."""
@@ -158,33 +167,3 @@ def make_memoryless(product: Any, *, state_only: bool = True, gamma: float = 0.9
         model = StateOnlyRewardMLP(input_dim(product, with_dfa_state=False),
                                    product.num_actions, seed=seed)
     return irl.MaxEntIRL(model, gamma=gamma, seed=seed, **options)
-
-
-def load_todirl(path: Path | str) -> Any:
-    """Load a TODIRL checkpoint written by the experiments, whichever reward network it holds.
-
-    A checkpoint of the seed's network loads with ``irl.TODIRL.load(path)`` alone;
-    one of :class:`StateOnlyRewardMLP` needs the module to load into, which is
-    rebuilt here from the checkpoint's own feature layout and weight shapes.
-
-    Raises:
-        irl.checkpoint.CheckpointError: an unreadable checkpoint, or another model kind.
-    """
-    import irl
-    from irl.checkpoint import load_checkpoint
-    from irl.models import FeatureLayout
-
-    config, state = load_checkpoint(path, kind=irl.TODIRL.kind)
-    if config.get("model", {}).get("class") == "RewardMLP":
-        return irl.TODIRL.load(path)
-    layout = FeatureLayout.from_json(config["layout"])
-    if any(key.startswith("heads.") for key in state):
-        weights = [k for k in state if k.startswith("heads.0.") and k.endswith(".weight")]
-        hidden = tuple(int(state[k].shape[0]) for k in weights[:-1])
-        model: nn.Module = StagewiseRewardMLP(layout.input_dim, layout.num_actions,
-                                              layout.num_dfa_states, hidden)
-    else:
-        weights = [k for k in state if k.endswith(".weight")]
-        hidden = tuple(int(state[k].shape[0]) for k in weights[:-1])
-        model = StateOnlyRewardMLP(layout.input_dim, layout.num_actions, hidden)
-    return irl.TODIRL.load(path, reward_model=model)

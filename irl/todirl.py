@@ -23,6 +23,7 @@ that has no DFA state; its policies are lifted back to the task product.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import math
 import time
 import warnings
@@ -584,8 +585,11 @@ class _MaxEntEngine:
                 "class": "RewardMLP", "input_dim": model.input_dim, "hidden": list(model.hidden)
             }
         else:
-            name = f"{type(model).__module__}.{type(model).__qualname__}"
-            spec = {"class": "custom", "type": name}
+            kind = type(model)
+            spec = {"class": "custom", "module": kind.__module__, "qualname": kind.__qualname__}
+            rebuild = getattr(model, "checkpoint_args", None)
+            if callable(rebuild):  # the model says how to build it again: load needs no module
+                spec["args"] = rebuild()
         return {
             "gamma": self.gamma,
             "seed": self.seed,
@@ -609,8 +613,9 @@ class _MaxEntEngine:
 
         Args:
             path: the checkpoint.
-            reward_model: the module to load the weights into when the checkpoint
-                holds a custom reward model (the default RewardMLP is rebuilt).
+            reward_model: the module to load the weights into. Not needed for the
+                default RewardMLP, nor for a custom model whose class defines
+                ``checkpoint_args()`` (both are rebuilt from the checkpoint).
             **options: options that override the saved ones (e.g. ``device``).
 
         Raises:
@@ -624,23 +629,22 @@ class _MaxEntEngine:
             saved.update(options)
             layout = FeatureLayout.from_json(config["layout"])
             spec = config["model"]
-            engine = cls(reward_model, gamma=config["gamma"], seed=config["seed"], **saved)
-        except (KeyError, TypeError, ValueError) as err:
-            raise CheckpointError(f"{path}: bad configuration ({err})") from None
-        if reward_model is None:
-            if spec.get("class") != "RewardMLP":
-                raise CheckpointError(
-                    f"{path}: holds a custom reward model ({spec.get('type')}); "
-                    "pass reward_model= to load its weights into"
-                )
-            if int(spec["input_dim"]) != layout.input_dim:
+            if reward_model is None and spec.get("class") != "RewardMLP":
+                reward_model = _rebuild_custom_model(path, spec)
+            elif reward_model is None and int(spec["input_dim"]) != layout.input_dim:
                 raise CheckpointError(
                     f"{path}: network input {spec['input_dim']} != layout input {layout.input_dim}"
                 )
-        if reward_model is not None:
-            model = reward_model
-        else:
-            model = RewardMLP(layout.input_dim, tuple(spec["hidden"]))
+            engine = cls(reward_model, gamma=config["gamma"], seed=config["seed"], **saved)
+        except CheckpointError:
+            raise
+        except (KeyError, TypeError, ValueError) as err:
+            raise CheckpointError(f"{path}: bad configuration ({err})") from None
+        model = (
+            reward_model
+            if reward_model is not None
+            else RewardMLP(layout.input_dim, tuple(spec["hidden"]))
+        )
         # cast before loading, so float64 weights are not rounded through float32
         model.to(device=engine.device, dtype=engine.options.torch_dtype)
         try:
@@ -651,6 +655,34 @@ class _MaxEntEngine:
         engine.layout = layout
         engine.task_name = config["task"].get("name")
         return engine
+
+
+def _rebuild_custom_model(path: str | Path, spec: dict[str, Any]) -> nn.Module:
+    """A custom reward model rebuilt from its checkpoint entry.
+
+    A model class that defines ``checkpoint_args() -> dict`` (JSON-able keyword
+    arguments of its constructor) is saved with them, and rebuilt here as
+    ``cls(**args)``; the weights are loaded afterwards. Others need
+    ``reward_model=`` at load time.
+    """
+    where = f"{spec.get('module')}.{spec.get('qualname')}"
+    if "args" not in spec:
+        raise CheckpointError(
+            f"{path}: holds a custom reward model ({where}) that does not define "
+            "checkpoint_args(); pass reward_model= to load its weights into"
+        )
+    try:
+        cls: Any = importlib.import_module(str(spec["module"]))
+        for part in str(spec["qualname"]).split("."):
+            cls = getattr(cls, part)
+    except (ImportError, AttributeError) as err:
+        raise CheckpointError(f"{path}: cannot import its reward model {where}: {err}") from None
+    if not (isinstance(cls, type) and issubclass(cls, nn.Module)):
+        raise CheckpointError(f"{path}: {where} is not a torch.nn.Module class")
+    try:
+        return cls(**spec["args"])
+    except (TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: cannot rebuild {where}: {err}") from None
 
 
 def _task_name(product: Any) -> str | None:

@@ -25,7 +25,7 @@ from gridworld.experiments import (
 )
 from gridworld.experts import expert_policy
 from gridworld.layouts import random_test_grid
-from gridworld.reward_models import StagewiseRewardMLP, StateOnlyRewardMLP, load_todirl
+from gridworld.reward_models import StagewiseRewardMLP, StateOnlyRewardMLP
 from gridworld.tasks import load_tasks
 
 
@@ -78,13 +78,14 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     out, _ = fig6_run
     tasks = load_tasks()
     new = product(random_test_grid(5).to_mdp(), tasks["complete"])
-    model = load_todirl(out / "models" / "todirl.pt")
+    model = irl.TODIRL.load(out / "models" / "todirl.pt")  # rebuilds the stage-wise network
     policy = model.policy(new)
     assert policy.shape == (new.num_states, 4)
     np.testing.assert_allclose(policy[~new.absorbing].sum(axis=1), 1.0)
     assert 0 <= irl.task_performance(new, policy)[1] <= 1
     assert isinstance(model.model, StagewiseRewardMLP)
-    assert isinstance(load_todirl(out / "models" / "todirl_one_mlp.pt").model, StateOnlyRewardMLP)
+    one_mlp = irl.TODIRL.load(out / "models" / "todirl_one_mlp.pt").model
+    assert isinstance(one_mlp, StateOnlyRewardMLP)
     seed_input = irl.TODIRL.load(out / "models" / "todirl_seed_input.pt")
     assert seed_input.policy(new).shape == (new.num_states, 4)
 

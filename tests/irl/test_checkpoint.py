@@ -99,6 +99,36 @@ def test_a_custom_reward_model_needs_its_module_to_load(tmp_path, prod_and_count
     np.testing.assert_array_equal(loaded.reward(prod), model.reward(prod))
 
 
+class ScaledLinear(torch.nn.Module):
+    """A custom reward model that says how to rebuild itself (``checkpoint_args``)."""
+
+    def __init__(self, width: int, scale: float) -> None:
+        super().__init__()
+        self.width, self.scale = width, scale
+        self.linear = torch.nn.Linear(width, 1, dtype=torch.float64)
+
+    def checkpoint_args(self) -> dict:
+        return {"width": self.width, "scale": self.scale}
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.scale * self.linear(x).squeeze(-1)
+
+
+def test_a_custom_reward_model_with_checkpoint_args_loads_alone(tmp_path, prod_and_counts):
+    prod, counts = prod_and_counts
+    model = TODIRL(reward_model=ScaledLinear(53, 2.5), gamma=0.9, eval_every=0, progress=False)
+    model.fit(prod, counts, iterations=2)
+    loaded = TODIRL.load(model.save(tmp_path / "s.pt"))
+    assert isinstance(loaded.model, ScaledLinear) and loaded.model.scale == 2.5
+    np.testing.assert_array_equal(loaded.reward(prod), model.reward(prod))
+    config, _ = load_checkpoint(tmp_path / "s.pt", kind=TODIRL.kind)
+    config["model"]["qualname"] = "NoSuchModel"
+    save_checkpoint(tmp_path / "bad.pt", kind=TODIRL.kind, config=config,
+                    state_dict=loaded.model.state_dict())
+    with pytest.raises(CheckpointError, match="cannot import its reward model"):
+        TODIRL.load(tmp_path / "bad.pt")
+
+
 def test_a_failed_write_leaves_the_old_file(tmp_path, prod_and_counts, monkeypatch):
     prod, counts = prod_and_counts
     model = TODIRL(gamma=0.9, eval_every=0, progress=False)
