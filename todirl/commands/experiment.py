@@ -26,7 +26,7 @@ def experiment() -> None:
 @click.option("--test-grids", "test_grids", type=click.IntRange(min=1), default=20,
               show_default=True, help="Number of random test grids.")
 @click.option("--iterations", type=click.IntRange(min=1), default=None,
-              help="TODIRL / memoryless IRL iterations (default: 60, quick: 15).")
+              help="TODIRL / memoryless IRL iterations (default: 150, quick: 20).")
 @click.option("--quick", is_flag=True, help="A small, fast run (smoke test).")
 def fig6(out: Path, seeds: int, demos: int, test_grids: int, iterations: int | None,
          quick: bool) -> None:
@@ -49,7 +49,7 @@ def fig6(out: Path, seeds: int, demos: int, test_grids: int, iterations: int | N
 @click.option("--test-grids", "test_grids", type=click.IntRange(min=1), default=10,
               show_default=True, help="Number of random test grids.")
 @click.option("--iterations", type=click.IntRange(min=1), default=None,
-              help="TODIRL iterations (default: 60, quick: 15).")
+              help="TODIRL iterations (default: 150, quick: 20).")
 @click.option("--quick", is_flag=True, help="A small, fast run (smoke test).")
 def fig7(out: Path, seeds: int, demo_counts: str, test_grids: int, iterations: int | None,
          quick: bool) -> None:
