@@ -67,8 +67,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from automata._atomic import write_atomic
 from automata._boolexpr import ExprError, Token, parse
+from automata.atomic import write_atomic
 from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError
 from automata.guards import FALSE, TRUE, Guard, disjunction, exclusive_care

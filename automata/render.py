@@ -41,7 +41,7 @@ import subprocess
 import textwrap
 from pathlib import Path
 
-from automata._atomic import write_atomic
+from automata.atomic import write_atomic
 from automata.dfa import DFA
 
 __all__ = ["FORMATS", "DotNotFoundError", "RenderError", "edge_labels", "render", "to_dot"]

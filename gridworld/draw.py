@@ -5,13 +5,12 @@ matplotlib is imported inside the functions, with the non-interactive Agg backen
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from automata.atomic import atomic_writer
 from gridworld.grid import Category, Colour, TemporalGridWorld
 
 RGB: dict[Colour, tuple[float, float, float]] = {
@@ -23,17 +22,11 @@ RGB: dict[Colour, tuple[float, float, float]] = {
 }
 
 
-def _atomic_savefig(fig: object, path: Path) -> None:
-    """Save a matplotlib figure through a temporary file and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")  # type: ignore[attr-defined]
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def save_figure(fig: object, path: Path) -> None:
+    """Save a matplotlib figure atomically, in the format of the path's suffix."""
+    with atomic_writer(path) as handle:
+        fig.savefig(handle, format=path.suffix.lstrip(".") or "png",  # type: ignore[attr-defined]
+                    dpi=110, bbox_inches="tight")
 
 
 def draw_grid(
@@ -98,7 +91,7 @@ def draw_grid(
             ax.plot(cells[-1, 1] + offset, cells[-1, 0] + offset, "s", color=colour, ms=6)
         if title:
             ax.set_title(title, fontsize=9)
-        _atomic_savefig(fig, path)
+        save_figure(fig, path)
     finally:
         plt.close(fig)
     return path

@@ -17,8 +17,6 @@ Protocol (``docs/gridworld.md`` says why for each choice):
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field, replace
@@ -27,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from automata.atomic import write_atomic
 from gridworld.evaluation import mean_ci95, relabel_demonstrations, transfer_policy
 from gridworld.layouts import random_test_grid, training_grid
 from gridworld.reward import GroundTruthReward
@@ -49,17 +48,8 @@ EXPERT = "expert"
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (temporary file + ``os.replace``)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write ``text`` to ``path`` atomically (``automata.atomic``)."""
+    return write_atomic(path, text)
 
 
 def _json_default(value: Any) -> Any:
@@ -406,9 +396,9 @@ def _plt() -> Any:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    from gridworld.draw import _atomic_savefig
+    from gridworld.draw import save_figure
 
-    _atomic_savefig(fig, path)
+    save_figure(fig, path)
     _plt().close(fig)
     return path
 

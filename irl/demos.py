@@ -12,7 +12,6 @@ Only numpy is used here (and :mod:`irl.evaluation` for a reachability check).
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from automata.atomic import atomic_writer
 from irl.evaluation import can_reach, check_policy, policy_chain
 
 FORMAT_VERSION = 1
@@ -168,14 +168,8 @@ class Demonstrations:
             "dfa_states": np.concatenate(self.dfa_states) if len(self) else empty,
             "actions": np.concatenate(self.actions) if len(self) else empty,
         }
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez_compressed(handle, **payload)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_writer(path) as handle:
+            np.savez_compressed(handle, **payload)
         return path
 
     @classmethod
