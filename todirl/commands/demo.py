@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 
 
-@click.command(name="demo")
+@click.command(name="demo", short_help="The main job: grid-world task, DFA, TODIRL, test grids.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("out/demo"), show_default=True, help="Folder for everything written.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")

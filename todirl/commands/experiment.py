@@ -11,7 +11,7 @@ from pathlib import Path
 import click
 
 
-@click.group(name="experiment")
+@click.group(name="experiment", short_help="Reproduce the seed's grid-world Figs. 6 and 7.")
 def experiment() -> None:
     """Reproduce the seed's grid-world experiments (Figs. 6 and 7)."""
 
