@@ -154,6 +154,77 @@ def _solve_order(product: Any, idx: np.ndarray) -> list[np.ndarray]:
     return blocks
 
 
+STATE_ELIMINATION_MAX = 3000
+"""Largest block solved by state elimination when the sparse LU fails."""
+
+
+def _solve_block(
+    system: sp.csc_matrix, jump: sp.csr_matrix, rhs: np.ndarray, loss: np.ndarray
+) -> np.ndarray:
+    """``(I - jump) y = rhs`` by sparse LU; by state elimination when the LU fails.
+
+    ``loss`` is each row's remaining mass (towards failure), ``1 - jump - rhs``
+    computed without subtracting, which the elimination needs.
+
+    A class of states the policy leaves only with tiny probability (a 2-cycle
+    left with probability 1e-20, say) makes ``I - jump`` singular in floating
+    point although the answer is well defined. The LU's answer is kept when it
+    solves the system to 1e-9; otherwise :func:`_eliminate` gives it.
+    """
+    try:
+        y = spla.splu(system, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+        if np.all(np.isfinite(y)) and np.max(np.abs(system @ y - rhs), initial=0.0) <= 1e-9:
+            return y
+    except RuntimeError:  # "Factor is exactly singular"
+        pass
+    if system.shape[0] > STATE_ELIMINATION_MAX:
+        raise RuntimeError(
+            f"the policy's chain is numerically singular on {system.shape[0]} states (it"
+            " leaves a set of states only with negligible probability), too many for"
+            f" state elimination (at most {STATE_ELIMINATION_MAX})"
+        )
+    return _eliminate(jump.toarray(), rhs, loss)
+
+
+def _eliminate(jump: np.ndarray, rhs: np.ndarray, loss: np.ndarray) -> np.ndarray:
+    """Reach probabilities by state elimination with sums of positives only.
+
+    Grassmann–Taksar–Heyman style: states are eliminated last to first; the
+    probability of leaving a state is the *sum* of its off-diagonal entries
+    (never ``1 - P(x|x)``), so no step subtracts nearly equal numbers, and the
+    answer is exact to rounding however rarely a set of states is left.
+
+    Args:
+        jump: ``(n, n)`` transitions among the unknown states, no self-loops.
+        rhs: ``(n,)`` one-step expected y of leaving the block (success counts 1).
+        loss: ``(n,)`` one-step expected ``1 - y`` of leaving the block; each row of
+            ``jump`` plus ``rhs`` plus ``loss`` sums to 1.
+
+    Returns:
+        ``(n,)`` the solution ``y`` of ``(I - jump) y = rhs``.
+    """
+    n = rhs.size
+    # columns 0..n-1: the block's states; n: a state worth 1; n+1: one worth 0
+    P = np.zeros((n, n + 2))
+    P[:, :n] = jump
+    P[:, n] = rhs
+    P[:, n + 1] = loss
+    leave = np.zeros(n)
+    for k in range(n - 1, -1, -1):
+        row = P[k]
+        leave[k] = row[:k].sum() + row[n:].sum()  # to states still there, not to itself
+        if leave[k] <= 0.0:
+            raise RuntimeError("state elimination met a state that cannot be left")
+        share = P[:k, k] / leave[k]
+        P[:k, :k] += np.outer(share, row[:k])
+        P[:k, n:] += np.outer(share, row[n:])
+        P[:k, k] = 0.0
+    y = np.zeros(n)
+    for k in range(n):
+        y[k] = (P[k, :k] @ y[:k] + P[k, n]) / leave[k]
+    return y
+
+
 def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
     """The probability ``y`` of finishing the task from each product state, and ``L_phi``.
 
@@ -204,12 +275,17 @@ def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
         )
         P_uu = jump[:, idx].tocsr()  # transient part, indexed by positions in idx
         b = np.asarray(jump[:, np.flatnonzero(success)].sum(axis=1)).ravel()
+        # the one-step mass to states known to fail (y = 0), kept apart for the
+        # elimination fallback, which must not get it as 1 - (everything else)
+        doomed = np.asarray(jump[:, np.flatnonzero(~unknown & ~success)].sum(axis=1)).ravel()
         y_u = np.zeros(idx.size)
         done = np.zeros(idx.size, dtype=bool)
         for block in _solve_order(product, idx):
-            rhs = b[block] + P_uu[block][:, done] @ y_u[done] if done.any() else b[block]
+            into_done = P_uu[block][:, done]
+            rhs = b[block] + into_done @ y_u[done]
+            loss = doomed[block] + into_done @ (1.0 - y_u[done])
             system = sp.identity(block.size, format="csc") - P_uu[block][:, block].tocsc()
-            y_u[block] = spla.splu(system, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+            y_u[block] = _solve_block(system, P_uu[block][:, block], rhs, loss)
             done[block] = True
         y[idx] = np.clip(y_u, 0.0, 1.0)
     return y, float(np.asarray(product.initial) @ y)

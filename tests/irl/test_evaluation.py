@@ -369,3 +369,48 @@ def test_lingering_on_a_grid_keeps_the_exact_answer(eps):
         return task_performance(prod, policy)[1]
 
     assert l_phi(eps) == pytest.approx(l_phi(1e-3), abs=1e-9)
+
+
+@pytest.mark.parametrize("eps", [1e-3, 1e-20, 1e-300])
+def test_a_two_cycle_left_rarely_splits_its_exits_exactly(eps):
+    """Cells fail - A - B - goal; A steps right and B left with probability 1 - eps.
+
+    Closed form: y(A) = (1 - eps) / (2 - eps). For tiny eps the rows of A and B
+    are (1, 0) and (0, 1) in floating point, so I - P is singular and the LU
+    fails; state elimination still gets 1/2.
+    """
+    from automata import DFA, TRUE, FiniteMDP, Guard, product
+    from irl import task_performance
+
+    bad, goal = Guard.atom("bad"), Guard.atom("goal")
+    task = DFA(
+        ("bad", "goal"),
+        True,
+        (((goal, 1), (bad, 2), (~bad & ~goal, 0)), ((TRUE, 1),), ((TRUE, 2),)),
+        frozenset({1}),
+    )
+    moves = np.zeros((4, 2, 4))  # actions: left, right
+    for s in range(4):
+        moves[s, 0, max(s - 1, 0)] = moves[s, 1, min(s + 1, 3)] = 1.0
+    mdp = FiniteMDP.from_dense(moves, np.eye(4)[1], [{"bad"}, set(), set(), {"goal"}])
+    prod = product(mdp, task)
+    policy = np.full((prod.num_states, 2), 0.5)
+    policy[prod.states[:, 0] == 1] = [eps, 1 - eps]  # A: right, towards B
+    policy[prod.states[:, 0] == 2] = [1 - eps, eps]  # B: left, towards A
+    _, l_phi = task_performance(prod, policy)
+    assert l_phi == pytest.approx((1 - eps) / (2 - eps), rel=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 12), st.integers(0, 2**32 - 1))
+def test_state_elimination_agrees_with_a_dense_solve(n, seed):
+    from irl.evaluation import _eliminate
+
+    rng = np.random.default_rng(seed)
+    raw = rng.random((n, n + 2)) * (rng.random((n, n + 2)) < 0.6)
+    raw[:, n] += 0.05  # every state can leave towards success
+    raw[np.arange(n), np.arange(n)] = 0.0
+    raw /= raw.sum(axis=1, keepdims=True)
+    jump, rhs, loss = raw[:, :n], raw[:, n], raw[:, n + 1]
+    expected = np.linalg.solve(np.eye(n) - jump, rhs)
+    np.testing.assert_allclose(_eliminate(jump, rhs, loss), expected, rtol=1e-10, atol=1e-12)
