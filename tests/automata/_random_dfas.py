@@ -9,7 +9,7 @@ that breaks an exclusive DFA's at-most-one rule sends it to a rejecting sink
 from __future__ import annotations
 
 from collections.abc import Iterable
-from itertools import combinations
+from itertools import combinations, product
 
 from hypothesis import strategies as st
 
@@ -37,6 +37,12 @@ def ref_step(dfa: DFA, q: int | None, letter: Letter) -> int | None:
     return targets[0]
 
 
+def all_traces(letters: list[Letter], max_len: int) -> Iterable[tuple[Letter, ...]]:
+    """Every trace of length 1..max_len over ``letters``."""
+    for n in range(1, max_len + 1):
+        yield from product(letters, repeat=n)
+
+
 def language(dfa: DFA, letters: list[Letter], max_len: int) -> dict[tuple[Letter, ...], bool]:
     """Acceptance of every trace of length 1..max_len over ``letters`` (by extension)."""
     result: dict[tuple[Letter, ...], bool] = {}
@@ -59,8 +65,13 @@ def dfas(
     atoms: tuple[str, ...] | None = None,
     exclusive: bool | None = None,
     max_states: int = 4,
+    any_initial: bool = False,
 ) -> DFA:
-    """A random complete DFA built with ``DFA.from_table`` (initial state 0, never accepting)."""
+    """A random complete DFA built with ``DFA.from_table``.
+
+    By default the initial state is 0 and never accepting (as compiled tasks);
+    ``any_initial`` draws the initial state, and lets it accept, too.
+    """
     if atoms is None:
         pool = ["p", "q", "r"]
         k = draw(st.integers(1, 2))
@@ -70,5 +81,7 @@ def dfas(
     n = draw(st.integers(1, max_states))
     letters = all_letters(atoms, exclusive)
     table = [{x: draw(st.integers(0, n - 1)) for x in letters} for _ in range(n)]
-    accepting = [q for q in range(1, n) if draw(st.booleans())]
-    return DFA.from_table(table, accepting, atoms, exclusive=exclusive)
+    first = 0 if any_initial else 1
+    accepting = [q for q in range(first, n) if draw(st.booleans())]
+    initial = draw(st.integers(0, n - 1)) if any_initial else 0
+    return DFA.from_table(table, accepting, atoms, exclusive=exclusive, initial=initial)

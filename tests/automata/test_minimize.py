@@ -8,7 +8,7 @@ from hypothesis import given, settings
 
 from automata.dfa import DFA
 from automata.minimize import minimize, reachable_states
-from tests.automata.conftest import all_traces, random_dfas
+from tests.automata._random_dfas import all_traces, dfas
 
 MAX_LEN = 5
 
@@ -33,7 +33,7 @@ def naive_equivalent_pairs(dfa: DFA) -> set[tuple[int, int]]:
 
 
 @settings(max_examples=150, deadline=None)
-@given(random_dfas(max_states=5))
+@given(dfas(atoms=("a", "b"), max_states=5, any_initial=True))
 def test_minimize_keeps_the_language_and_leaves_no_equivalent_states(dfa):
     small = minimize(dfa)
     assert language(small) == language(dfa)
@@ -44,7 +44,7 @@ def test_minimize_keeps_the_language_and_leaves_no_equivalent_states(dfa):
 
 
 @settings(max_examples=60, deadline=None)
-@given(random_dfas(max_states=5))
+@given(dfas(atoms=("a", "b"), max_states=5, any_initial=True))
 def test_minimize_is_canonical_under_renumbering(dfa):
     perm = list(range(dfa.num_states))
     random.Random(dfa.num_states).shuffle(perm)
@@ -84,7 +84,7 @@ def test_symbolic_refinement_on_a_large_alphabet_agrees():
 
 
 @settings(max_examples=60, deadline=None)
-@given(random_dfas(max_states=6))
+@given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
 def test_the_three_refinements_agree(dfa):
     """Plain-Python, numpy-table and symbolic refinement give the same partition."""
     from automata.minimize import _letter_indices, _refine_small, _refine_symbolic, _refine_table
@@ -107,7 +107,7 @@ def test_the_three_refinements_agree(dfa):
 
 
 @settings(max_examples=60, deadline=None)
-@given(random_dfas(max_states=6))
+@given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
 def test_the_trap_is_numbered_last(dfa):
     small = minimize(dfa)
     if small.traps and small.num_states > 1 and small.initial not in small.traps:

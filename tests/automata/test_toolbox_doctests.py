@@ -8,7 +8,9 @@ import importlib
 import pytest
 
 
-@pytest.mark.parametrize("name", ["automata.ops", "automata.render", "automata.atomic", "spec.edit"])
+@pytest.mark.parametrize(
+    "name", ["automata.ops", "automata.render", "automata.atomic", "spec.edit"]
+)
 def test_docstring_examples(name: str) -> None:
     module = importlib.import_module(name)
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
