@@ -1,4 +1,4 @@
-"""Run every benchmark module ``benchmarks/bench_*.py`` (each exposes ``main()``), or the ones named.
+"""Run every benchmark ``benchmarks/bench_*.py`` (each exposes ``main()``), or the ones named.
 
 Usage: ``python -m benchmarks [NAME ...]`` where NAME is e.g. ``spec`` for ``bench_spec.py``.
 """

@@ -58,8 +58,15 @@ def sequence_dfa() -> DFA:
     )
 
 
-def grid_mdp(height: int, width: int, *, seed: int = 0, k: int = 3, gamma: float = 0.95,
-             object_density: float = 0.02) -> FiniteMDP:
+def grid_mdp(
+    height: int,
+    width: int,
+    *,
+    seed: int = 0,
+    k: int = 3,
+    gamma: float = 0.95,
+    object_density: float = 0.02,
+) -> FiniteMDP:
     """A deterministic 4-action grid with random colours and random object labels.
 
     Features are the one-hot colours of the k×k neighbourhood (zero outside the
@@ -75,29 +82,32 @@ def grid_mdp(height: int, width: int, *, seed: int = 0, k: int = 3, gamma: float
         c2 = np.clip(cols + dc, 0, width - 1)
         targets.append(r2 * width + c2)
     succ = np.stack(targets, axis=1).reshape(-1)  # row s*A + a
-    transitions = sp.csr_matrix(
-        (np.ones(s * 4), succ, np.arange(s * 4 + 1)), shape=(s * 4, s)
-    )
+    transitions = sp.csr_matrix((np.ones(s * 4), succ, np.arange(s * 4 + 1)), shape=(s * 4, s))
     colour = rng.integers(0, COLOURS, size=(height, width))
     half = k // 2
     padded = np.full((height + 2 * half, width + 2 * half), -1)
-    padded[half:half + height, half:half + width] = colour
+    padded[half : half + height, half : half + width] = colour
     feats = np.zeros((s, COLOURS, k, k))
     for i in range(k):
         for j in range(k):
-            patch = padded[i:i + height, j:j + width].reshape(-1)
+            patch = padded[i : i + height, j : j + width].reshape(-1)
             inside = patch >= 0
             feats[np.flatnonzero(inside), patch[inside], i, j] = 1.0
     labels: list[frozenset[str]] = [frozenset()] * s
     n_obj = max(1, int(object_density * s))
     cells = rng.permutation(s)[: n_obj * len(OBJECTS)]
     for m, name in enumerate(OBJECTS):
-        for c in cells[m * n_obj:(m + 1) * n_obj]:
+        for c in cells[m * n_obj : (m + 1) * n_obj]:
             labels[int(c)] = frozenset((name,))
     free = np.array([not lab for lab in labels], dtype=float)
     return FiniteMDP(
-        num_states=s, num_actions=4, transitions=transitions, initial=free / free.sum(),
-        labels=tuple(labels), gamma=gamma, features=feats.reshape(s, -1),
+        num_states=s,
+        num_actions=4,
+        transitions=transitions,
+        initial=free / free.sum(),
+        labels=tuple(labels),
+        gamma=gamma,
+        features=feats.reshape(s, -1),
         feature_shape=(COLOURS, k, k),
     )
 
@@ -146,8 +156,9 @@ def _counts(prod, seed: int = 0) -> np.ndarray:
     return counts
 
 
-def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_max: int,
-               dtype: str = "float64") -> Row:
+def bench_size(
+    target: int, *, device: str, gamma: float, steps: int, unrolled_max: int, dtype: str = "float64"
+) -> Row:
     from irl.adjoint import unrolled_log_likelihood
     from irl.models import FeatureLayout, reward_inputs
     from irl.solvers import product_to_torch, threads_for
@@ -160,8 +171,16 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
     if device.startswith("cuda"):
         torch.cuda.reset_peak_memory_stats()
     base = _rss_mb()
-    engine = TODIRL(gamma=gamma, seed=0, lr=1e-3, eval_every=0, progress=False, device=device,
-                    dtype=dtype, vi_tol=1e-8 if dtype == "float64" else 1e-5)
+    engine = TODIRL(
+        gamma=gamma,
+        seed=0,
+        lr=1e-3,
+        eval_every=0,
+        progress=False,
+        device=device,
+        dtype=dtype,
+        vi_tol=1e-8 if dtype == "float64" else 1e-5,
+    )
     history = engine.fit(prod, counts, iterations=steps)
     times = np.diff([0.0, *history.wall_time])
     engine_peak = _peak(device, base)
@@ -175,15 +194,20 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
         layout = FeatureLayout.of(prod)
         start = time.perf_counter()
         mdp = product_to_torch(prod, device=device, dtype=engine.options.torch_dtype)
-        x_act, x_state = reward_inputs(prod, layout, device=device,
-                                       dtype=engine.options.torch_dtype)
+        x_act, x_state = reward_inputs(
+            prod, layout, device=device, dtype=engine.options.torch_dtype
+        )
         # the same thread setting as the engine's step, for a fair comparison
         with threads_for(x_act.shape[0], torch.device(device)):
             r = model(x_act).reshape(prod.num_states, prod.num_actions)
             zero = torch.zeros_like(x_state[:, 0])
             terminal = torch.where(mdp.absorbing, model(x_state), zero)
             value, unrolled_iters = unrolled_log_likelihood(
-                mdp, r, torch.from_numpy(counts).to(device, r.dtype), gamma, terminal=terminal,
+                mdp,
+                r,
+                torch.from_numpy(counts).to(device, r.dtype),
+                gamma,
+                terminal=terminal,
                 tol=engine.options.vi_tol,
             )
             value.backward()
@@ -192,10 +216,14 @@ def bench_size(target: int, *, device: str, gamma: float, steps: int, unrolled_m
         model.zero_grad(set_to_none=True)
         del value, r, terminal
     return Row(
-        target=target, states=prod.num_states,
+        target=target,
+        states=prod.num_states,
         engine_step=float(np.mean(times[1:])) if len(times) > 1 else float(times[0]),
-        engine_cold=float(times[0]), vi_iters=float(np.mean(history.vi_iterations[1:])),
-        engine_peak_mb=engine_peak, unrolled_step=unrolled, unrolled_iters=unrolled_iters,
+        engine_cold=float(times[0]),
+        vi_iters=float(np.mean(history.vi_iterations[1:])),
+        engine_peak_mb=engine_peak,
+        unrolled_step=unrolled,
+        unrolled_iters=unrolled_iters,
         unrolled_peak_mb=unrolled_peak,
     )
 
@@ -209,21 +237,34 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--unrolled-max", type=int, default=12_000)
     parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
     args = parser.parse_args(argv if argv is not None else [])
-    print(f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
-          f"gamma {args.gamma}, {args.dtype}, steps per size {args.steps}")
+    print(
+        f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
+        f"gamma {args.gamma}, {args.dtype}, steps per size {args.steps}"
+    )
     print("VI it = soft-VI sweeps per warm step (Newton iterations up to 20 000 states on CPU)")
-    print(f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "
-          f"{'unrolled s':>11} {'unr it':>7} {'unr MB':>8} {'speed-up':>9}")
+    print(
+        f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "
+        f"{'unrolled s':>11} {'unr it':>7} {'unr MB':>8} {'speed-up':>9}"
+    )
     for target in (int(x) for x in args.sizes.split(",")):
-        row = bench_size(target, device=args.device, gamma=args.gamma, steps=args.steps,
-                         unrolled_max=args.unrolled_max, dtype=args.dtype)
+        row = bench_size(
+            target,
+            device=args.device,
+            gamma=args.gamma,
+            steps=args.steps,
+            unrolled_max=args.unrolled_max,
+            dtype=args.dtype,
+        )
         unr = "-" if row.unrolled_step is None else f"{row.unrolled_step:.4f}"
         unr_it = "-" if row.unrolled_iters is None else str(row.unrolled_iters)
         unr_mb = "-" if row.unrolled_peak_mb is None else f"{row.unrolled_peak_mb:.0f}"
         ratio = "-" if row.unrolled_step is None else f"{row.unrolled_step / row.engine_step:.0f}x"
-        print(f"{row.target:>8} {row.states:>8} {row.engine_step:>9.4f} {row.engine_cold:>8.3f} "
-              f"{row.vi_iters:>6.0f} {row.engine_peak_mb:>8.0f} {unr:>11} {unr_it:>7} "
-              f"{unr_mb:>8} {ratio:>9}", flush=True)
+        print(
+            f"{row.target:>8} {row.states:>8} {row.engine_step:>9.4f} {row.engine_cold:>8.3f} "
+            f"{row.vi_iters:>6.0f} {row.engine_peak_mb:>8.0f} {unr:>11} {unr_it:>7} "
+            f"{unr_mb:>8} {ratio:>9}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

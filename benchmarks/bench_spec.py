@@ -85,7 +85,10 @@ def declare(n: int) -> str:
     """A conjunction of n Declare templates, template i over its own atoms a_i, b_i:
     existence, response, precedence, not-coexistence, chain response, in turn."""
     templates = [
-        "F a{i}", "G(a{i} -> F b{i})", "(!b{i} U a{i}) | G !b{i}", "!(F a{i} & F b{i})",
+        "F a{i}",
+        "G(a{i} -> F b{i})",
+        "(!b{i} U a{i}) | G !b{i}",
+        "!(F a{i} & F b{i})",
         "G(a{i} -> X b{i})",
     ]
     return " & ".join(f"({templates[i % len(templates)].format(i=i)})" for i in range(n))
@@ -140,8 +143,13 @@ def mona(formula: str) -> tuple[int | None, float | None, bool]:
         path = handle.name
     try:
         start = time.perf_counter()
-        out = subprocess.run(["mona", "-q", "-u", "-w", path], capture_output=True, text=True,
-                             timeout=MONA_TIMEOUT, check=False).stdout
+        out = subprocess.run(
+            ["mona", "-q", "-u", "-w", path],
+            capture_output=True,
+            text=True,
+            timeout=MONA_TIMEOUT,
+            check=False,
+        ).stdout
         seconds = time.perf_counter() - start
     except subprocess.TimeoutExpired:
         return None, float("inf"), False
@@ -185,12 +193,20 @@ def _fmt(x: float | None) -> str:
     return f"{x:.4f}" if x < 10 else f"{x:.1f}"
 
 
-def row(name: str, n: int, formula: str, *, exclusive: bool = False, use_mona: bool = True,
-        use_ltlf2dfa: bool = False) -> dict:
+def row(
+    name: str,
+    n: int,
+    formula: str,
+    *,
+    exclusive: bool = False,
+    use_mona: bool = True,
+    use_ltlf2dfa: bool = False,
+) -> dict:
     dfa, seconds = ours(formula, exclusive, repeat=1 if QUICK else 3)
     states = dfa.num_states
-    m_states, m_seconds, m_eps = (mona(formula) if use_mona and not exclusive
-                                  else (None, None, False))
+    m_states, m_seconds, m_eps = (
+        mona(formula) if use_mona and not exclusive else (None, None, False)
+    )
     use_ltlf2dfa = use_ltlf2dfa and states <= 16  # its DOT output through sympy is slow
     l_seconds = ltlf2dfa(formula) if use_ltlf2dfa and not exclusive else None
     if m_states is None:
@@ -202,13 +218,22 @@ def row(name: str, n: int, formula: str, *, exclusive: bool = False, use_mona: b
     else:
         same = f"DIFF {m_states}"
     ratio = (m_seconds / seconds) if m_seconds not in (None, float("inf")) else None
-    print(f"{name:<16}{n:>4}{' ex' if exclusive else '   '} {states:>7} {_fmt(seconds):>9} | "
-          f"{(m_states if m_states is not None else '-')!s:>7} {_fmt(m_seconds):>9} {same:<9}"
-          f"{(f'{ratio:.1f}x' if ratio else '-'):>8} | ltlf2dfa {_fmt(l_seconds):>8}",
-          flush=True)
-    return {"name": name, "n": n, "states": states, "seconds": seconds, "mona_states": m_states,
-            "same": same,
-            "mona_seconds": m_seconds, "ltlf2dfa_seconds": l_seconds}
+    print(
+        f"{name:<16}{n:>4}{' ex' if exclusive else '   '} {states:>7} {_fmt(seconds):>9} | "
+        f"{(m_states if m_states is not None else '-')!s:>7} {_fmt(m_seconds):>9} {same:<9}"
+        f"{(f'{ratio:.1f}x' if ratio else '-'):>8} | ltlf2dfa {_fmt(l_seconds):>8}",
+        flush=True,
+    )
+    return {
+        "name": name,
+        "n": n,
+        "states": states,
+        "seconds": seconds,
+        "mona_states": m_states,
+        "same": same,
+        "mona_seconds": m_seconds,
+        "ltlf2dfa_seconds": l_seconds,
+    }
 
 
 def main() -> None:
@@ -233,7 +258,7 @@ def main() -> None:
     for name, (family, ns) in sizes.items():
         for n in ns:
             rows.append(row(name, n, family(n), use_ltlf2dfa=n <= 4))
-    for n in ([8, 14] if not QUICK else [8]):
+    for n in [8, 14] if not QUICK else [8]:
         rows.append(row("F-conj", n, f_conj(n), exclusive=True))
     rng = random.Random(2026)
     small_times = []
@@ -248,15 +273,18 @@ def main() -> None:
             small_times.append(r["seconds"])
     if small_times:
         small_times.sort()
-        print(f"\nsmall formulas (<= 13 states): {len(small_times)}, median "
-              f"{1000 * small_times[len(small_times) // 2]:.2f} ms, max "
-              f"{1000 * small_times[-1]:.2f} ms in-process")
+        print(
+            f"\nsmall formulas (<= 13 states): {len(small_times)}, median "
+            f"{1000 * small_times[len(small_times) // 2]:.2f} ms, max "
+            f"{1000 * small_times[-1]:.2f} ms in-process"
+        )
     print(f"formulas whose count differs from MONA's (ε taken into account): {mismatches}")
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-c", "import spec; spec.load("
-                    "'examples/tasks/temporal_gridworld.task')"], check=True)
-    print(f"fresh process: import spec + load the seed task: "
-          f"{time.perf_counter() - start:.3f} s")
+    subprocess.run(
+        [sys.executable, "-c", "import spec; spec.load('examples/tasks/temporal_gridworld.task')"],
+        check=True,
+    )
+    print(f"fresh process: import spec + load the seed task: {time.perf_counter() - start:.3f} s")
 
 
 if __name__ == "__main__":

@@ -46,20 +46,39 @@ def run(path: str, horizon: int, steps: int) -> None:
     from seals.base_envs import TabularModelPOMDP
 
     data = np.load(path)
-    print(f"imitation MCE IRL, torch {torch.__version__}, threads {torch.get_num_threads()}, "
-          f"horizon {horizon}, discount 0.95")
+    print(
+        f"imitation MCE IRL, torch {torch.__version__}, threads {torch.get_num_threads()}, "
+        f"horizon {horizon}, discount 0.95"
+    )
     for target in data["sizes"]:
         t, o = data[f"T{target}"].astype(np.float64), data[f"O{target}"]
         n, a, _ = t.shape
         env = TabularModelPOMDP(
-            transition_matrix=t, observation_matrix=o, reward_matrix=np.zeros((n, a, n)),
-            horizon=horizon, initial_state_dist=data[f"I{target}"],
+            transition_matrix=t,
+            observation_matrix=o,
+            reward_matrix=np.zeros((n, a, n)),
+            horizon=horizon,
+            initial_state_dist=data[f"I{target}"],
         )
-        net = BasicRewardNet(env.observation_space, env.action_space, use_action=False,
-                             use_next_state=False, use_done=False, hid_sizes=(80, 80))
+        net = BasicRewardNet(
+            env.observation_space,
+            env.action_space,
+            use_action=False,
+            use_next_state=False,
+            use_done=False,
+            hid_sizes=(80, 80),
+        )
         demo = data[f"D{target}"] * horizon
-        mce = MCEIRL(demo, env, net, rng=np.random.default_rng(0), discount=0.95,
-                     linf_eps=0.0, grad_l2_eps=0.0, log_interval=None)
+        mce = MCEIRL(
+            demo,
+            env,
+            net,
+            rng=np.random.default_rng(0),
+            discount=0.95,
+            linf_eps=0.0,
+            grad_l2_eps=0.0,
+            log_interval=None,
+        )
         mce.train(max_iter=1)  # warm-up
         start = time.perf_counter()
         mce.train(max_iter=steps)

@@ -35,13 +35,17 @@ def _compile_tasks(echo: Callable[[str], Any]) -> dict[str, Any]:
 
     try:
         tasks = load_tasks()
-        echo(f"compiled {TASK_FILE.name}: " + ", ".join(
-            f"{name} ({task.dfa.num_states} states)" for name, task in tasks.items()))
+        echo(
+            f"compiled {TASK_FILE.name}: "
+            + ", ".join(f"{name} ({task.dfa.num_states} states)" for name, task in tasks.items())
+        )
         return tasks
     except (ImportError, AttributeError, FileNotFoundError) as err:
         echo(f"note: could not compile the task file ({err}); using the hand-built DFAs")
-        return {"complete": reference_dfa(complete=True),
-                "incomplete": reference_dfa(complete=False)}
+        return {
+            "complete": reference_dfa(complete=True),
+            "incomplete": reference_dfa(complete=False),
+        }
 
 
 def _render_dfa(dfa: Any, path: Path, title: str, echo: Callable[[str], Any]) -> list[Path]:
@@ -88,10 +92,18 @@ def run_demo(
     files: list[Path] = []
 
     tasks = _compile_tasks(echo)
-    files += _render_dfa(getattr(tasks["complete"], "dfa", tasks["complete"]),
-                         out / "dfa_complete.png", "O1, O2, O3 in order, never OB", echo)
-    files += _render_dfa(getattr(tasks["incomplete"], "dfa", tasks["incomplete"]),
-                         out / "dfa_incomplete.png", "O1, O2, O3 in order", echo)
+    files += _render_dfa(
+        getattr(tasks["complete"], "dfa", tasks["complete"]),
+        out / "dfa_complete.png",
+        "O1, O2, O3 in order, never OB",
+        echo,
+    )
+    files += _render_dfa(
+        getattr(tasks["incomplete"], "dfa", tasks["incomplete"]),
+        out / "dfa_incomplete.png",
+        "O1, O2, O3 in order",
+        echo,
+    )
 
     world = World(setting, test_grids)
     world.tasks = tasks
@@ -100,14 +112,20 @@ def run_demo(
     demonstrations = world.demos(demos, seed)
     (out / "demos").mkdir(exist_ok=True)
     files.append(demonstrations.save(out / "demos" / "train.npz", overwrite=True))
-    files.append(draw_grid(world.train_grid, out / "grid_train.png",
-                           title=f"training grid (Fig. 5a) with 5 of {demos} expert demonstrations",
-                           trajectories=list(demonstrations.mdp_states[:5])))
+    files.append(
+        draw_grid(
+            world.train_grid,
+            out / "grid_train.png",
+            title=f"training grid (Fig. 5a) with 5 of {demos} expert demonstrations",
+            trajectories=list(demonstrations.mdp_states[:5]),
+        )
+    )
 
     echo(f"training TODIRL for {setting.iterations} iterations on {demos} demonstrations")
     t0 = time.perf_counter()
-    model = make_todirl(train, network="stagewise", gamma=setting.gamma, seed=seed,
-                        **setting.irl_options())
+    model = make_todirl(
+        train, network="stagewise", gamma=setting.gamma, seed=seed, **setting.irl_options()
+    )
     history = model.fit(train, demonstrations, iterations=setting.iterations)
     fit_s = time.perf_counter() - t0
     (out / "models").mkdir(exist_ok=True)
@@ -118,25 +136,47 @@ def run_demo(
     for i, product in enumerate(world.tests()):
         policy = model.policy(product)
         learned = float(irl.task_performance(product, policy)[1])
-        expert = float(irl.task_performance(product, expert_policy(
-            product, setting.reward(), gamma=setting.gamma))[1])
-        rows.append({"grid_seed": TEST_GRID_SEED + i, "todirl": learned, "expert": expert,
-                     "todirl_within_horizon": success_within(product, policy, setting.horizon)})
+        expert = float(
+            irl.task_performance(
+                product, expert_policy(product, setting.reward(), gamma=setting.gamma)
+            )[1]
+        )
+        rows.append(
+            {
+                "grid_seed": TEST_GRID_SEED + i,
+                "todirl": learned,
+                "expert": expert,
+                "todirl_within_horizon": success_within(product, policy, setting.horizon),
+            }
+        )
     test_product = world.product("test0")
-    rollouts = irl.sample_demonstrations(test_product, model.policy(test_product), 5,
-                                         horizon=setting.horizon, seed=seed)
-    files.append(draw_grid(world.test_grids[0], out / "grid_test.png",
-                           title=f"test grid {TEST_GRID_SEED} with 5 rollouts of TODIRL's policy",
-                           trajectories=list(rollouts.mdp_states)))
+    rollouts = irl.sample_demonstrations(
+        test_product, model.policy(test_product), 5, horizon=setting.horizon, seed=seed
+    )
+    files.append(
+        draw_grid(
+            world.test_grids[0],
+            out / "grid_test.png",
+            title=f"test grid {TEST_GRID_SEED} with 5 rollouts of TODIRL's policy",
+            trajectories=list(rollouts.mdp_states),
+        )
+    )
     files.append(_plot_history(out / "training.png", history))
 
     mean_test = float(np.mean([row["todirl"] for row in rows]))
     summary = {
-        "seed": seed, "demos": demos, "demo_seed": DEMO_SEED + seed,
-        "iterations": setting.iterations, "fit_time_s": fit_s,
-        "train_L_phi": train_l, "test": rows, "mean_test_L_phi": mean_test,
-        "history": {"log_likelihood": history.log_likelihood,
-                    "task_performance": history.task_performance},
+        "seed": seed,
+        "demos": demos,
+        "demo_seed": DEMO_SEED + seed,
+        "iterations": setting.iterations,
+        "fit_time_s": fit_s,
+        "train_L_phi": train_l,
+        "test": rows,
+        "mean_test_L_phi": mean_test,
+        "history": {
+            "log_likelihood": history.log_likelihood,
+            "task_performance": history.task_performance,
+        },
         "wall_time_s": time.perf_counter() - start,
     }
     lines = [
@@ -145,11 +185,13 @@ def run_demo(
         f"TODIRL, {demos} demonstrations, {setting.iterations} iterations "
         f"({fit_s:.1f} s): training L_φ = {train_l:.3f}",
         "",
-        f"| test grid | TODIRL L_φ | TODIRL success within {setting.horizon} steps "
-        "| expert L_φ |",
+        f"| test grid | TODIRL L_φ | TODIRL success within {setting.horizon} steps | expert L_φ |",
         "|---|---|---|---|",
-        *[f"| {r['grid_seed']} | {r['todirl']:.3f} | {r['todirl_within_horizon']:.3f} "
-          f"| {r['expert']:.3f} |" for r in rows],
+        *[
+            f"| {r['grid_seed']} | {r['todirl']:.3f} | {r['todirl_within_horizon']:.3f} "
+            f"| {r['expert']:.3f} |"
+            for r in rows
+        ],
         "",
         f"mean test L_φ = {mean_test:.3f}; wall time {summary['wall_time_s']:.1f} s",
     ]

@@ -25,8 +25,12 @@ RGB: dict[Colour, tuple[float, float, float]] = {
 def save_figure(fig: object, path: Path) -> None:
     """Save a matplotlib figure atomically, in the format of the path's suffix."""
     with atomic_writer(path) as handle:
-        fig.savefig(handle, format=path.suffix.lstrip(".") or "png",  # type: ignore[attr-defined]
-                    dpi=110, bbox_inches="tight")
+        fig.savefig(
+            handle,
+            format=path.suffix.lstrip(".") or "png",  # type: ignore[attr-defined]
+            dpi=110,
+            bbox_inches="tight",
+        )
 
 
 def draw_grid(
@@ -72,9 +76,17 @@ def draw_grid(
         ax.tick_params(labelsize=7)
         for category in (Category.O1, Category.O2, Category.O3):
             for r, c in grid.cells(category):
-                ax.text(c, r, category.name, ha="center", va="center", fontsize=8,
-                        fontweight="bold", color="black",
-                        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "black"})
+                ax.text(
+                    c,
+                    r,
+                    category.name,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    fontweight="bold",
+                    color="black",
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "black"},
+                )
         for r, c in grid.cells(Category.OB):
             ax.plot([c - 0.35, c + 0.35], [r - 0.35, r + 0.35], color="orange", lw=2)
             ax.plot([c - 0.35, c + 0.35], [r + 0.35, r - 0.35], color="orange", lw=2)
@@ -85,8 +97,9 @@ def draw_grid(
                 continue
             offset = 0.25 * ((i % 5) / 4 - 0.5) if len(trajectories) > 1 else 0.0
             colour = cmap(i % 10)
-            ax.plot(cells[:, 1] + offset, cells[:, 0] + offset, "-", color=colour, lw=1.8,
-                    alpha=0.9)
+            ax.plot(
+                cells[:, 1] + offset, cells[:, 0] + offset, "-", color=colour, lw=1.8, alpha=0.9
+            )
             ax.plot(cells[0, 1] + offset, cells[0, 0] + offset, "o", color=colour, ms=6)
             ax.plot(cells[-1, 1] + offset, cells[-1, 0] + offset, "s", color=colour, ms=6)
         if title:

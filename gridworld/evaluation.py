@@ -19,8 +19,10 @@ def _letters(dfa: Any) -> list[frozenset[str]]:
     if dfa.exclusive:
         return [frozenset()] + [frozenset({a}) for a in dfa.atoms]
     atoms = list(dfa.atoms)
-    return [frozenset(a for i, a in enumerate(atoms) if mask >> i & 1)
-            for mask in range(1 << len(atoms))]
+    return [
+        frozenset(a for i, a in enumerate(atoms) if mask >> i & 1)
+        for mask in range(1 << len(atoms))
+    ]
 
 
 def dfa_state_map(dst: Any, src: Any) -> dict[int, int]:
@@ -49,8 +51,10 @@ def dfa_state_map(dst: Any, src: Any) -> dict[int, int]:
     while queue:
         qd, qs = queue.popleft()
         if qd not in traps and mapping.setdefault(qd, qs) != qs:
-            raise ValueError(f"state {qd} of the first DFA pairs with states "
-                             f"{mapping[qd]} and {qs} of the second")
+            raise ValueError(
+                f"state {qd} of the first DFA pairs with states "
+                f"{mapping[qd]} and {qs} of the second"
+            )
         for letter in letters:
             pair = (dst.step(qd, letter), src.step(qs, letter))
             if pair not in seen:
@@ -80,8 +84,10 @@ def transfer_policy(policy: np.ndarray, src: Any, dst: Any) -> np.ndarray:
         s, q = int(states[x, 0]), int(states[x, 1])
         y = src.index_of(s, mapping[q])
         if y is None:
-            raise ValueError(f"product state (s={s}, q={q}) has no counterpart "
-                             f"(s={s}, q={mapping[q]}) in the source product")
+            raise ValueError(
+                f"product state (s={s}, q={q}) has no counterpart "
+                f"(s={s}, q={mapping[q]}) in the source product"
+            )
         out[x] = policy[y]
     return out
 

@@ -141,8 +141,11 @@ class World:
         from gridworld.experts import expert_demonstrations
 
         return expert_demonstrations(
-            self.product("train"), n, seed=DEMO_SEED + repetition,
-            reward=self.setting.reward(), horizon=self.setting.horizon,
+            self.product("train"),
+            n,
+            seed=DEMO_SEED + repetition,
+            reward=self.setting.reward(),
+            horizon=self.setting.horizon,
             gamma=self.setting.gamma,
         )
 
@@ -163,8 +166,9 @@ def success_within(product: Any, policy: np.ndarray, steps: int) -> float:
     return reach_probability(product, policy, tol=0.0, max_iter=steps)
 
 
-def reach_probability(product: Any, policy: np.ndarray, *, tol: float = 1e-12,
-                      max_iter: int = 200_000) -> float:
+def reach_probability(
+    product: Any, policy: np.ndarray, *, tol: float = 1e-12, max_iter: int = 200_000
+) -> float:
     """L_φ (3.8)-(3.9) by iterating y ← Σ_a π(a|x) Σ_x' P(x'|x, a) y(x') from y = 1[success].
 
     The k-th iterate is the probability of reaching success within k steps; they
@@ -175,8 +179,13 @@ def reach_probability(product: Any, policy: np.ndarray, *, tol: float = 1e-12,
     import scipy.sparse as sp
 
     n, a = product.num_states, product.num_actions
-    pi = sp.csr_matrix((np.asarray(policy, dtype=np.float64).ravel(),
-                        (np.repeat(np.arange(n), a), np.arange(n * a))), shape=(n, n * a))
+    pi = sp.csr_matrix(
+        (
+            np.asarray(policy, dtype=np.float64).ravel(),
+            (np.repeat(np.arange(n), a), np.arange(n * a)),
+        ),
+        shape=(n, n * a),
+    )
     chain = (pi @ product.transitions).tocsr()
     success = np.asarray(product.success, dtype=bool)
     live = ~np.asarray(product.absorbing, dtype=bool)
@@ -201,8 +210,12 @@ def _expert_scores(world: World) -> dict[str, Any]:
     return {
         "train": _task_performance(world.product("train"), policy(world.product("train"))),
         "test": _stat([_task_performance(p, pi) for p, pi in zip(tests, policies, strict=True)]),
-        "test_within_horizon": _stat([success_within(p, pi, world.setting.horizon)
-                                      for p, pi in zip(tests, policies, strict=True)]),
+        "test_within_horizon": _stat(
+            [
+                success_within(p, pi, world.setting.horizon)
+                for p, pi in zip(tests, policies, strict=True)
+            ]
+        ),
     }
 
 
@@ -211,8 +224,12 @@ def _curve(histories: list[list[tuple[int, float]]]) -> dict[str, Any]:
     steps = [s for s, _ in histories[0]]
     values = np.array([[v for _, v in h] for h in histories])
     stats = [mean_ci95(values[:, j]) for j in range(len(steps))]
-    return {"steps": steps, "mean": [m for m, _ in stats], "ci95": [h for _, h in stats],
-            "values": values.tolist()}
+    return {
+        "steps": steps,
+        "mean": [m for m, _ in stats],
+        "ci95": [h for _, h in stats],
+        "values": values.tolist(),
+    }
 
 
 # ---------------------------------------------------------------------------------- Fig. 6
@@ -229,9 +246,16 @@ class Fig6Config:
     setting: Setting = field(default_factory=Setting)
 
     @classmethod
-    def make(cls, *, seeds: int = 5, demos: int = 100, test_grids: int = 20,
-             iterations: int | None = None, quick: bool = False,
-             progress: bool = True) -> Fig6Config:
+    def make(
+        cls,
+        *,
+        seeds: int = 5,
+        demos: int = 100,
+        test_grids: int = 20,
+        iterations: int | None = None,
+        quick: bool = False,
+        progress: bool = True,
+    ) -> Fig6Config:
         """The CLI's settings; ``quick`` shrinks everything to a smoke test of seconds."""
         setting = Setting(progress=progress)
         if quick:
@@ -287,16 +311,20 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     expert = _expert_scores(world)
 
     learners: dict[str, Callable[[int], Any]] = {
-        TODIRL: lambda r: make_todirl(train, network="stagewise", gamma=s.gamma, seed=r,
-                                      **s.irl_options()),
-        MEMORYLESS: lambda r: make_memoryless(train, state_only=True, gamma=s.gamma, seed=r,
-                                              **s.irl_options()),
+        TODIRL: lambda r: make_todirl(
+            train, network="stagewise", gamma=s.gamma, seed=r, **s.irl_options()
+        ),
+        MEMORYLESS: lambda r: make_memoryless(
+            train, state_only=True, gamma=s.gamma, seed=r, **s.irl_options()
+        ),
     }
     if config.seed_input:
         learners[TODIRL_ONE_MLP] = lambda r: make_todirl(
-            train, network="state", gamma=s.gamma, seed=r, **s.irl_options())
+            train, network="state", gamma=s.gamma, seed=r, **s.irl_options()
+        )
         learners[TODIRL_SEED_INPUT] = lambda r: make_todirl(
-            train, network="seed", gamma=s.gamma, seed=r, **s.irl_options())
+            train, network="seed", gamma=s.gamma, seed=r, **s.irl_options()
+        )
     curves: dict[str, list] = {name: [] for name in [*learners, BC]}
     bc_loss: list[list[float]] = []
     test_scores: dict[str, list[list[float]]] = {name: [] for name in [*learners, BC]}
@@ -325,18 +353,21 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
         models[BC] = bc
         for name, model in models.items():
             policies = [model.policy(p) for p in tests]
-            test_scores[name].append([_task_performance(p, pi)
-                                      for p, pi in zip(tests, policies, strict=True)])
-            bounded[name].append([success_within(p, pi, s.horizon)
-                                  for p, pi in zip(tests, policies, strict=True)])
+            test_scores[name].append(
+                [_task_performance(p, pi) for p, pi in zip(tests, policies, strict=True)]
+            )
+            bounded[name].append(
+                [success_within(p, pi, s.horizon) for p, pi in zip(tests, policies, strict=True)]
+            )
         if r == 0:
             files.append(models[TODIRL].save(out / "models" / "todirl.pt"))
             files.append(models[MEMORYLESS].save(out / "models" / "memoryless.pt"))
             files.append(bc.save(out / "models" / "bc.pt"))
             if config.seed_input:
                 files.append(models[TODIRL_ONE_MLP].save(out / "models" / "todirl_one_mlp.pt"))
-                files.append(models[TODIRL_SEED_INPUT].save(out / "models" /
-                                                           "todirl_seed_input.pt"))
+                files.append(
+                    models[TODIRL_SEED_INPUT].save(out / "models" / "todirl_seed_input.pt")
+                )
     methods: dict[str, Any] = {}
     for name in curves:
         curve = _curve(curves[name])
@@ -349,8 +380,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
             "test_within_horizon": _stat([float(np.mean(row)) for row in bounded[name]]),
             "fit_time_s": _stat(fit_time[name]),
         }
-    methods[BC]["loss_curve"] = {"epochs": list(range(1, len(bc_loss[0]) + 1)),
-                                 "values": bc_loss}
+    methods[BC]["loss_curve"] = {"epochs": list(range(1, len(bc_loss[0]) + 1)), "values": bc_loss}
     data = {
         "experiment": "fig6",
         "config": asdict(config),
@@ -363,8 +393,9 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     files += _fig6_plots(out, data)
     files.append(write_text(out / "results.md", markdown + "\n"))
     data["wall_time_s"] = time.perf_counter() - start
-    files.append(write_text(out / "results.json",
-                            json.dumps(data, indent=1, default=_json_default) + "\n"))
+    files.append(
+        write_text(out / "results.json", json.dumps(data, indent=1, default=_json_default) + "\n")
+    )
     return ExperimentResult("fig6", data, markdown, files)
 
 
@@ -381,8 +412,10 @@ def _fig6_markdown(data: dict[str, Any]) -> str:
         f"| {_fmt(data['expert']['test_within_horizon'])} | – |",
     ]
     for name, m in data["methods"].items():
-        lines.append(f"| {name} | {_fmt(m['train_final'])} | {_fmt(m['test'])} "
-                     f"| {_fmt(m['test_within_horizon'])} | {m['fit_time_s']['mean']:.1f} |")
+        lines.append(
+            f"| {name} | {_fmt(m['train_final'])} | {_fmt(m['test'])} "
+            f"| {_fmt(m['test_within_horizon'])} | {m['fit_time_s']['mean']:.1f} |"
+        )
     return "\n".join(lines)
 
 
@@ -407,8 +440,9 @@ def _band(ax: Any, x: Sequence[float], curve: dict[str, Any], label: str) -> Non
     mean = np.asarray(curve["mean"], dtype=float)
     half = np.asarray([0.0 if h is None else h for h in curve["ci95"]], dtype=float)
     (line,) = ax.plot(x, mean, marker=".", label=label)
-    ax.fill_between(x, np.clip(mean - half, 0, 1), np.clip(mean + half, 0, 1),
-                    color=line.get_color(), alpha=0.2)
+    ax.fill_between(
+        x, np.clip(mean - half, 0, 1), np.clip(mean + half, 0, 1), color=line.get_color(), alpha=0.2
+    )
 
 
 def _fig6_plots(out: Path, data: dict[str, Any]) -> list[Path]:
@@ -419,16 +453,24 @@ def _fig6_plots(out: Path, data: dict[str, Any]) -> list[Path]:
     for name, m in methods.items():
         if name != BC:
             _band(ax, m["train_curve"]["steps"], m["train_curve"], name)
-    ax.set(xlabel="iteration", ylabel="training L_φ", ylim=(-0.02, 1.02),
-           title="Fig. 6a — IRL agents on the training grid")
+    ax.set(
+        xlabel="iteration",
+        ylabel="training L_φ",
+        ylim=(-0.02, 1.02),
+        title="Fig. 6a — IRL agents on the training grid",
+    )
     ax.legend(fontsize=8)
     files.append(_save(fig, out / "fig6a.png"))
 
     fig, ax = plt.subplots(figsize=(6, 4))
     bc = methods[BC]
     _band(ax, bc["train_curve"]["steps"], bc["train_curve"], "training L_φ")
-    ax.set(xlabel="epoch", ylabel="training L_φ", ylim=(-0.02, 1.02),
-           title="Fig. 6b — memory-based BC on the training grid")
+    ax.set(
+        xlabel="epoch",
+        ylabel="training L_φ",
+        ylim=(-0.02, 1.02),
+        title="Fig. 6b — memory-based BC on the training grid",
+    )
     loss = np.asarray(bc["loss_curve"]["values"]).mean(axis=0)
     twin = ax.twinx()
     twin.plot(bc["loss_curve"]["epochs"], loss, color="grey", ls="--", label="loss (3.10)")
@@ -442,13 +484,21 @@ def _fig6_plots(out: Path, data: dict[str, Any]) -> list[Path]:
     stats = [data["expert"]["test"]] + [m["test"] for m in methods.values()]
     means = [st["mean"] for st in stats]
     errs = [0.0 if st["ci95"] is None else st["ci95"] for st in stats]
-    ax.bar(range(len(names)), means, yerr=errs, capsize=4,
-           color=["grey"] + [f"C{i}" for i in range(len(names) - 1)])
+    ax.bar(
+        range(len(names)),
+        means,
+        yerr=errs,
+        capsize=4,
+        color=["grey"] + [f"C{i}" for i in range(len(names) - 1)],
+    )
     for i, st in enumerate(stats):
         ax.plot([i] * len(st["values"]), st["values"], "k.", ms=4)
     ax.set_xticks(range(len(names)), [n.replace(", ", ",\n") for n in names], fontsize=7)
-    ax.set(ylabel="test L_φ (mean over test grids)", ylim=(0, 1.05),
-           title="Fig. 6c — generalisation to random test grids")
+    ax.set(
+        ylabel="test L_φ (mean over test grids)",
+        ylim=(0, 1.05),
+        title="Fig. 6c — generalisation to random test grids",
+    )
     files.append(_save(fig, out / "fig6c.png"))
     return files
 
@@ -473,9 +523,16 @@ class Fig7Config:
     setting: Setting = field(default_factory=Setting)
 
     @classmethod
-    def make(cls, *, seeds: int = 3, demo_counts: Sequence[int] = (10, 20, 50, 100, 200),
-             test_grids: int = 10, iterations: int | None = None, quick: bool = False,
-             progress: bool = True) -> Fig7Config:
+    def make(
+        cls,
+        *,
+        seeds: int = 3,
+        demo_counts: Sequence[int] = (10, 20, 50, 100, 200),
+        test_grids: int = 10,
+        iterations: int | None = None,
+        quick: bool = False,
+        progress: bool = True,
+    ) -> Fig7Config:
         setting = Setting(progress=progress, eval_every=0)
         counts = tuple(int(n) for n in demo_counts)
         if quick:
@@ -509,10 +566,14 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
         demos = world.demos(n, r)
         for variant, (k, task) in VARIANTS.items():
             train = world.product("train", k, task)
-            variant_demos = demos if task == "complete" else relabel_demonstrations(
-                demos, train.mdp, world.tasks[task])
-            model = make_todirl(train, network="stagewise", gamma=s.gamma, seed=r,
-                                **s.irl_options())
+            variant_demos = (
+                demos
+                if task == "complete"
+                else relabel_demonstrations(demos, train.mdp, world.tasks[task])
+            )
+            model = make_todirl(
+                train, network="stagewise", gamma=s.gamma, seed=r, **s.irl_options()
+            )
             model.fit(train, variant_demos, iterations=s.iterations)
             test, within = [], []
             for i, judge in enumerate(world.tests(k, "complete")):
@@ -543,8 +604,9 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     markdown = _fig7_markdown(data)
     files = [_fig7_plot(out, data), write_text(out / "results.md", markdown + "\n")]
     data["wall_time_s"] = time.perf_counter() - start
-    files.append(write_text(out / "results.json",
-                            json.dumps(data, indent=1, default=_json_default) + "\n"))
+    files.append(
+        write_text(out / "results.json", json.dumps(data, indent=1, default=_json_default) + "\n")
+    )
     return ExperimentResult("fig7", data, markdown, files)
 
 
@@ -560,9 +622,13 @@ def _fig7_markdown(data: dict[str, Any]) -> str:
     ]
     for variant, by_n in data["results"].items():
         lines.append(f"| {variant} | " + " | ".join(_fmt(by_n[n]) for n in counts) + " |")
-    lines += ["", f"Success within {c['setting']['horizon']} steps:", "",
-              "| variant | " + " | ".join(f"{n} demos" for n in counts) + " |",
-              "|---|" + "---|" * len(counts)]
+    lines += [
+        "",
+        f"Success within {c['setting']['horizon']} steps:",
+        "",
+        "| variant | " + " | ".join(f"{n} demos" for n in counts) + " |",
+        "|---|" + "---|" * len(counts),
+    ]
     for variant, by_n in data["results_within_horizon"].items():
         lines.append(f"| {variant} | " + " | ".join(_fmt(by_n[n]) for n in counts) + " |")
     return "\n".join(lines)
@@ -572,8 +638,9 @@ def _fig7_plot(out: Path, data: dict[str, Any]) -> Path:
     plt = _plt()
     results = data["results"]
     fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 3.6), sharey=True)
-    for ax, (letter, (variant, by_n)) in zip(axes, zip("abc", results.items(), strict=False),
-                                             strict=False):
+    for ax, (letter, (variant, by_n)) in zip(
+        axes, zip("abc", results.items(), strict=False), strict=False
+    ):
         counts = [int(n) for n in by_n]
         curve = {"mean": [by_n[n]["mean"] for n in by_n], "ci95": [by_n[n]["ci95"] for n in by_n]}
         _band(ax, counts, curve, variant)

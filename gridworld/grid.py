@@ -106,9 +106,7 @@ def derive_categories(colours: np.ndarray) -> np.ndarray:
     onehot = np.eye(len(Colour), dtype=np.int64)[colours]  # (H, W, 5)
     # counts[r, c, colour] over the 3×3 window centred on interior cell (r+1, c+1)
     counts = sum(
-        onehot[dr : height - 2 + dr, dc : width - 2 + dc]
-        for dr in range(3)
-        for dc in range(3)
+        onehot[dr : height - 2 + dr, dc : width - 2 + dc] for dr in range(3) for dc in range(3)
     )
     black = counts[..., Colour.BLACK]
     interior = categories[1:-1, 1:-1]

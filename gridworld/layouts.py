@@ -112,8 +112,9 @@ def paint(
     if placed != derived:
         extra = sorted((c, k.name) for c, k in derived - placed)
         missing = sorted((c, k.name) for c, k in placed - derived)
-        raise LayoutError(f"derived categories differ from the placed ones: "
-                          f"extra {extra}, missing {missing}")
+        raise LayoutError(
+            f"derived categories differ from the placed ones: extra {extra}, missing {missing}"
+        )
     return grid
 
 
@@ -202,8 +203,9 @@ def _random_layout(
     return objects, [*wall, single]
 
 
-def random_test_grid(seed: int, *, shape: tuple[int, int] = GRID_SIZE,
-                     max_tries: int = 10_000) -> TemporalGridWorld:
+def random_test_grid(
+    seed: int, *, shape: tuple[int, int] = GRID_SIZE, max_tries: int = 10_000
+) -> TemporalGridWorld:
     """A random test grid-world: the training grid's objects and obstacles, placed anew.
 
     Same counts as the training grid (O1, O2, O3 once each; five OB cells: a wall

@@ -55,8 +55,9 @@ class StateOnlyRewardMLP(nn.Module):
         seed: seeds the initialisation (``torch.Generator``), so runs repeat.
     """
 
-    def __init__(self, input_dim: int, num_actions: int, hidden: Sequence[int] = (80, 80),
-                 *, seed: int = 0) -> None:
+    def __init__(
+        self, input_dim: int, num_actions: int, hidden: Sequence[int] = (80, 80), *, seed: int = 0
+    ) -> None:
         super().__init__()
         if not 0 < num_actions < input_dim:
             raise ValueError(f"need 0 < num_actions < input_dim; got {num_actions}, {input_dim}")
@@ -68,8 +69,11 @@ class StateOnlyRewardMLP(nn.Module):
 
     def checkpoint_args(self) -> dict[str, Any]:
         """Constructor arguments, saved with a checkpoint so ``irl.TODIRL.load`` rebuilds it."""
-        return {"input_dim": self.input_dim, "num_actions": self.num_actions,
-                "hidden": list(self.hidden)}
+        return {
+            "input_dim": self.input_dim,
+            "num_actions": self.num_actions,
+            "hidden": list(self.hidden),
+        }
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards (the last ``num_actions`` columns are ignored)."""
@@ -98,14 +102,23 @@ class StagewiseRewardMLP(nn.Module):
         seed: seeds the initialisation.
     """
 
-    def __init__(self, input_dim: int, num_actions: int, num_dfa_states: int,
-                 hidden: Sequence[int] = (80, 80), *, seed: int = 0) -> None:
+    def __init__(
+        self,
+        input_dim: int,
+        num_actions: int,
+        num_dfa_states: int,
+        hidden: Sequence[int] = (80, 80),
+        *,
+        seed: int = 0,
+    ) -> None:
         super().__init__()
         feature_dim = int(input_dim) - int(num_dfa_states) - int(num_actions)
         if num_actions < 1 or num_dfa_states < 1 or feature_dim < 1:
-            raise ValueError(f"need positive feature, DFA and action widths; got input_dim "
-                             f"{input_dim}, num_dfa_states {num_dfa_states}, "
-                             f"num_actions {num_actions}")
+            raise ValueError(
+                f"need positive feature, DFA and action widths; got input_dim "
+                f"{input_dim}, num_dfa_states {num_dfa_states}, "
+                f"num_actions {num_actions}"
+            )
         self.input_dim = int(input_dim)
         self.num_actions = int(num_actions)
         self.num_dfa_states = int(num_dfa_states)
@@ -118,8 +131,12 @@ class StagewiseRewardMLP(nn.Module):
 
     def checkpoint_args(self) -> dict[str, Any]:
         """Constructor arguments, saved with a checkpoint so ``irl.TODIRL.load`` rebuilds it."""
-        return {"input_dim": self.input_dim, "num_actions": self.num_actions,
-                "num_dfa_states": self.num_dfa_states, "hidden": list(self.hidden)}
+        return {
+            "input_dim": self.input_dim,
+            "num_actions": self.num_actions,
+            "num_dfa_states": self.num_dfa_states,
+            "hidden": list(self.hidden),
+        }
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards: the head of each row's DFA state."""
@@ -140,14 +157,16 @@ REWARD_NETWORKS: tuple[str, ...] = ("stagewise", "state", "seed")
 one MLP on obs(s) ⊕ onehot(q); the seed's MLP on obs(s) ⊕ onehot(q) ⊕ onehot(a)."""
 
 
-def make_todirl(product: Any, *, network: str = "stagewise", gamma: float = 0.95,
-                seed: int = 0, **options: Any) -> Any:
+def make_todirl(
+    product: Any, *, network: str = "stagewise", gamma: float = 0.95, seed: int = 0, **options: Any
+) -> Any:
     """A TODIRL learner for ``product`` with one of :data:`REWARD_NETWORKS`."""
     import irl
 
     if network == "stagewise":
         model: nn.Module | None = StagewiseRewardMLP(
-            input_dim(product), product.num_actions, product.dfa.num_states, seed=seed)
+            input_dim(product), product.num_actions, product.dfa.num_states, seed=seed
+        )
     elif network == "state":
         model = StateOnlyRewardMLP(input_dim(product), product.num_actions, seed=seed)
     elif network == "seed":
@@ -157,13 +176,15 @@ def make_todirl(product: Any, *, network: str = "stagewise", gamma: float = 0.95
     return irl.TODIRL(model, gamma=gamma, seed=seed, **options)
 
 
-def make_memoryless(product: Any, *, state_only: bool = True, gamma: float = 0.95,
-                    seed: int = 0, **options: Any) -> Any:
+def make_memoryless(
+    product: Any, *, state_only: bool = True, gamma: float = 0.95, seed: int = 0, **options: Any
+) -> Any:
     """The memoryless MaxEnt IRL baseline, with the same reward network (no q input)."""
     import irl
 
     model = None
     if state_only:
-        model = StateOnlyRewardMLP(input_dim(product, with_dfa_state=False),
-                                   product.num_actions, seed=seed)
+        model = StateOnlyRewardMLP(
+            input_dim(product, with_dfa_state=False), product.num_actions, seed=seed
+        )
     return irl.MaxEntIRL(model, gamma=gamma, seed=seed, **options)

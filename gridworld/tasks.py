@@ -48,8 +48,9 @@ def reference_dfa(*, complete: bool = True) -> Any:
     if complete:
         rows.append({"else": 4})
         descriptions.append("an obstacle was reached (failure)")
-    return DFA.from_table(rows, accepting=[3], atoms=ATOMS, exclusive=True,
-                          descriptions=descriptions)
+    return DFA.from_table(
+        rows, accepting=[3], atoms=ATOMS, exclusive=True, descriptions=descriptions
+    )
 
 
 def load_tasks(path: Path | str | None = None) -> dict[str, Any]:
@@ -81,5 +82,7 @@ def gridworld_tasks() -> dict[str, Any]:
     try:
         return load_tasks()
     except (ImportError, AttributeError, FileNotFoundError):
-        return {"complete": reference_dfa(complete=True),
-                "incomplete": reference_dfa(complete=False)}
+        return {
+            "complete": reference_dfa(complete=True),
+            "incomplete": reference_dfa(complete=False),
+        }

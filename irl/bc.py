@@ -197,8 +197,8 @@ class BehaviourCloning:
                     total, batches = 0.0, 0
                     model.train()
                     for lo in range(0, xs.size, o.batch_size):
-                        idx = x_t[order[lo:lo + o.batch_size]]
-                        target = a_t[order[lo:lo + o.batch_size]]
+                        idx = x_t[order[lo : lo + o.batch_size]]
+                        target = a_t[order[lo : lo + o.batch_size]]
                         optimizer.zero_grad(set_to_none=True)
                         loss = loss_fn(model(obs_all[idx], q_all[idx]), target)
                         if not bool(torch.isfinite(loss)):
@@ -252,8 +252,9 @@ class BehaviourCloning:
             "task": {"dfa_fingerprint": self.layout.dfa_fingerprint},
             "model": {"class": "BCNet", "feature_shape": list(self.model.feature_shape)},
         }
-        return save_checkpoint(path, kind=self.kind, config=config,
-                               state_dict=self.model.state_dict())
+        return save_checkpoint(
+            path, kind=self.kind, config=config, state_dict=self.model.state_dict()
+        )
 
     @classmethod
     def load(cls, path: str | Path, **options: Any) -> BehaviourCloning:

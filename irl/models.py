@@ -169,9 +169,7 @@ def reward_inputs(
     base = base.to(device=device, dtype=dtype)
     n, a = base.shape[0], layout.num_actions
     eye = torch.eye(a, dtype=dtype, device=base.device)
-    x_actions = torch.cat(
-        [base.repeat_interleave(a, dim=0), eye.repeat(n, 1)], dim=1
-    )
+    x_actions = torch.cat([base.repeat_interleave(a, dim=0), eye.repeat(n, 1)], dim=1)
     x_terminal = torch.cat([base, torch.zeros(n, a, dtype=dtype, device=base.device)], dim=1)
     return x_actions, x_terminal
 
@@ -263,9 +261,7 @@ class BCNet(nn.Module):
         num_actions: A.
     """
 
-    def __init__(
-        self, feature_shape: Sequence[int], num_dfa_states: int, num_actions: int
-    ) -> None:
+    def __init__(self, feature_shape: Sequence[int], num_dfa_states: int, num_actions: int) -> None:
         super().__init__()
         if len(feature_shape) != 3:
             raise ValueError(f"feature_shape must be (C, H, W), got {tuple(feature_shape)}")

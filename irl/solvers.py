@@ -663,8 +663,9 @@ def _run_public(
             mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0, method=method
         )
     else:
-        result = hard_bellman(mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter,
-                              q_init=q0)
+        result = hard_bellman(
+            mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0
+        )
     if not result.converged:
         warnings.warn(
             f"{'soft' if soft else 'hard'} value iteration did not converge in {max_iter} "
@@ -717,8 +718,17 @@ def soft_value_iteration(
         ValueError: on bad shapes, NaN/inf input or gamma outside [0, 1).
     """
     return _run_public(
-        product, reward, gamma, terminal, tol, max_iter,
-        q_init if q_init is not None else q0, device, dtype, soft=True, method=method,
+        product,
+        reward,
+        gamma,
+        terminal,
+        tol,
+        max_iter,
+        q_init if q_init is not None else q0,
+        device,
+        dtype,
+        soft=True,
+        method=method,
     )
 
 
@@ -742,6 +752,14 @@ def hard_value_iteration(
     1e-9) and is uniform on absorbing states.
     """
     return _run_public(
-        product, reward, gamma, terminal, tol, max_iter,
-        q_init if q_init is not None else q0, device, dtype, soft=False,
+        product,
+        reward,
+        gamma,
+        terminal,
+        tol,
+        max_iter,
+        q_init if q_init is not None else q0,
+        device,
+        dtype,
+        soft=False,
     )

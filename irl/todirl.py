@@ -168,9 +168,7 @@ def demo_counts(product: Any, demos: Any) -> np.ndarray:
             f"demonstrations must be Demonstrations or an (N, A) array: {err}"
         ) from None
     if counts.shape != shape:
-        raise ValueError(
-            f"demonstration counts have shape {counts.shape}, the product has {shape}"
-        )
+        raise ValueError(f"demonstration counts have shape {counts.shape}, the product has {shape}")
     if not np.isfinite(counts).all() or (counts < 0).any():
         raise ValueError("demonstration counts must be finite and non-negative")
     if counts[~np.asarray(product.absorbing, bool)].sum() <= 0:
@@ -201,8 +199,8 @@ class _StepResult:
 
 def _forward(model: nn.Module, x: torch.Tensor | PairInputs, chunk: int | None) -> torch.Tensor:
     if chunk is None or x.shape[0] <= chunk:
-        return model(x[0:x.shape[0]]).reshape(-1)
-    return torch.cat([model(x[lo:lo + chunk]).reshape(-1) for lo in range(0, x.shape[0], chunk)])
+        return model(x[0 : x.shape[0]]).reshape(-1)
+    return torch.cat([model(x[lo : lo + chunk]).reshape(-1) for lo in range(0, x.shape[0], chunk)])
 
 
 def _evaluate_reward(
@@ -248,14 +246,27 @@ def likelihood_gradient(
     if not bool(torch.isfinite(r).all()) or not bool(torch.isfinite(t_abs).all()):
         raise FloatingPointError("the reward network produced NaN or inf")
     vi = soft_bellman(
-        problem.mdp, r.detach(), gamma, terminal=terminal, tol=vi_tol,
-        max_iter=vi_max_iter, q_init=q_init, method=vi_method, cache=cache,
+        problem.mdp,
+        r.detach(),
+        gamma,
+        terminal=terminal,
+        tol=vi_tol,
+        max_iter=vi_max_iter,
+        q_init=q_init,
+        method=vi_method,
+        cache=cache,
     )
     mdp = problem.mdp
     value = log_likelihood(problem.counts, vi.q, vi.v, mdp.absorbing)
     g = likelihood_residual(problem.counts, vi.policy, mdp.absorbing)
     adj = adjoint_solve(
-        mdp, vi.policy, g, gamma, tol=adjoint_tol, lam_init=lam_init, method=adjoint_method,
+        mdp,
+        vi.policy,
+        g,
+        gamma,
+        tol=adjoint_tol,
+        lam_init=lam_init,
+        method=adjoint_method,
         cache=cache,
     )
     flow = gamma * adj.mu[problem.absorbing_index]  # upstream gradient of terminal rewards
@@ -265,14 +276,12 @@ def likelihood_gradient(
     else:
         lam = adj.lam.reshape(-1)
         for lo in range(0, lam.shape[0], CHUNK_ROWS):
-            part = model(problem.x_actions[lo:lo + CHUNK_ROWS]).reshape(-1)
-            (scale * (lam[lo:lo + CHUNK_ROWS] * part).sum()).backward()
+            part = model(problem.x_actions[lo : lo + CHUNK_ROWS]).reshape(-1)
+            (scale * (lam[lo : lo + CHUNK_ROWS] * part).sum()).backward()
         for lo in range(0, flow.shape[0], CHUNK_ROWS):
-            part = model(problem.x_terminal[lo:lo + CHUNK_ROWS]).reshape(-1)
-            (scale * (flow[lo:lo + CHUNK_ROWS] * part).sum()).backward()
-    return _StepResult(
-        float(value), vi.q, adj.lam, vi.iterations, adj.iterations, vi.converged
-    )
+            part = model(problem.x_terminal[lo : lo + CHUNK_ROWS]).reshape(-1)
+            (scale * (flow[lo : lo + CHUNK_ROWS] * part).sum()).backward()
+    return _StepResult(float(value), vi.q, adj.lam, vi.iterations, adj.iterations, vi.converged)
 
 
 class _MaxEntEngine:
@@ -356,7 +365,7 @@ class _MaxEntEngine:
         pairs, x_states = pair_inputs(view, layout, device=device, dtype=dtype)
         x_actions: torch.Tensor | PairInputs = pairs
         if pairs.shape[0] <= CHUNK_ROWS:
-            x_actions = pairs[0:pairs.shape[0]]  # small: materialise once
+            x_actions = pairs[0 : pairs.shape[0]]  # small: materialise once
         index = torch.nonzero(mdp.absorbing).reshape(-1)
         x_terminal = x_states[index]
         c = None if counts is None else torch.from_numpy(counts).to(device=device, dtype=dtype)
@@ -435,11 +444,17 @@ class _MaxEntEngine:
                     optimizer.zero_grad(set_to_none=True)
                     try:
                         result = likelihood_gradient(
-                            model, problem, self.gamma,
-                            q_init=self._warm.get("q"), lam_init=self._warm.get("lam"),
-                            vi_tol=o.vi_tol, vi_max_iter=o.vi_max_iter,
-                            adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method,
-                            vi_method=o.vi_method, scale=-scale,  # minimise −L_D / Σn
+                            model,
+                            problem,
+                            self.gamma,
+                            q_init=self._warm.get("q"),
+                            lam_init=self._warm.get("lam"),
+                            vi_tol=o.vi_tol,
+                            vi_max_iter=o.vi_max_iter,
+                            adjoint_tol=o.adjoint_tol,
+                            adjoint_method=o.adjoint_method,
+                            vi_method=o.vi_method,
+                            scale=-scale,  # minimise −L_D / Σn
                             cache=self._factor,
                         )
                     except FloatingPointError as err:
@@ -449,7 +464,8 @@ class _MaxEntEngine:
                         warnings.warn(
                             f"step {step}: soft value iteration stopped at vi_max_iter="
                             f"{o.vi_max_iter} before reaching vi_tol={o.vi_tol}",
-                            RuntimeWarning, stacklevel=2,
+                            RuntimeWarning,
+                            stacklevel=2,
                         )
                     optimizer.step()
                 self._warm = {"q": result.q, "lam": result.lam}
@@ -492,14 +508,23 @@ class _MaxEntEngine:
         model.zero_grad(set_to_none=True)
         o = self.options
         result = likelihood_gradient(
-            model, self._problem(view, view_counts), self.gamma, q_init=None, lam_init=None,
-            vi_tol=o.vi_tol if vi_tol is None else vi_tol, vi_max_iter=o.vi_max_iter,
-            adjoint_tol=o.adjoint_tol, adjoint_method=o.adjoint_method, vi_method=o.vi_method,
+            model,
+            self._problem(view, view_counts),
+            self.gamma,
+            q_init=None,
+            lam_init=None,
+            vi_tol=o.vi_tol if vi_tol is None else vi_tol,
+            vi_max_iter=o.vi_max_iter,
+            adjoint_tol=o.adjoint_tol,
+            adjoint_method=o.adjoint_method,
+            vi_method=o.vi_method,
         )
-        grad = torch.cat([
-            (p.grad if p.grad is not None else torch.zeros_like(p)).reshape(-1)
-            for p in model.parameters()
-        ])
+        grad = torch.cat(
+            [
+                (p.grad if p.grad is not None else torch.zeros_like(p)).reshape(-1)
+                for p in model.parameters()
+            ]
+        )
         model.zero_grad(set_to_none=True)
         return result.log_likelihood, grad.detach().cpu().numpy()
 
@@ -553,19 +578,30 @@ class _MaxEntEngine:
             if kind == "soft":
                 same = self._warm_key == id(view.transitions)  # training product: warm start
                 result = soft_bellman(
-                    problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
-                    max_iter=o.vi_max_iter, q_init=self._warm.get("q") if same else None,
-                    method=o.vi_method, cache=self._factor if same else None,
+                    problem.mdp,
+                    r,
+                    self.gamma,
+                    terminal=terminal,
+                    tol=o.vi_tol,
+                    max_iter=o.vi_max_iter,
+                    q_init=self._warm.get("q") if same else None,
+                    method=o.vi_method,
+                    cache=self._factor if same else None,
                 )
             else:
                 result = hard_bellman(
-                    problem.mdp, r, self.gamma, terminal=terminal, tol=o.vi_tol,
+                    problem.mdp,
+                    r,
+                    self.gamma,
+                    terminal=terminal,
+                    tol=o.vi_tol,
                     max_iter=o.vi_max_iter,
                 )
         if not result.converged:
             warnings.warn(
                 f"{kind} value iteration did not converge in {o.vi_max_iter} iterations",
-                RuntimeWarning, stacklevel=2,
+                RuntimeWarning,
+                stacklevel=2,
             )
         return self._lift(product, view, result.policy.cpu().numpy())
 
@@ -582,7 +618,9 @@ class _MaxEntEngine:
         model, layout = self._require_fitted()
         if isinstance(model, RewardMLP):
             spec = {
-                "class": "RewardMLP", "input_dim": model.input_dim, "hidden": list(model.hidden)
+                "class": "RewardMLP",
+                "input_dim": model.input_dim,
+                "hidden": list(model.hidden),
             }
         else:
             kind = type(model)
@@ -602,8 +640,9 @@ class _MaxEntEngine:
     def save(self, path: str | Path) -> Path:
         """Write weights + configuration (network shape, task, feature layout), atomically."""
         model, _ = self._require_fitted()
-        return save_checkpoint(path, kind=self.kind, config=self._config(),
-                               state_dict=model.state_dict())
+        return save_checkpoint(
+            path, kind=self.kind, config=self._config(), state_dict=model.state_dict()
+        )
 
     @classmethod
     def load(
@@ -749,4 +788,3 @@ class MaxEntIRL(_MaxEntEngine):
 
     def _lift(self, product: Any, view: Any, policy: np.ndarray) -> np.ndarray:
         return np.asarray(view.lift_policy(policy))
-

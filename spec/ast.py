@@ -189,8 +189,23 @@ class Repeat:
 
 
 Formula = (
-    Atom | Const | Last | Name | Not | And | Or | Implies | Iff | Next | WeakNext | Eventually
-    | Always | Until | Release | WeakUntil | Match
+    Atom
+    | Const
+    | Last
+    | Name
+    | Not
+    | And
+    | Or
+    | Implies
+    | Iff
+    | Next
+    | WeakNext
+    | Eventually
+    | Always
+    | Until
+    | Release
+    | WeakUntil
+    | Match
 )
 Regex = Letter | Concat | Union | Star | Repeat
 

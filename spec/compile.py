@@ -111,14 +111,26 @@ def compile_formula(
     dfa = DFA._unchecked(tuple(atoms), exclusive, tuple(edges), accepting, 0, None)
     small = minimize(dfa)
     if describe and small.num_states <= DESCRIBE_LIMIT:
-        small = DFA._unchecked(small.atoms, small.exclusive, small.edges, small.accepting, 0,
-                               _describe(engine, small, states, dfa, simplify_descriptions
-                                         and small.num_states <= SIMPLIFY_LIMIT))
+        small = DFA._unchecked(
+            small.atoms,
+            small.exclusive,
+            small.edges,
+            small.accepting,
+            0,
+            _describe(
+                engine,
+                small,
+                states,
+                dfa,
+                simplify_descriptions and small.num_states <= SIMPLIFY_LIMIT,
+            ),
+        )
     return small
 
 
-def _exclusive_successors(prog: Callable[[int, int], int], formula_id: int, support: int
-                          ) -> list[tuple[int, int]]:
+def _exclusive_successors(
+    prog: Callable[[int, int], int], formula_id: int, support: int
+) -> list[tuple[int, int]]:
     """(successor, letter) pairs: the empty letter (-1) and one per atom of the support."""
     pairs = [(prog(formula_id, 0), -1)]
     i = 0
@@ -130,8 +142,9 @@ def _exclusive_successors(prog: Callable[[int, int], int], formula_id: int, supp
     return pairs
 
 
-def _exclusive_guards(out: list[tuple[int, int]], atom_guards: list[Guard]
-                      ) -> list[tuple[Guard, int]]:
+def _exclusive_guards(
+    out: list[tuple[int, int]], atom_guards: list[Guard]
+) -> list[tuple[Guard, int]]:
     """Guards (exact on the exclusive alphabet) from (letter, target) pairs."""
     by_target: dict[int, list[int]] = {}
     for letter, target in out:
@@ -149,8 +162,9 @@ def _exclusive_guards(out: list[tuple[int, int]], atom_guards: list[Guard]
     return result
 
 
-def _describe(engine: Engine, small: DFA, states: list[int], big: DFA, simplify: bool = False
-              ) -> tuple[str, ...]:
+def _describe(
+    engine: Engine, small: DFA, states: list[int], big: DFA, simplify: bool = False
+) -> tuple[str, ...]:
     """The residual formula of one original state per minimized state (the first found
     breadth-first), pretty-printed."""
     care = small.care
@@ -165,12 +179,14 @@ def _describe(engine: Engine, small: DFA, states: list[int], big: DFA, simplify:
             representative[target] = big.step(representative[q], letter)
             queue.append(target)
     alphabet = (small.atoms, small.exclusive) if simplify else None
-    return tuple(_state_text(engine, states[representative[q]], alphabet)
-                 for q in range(small.num_states))
+    return tuple(
+        _state_text(engine, states[representative[q]], alphabet) for q in range(small.num_states)
+    )
 
 
-def _state_text(engine: Engine, res: int,
-                alphabet: tuple[tuple[str, ...], bool] | None = None) -> str:
+def _state_text(
+    engine: Engine, res: int, alphabet: tuple[tuple[str, ...], bool] | None = None
+) -> str:
     """A state's residual as text: its BDD written as a short sum of products of leaves
     (with ``alphabet``: minus the products that the others imply there)."""
     node, strong = res >> 1, res & 1
@@ -189,8 +205,9 @@ def _state_text(engine: Engine, res: int,
 Cube = tuple[tuple[int, bool], ...]  # ((leaf formula id, polarity), ...)
 
 
-def _monotone_cover(engine: Engine, u: int, memo: dict[int, list[Cube] | None]
-                    ) -> list[Cube] | None:
+def _monotone_cover(
+    engine: Engine, u: int, memo: dict[int, list[Cube] | None]
+) -> list[Cube] | None:
     """The prime products of a BDD that is monotone in its leaves (None if it is not):
     cover(u) = cover(lo) + leaf & cover(hi), minus the products cover(lo) subsumes."""
     if u < 2:
@@ -224,8 +241,9 @@ def _isop_cover(engine: Engine, node: int) -> list[Cube]:
             guards[u] = g
         return g
 
-    return [tuple((int(name[1:]), positive) for name, positive in cube)
-            for cube in guard(node).cover()]
+    return [
+        tuple((int(name[1:]), positive) for name, positive in cube) for cube in guard(node).cover()
+    ]
 
 
 def _cube_text(engine: Engine, cube: Cube) -> str:
@@ -241,16 +259,19 @@ def _cube_text(engine: Engine, cube: Cube) -> str:
     return " & ".join(parts) if parts else "true"
 
 
-def _drop_implied(cubes: list[Cube], engine: Engine, alphabet: tuple[tuple[str, ...], bool]
-                  ) -> list[Cube]:
+def _drop_implied(
+    cubes: list[Cube], engine: Engine, alphabet: tuple[tuple[str, ...], bool]
+) -> list[Cube]:
     """Drop products implied by the others: same minimal DFA without them."""
     atoms, exclusive = alphabet
 
     def formula(products: list[Cube]) -> ast.Formula:
         terms = []
         for cube in products:
-            lits = [engine.to_ast(leaf) if positive else ast.Not(engine.to_ast(leaf))
-                    for leaf, positive in cube]
+            lits = [
+                engine.to_ast(leaf) if positive else ast.Not(engine.to_ast(leaf))
+                for leaf, positive in cube
+            ]
             term = lits[0] if lits else ast.Const(True)
             for lit in lits[1:]:
                 term = ast.And(term, lit)
@@ -311,8 +332,14 @@ def compile(
         dfa = compile_formula(tree, alphabet, bool(exclusive), max_states=max_states)
     except RecursionError:
         raise SpecError("the formula is nested too deeply to compile") from None
-    return Task(name=name, source=formula.strip(), atoms=alphabet, exclusive=bool(exclusive),
-                dfa=dfa, formula=tree)
+    return Task(
+        name=name,
+        source=formula.strip(),
+        atoms=alphabet,
+        exclusive=bool(exclusive),
+        dfa=dfa,
+        formula=tree,
+    )
 
 
 def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
@@ -327,8 +354,9 @@ def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
     return names
 
 
-def loads(text: str, *, file: str | None = None, max_states: int = DEFAULT_MAX_STATES
-          ) -> dict[str, Task]:
+def loads(
+    text: str, *, file: str | None = None, max_states: int = DEFAULT_MAX_STATES
+) -> dict[str, Task]:
     """Compile every task of a ``.task`` file's text.
 
     Returns:
@@ -344,16 +372,28 @@ def loads(text: str, *, file: str | None = None, max_states: int = DEFAULT_MAX_S
     for task in spec.tasks:
         atoms = spec.atoms if spec.atoms is not None else _task_atoms(task.formula, labeling)
         try:
-            dfa = compile_formula(task.formula, atoms, spec.exclusive, max_states=max_states,
-                                  simplify_descriptions=True)
+            dfa = compile_formula(
+                task.formula,
+                atoms,
+                spec.exclusive,
+                max_states=max_states,
+                simplify_descriptions=True,
+            )
         except StateLimitError as err:
             raise StateLimitError(f"task '{task.name}': {err.message}", file=file) from None
         except RecursionError:
-            raise SpecError(f"task '{task.name}' is nested too deeply to compile",
-                            file=file) from None
+            raise SpecError(
+                f"task '{task.name}' is nested too deeply to compile", file=file
+            ) from None
         tasks[task.name] = Task(
-            name=task.name, source=task.source, atoms=atoms, exclusive=spec.exclusive, dfa=dfa,
-            labeling=labeling, ignore_unknown=spec.ignore_unknown, formula=task.formula,
+            name=task.name,
+            source=task.source,
+            atoms=atoms,
+            exclusive=spec.exclusive,
+            dfa=dfa,
+            labeling=labeling,
+            ignore_unknown=spec.ignore_unknown,
+            formula=task.formula,
         )
     return tasks
 
@@ -366,8 +406,7 @@ def _task_atoms(formula: ast.Formula, labeling: Mapping[str, frozenset[str]]) ->
     return tuple(names)
 
 
-def load(path: str | os.PathLike[str], *, max_states: int = DEFAULT_MAX_STATES
-         ) -> dict[str, Task]:
+def load(path: str | os.PathLike[str], *, max_states: int = DEFAULT_MAX_STATES) -> dict[str, Task]:
     """Compile every task of a ``.task`` file. Errors name the file.
 
     Raises:

@@ -88,12 +88,13 @@ class _Evaluator:
             case ast.Always(arg):
                 return all(at(arg, j) for j in range(i, n))
             case ast.Until(left, right):
-                return any(at(right, j) and all(at(left, k) for k in range(i, j))
-                           for j in range(i, n))
+                return any(
+                    at(right, j) and all(at(left, k) for k in range(i, j)) for j in range(i, n)
+                )
             case ast.WeakUntil(left, right):
-                return (any(at(right, j) and all(at(left, k) for k in range(i, j))
-                            for j in range(i, n))
-                        or all(at(left, j) for j in range(i, n)))
+                return any(
+                    at(right, j) and all(at(left, k) for k in range(i, j)) for j in range(i, n)
+                ) or all(at(left, j) for j in range(i, n))
             case ast.Release(left, right):
                 # right holds at every j until (and including) the first j where left holds.
                 for j in range(i, n):

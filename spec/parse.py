@@ -37,8 +37,23 @@ MAX_REPEAT = 1000  # the largest bound allowed in r{m,n}
 # Reserved words: no atom or definition may be named like one.
 KEYWORDS = frozenset(
     [
-        "atoms", "exclusive", "let", "task", "label", "ignore", "true", "false", "last",
-        "X", "F", "G", "U", "R", "W", "N", "WX",
+        "atoms",
+        "exclusive",
+        "let",
+        "task",
+        "label",
+        "ignore",
+        "true",
+        "false",
+        "last",
+        "X",
+        "F",
+        "G",
+        "U",
+        "R",
+        "W",
+        "N",
+        "WX",
     ]
 )
 
@@ -60,8 +75,23 @@ class _ReservedWords:
     """
 
     always_accept = (
-        "EXCLUSIVE", "ATOMS", "LET", "TASK", "LABEL", "IGNORE", "TRUE", "FALSE", "LAST",
-        "F", "G", "X", "WX", "N", "U", "R", "W",
+        "EXCLUSIVE",
+        "ATOMS",
+        "LET",
+        "TASK",
+        "LABEL",
+        "IGNORE",
+        "TRUE",
+        "FALSE",
+        "LAST",
+        "F",
+        "G",
+        "X",
+        "WX",
+        "N",
+        "U",
+        "R",
+        "W",
     )
 
     def process(self, stream: Iterable[Token]) -> Iterable[Token]:
@@ -89,11 +119,28 @@ SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "expected a formula after '{op}'",
         (
-            "task t = a &", "task t = a |", "task t = a ->", "task t = a <->",
-            "task t = a U", "task t = a R", "task t = a W", "task t = a & )",
-            "task t = a | )", "task t = !", "task t = X", "task t = F", "task t = G",
-            "task t = WX", "task t = N", "task t = GF", "task t = X[!]", "task t = (",
-            "task t = ! )", "task t = F )", "task t = a & }", "task t = a U )",
+            "task t = a &",
+            "task t = a |",
+            "task t = a ->",
+            "task t = a <->",
+            "task t = a U",
+            "task t = a R",
+            "task t = a W",
+            "task t = a & )",
+            "task t = a | )",
+            "task t = !",
+            "task t = X",
+            "task t = F",
+            "task t = G",
+            "task t = WX",
+            "task t = N",
+            "task t = GF",
+            "task t = X[!]",
+            "task t = (",
+            "task t = ! )",
+            "task t = F )",
+            "task t = a & }",
+            "task t = a U )",
         ),
     ),
     (
@@ -124,8 +171,13 @@ SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "expected a regular expression after '{op}'",
         (
-            "task t = {a ;}", "task t = {a | }", "task t = {}", "task t = {a & }",
-            "task t = {!}", "task t = {(}", "task t = {a ; ;}",
+            "task t = {a ;}",
+            "task t = {a | }",
+            "task t = {}",
+            "task t = {a & }",
+            "task t = {!}",
+            "task t = {(}",
+            "task t = {a ; ;}",
         ),
     ),
     (
@@ -211,8 +263,14 @@ def _example_errors() -> tuple[tuple[str, int, object, object], ...]:
             except lark.exceptions.UnexpectedInput as other:
                 other_state = getattr(other, "state", None)
                 if other_state is not None:
-                    rows.append((message, other_state.position, getattr(other, "accepts", None),
-                                 getattr(other, "token", None)))
+                    rows.append(
+                        (
+                            message,
+                            other_state.position,
+                            getattr(other, "accepts", None),
+                            getattr(other, "token", None),
+                        )
+                    )
     return tuple(rows)
 
 
@@ -222,8 +280,9 @@ def _describe(token: Token | None) -> str:
     return f"'{token}'"
 
 
-def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, file: str | None,
-                  start: str) -> SpecError:
+def _syntax_error(
+    err: lark.exceptions.UnexpectedInput, text: str, file: str | None, start: str
+) -> SpecError:
     """Translate a Lark exception into a ``TaskSyntaxError`` with words and a caret."""
     pos = getattr(err, "pos_in_stream", None)
     token = getattr(err, "token", None)
@@ -242,8 +301,12 @@ def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str, file: str | N
         expected = getattr(err, "expected", None) or set()
         if text.startswith("==", pos):
             label = "'==' is not an operator: write '<->' for 'if and only if'"
-        elif (label is None and isinstance(token, Token) and str(token) in KEYWORDS
-              and "NAME" in expected):
+        elif (
+            label is None
+            and isinstance(token, Token)
+            and str(token) in KEYWORDS
+            and "NAME" in expected
+        ):
             label = f"'{token}' is a keyword of the language and cannot be used as a name"
         before = _token_before(text, pos)
         if label is not None:
@@ -282,8 +345,13 @@ class _Builder:
         self.file = file
 
     def error(self, cls: type[SpecError], message: str, line: int, column: int) -> SpecError:
-        return cls(message, file=self.file, line=line, column=column,
-                   source_line=_source_line(self.text, line))
+        return cls(
+            message,
+            file=self.file,
+            line=line,
+            column=column,
+            source_line=_source_line(self.text, line),
+        )
 
     def at(self, node: Tree | Token, cls: type[SpecError], message: str) -> SpecError:
         if isinstance(node, Token):
@@ -292,8 +360,11 @@ class _Builder:
 
     def check_name(self, token: Token) -> None:
         if str(token) in KEYWORDS:
-            raise self.at(token, TaskSyntaxError,
-                          f"'{token}' is a keyword of the language and cannot be used as a name")
+            raise self.at(
+                token,
+                TaskSyntaxError,
+                f"'{token}' is a keyword of the language and cannot be used as a name",
+            )
 
     # -- formulas
 
@@ -347,7 +418,8 @@ class _Builder:
             for side, node in ((left, kids[0]), (right, kids[2])):
                 if not isinstance(side, ast.Letter):
                     raise self.at(
-                        node, TaskSyntaxError,
+                        node,
+                        TaskSyntaxError,
                         "'&' inside a regular expression joins letters (one step each), "
                         "not sequences; use & outside the braces: {r1} & {r2}",
                     )
@@ -356,7 +428,8 @@ class _Builder:
             arg = self.regex(kids[1])
             if not isinstance(arg, ast.Letter):
                 raise self.at(
-                    kids[1], TaskSyntaxError,
+                    kids[1],
+                    TaskSyntaxError,
                     "'!' inside a regular expression negates a letter (one step), "
                     "not a sequence; use ! outside the braces: !{r}",
                 )
@@ -377,24 +450,38 @@ class _Builder:
         else:
             low, high = counts
             if low > high:
-                raise self.at(kids[1], TaskSyntaxError,
-                              f"empty repetition {{{low},{high}}}: the lower bound exceeds "
-                              "the upper one")
+                raise self.at(
+                    kids[1],
+                    TaskSyntaxError,
+                    f"empty repetition {{{low},{high}}}: the lower bound exceeds the upper one",
+                )
         return ast.Repeat(self.regex(kids[0]), low, high)
 
     def count(self, token: Token) -> int:
         value = int(str(token))
         if value > MAX_REPEAT:
-            raise self.at(token, TaskSyntaxError,
-                          f"repetition count {value} is too large (at most {MAX_REPEAT})")
+            raise self.at(
+                token,
+                TaskSyntaxError,
+                f"repetition count {value} is too large (at most {MAX_REPEAT})",
+            )
         return value
 
 
 _UNARY: dict[str, Callable[[ast.Formula], ast.Formula]] = {
-    "X": ast.Next, "WX": ast.WeakNext, "N": ast.WeakNext, "F": ast.Eventually, "G": ast.Always,
+    "X": ast.Next,
+    "WX": ast.WeakNext,
+    "N": ast.WeakNext,
+    "F": ast.Eventually,
+    "G": ast.Always,
 }
-_BINARY_RULES: dict[str, Any] = {"iff": ast.Iff, "implies": ast.Implies, "or_": ast.Or,
-                                  "and_": ast.And, "binary": ast.Until}
+_BINARY_RULES: dict[str, Any] = {
+    "iff": ast.Iff,
+    "implies": ast.Implies,
+    "or_": ast.Or,
+    "and_": ast.And,
+    "binary": ast.Until,
+}
 _TEMPORAL_BINARY: dict[str, Any] = {"U": ast.Until, "R": ast.Release, "W": ast.WeakUntil}
 
 
@@ -404,8 +491,13 @@ _TEMPORAL_BINARY: dict[str, Any] = {"U": ast.Until, "R": ast.Release, "W": ast.W
 class _Resolver:
     """Replaces ``Name`` nodes by atoms or by the (resolved) definitions they name."""
 
-    def __init__(self, builder: _Builder, atoms: tuple[str, ...] | None, exclusive: bool,
-                 definitions: dict[str, tuple[ast.Formula, Token]]) -> None:
+    def __init__(
+        self,
+        builder: _Builder,
+        atoms: tuple[str, ...] | None,
+        exclusive: bool,
+        definitions: dict[str, tuple[ast.Formula, Token]],
+    ) -> None:
         self.builder = builder
         self.atoms = atoms
         self.atom_set = frozenset(atoms) if atoms is not None else None
@@ -419,7 +511,7 @@ class _Resolver:
             return self.done[name]
         raw, token = self.raw[name]
         if name in self.stack:
-            cycle = [*self.stack[self.stack.index(name):], name]
+            cycle = [*self.stack[self.stack.index(name) :], name]
             if len(cycle) == 2:
                 message = f"definition '{name}' refers to itself"
             else:
@@ -439,18 +531,21 @@ class _Resolver:
                     SpecError if False else TaskSyntaxError,
                     f"'{node.name}' is a temporal formula; a letter of a regular expression "
                     "must be propositional (atoms, true, false, ! & |)",
-                    node.line, node.column)
+                    node.line,
+                    node.column,
+                )
             return resolved
         if self.atom_set is None or node.name in self.atom_set:
             return ast.Atom(node.name)
-        raise self.builder.error(UnknownNameError, self.unknown(node.name), node.line,
-                                 node.column)
+        raise self.builder.error(UnknownNameError, self.unknown(node.name), node.line, node.column)
 
     def unknown(self, name: str) -> str:
         kind = "exclusive atoms" if self.exclusive else "atoms"
         assert self.atoms is not None
-        message = (f"unknown name '{name}': not one of the declared {kind} "
-                   f"({', '.join(self.atoms) or 'none'}) nor a definition")
+        message = (
+            f"unknown name '{name}': not one of the declared {kind} "
+            f"({', '.join(self.atoms) or 'none'}) nor a definition"
+        )
         if self.exclusive:
             message += "; every atom of an exclusive set must be declared"
         known = self.atom_set | set(self.raw) if self.atom_set is not None else set(self.raw)
@@ -467,8 +562,10 @@ class _Resolver:
             return ast.Match(self.regex(node.regex))
         if isinstance(node, (ast.Not, ast.Next, ast.WeakNext, ast.Eventually, ast.Always)):
             return type(node)(self.resolve(node.arg, in_regex))
-        return type(node)(self.resolve(node.left, in_regex),  # type: ignore[union-attr,call-arg]
-                          self.resolve(node.right, in_regex))  # type: ignore[union-attr]
+        return type(node)(
+            self.resolve(node.left, in_regex),  # type: ignore[union-attr,call-arg]
+            self.resolve(node.right, in_regex),
+        )  # type: ignore[union-attr]
 
     def regex(self, node: ast.Regex) -> ast.Regex:
         if isinstance(node, ast.Letter):
@@ -496,7 +593,9 @@ def read_text(data: bytes, file: str | None = None) -> str:
         line, column = _line_col(good, len(good))
         raise EncodingError(
             f"not UTF-8 text: byte 0x{data[err.start]:02x} cannot be decoded",
-            file=file, line=line, column=column,
+            file=file,
+            line=line,
+            column=column,
         ) from None
 
 
@@ -566,16 +665,16 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
         kind = stmt.data
         if kind == "atoms_decl":
             if atoms is not None:
-                raise builder.at(stmt, DuplicateNameError,
-                                 "atoms are declared twice; declare them once")
+                raise builder.at(
+                    stmt, DuplicateNameError, "atoms are declared twice; declare them once"
+                )
             exclusive = str(stmt.children[0]) == "exclusive"
             names = stmt.children[-1].children
             seen: set[str] = set()
             for token in names:
                 builder.check_name(token)
                 if str(token) in seen:
-                    raise builder.at(token, DuplicateNameError,
-                                     f"atom '{token}' is declared twice")
+                    raise builder.at(token, DuplicateNameError, f"atom '{token}' is declared twice")
                 seen.add(str(token))
             atoms = tuple(str(t) for t in names)
         elif kind in ("let_decl", "task_decl"):
@@ -584,17 +683,22 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
             if kind == "let_decl":
                 builder.check_name(name_token)
                 if str(name_token) in definitions:
-                    raise builder.at(name_token, DuplicateNameError,
-                                     f"'{name_token}' is defined twice")
+                    raise builder.at(
+                        name_token, DuplicateNameError, f"'{name_token}' is defined twice"
+                    )
                 definitions[str(name_token)] = (formula, name_token)
             else:
-                end = (statements[index + 1].meta.start_pos if index + 1 < len(statements)
-                       else len(text))
-                raw = text[name_token.end_pos:end].lstrip()
+                end = (
+                    statements[index + 1].meta.start_pos
+                    if index + 1 < len(statements)
+                    else len(text)
+                )
+                raw = text[name_token.end_pos : end].lstrip()
                 source = _clean_source(raw[1:] if raw.startswith("=") else raw)
                 if any(str(t) == str(name_token) for t, _, _ in tasks):
-                    raise builder.at(name_token, DuplicateNameError,
-                                     f"task '{name_token}' is defined twice")
+                    raise builder.at(
+                        name_token, DuplicateNameError, f"task '{name_token}' is defined twice"
+                    )
                 tasks.append((name_token, formula, source))
         elif kind == "label_decl":
             labels = stmt.children[1].children
@@ -602,8 +706,7 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
             for token in labels:
                 label = _label_name(token)
                 if label in bindings or label in ignored:
-                    raise builder.at(token, DuplicateNameError,
-                                     f"label '{label}' is bound twice")
+                    raise builder.at(token, DuplicateNameError, f"label '{label}' is bound twice")
                 bindings[label] = (targets, stmt.children[3].children[0])
         elif kind == "ignore_decl":
             if isinstance(stmt.children[1], Token) and stmt.children[1].type == "STAR":
@@ -612,17 +715,18 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
             for token in stmt.children[1].children:
                 label = _label_name(token)
                 if label in bindings or label in ignored:
-                    raise builder.at(token, DuplicateNameError,
-                                     f"label '{label}' is bound twice")
+                    raise builder.at(token, DuplicateNameError, f"label '{label}' is bound twice")
                 ignored[label] = token
     if not tasks:
-        raise EmptySpecError("no task in the file: write at least one 'task name = formula'",
-                             file=builder.file)
+        raise EmptySpecError(
+            "no task in the file: write at least one 'task name = formula'", file=builder.file
+        )
     if atoms is not None:
         for name, (_, token) in definitions.items():
             if name in atoms:
-                raise builder.at(token, DuplicateNameError,
-                                 f"'{name}' is both an atom and a definition")
+                raise builder.at(
+                    token, DuplicateNameError, f"'{name}' is both an atom and a definition"
+                )
     resolver = _Resolver(builder, atoms, exclusive, definitions)
     resolved_defs = tuple(ast.Definition(n, resolver.definition(n)) for n in definitions)
     resolved_tasks = tuple(
@@ -633,13 +737,19 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
     for label, (targets, token) in bindings.items():
         for target in targets:
             if atoms is not None and target not in atoms:
-                raise builder.at(token, UnknownNameError,
-                                 f"label '{label}' is bound to '{target}', which is not a "
-                                 f"declared atom ({', '.join(atoms)})")
+                raise builder.at(
+                    token,
+                    UnknownNameError,
+                    f"label '{label}' is bound to '{target}', which is not a "
+                    f"declared atom ({', '.join(atoms)})",
+                )
         if exclusive and len(set(targets)) > 1:
-            raise builder.at(token, LabelError,
-                             f"label '{label}' makes {len(set(targets))} atoms true, but the "
-                             "atoms are exclusive (at most one per step)")
+            raise builder.at(
+                token,
+                LabelError,
+                f"label '{label}' makes {len(set(targets))} atoms true, but the "
+                "atoms are exclusive (at most one per step)",
+            )
         resolved_bindings.append(ast.Binding(label, tuple(dict.fromkeys(targets))))
     return ast.TaskFile(
         atoms=atoms,

@@ -43,8 +43,22 @@ from spec import ast
 __all__ = ["Engine"]
 
 # Formula node kinds.
-TRUE, FALSE, LIT, AND, OR, NEXT, WNEXT, EVENTUALLY, ALWAYS, UNTIL, RELEASE, WUNTIL, MATCH, \
-    NMATCH = range(14)
+(
+    TRUE,
+    FALSE,
+    LIT,
+    AND,
+    OR,
+    NEXT,
+    WNEXT,
+    EVENTUALLY,
+    ALWAYS,
+    UNTIL,
+    RELEASE,
+    WUNTIL,
+    MATCH,
+    NMATCH,
+) = range(14)
 # Regex node kinds.
 R_EMPTY, R_EPS, R_LETTER, R_CAT, R_UNION, R_STAR = range(6)
 
@@ -516,14 +530,17 @@ class Engine:
         elif kind == ALWAYS:  # G a = a & WX G a
             done = self._and_res(term(args[0], mask), self.bdd(t) << 1)
         elif kind == UNTIL:  # a U b = b | (a & X(a U b))
-            done = self._or_res(term(args[1], mask),
-                                self._and_res(term(args[0], mask), (self.bdd(t) << 1) | 1))
+            done = self._or_res(
+                term(args[1], mask), self._and_res(term(args[0], mask), (self.bdd(t) << 1) | 1)
+            )
         elif kind == RELEASE:  # a R b = b & (a | WX(a R b))
-            done = self._and_res(term(args[1], mask),
-                                 self._or_res(term(args[0], mask), self.bdd(t) << 1))
+            done = self._and_res(
+                term(args[1], mask), self._or_res(term(args[0], mask), self.bdd(t) << 1)
+            )
         elif kind == WUNTIL:  # a W b = b | (a & WX(a W b))
-            done = self._or_res(term(args[1], mask),
-                                self._and_res(term(args[0], mask), self.bdd(t) << 1))
+            done = self._or_res(
+                term(args[1], mask), self._and_res(term(args[0], mask), self.bdd(t) << 1)
+            )
         elif kind == MATCH:
             d = self.deriv(args[0], mask)
             done = (self.bdd(self.mk_match(d, True)) << 1) | (0 if self.nullable(d) else 1)
@@ -635,8 +652,7 @@ class Engine:
     # edges split only on the atoms that matter there (never 2^n letters unless the
     # successors really differ that much).
 
-    def _combine(self, left: Partition, right: Partition, op, canon: bool = True
-                 ) -> Partition:
+    def _combine(self, left: Partition, right: Partition, op, canon: bool = True) -> Partition:
         acc: dict[int, Guard] = {}
         for g1, r1 in left:
             for g2, r2 in right:
@@ -669,7 +685,7 @@ class Engine:
 
         for gl, rl in leaf:
             if rl in (RES_TRUE, RES_FALSE):
-                for g2, r2 in (hi if rl == RES_TRUE else lo):
+                for g2, r2 in hi if rl == RES_TRUE else lo:
                     g = gl & g2
                     if not g.is_false:
                         add(g, r2)
@@ -762,15 +778,17 @@ class Engine:
             left, right = args
             first = tuple((g, self.r_cat(d, right)) for g, d in self.dsym(left))
             if self.nullable(left):
-                done = self._combine(first, self.dsym(right),
-                                     lambda x, y: self.r_union([x, y]), canon=False)
+                done = self._combine(
+                    first, self.dsym(right), lambda x, y: self.r_union([x, y]), canon=False
+                )
             else:
                 done = self._merge(first)
         elif kind == R_UNION:
             done = ((G_TRUE, 0),)
             for a in args:
-                done = self._combine(done, self.dsym(a), lambda x, y: self.r_union([x, y]),
-                                     canon=False)
+                done = self._combine(
+                    done, self.dsym(a), lambda x, y: self.r_union([x, y]), canon=False
+                )
         else:  # R_STAR
             done = self._merge(tuple((g, self.r_cat(d, r)) for g, d in self.dsym(args[0])))
         self._dsym[r] = done
@@ -811,8 +829,11 @@ class Engine:
             return 0
         done = self._bsupport.get(u)
         if done is None:
-            done = (self.support(self.var_leaf[self.bvar[u]]) | self.state_support(self.blo[u])
-                    | self.state_support(self.bhi[u]))
+            done = (
+                self.support(self.var_leaf[self.bvar[u]])
+                | self.state_support(self.blo[u])
+                | self.state_support(self.bhi[u])
+            )
             self._bsupport[u] = done
         return done
 

@@ -30,8 +30,9 @@ from gridworld.tasks import load_tasks
 
 
 def tiny_fig6() -> Fig6Config:
-    config = Fig6Config.make(seeds=2, demos=8, test_grids=1, iterations=4, quick=True,
-                             progress=False)
+    config = Fig6Config.make(
+        seeds=2, demos=8, test_grids=1, iterations=4, quick=True, progress=False
+    )
     return replace(config, setting=replace(config.setting, bc_epochs=2, eval_every=2))
 
 
@@ -51,10 +52,20 @@ def fig6_run(tmp_path_factory):
 
 def test_fig6_writes_everything(fig6_run) -> None:
     out, _ = fig6_run
-    for name in ("results.json", "results.md", "fig6a.png", "fig6b.png", "fig6c.png",
-                 "demos/seed0.npz", "demos/seed1.npz", "models/todirl.pt",
-                 "models/todirl_seed_input.pt", "models/todirl_one_mlp.pt",
-                 "models/memoryless.pt", "models/bc.pt"):
+    for name in (
+        "results.json",
+        "results.md",
+        "fig6a.png",
+        "fig6b.png",
+        "fig6c.png",
+        "demos/seed0.npz",
+        "demos/seed1.npz",
+        "models/todirl.pt",
+        "models/todirl_seed_input.pt",
+        "models/todirl_one_mlp.pt",
+        "models/memoryless.pt",
+        "models/bc.pt",
+    ):
         assert (out / name).is_file(), name
     data = json.loads((out / "results.json").read_text())
     for name in (TODIRL, MEMORYLESS, BC):
@@ -129,8 +140,9 @@ def test_state_only_reward_ignores_the_action() -> None:
 
 
 def test_fig7_tiny(tmp_path) -> None:
-    config = Fig7Config.make(seeds=1, demo_counts=(4, 8), test_grids=1, iterations=3,
-                             progress=False)
+    config = Fig7Config.make(
+        seeds=1, demo_counts=(4, 8), test_grids=1, iterations=3, progress=False
+    )
     result = run_fig7(tmp_path, config)
     for name in ("results.json", "results.md", "fig7.png"):
         assert (tmp_path / name).is_file()
@@ -156,9 +168,17 @@ def test_demo_tiny(tmp_path) -> None:
     report = run_demo(tmp_path, demos=5, test_grids=1, iterations=3, echo=lines.append)
     assert "mean test L_φ" in report
     assert any("compiled temporal_gridworld.task" in line for line in lines)
-    for name in ("dfa_complete.dot", "dfa_incomplete.dot", "grid_train.png", "grid_test.png",
-                 "training.png", "report.md", "summary.json", "models/todirl.pt",
-                 "demos/train.npz"):
+    for name in (
+        "dfa_complete.dot",
+        "dfa_incomplete.dot",
+        "grid_train.png",
+        "grid_test.png",
+        "training.png",
+        "report.md",
+        "summary.json",
+        "models/todirl.pt",
+        "demos/train.npz",
+    ):
         assert (tmp_path / name).is_file(), name
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["iterations"] == 3 and len(summary["test"]) == 1

@@ -37,8 +37,11 @@ def brute_force_categories(colours: np.ndarray) -> np.ndarray:
             black = cells.count(Colour.BLACK)
             if black == 9:
                 out[r, c] = Category.OB
-            for cat, col in ((Category.O1, Colour.RED), (Category.O2, Colour.YELLOW),
-                             (Category.O3, Colour.WHITE)):
+            for cat, col in (
+                (Category.O1, Colour.RED),
+                (Category.O2, Colour.YELLOW),
+                (Category.O3, Colour.WHITE),
+            ):
                 if black == 4 and cells.count(col) == 5:
                     out[r, c] = cat
     return out

@@ -49,8 +49,11 @@ def test_random_test_grids(seed: int) -> None:
 
 
 def test_random_grids_differ_between_seeds() -> None:
-    layouts = {tuple(random_test_grid(s).cells(Category.O1)) + tuple(
-        random_test_grid(s).cells(Category.O3)) for s in range(6)}
+    layouts = {
+        tuple(random_test_grid(s).cells(Category.O1))
+        + tuple(random_test_grid(s).cells(Category.O3))
+        for s in range(6)
+    }
     assert len(layouts) > 3
 
 

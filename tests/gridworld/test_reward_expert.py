@@ -73,8 +73,10 @@ def test_expert_demonstrations_are_seeded_and_succeed(train_product, tmp_path) -
     assert len(demos) == 20
     for a, b in zip(demos.actions, again.actions, strict=True):
         np.testing.assert_array_equal(a, b)
-    assert any(len(a) != len(b) or (a != b).any()
-               for a, b in zip(demos.actions, other.actions, strict=True))
+    assert any(
+        len(a) != len(b) or (a != b).any()
+        for a, b in zip(demos.actions, other.actions, strict=True)
+    )
     accepting = next(iter(train_product.dfa.accepting))
     # every demonstration ends in the accepting DFA state, well before the horizon
     assert all(q[-1] == accepting for q in demos.dfa_states)
@@ -86,8 +88,9 @@ def test_expert_demonstrations_are_seeded_and_succeed(train_product, tmp_path) -
 
 def test_draw_grid_writes_a_png(tmp_path) -> None:
     grid = training_grid()
-    path = draw_grid(grid, tmp_path / "sub" / "grid.png", title="t",
-                     trajectories=[[0, 1, 13], [5, 6]])
+    path = draw_grid(
+        grid, tmp_path / "sub" / "grid.png", title="t", trajectories=[[0, 1, 13], [5, 6]]
+    )
     data = path.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
     assert list(tmp_path.joinpath("sub").iterdir()) == [path]  # no temporary file left

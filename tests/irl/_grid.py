@@ -14,12 +14,15 @@ def two_object_dfa() -> DFA:
     """O1 then O2, never OB: q0 -O1-> q1 -O2-> q2 (accepting); OB -> q3 (trap)."""
     return DFA.from_table(
         [{"O1": 1, "OB": 3, "else": 0}, {"O2": 2, "OB": 3, "else": 1}, {"else": 2}, {"else": 3}],
-        accepting=[2], atoms=["O1", "O2", "OB"], exclusive=True,
+        accepting=[2],
+        atoms=["O1", "O2", "OB"],
+        exclusive=True,
     )
 
 
-def task_grid(side: int = 5, *, seed: int = 0, objects: dict[str, list[int]] | None = None,
-              gamma: float = 0.9) -> FiniteMDP:
+def task_grid(
+    side: int = 5, *, seed: int = 0, objects: dict[str, list[int]] | None = None, gamma: float = 0.9
+) -> FiniteMDP:
     """A side×side deterministic grid (random colours, 3×3 colour features) with objects
     at the given cells (default O1 in the top-right, O2 bottom-left, OB in the middle)."""
     base = grid_mdp(side, side, seed=seed, gamma=gamma)
@@ -33,8 +36,13 @@ def task_grid(side: int = 5, *, seed: int = 0, objects: dict[str, list[int]] | N
     initial = np.zeros(base.num_states)
     initial[0] = 1.0  # start in the top-left corner
     return FiniteMDP(
-        num_states=base.num_states, num_actions=4, transitions=base.transitions,
-        initial=initial, labels=tuple(labels), gamma=gamma, features=base.features,
+        num_states=base.num_states,
+        num_actions=4,
+        transitions=base.transitions,
+        initial=initial,
+        labels=tuple(labels),
+        gamma=gamma,
+        features=base.features,
         feature_shape=base.feature_shape,
     )
 

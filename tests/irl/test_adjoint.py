@@ -24,8 +24,15 @@ def problem():
 
 
 def _engine(method: str) -> TODIRL:
-    return TODIRL(gamma=0.9, seed=0, hidden=(8, 8), vi_tol=1e-13, adjoint_tol=1e-14,
-                  adjoint_method=method, progress=False)
+    return TODIRL(
+        gamma=0.9,
+        seed=0,
+        hidden=(8, 8),
+        vi_tol=1e-13,
+        adjoint_tol=1e-14,
+        adjoint_method=method,
+        progress=False,
+    )
 
 
 @pytest.mark.parametrize("method", ["iterative", "state", "direct"])
@@ -100,8 +107,7 @@ def test_warm_started_adjoint_needs_fewer_sweeps(problem):
     vi = soft_bellman(mdp, r, 0.95, tol=1e-13)
     g = likelihood_residual(torch.from_numpy(counts), vi.policy, mdp.absorbing)
     cold = adjoint_solve(mdp, vi.policy, g, 0.95, tol=1e-12, method="iterative")
-    warm = adjoint_solve(mdp, vi.policy, g, 0.95, tol=1e-12, method="iterative",
-                         lam_init=cold.lam)
+    warm = adjoint_solve(mdp, vi.policy, g, 0.95, tol=1e-12, method="iterative", lam_init=cold.lam)
     assert cold.converged and warm.converged
     assert warm.iterations < cold.iterations / 5
 

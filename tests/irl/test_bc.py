@@ -26,7 +26,8 @@ def test_network_shape_follows_the_seed():
     net = BCNet((5, 3, 3), num_dfa_states=5, num_actions=4)
     convs = [m for m in net.conv if isinstance(m, torch.nn.Conv2d)]
     assert [(c.out_channels, c.kernel_size, c.stride) for c in convs] == [
-        (12, (2, 2), (1, 1)), (24, (2, 2), (1, 1))
+        (12, (2, 2), (1, 1)),
+        (24, (2, 2), (1, 1)),
     ]
     dense = [m for m in net.head if isinstance(m, torch.nn.Linear)]
     assert [(d.in_features, d.out_features) for d in dense] == [(24 + 5, 100), (100, 100), (100, 4)]

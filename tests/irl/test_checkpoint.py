@@ -123,8 +123,9 @@ def test_a_custom_reward_model_with_checkpoint_args_loads_alone(tmp_path, prod_a
     np.testing.assert_array_equal(loaded.reward(prod), model.reward(prod))
     config, _ = load_checkpoint(tmp_path / "s.pt", kind=TODIRL.kind)
     config["model"]["qualname"] = "NoSuchModel"
-    save_checkpoint(tmp_path / "bad.pt", kind=TODIRL.kind, config=config,
-                    state_dict=loaded.model.state_dict())
+    save_checkpoint(
+        tmp_path / "bad.pt", kind=TODIRL.kind, config=config, state_dict=loaded.model.state_dict()
+    )
     with pytest.raises(CheckpointError, match="cannot import its reward model"):
         TODIRL.load(tmp_path / "bad.pt")
 

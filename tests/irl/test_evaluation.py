@@ -250,6 +250,7 @@ def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
     import spec
     from automata import FiniteMDP
     from irl import hard_value_iteration
+
     task_file = Path(__file__).resolve().parents[2] / "examples" / "tasks" / "frozenlake.task"
     task = spec.load(task_file)["key_then_goal"]
     env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=True, max_episode_steps=400)

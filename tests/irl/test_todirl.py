@@ -96,7 +96,9 @@ def test_policy_on_a_product_it_cannot_read_fails_clearly(fitted):
     mdp = task_grid(5, gamma=GAMMA)
     other_dfa = DFA.from_table(
         [{"O2": 1, "OB": 3, "else": 0}, {"O1": 2, "OB": 3, "else": 1}, {"else": 2}, {"else": 3}],
-        accepting=[2], atoms=["O1", "O2", "OB"], exclusive=True,
+        accepting=[2],
+        atoms=["O1", "O2", "OB"],
+        exclusive=True,
     )
     with pytest.raises(LayoutError, match="not the one this TODIRL was trained on"):
         model.policy(product(mdp, other_dfa))
@@ -176,8 +178,7 @@ class _NaNAfter(torch.nn.Module):
 
 def test_nan_in_training_names_the_step(setting):
     prod, demos, _, _ = setting
-    model = TODIRL(reward_model=_NaNAfter(53).double(), gamma=GAMMA, eval_every=0,
-                   progress=False)
+    model = TODIRL(reward_model=_NaNAfter(53).double(), gamma=GAMMA, eval_every=0, progress=False)
     with pytest.raises(FloatingPointError, match="step 2: the reward network produced NaN"):
         model.fit(prod, demos, iterations=5)
 

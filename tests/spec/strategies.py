@@ -11,8 +11,10 @@ ATOMS = ("a", "b", "c", "d")
 
 def letters(atoms: tuple[str, ...]) -> st.SearchStrategy[ast.Formula]:
     """Propositional letters as the parser builds them inside regexes (! & only)."""
-    base = st.one_of(st.sampled_from([ast.Atom(a) for a in atoms]),
-                     st.sampled_from([ast.Const(True), ast.Const(False)]))
+    base = st.one_of(
+        st.sampled_from([ast.Atom(a) for a in atoms]),
+        st.sampled_from([ast.Const(True), ast.Const(False)]),
+    )
     return st.recursive(
         base,
         lambda inner: st.one_of(st.builds(ast.Not, inner), st.builds(ast.And, inner, inner)),
@@ -36,8 +38,7 @@ def regexes(atoms: tuple[str, ...]) -> st.SearchStrategy[ast.Regex]:
     return st.recursive(base, extend, max_leaves=4)
 
 
-def formulas(atoms: tuple[str, ...] = ATOMS, max_leaves: int = 8
-             ) -> st.SearchStrategy[ast.Formula]:
+def formulas(atoms: tuple[str, ...] = ATOMS, max_leaves: int = 8) -> st.SearchStrategy[ast.Formula]:
     """Random LTLf+regex formulas over ``atoms`` (depth ≤ 6 with these sizes)."""
     base = st.one_of(
         st.sampled_from([ast.Atom(a) for a in atoms]),
@@ -62,8 +63,9 @@ def depth(node: object) -> int:
     return 1 + max((depth(k) for k in kids), default=0)
 
 
-def traces(atoms: tuple[str, ...] = ATOMS, exclusive: bool = False, max_size: int = 8
-           ) -> st.SearchStrategy[list[frozenset[str]]]:
+def traces(
+    atoms: tuple[str, ...] = ATOMS, exclusive: bool = False, max_size: int = 8
+) -> st.SearchStrategy[list[frozenset[str]]]:
     """Non-empty traces of letters over ``atoms`` (one atom or none when exclusive)."""
     if exclusive:
         letter = st.sampled_from([frozenset(), *(frozenset((a,)) for a in atoms)])

@@ -51,14 +51,33 @@ def test_the_generated_formulas_reach_depth_six_and_every_operator():
         while stack:
             node = stack.pop()
             seen_types.add(type(node))
-            stack.extend(getattr(node, s) for s in node.__slots__
-                         if hasattr(getattr(node, s), "__slots__"))
+            stack.extend(
+                getattr(node, s) for s in node.__slots__ if hasattr(getattr(node, s), "__slots__")
+            )
 
     collect()
     assert deepest >= 6
-    wanted = {ast.Not, ast.And, ast.Or, ast.Implies, ast.Iff, ast.Next, ast.WeakNext,
-              ast.Eventually, ast.Always, ast.Until, ast.Release, ast.WeakUntil, ast.Last,
-              ast.Match, ast.Letter, ast.Concat, ast.Union, ast.Star, ast.Repeat}
+    wanted = {
+        ast.Not,
+        ast.And,
+        ast.Or,
+        ast.Implies,
+        ast.Iff,
+        ast.Next,
+        ast.WeakNext,
+        ast.Eventually,
+        ast.Always,
+        ast.Until,
+        ast.Release,
+        ast.WeakUntil,
+        ast.Last,
+        ast.Match,
+        ast.Letter,
+        ast.Concat,
+        ast.Union,
+        ast.Star,
+        ast.Repeat,
+    }
     assert wanted <= seen_types
 
 
@@ -74,8 +93,9 @@ def _moore_classes(dfa) -> int:
     letters = _letters(dfa)
     block = [int(q in dfa.accepting) for q in range(dfa.num_states)]
     while True:
-        signature = [(block[q], *(block[dfa.step(q, x)] for x in letters))
-                     for q in range(dfa.num_states)]
+        signature = [
+            (block[q], *(block[dfa.step(q, x)] for x in letters)) for q in range(dfa.num_states)
+        ]
         numbering = {s: i for i, s in enumerate(dict.fromkeys(signature))}
         refined = [numbering[s] for s in signature]
         if len(set(refined)) == len(set(block)):
@@ -110,8 +130,9 @@ def test_no_two_states_accept_the_same_short_traces():
     for text in ("a U (b & X c)", "G(a -> X b)", "{(a ; b)*} & F c", "F a & F b", "a R (b | X c)"):
         dfa = spec.compile(text, atoms=("a", "b", "c")).dfa
         assert dfa.num_states <= 6
-        words = [w for k in range(dfa.num_states)
-                 for w in itertools.product(dfa.letters(), repeat=k)]
+        words = [
+            w for k in range(dfa.num_states) for w in itertools.product(dfa.letters(), repeat=k)
+        ]
 
         def signature(q, words=words, dfa=dfa):
             out = []
@@ -132,13 +153,25 @@ def test_no_two_states_accept_the_same_short_traces():
 @pytest.mark.parametrize(
     ("formula", "states"),
     [
-        ("a", 3), ("!a", 3), ("true", 2), ("false", 1),
-        ("X a", 4), ("WX a", 4), ("last", 3),
-        ("F a", 2), ("G a", 3),
-        ("GF a", 2), ("FG a", 2),  # on finite traces both say: the last step has a
-        ("a U b", 3), ("a R b", 4), ("a W b", 4),
-        ("F a & F b", 4), ("F(a & F b)", 3),
-        ("{a ; b}", 4), ("{(!a)* ; a ; true*}", 2), ("{a*}", 3),
+        ("a", 3),
+        ("!a", 3),
+        ("true", 2),
+        ("false", 1),
+        ("X a", 4),
+        ("WX a", 4),
+        ("last", 3),
+        ("F a", 2),
+        ("G a", 3),
+        ("GF a", 2),
+        ("FG a", 2),  # on finite traces both say: the last step has a
+        ("a U b", 3),
+        ("a R b", 4),
+        ("a W b", 4),
+        ("F a & F b", 4),
+        ("F(a & F b)", 3),
+        ("{a ; b}", 4),
+        ("{(!a)* ; a ; true*}", 2),
+        ("{a*}", 3),
     ],
 )
 def test_state_counts(formula, states):
@@ -194,7 +227,7 @@ def test_exclusive_mode_has_few_edges_per_state():
     atoms = [f"p{i}" for i in range(1, 9)]
     formula = " & ".join(f"F {p}" for p in atoms)
     dfa = spec.compile(formula, exclusive=True).dfa
-    assert dfa.num_states == 2 ** 8
+    assert dfa.num_states == 2**8
     assert max(len(e) for e in dfa.edges) <= 9  # n + 1 letters, never 2^n
 
 

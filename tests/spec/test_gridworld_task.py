@@ -103,9 +103,13 @@ def test_states_are_described_by_their_residual_formulas(tasks):
     dfa = tasks["complete"].dfa
     q1 = dfa.step(0, "O1")
     q2 = dfa.step(q1, "O2")
-    text = dict(zip(("q0", "q1", "q2", "q3", "qf"),
-                    (dfa.descriptions[q] for q in (0, q1, q2, dfa.step(q2, "O3"),
-                                                   dfa.step(0, "OB"))), strict=True))
+    text = dict(
+        zip(
+            ("q0", "q1", "q2", "q3", "qf"),
+            (dfa.descriptions[q] for q in (0, q1, q2, dfa.step(q2, "O3"), dfa.step(0, "OB"))),
+            strict=True,
+        )
+    )
     assert text == {
         "q0": "(!O2 & !O3 & !OB) U (O1 & ((!O3 & !OB) U (O2 & (!OB U O3))))",
         "q1": "(!O3 & !OB) U (O2 & (!OB U O3))",  # O2 before O3, never OB
@@ -114,4 +118,8 @@ def test_states_are_described_by_their_residual_formulas(tasks):
         "qf": "false",
     }
     assert tasks["incomplete"].dfa.descriptions == (
-        "F (O1 & F (O2 & F O3))", "F (O2 & F O3)", "F O3", "true")
+        "F (O1 & F (O2 & F O3))",
+        "F (O2 & F O3)",
+        "F O3",
+        "true",
+    )

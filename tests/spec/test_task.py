@@ -27,8 +27,12 @@ def test_several_tasks_share_definitions_and_bindings():
     assert reach.source == "F goal & safe"
     assert reach.atoms == ("goal", "lava", "key")
     assert reach.dfa.num_states == 3 and keyed.dfa.num_states == 4
-    assert reach.labeling == {"hot lava": {"lava"}, "magma": {"lava"}, "door": {"key"},
-                              "grass": frozenset()}
+    assert reach.labeling == {
+        "hot lava": {"lava"},
+        "magma": {"lava"},
+        "door": {"key"},
+        "grass": frozenset(),
+    }
     assert reach.letter(["magma", "goal"]) == {"lava", "goal"}
     assert reach.letter(["grass"]) == frozenset()
     assert reach.letter(None) == frozenset()
