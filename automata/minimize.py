@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from automata.dfa import DFA
 from automata.guards import FALSE, Guard
@@ -57,19 +57,18 @@ def minimize(dfa: DFA) -> DFA:
     if num_letters <= _MAX_SMALL_LETTERS and num_letters * len(states) <= _MAX_SMALL_CELLS:
         letters = dfa.letters()
         rows = {g: tuple(g.evaluate(x) for x in letters) for g in guards}
-        block = _refine_small(dfa, states, rows)
         first = {g: row.index(True) for g, row in rows.items()}
-        return _quotient(dfa, states, block, first.__getitem__)
+        return _quotient(dfa, states, _refine_small(dfa, states, rows), first.__getitem__)
     tabulate = (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS) and (
         num_letters * len(states) <= _MAX_TABLE_CELLS
     )
     if tabulate:  # numpy is imported only on this path: small tasks never load it
         letters_of = _letter_indices(dfa, guards)
         block = _refine_table(dfa, states, letters_of, num_letters)
-        first_letter = {g: int(v.min()) for g, v in letters_of.items()}
-        return _quotient(dfa, states, block, first_letter.__getitem__)
+        first = {g: int(v.min()) for g, v in letters_of.items()}
+        return _quotient(dfa, states, block, first.__getitem__)
     block = _refine_symbolic(dfa, states)
-    return _quotient(dfa, states, block, lambda g: (g & dfa.care).canonical(dfa.atoms))
+    return _quotient(dfa, states, block, lambda g: _first_letter(dfa, g))
 
 
 def _refine_small(
@@ -181,13 +180,22 @@ def _refine_symbolic(dfa: DFA, states: list[int]) -> dict[int, int]:
         count = len(signatures)
 
 
+def _first_letter(dfa: DFA, guard: Guard) -> int:
+    """The smallest letter, as a bitmask over ``dfa.atoms``, on which ``guard`` holds.
+
+    The same order as the letter indices of the tabulated paths: exclusive
+    letters are no atom (0), then ``atoms[i]`` alone (``1 << i``).
+    """
+    return min(value for _, value in (guard & dfa.care).cube_bits(dfa.atoms))
+
+
 def _quotient(
-    dfa: DFA, states: list[int], block: dict[int, int], edge_key: Callable[[Guard], Any]
+    dfa: DFA, states: list[int], block: dict[int, int], first_letter: Callable[[Guard], int]
 ) -> DFA:
     # Number blocks breadth-first from the initial block, visiting a block's
-    # successors in the order of ``edge_key`` (a key of the letters an edge
-    # reads, disjoint per state), so the result does not depend on the input's
-    # numbering.
+    # successors in the order of the first letter each edge reads (a letter as
+    # a bitmask over dfa.atoms; edges of a state are disjoint, so these
+    # differ), so the result does not depend on the input's numbering.
     representative: dict[int, int] = {}
     for q in states:
         representative.setdefault(block[q], q)
@@ -198,11 +206,11 @@ def _quotient(
     while queue:
         b = queue.popleft()
         merged: dict[int, Guard] = {}
-        keys: dict[int, Any] = {}
+        keys: dict[int, int] = {}
         for g, t in dfa.edges[representative[b]]:
             tb = block[t]
             merged[tb] = merged.get(tb, FALSE) | g
-            k = edge_key(g)
+            k = first_letter(g)
             keys[tb] = k if tb not in keys else min(keys[tb], k)
         merged_edges[b] = merged
         for tb in sorted(merged, key=keys.__getitem__):
