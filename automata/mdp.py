@@ -447,8 +447,9 @@ class FiniteMDP:
             MDPError: if ``successors`` returns something other than pairs
                 ``(probability, next_state)``, or any check of :class:`FiniteMDP`.
         """
-        rows: list[int] = []
-        cols: list[int] = []
+        states: list[int] = []
+        actions: list[int] = []
+        nexts: list[int] = []
         probs: list[float] = []
         for s in range(num_states):
             for a in range(num_actions):
@@ -465,22 +466,20 @@ class FiniteMDP:
                             f"successors({s}, {a}) names next state {nxt!r}, "
                             f"not an integer in [0, {num_states})"
                         )
-                    rows.append(s * num_actions + a)
-                    cols.append(int(nxt))
+                    states.append(s)
+                    actions.append(a)
+                    nexts.append(int(nxt))
                     probs.append(float(p))
-        matrix = sp.coo_matrix(
-            (
-                np.asarray(probs, dtype=np.float64),
-                (np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)),
-            ),
-            shape=(num_states * num_actions, num_states),
-        ).tocsr()
-        return cls(
+        empty = np.zeros(0, dtype=np.int64)
+        return cls.from_sparse(
             num_states,
             num_actions,
-            matrix,
+            np.asarray(states, dtype=np.int64) if states else empty,
+            np.asarray(actions, dtype=np.int64) if actions else empty,
+            np.asarray(nexts, dtype=np.int64) if nexts else empty,
+            np.asarray(probs, dtype=np.float64),
             initial,
-            _normalize_labels(labels),
+            labels,
             gamma,
             features,
             **kwargs,
