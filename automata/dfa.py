@@ -66,7 +66,7 @@ class DFA:
     initial: int = 0
     descriptions: tuple[str, ...] | None = None
     _care: Guard = field(init=False, repr=False, compare=False)
-    _traps: frozenset[int] = field(init=False, repr=False, compare=False)
+    _traps: frozenset[int] | None = field(init=False, repr=False, compare=False)
     _cache: dict[tuple[int, Letter], int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -94,7 +94,7 @@ class DFA:
         care = exclusive_care(atoms) if self.exclusive else TRUE
         object.__setattr__(self, "_care", care)
         _check_edges(edges, atoms, care)
-        object.__setattr__(self, "_traps", _traps(edges, self.accepting))
+        object.__setattr__(self, "_traps", None)
         object.__setattr__(self, "_cache", {})
 
     @classmethod
@@ -106,9 +106,11 @@ class DFA:
         accepting: frozenset[int],
         initial: int = 0,
         descriptions: tuple[str, ...] | None = None,
+        traps: frozenset[int] | None = None,
     ) -> DFA:
         """Build without the edge checks, for algorithms whose output is correct by
-        construction from a checked DFA (minimization, products). Not for user data."""
+        construction from a checked DFA (minimization, products). Not for user data.
+        ``traps``, where the caller knows them, saves computing them."""
         dfa = object.__new__(cls)
         for name, value in (
             ("atoms", atoms),
@@ -118,7 +120,7 @@ class DFA:
             ("initial", initial),
             ("descriptions", descriptions),
             ("_care", exclusive_care(atoms) if exclusive else TRUE),
-            ("_traps", _traps(edges, accepting)),
+            ("_traps", traps),
             ("_cache", {}),
         ):
             object.__setattr__(dfa, name, value)
@@ -205,8 +207,12 @@ class DFA:
     # --- structure ------------------------------------------------------------
     @property
     def traps(self) -> frozenset[int]:
-        """States from which no accepting state can be reached."""
-        return self._traps
+        """States from which no accepting state can be reached (found on first use)."""
+        traps = self._traps
+        if traps is None:
+            traps = _traps(self.edges, self.accepting)
+            object.__setattr__(self, "_traps", traps)
+        return traps
 
     def targets(self, q: int) -> tuple[int, ...]:
         """The successors of ``q``, one per edge."""

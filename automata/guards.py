@@ -421,28 +421,7 @@ class Guard:
         A letter (as a bitmask) satisfies the guard iff ``letter & mask == value``
         for one of the (disjoint) pairs. ``atoms`` must cover the support.
         """
-        key = tuple(atoms)
-        bit = _BITS.get(key)
-        if bit is None:
-            bit = _BITS[key] = {_var_index(name): 1 << i for i, name in enumerate(key)}
-        out: list[tuple[int, int]] = []
-        stack = [(self._node, 0, 0)]
-        while stack:
-            node, mask, value = stack.pop()
-            if node == 1:
-                out.append((mask, value))
-            elif node > 1:
-                b = bit.get(_VAR[node])
-                if b is None:
-                    raise ValueError(
-                        f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}"
-                    )
-                hi, lo = _HI[node], _LO[node]
-                if hi:
-                    stack.append((hi, mask | b, value | b))
-                if lo:
-                    stack.append((lo, mask | b, value))
-        return out
+        return cube_bits_of((self,), atoms)[self]
 
     def cover(self, care: Guard | None = None) -> list[Cube]:
         """An irredundant sum of products equal to the guard wherever ``care`` holds.
@@ -552,6 +531,36 @@ def conjunction(guards: Iterable[Guard]) -> Guard:
     for g in guards:
         node = _and(node, g._node)
     return _guard(node)
+
+
+def cube_bits_of(
+    guards: Iterable[Guard], atoms: Sequence[str]
+) -> dict[Guard, list[tuple[int, int]]]:
+    """:meth:`Guard.cube_bits` of many guards at once, sharing the work on common BDD nodes.
+
+    The guards of one automaton share most of their nodes (a state's edges are
+    cofactors of one another), so each node's paths are listed once.
+    """
+    key = tuple(atoms)
+    bit = _BITS.get(key)
+    if bit is None:
+        bit = _BITS[key] = {_var_index(name): 1 << i for i, name in enumerate(key)}
+    memo: dict[int, list[tuple[int, int]]] = {0: [], 1: [(0, 0)]}
+
+    def go(node: int) -> list[tuple[int, int]]:
+        out = memo.get(node)
+        if out is None:
+            b = bit.get(_VAR[node])
+            if b is None:
+                raise ValueError(
+                    f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}"
+                )
+            out = [(m | b, v) for m, v in go(_LO[node])]
+            out += [(m | b, v | b) for m, v in go(_HI[node])]
+            memo[node] = out
+        return out
+
+    return {g: go(g._node) for g in guards}
 
 
 def exclusive_care(atoms: Sequence[str]) -> Guard:

@@ -2,8 +2,8 @@
 
 Moore's partition refinement. On alphabets small enough to tabulate (an
 exclusive alphabet's n + 1 letters, or 2^n letters for n ≤ 12 atoms) each
-round is a vectorised ``numpy.unique`` over rows ``(block, block[δ(q, σ)] for
-σ)``; on larger alphabets the rounds work on guards instead: a state's
+round groups the rows ``(block, block[δ(q, σ)] for σ)`` in numpy, by a hash
+of each row that is then checked; on larger alphabets the rounds work on guards instead: a state's
 signature is its block and, per successor block, the union of the guards
 leading there — hash-consed, so signatures compare by identity.
 
@@ -19,7 +19,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from automata.dfa import DFA
-from automata.guards import FALSE, Guard
+from automata.guards import FALSE, Guard, cube_bits_of
 
 if TYPE_CHECKING:
     import numpy as np
@@ -28,6 +28,7 @@ _MAX_SMALL_LETTERS = 64
 _MAX_SMALL_CELLS = 20_000
 _MAX_TABLE_CELLS = 50_000_000
 _MAX_POWERSET_ATOMS = 12
+_FILL_CELLS = 1 << 22  # table cells filled per numpy call
 
 
 def reachable_states(dfa: DFA) -> list[int]:
@@ -58,17 +59,17 @@ def minimize(dfa: DFA) -> DFA:
         letters = dfa.letters()
         rows = {g: tuple(g.evaluate(x) for x in letters) for g in guards}
         first = {g: row.index(True) for g, row in rows.items()}
-        return _quotient(dfa, states, _refine_small(dfa, states, rows), first.__getitem__)
+        block = _refine_small(dfa, states, rows)
+        return _quotient(dfa, states, block, lambda q: [first[g] for g, _ in dfa.edges[q]])
     tabulate = (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS) and (
         num_letters * len(states) <= _MAX_TABLE_CELLS
     )
     if tabulate:  # numpy is imported only on this path: small tasks never load it
-        letters_of = _letter_indices(dfa, guards)
-        block = _refine_table(dfa, states, letters_of, num_letters)
-        first = {g: int(v.min()) for g, v in letters_of.items()}
-        return _quotient(dfa, states, block, first.__getitem__)
+        table, firsts = _tabulate(dfa, states, guards)
+        return _quotient(dfa, states, _refine_table(dfa, states, table), firsts.__getitem__)
+    first = _first_letters(dfa, guards)
     block = _refine_symbolic(dfa, states)
-    return _quotient(dfa, states, block, lambda g: _first_letter(dfa, g))
+    return _quotient(dfa, states, block, lambda q: [first[g] for g, _ in dfa.edges[q]])
 
 
 def _refine_small(
@@ -98,67 +99,120 @@ def _refine_small(
         count = len(signatures)
 
 
-def _letter_indices(dfa: DFA, guards: set[Guard]) -> dict[Guard, np.ndarray]:
-    """The letters on which each guard holds, as indices into a fixed order of letters.
+def _tabulate(
+    dfa: DFA, states: list[int], guards: set[Guard]
+) -> tuple[np.ndarray, dict[int, list[int]]]:
+    """The successor table, and the first letter of every edge.
 
-    Exclusive alphabets: the order of ``dfa.letters()``. Otherwise letter ``m``
-    is the set ``{atoms[i] : bit i of m}``, and a guard's letters are read off
-    its BDD paths: a path fixing some atoms holds on every letter that agrees
-    with it there, whatever the free atoms are.
+    Returns:
+        ``table``, int64 of shape (len(states), number of letters), indexed as
+        ``table[i, letter] = j``: state ``states[i]`` reads ``letter`` into
+        ``states[j]``; and per state, the smallest letter of each of its edges
+        (in the order of ``dfa.edges[q]``).
+
+    Letters are indices into a fixed order. Exclusive alphabets: the order of
+    ``dfa.letters()`` (no atom, then ``atoms[i]`` alone at ``i + 1``).
+    Otherwise letter ``m`` is the set ``{atoms[i] : bit i of m}``, and a
+    guard's letters are read off its BDD paths: a path fixing some atoms (its
+    mask) holds on every letter that agrees with it there (its value),
+    whatever the free atoms are, and its smallest letter is its value.
     """
     import numpy as np
 
-    if dfa.exclusive:
-        letters = dfa.letters()
-        return {
-            g: np.flatnonzero(np.fromiter((g.evaluate(x) for x in letters), bool, len(letters)))
-            for g in guards
-        }
     n = len(dfa.atoms)
-    spreads: dict[int, np.ndarray] = {}
-
-    def spread(free: int) -> np.ndarray:
-        # all sums of subsets of the free bits, e.g. free 0b101 -> [0, 1, 4, 5]
-        out = spreads.get(free)
-        if out is None:
-            bits = [b for b in range(n) if free >> b & 1]
-            count = np.arange(1 << len(bits), dtype=np.int64)
-            out = np.zeros(1 << len(bits), dtype=np.int64)
-            for j, b in enumerate(bits):
-                out |= ((count >> j) & 1) << b
-            spreads[free] = out
-        return out
-
     full = (1 << n) - 1
-    result = {}
-    for g in guards:
-        parts = [value + spread(full & ~mask) for mask, value in g.cube_bits(dfa.atoms)]
-        result[g] = np.concatenate(parts) if len(parts) > 1 else parts[0]
-    return result
-
-
-def _refine_table(
-    dfa: DFA, states: list[int], letters_of: dict[Guard, np.ndarray], num_letters: int
-) -> dict[int, int]:
-    import numpy as np
-
+    if dfa.exclusive:  # each letter a path that fixes every atom
+        letters = dfa.letters()
+        paths = {g: [(full, i) for i, x in enumerate(letters) if g.evaluate(x)] for g in guards}
+    else:
+        paths = cube_bits_of(guards, dfa.atoms)
     index = {q: i for i, q in enumerate(states)}
-    table = np.empty((len(states), num_letters), dtype=np.int64)
+    flat: list[int] = []  # (state, mask, value, target) per path of every edge
+    counts: list[int] = []  # paths per edge
     for i, q in enumerate(states):
         for g, t in dfa.edges[q]:
-            table[i, letters_of[g]] = index[t]
+            j = index[t]
+            edge_paths = paths[g]
+            counts.append(len(edge_paths))
+            for mask, value in edge_paths:
+                flat += (i, mask, value, j)
+    rows = np.array(flat, dtype=np.int64).reshape(-1, 4)
+    row, free, value, target = rows[:, 0], full ^ rows[:, 1], rows[:, 2], rows[:, 3]
+    starts = np.cumsum(counts) - counts
+    edge_firsts = np.minimum.reduceat(value, starts).tolist()
+    firsts = {}
+    k = 0
+    for q in states:
+        firsts[q] = edge_firsts[k : k + len(dfa.edges[q])]
+        k += len(dfa.edges[q])
+    # Fill the table by the number of free atoms of a path: 2^size letters each.
+    size = np.array([bin(m).count("1") for m in range(full + 1)], dtype=np.int64)[free]
+    table = np.empty((len(states), (n + 1) if dfa.exclusive else (1 << n)), dtype=np.int64)
+    for s in np.unique(size).tolist():
+        chunk = max(1, _FILL_CELLS >> s)  # bounds the index arrays' memory
+        everything = np.flatnonzero(size == s)
+        for start in range(0, len(everything), chunk):
+            sel = everything[start : start + chunk]
+            frees, inverse = np.unique(free[sel], return_inverse=True)
+            spread = _deposit(frees, s, n)[inverse.reshape(-1)]
+            table[row[sel, None], value[sel, None] | spread] = target[sel, None]
+    return table, firsts
+
+
+def _deposit(frees: np.ndarray, size: int, n: int) -> np.ndarray:
+    """Every subset of each mask's bits: ``out[f, j]`` puts bit ``r`` of ``j`` at the
+    ``r``-th set bit of ``frees[f]`` (each mask has ``size`` of its ``n`` bits set).
+
+    Returns:
+        int64 of shape (len(frees), 2**size); e.g. mask 0b101 gives [0, 1, 4, 5].
+    """
+    import numpy as np
+
+    j = np.arange(1 << size, dtype=np.int64)
+    out = np.zeros((len(frees), 1 << size), dtype=np.int64)
+    rank = np.zeros(len(frees), dtype=np.int64)
+    for b in range(n):
+        bit = (frees >> b) & 1
+        out |= ((j >> rank[:, None]) & 1) * (bit << b)[:, None]
+        rank += bit
+    return out
+
+
+def _refine_table(dfa: DFA, states: list[int], table: np.ndarray) -> dict[int, int]:
+    """Moore's refinement on a successor table, a state's signature hashed.
+
+    A round gives states the same block iff they had the same block and their
+    rows of successor blocks are equal. Rows are compared through a hash (a
+    random linear form, wrapping in 64 bits) and the grouping is then checked
+    row by row; on a collision the round sorts the rows themselves.
+    """
+    import numpy as np
+
+    weights = _row_weights(table.shape[1] + 1)
     block = np.fromiter((q in dfa.accepting for q in states), np.int64, len(states))
     count = len(np.unique(block))
     while True:
-        signature = np.column_stack([block, block[table]])
-        _, new_block = np.unique(signature, axis=0, return_inverse=True)
+        signature = block[table]
+        hashed = signature.view(np.uint64) @ weights[1:] + block.view(np.uint64) * weights[0]
+        _, first, new_block = np.unique(hashed, return_index=True, return_inverse=True)
+        same = first[new_block]
+        if not (np.array_equal(block[same], block) and np.array_equal(signature[same], signature)):
+            full = np.column_stack([block, signature])
+            new_block = np.unique(full, axis=0, return_inverse=True)[1]
         new_block = new_block.reshape(-1)
         new_count = int(new_block.max()) + 1
         block = new_block
         if new_count == count:
             break
         count = new_count
-    return {q: int(block[i]) for i, q in enumerate(states)}
+    return dict(zip(states, block.tolist(), strict=True))
+
+
+def _row_weights(width: int) -> np.ndarray:
+    """The coefficients of the rows' hash: fixed, though the result never depends on them."""
+    import numpy as np
+
+    return np.random.default_rng(0).integers(1, 1 << 63, size=width, dtype=np.uint64)
 
 
 def _refine_symbolic(dfa: DFA, states: list[int]) -> dict[int, int]:
@@ -180,22 +234,32 @@ def _refine_symbolic(dfa: DFA, states: list[int]) -> dict[int, int]:
         count = len(signatures)
 
 
-def _first_letter(dfa: DFA, guard: Guard) -> int:
-    """The smallest letter, as a bitmask over ``dfa.atoms``, on which ``guard`` holds.
+def _first_letters(dfa: DFA, guards: set[Guard]) -> dict[Guard, int]:
+    """The smallest letter, as a bitmask over ``dfa.atoms``, on which each guard holds.
 
     The same order as the letter indices of the tabulated paths: exclusive
     letters are no atom (0), then ``atoms[i]`` alone (``1 << i``).
     """
-    return min(value for _, value in (guard & dfa.care).cube_bits(dfa.atoms))
+    care = dfa.care
+    within = {g: g & care for g in guards}
+    paths = cube_bits_of(set(within.values()), dfa.atoms)
+    return {g: min(value for _, value in paths[h]) for g, h in within.items()}
 
 
 def _quotient(
-    dfa: DFA, states: list[int], block: dict[int, int], first_letter: Callable[[Guard], int]
+    dfa: DFA,
+    states: list[int],
+    block: dict[int, int],
+    first_letters: Callable[[int], list[int]],
 ) -> DFA:
-    # Number blocks breadth-first from the initial block, visiting a block's
-    # successors in the order of the first letter each edge reads (a letter as
-    # a bitmask over dfa.atoms; edges of a state are disjoint, so these
-    # differ), so the result does not depend on the input's numbering.
+    """The automaton of the blocks, numbered canonically.
+
+    ``first_letters(q)`` gives the smallest letter of each of ``q``'s edges.
+    Blocks are numbered breadth-first from the initial block, visiting a
+    block's successors in the order of the first letter each edge reads
+    (edges of a state are disjoint, so these differ), so the result does not
+    depend on the input's numbering.
+    """
     representative: dict[int, int] = {}
     for q in states:
         representative.setdefault(block[q], q)
@@ -205,22 +269,31 @@ def _quotient(
     merged_edges: dict[int, dict[int, Guard]] = {}
     while queue:
         b = queue.popleft()
+        q = representative[b]
         merged: dict[int, Guard] = {}
         keys: dict[int, int] = {}
-        for g, t in dfa.edges[representative[b]]:
+        for (g, t), k in zip(dfa.edges[q], first_letters(q), strict=True):
             tb = block[t]
-            merged[tb] = merged.get(tb, FALSE) | g
-            k = first_letter(g)
-            keys[tb] = k if tb not in keys else min(keys[tb], k)
+            old = merged.get(tb)
+            if old is None:
+                merged[tb] = g
+                keys[tb] = k
+            else:
+                merged[tb] = old | g
+                keys[tb] = min(keys[tb], k)
         merged_edges[b] = merged
         for tb in sorted(merged, key=keys.__getitem__):
             if tb not in number:
                 number[tb] = len(order)
                 order.append(tb)
                 queue.append(tb)
-    # The trap block (all states with an empty residual language are one block)
-    # goes last, so the seed's task reads q0, q1, q2, q3 (winning), qf (failure).
-    trap = next((b for b in order if representative[b] in dfa.traps), None)
+    accepting_blocks = {block[q] for q in states if q in dfa.accepting}
+    # The trap block (all states with an empty residual language are one block:
+    # the rejecting block that only loops) goes last, so the seed's task reads
+    # q0, q1, q2, q3 (winning), qf (failure).
+    trap = next(
+        (b for b in order if b not in accepting_blocks and merged_edges[b].keys() == {b}), None
+    )
     if trap is not None and order[-1] != trap and trap != order[0]:
         order.remove(trap)
         order.append(trap)
@@ -229,13 +302,14 @@ def _quotient(
         tuple(sorted(((g, number[tb]) for tb, g in merged_edges[b].items()), key=lambda e: e[1]))
         for b in order
     )
-    accepting = frozenset(number[block[q]] for q in states if q in dfa.accepting)
+    accepting = frozenset(number[b] for b in accepting_blocks)
     descriptions = (
         None
         if dfa.descriptions is None
         else tuple(dfa.descriptions[representative[b]] for b in order)
     )
-    return DFA._unchecked(dfa.atoms, dfa.exclusive, edges, accepting, 0, descriptions)
+    traps = frozenset() if trap is None else frozenset({number[trap]})
+    return DFA._unchecked(dfa.atoms, dfa.exclusive, edges, accepting, 0, descriptions, traps)
 
 
 __all__ = ["minimize", "reachable_states"]

@@ -87,7 +87,7 @@ def test_symbolic_refinement_on_a_large_alphabet_agrees():
 @given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
 def test_the_three_refinements_agree(dfa):
     """Plain-Python, numpy-table and symbolic refinement give the same partition."""
-    from automata.minimize import _letter_indices, _refine_small, _refine_symbolic, _refine_table
+    from automata.minimize import _refine_small, _refine_symbolic, _refine_table, _tabulate
 
     states = reachable_states(dfa)
     guards = {g for q in states for g, _ in dfa.edges[q]}
@@ -101,7 +101,7 @@ def test_the_three_refinements_agree(dfa):
         return sorted(map(sorted, groups.values()))
 
     small = partition(_refine_small(dfa, states, rows))
-    table = partition(_refine_table(dfa, states, _letter_indices(dfa, guards), len(letters)))
+    table = partition(_refine_table(dfa, states, _tabulate(dfa, states, guards)[0]))
     symbolic = partition(_refine_symbolic(dfa, states))
     assert small == table == symbolic
 
@@ -112,3 +112,47 @@ def test_the_trap_is_numbered_last(dfa):
     small = minimize(dfa)
     if small.traps and small.num_states > 1 and small.initial not in small.traps:
         assert small.traps == frozenset({small.num_states - 1})
+
+
+@settings(max_examples=60, deadline=None)
+@given(dfas(atoms=("a", "b", "c"), max_states=6, any_initial=True))
+def test_tabulated_and_symbolic_first_letters_number_alike(dfa):
+    """The first letters read off the table's paths order successors as the guards' do."""
+    from automata.minimize import _first_letters, _quotient, _refine_symbolic, _tabulate
+
+    states = reachable_states(dfa)
+    guards = {g for q in states for g, _ in dfa.edges[q]}
+    block = _refine_symbolic(dfa, states)
+    first = _first_letters(dfa, guards)
+    by_guards = _quotient(dfa, states, block, lambda q: [first[g] for g, _ in dfa.edges[q]])
+    by_table = _quotient(dfa, states, block, _tabulate(dfa, states, guards)[1].__getitem__)
+    assert by_table == by_guards
+
+
+@settings(max_examples=30, deadline=None)
+@given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
+def test_table_refinement_survives_hash_collisions(dfa):
+    """With every row hashed alike, the rounds fall back to comparing rows: same partition."""
+    import importlib
+
+    import numpy as np
+
+    module = importlib.import_module("automata.minimize")  # the package's name is the function
+
+    states = reachable_states(dfa)
+    guards = {g for q in states for g, _ in dfa.edges[q]}
+    table = module._tabulate(dfa, states, guards)[0]
+    real = module._row_weights
+    module._row_weights = lambda width: np.zeros(width, dtype=np.uint64)
+    try:
+        colliding = module._refine_table(dfa, states, table)
+    finally:
+        module._row_weights = real
+
+    def partition(block):
+        groups = {}
+        for q, b in block.items():
+            groups.setdefault(b, set()).add(q)
+        return sorted(map(sorted, groups.values()))
+
+    assert partition(colliding) == partition(module._refine_symbolic(dfa, states))
