@@ -2,7 +2,7 @@
 
 Usage: ``python -m benchmarks irl`` (720 to 50 000 states) or
 ``python benchmarks/bench_irl.py [--sizes 500000,1000000] [--steps 3] [--device cuda]
-[--dtype float32] [--gamma 0.95]``.
+[--dtype float32] [--model-dtype float64] [--gamma 0.95]``.
 
 For each product size it reports seconds per training step of
 
@@ -157,7 +157,14 @@ def _counts(prod, seed: int = 0) -> np.ndarray:
 
 
 def bench_size(
-    target: int, *, device: str, gamma: float, steps: int, unrolled_max: int, dtype: str = "float64"
+    target: int,
+    *,
+    device: str,
+    gamma: float,
+    steps: int,
+    unrolled_max: int,
+    dtype: str = "float64",
+    model_dtype: str = "float32",
 ) -> Row:
     from irl.adjoint import unrolled_log_likelihood
     from irl.models import FeatureLayout, reward_inputs
@@ -179,6 +186,7 @@ def bench_size(
         progress=False,
         device=device,
         dtype=dtype,
+        model_dtype=model_dtype,
         vi_tol=1e-8 if dtype == "float64" else 1e-5,
     )
     history = engine.fit(prod, counts, iterations=steps)
@@ -195,13 +203,14 @@ def bench_size(
         start = time.perf_counter()
         mdp = product_to_torch(prod, device=device, dtype=engine.options.torch_dtype)
         x_act, x_state = reward_inputs(
-            prod, layout, device=device, dtype=engine.options.torch_dtype
+            prod, layout, device=device, dtype=engine.options.model_torch_dtype
         )
         # the same thread setting as the engine's step, for a fair comparison
         with threads_for(x_act.shape[0], torch.device(device)):
-            r = model(x_act).reshape(prod.num_states, prod.num_actions)
-            zero = torch.zeros_like(x_state[:, 0])
-            terminal = torch.where(mdp.absorbing, model(x_state), zero)
+            solver = engine.options.torch_dtype
+            r = model(x_act).reshape(prod.num_states, prod.num_actions).to(solver)
+            zero = torch.zeros(prod.num_states, dtype=solver, device=device)
+            terminal = torch.where(mdp.absorbing, model(x_state).to(solver), zero)
             value, unrolled_iters = unrolled_log_likelihood(
                 mdp,
                 r,
@@ -236,10 +245,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=6)
     parser.add_argument("--unrolled-max", type=int, default=12_000)
     parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
+    parser.add_argument("--model-dtype", default="float32", choices=["float64", "float32"])
     args = parser.parse_args(argv if argv is not None else [])
     print(
         f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
-        f"gamma {args.gamma}, {args.dtype}, steps per size {args.steps}"
+        f"gamma {args.gamma}, solvers {args.dtype}, network {args.model_dtype}, "
+        f"steps per size {args.steps}"
     )
     print("VI it = soft-VI sweeps per warm step (Newton iterations up to 20 000 states on CPU)")
     print(
@@ -254,6 +265,7 @@ def main(argv: list[str] | None = None) -> None:
             steps=args.steps,
             unrolled_max=args.unrolled_max,
             dtype=args.dtype,
+            model_dtype=args.model_dtype,
         )
         unr = "-" if row.unrolled_step is None else f"{row.unrolled_step:.4f}"
         unr_it = "-" if row.unrolled_iters is None else str(row.unrolled_iters)

@@ -19,9 +19,13 @@ Two solvers, both warm-startable (the engine passes the previous step's λ):
   contracts at rate γ in ℓ1 (Mᵀ is non-expansive in ℓ1 because M's rows sum to
   at most 1), so the stopping rule is ``‖Δλ‖₁ <= tol ‖g‖₁``.
 * ``"direct"`` — eliminate the action dimension: ``(I − γ P_πᵀ) μ = Pᵀ g`` with
-  the N×N state chain ``P_π``, one sparse LU solve (scipy) and
-  ``λ = g + γ Π μ``. Exact, independent of γ (good when γ → 1), CPU only; its LU
-  is shared with the Newton solver of :mod:`irl.solvers`.
+  the N×N state chain ``P_π``, solved on a sparse LU (scipy) and
+  ``λ = g + γ Π μ``. Exact to a relative residual of ``min(tol, 1e-12)``,
+  independent of γ (good when γ → 1), CPU only. The LU is the
+  :class:`irl.solvers.ChainSystem` shared with Newton's soft VI: usually one of a
+  nearby policy (the same training step's, or an earlier one's), which
+  iterative refinement corrects in a few triangular solves; it is refactorised
+  only when refinement would take longer than a factorisation.
 * ``"state"`` — the fixed point of that N×N system, ``μ ← Pᵀg + γ P_πᵀ μ``, in
   scipy (CPU), warm-started: the same rate γ as ``"iterative"`` but each sweep
   is one N×N sparse matvec, several times cheaper than the N·A-sized torch sweep.
@@ -45,7 +49,7 @@ import torch
 from irl.solvers import (
     TorchMDP,
     _to_host,
-    chain_factor,
+    chain_system,
     loop_threads,
     precision_floor,
     state_chain,
@@ -71,8 +75,9 @@ class AdjointResult:
         lam: (N, A) adjoint λ(x, a); zero on absorbing states.
         mu: (N,) ``μ = Pᵀ λ``, the discounted flow into each state; ``γ μ`` on
             absorbing states is the upstream gradient of their terminal reward.
-        iterations: sweeps done (1 for the direct solve).
-        residual: ‖Δλ‖₁ / ‖g‖₁ of the last sweep (0 for the direct solve).
+        iterations: sweeps done (refinement sweeps for the direct solve).
+        residual: ‖Δλ‖₁ / ‖g‖₁ of the last sweep (the direct solve: the relative
+            ℓ1 residual of its N×N system).
         converged: whether the tolerance was reached.
     """
 
@@ -162,22 +167,23 @@ def _direct(
     policy: torch.Tensor,
     g: torch.Tensor,
     gamma: float,
+    tol: float,
     cache: dict[str, Any] | None,
 ) -> AdjointResult:
-    n = mdp.num_states
     p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)  # (N*A, N)
     pi = policy.detach().cpu().to(torch.float64).numpy()
     live = ~mdp.absorbing.cpu().numpy()
     g_np = g.detach().cpu().to(torch.float64).numpy()
     rhs = p.T @ g_np.reshape(-1)
-    lu = chain_factor(mdp, pi, gamma)  # I − γ P_π; the adjoint needs its transpose
-    mu = lu.solve(rhs, trans="T")
-    if cache is not None:  # the next soft VI (Newton) starts from this factorisation
-        cache.update(lu=lu, gamma=gamma, n=n)
+    # (I − γ P_π)ᵀ μ = Pᵀ g on the LU shared with Newton's soft VI, refined to tol
+    rtol = min(tol, 1e-12)
+    system = chain_system(mdp, gamma, cache)
+    mu, sweeps, residual = system.solve(pi, rhs, trans=True, rtol=rtol)
     lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
     lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
     mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
-    return AdjointResult(lam_t, mu_t, 1, 0.0, bool(np.isfinite(lam).all()))
+    converged = residual <= rtol and bool(np.isfinite(lam).all())
+    return AdjointResult(lam_t, mu_t, sweeps, residual, converged)
 
 
 def _state_iterative(
@@ -263,7 +269,7 @@ def adjoint_solve(
         else:
             method = "direct" if mdp.num_states <= DIRECT_MAX_STATES else "state"
     if method == "direct":
-        return _direct(mdp, policy, g, gamma, cache)
+        return _direct(mdp, policy, g, gamma, tol, cache)
     if method == "iterative":
         return _iterative(mdp, policy, g, gamma, tol, max_iter, lam_init)
     if method == "state":

@@ -42,7 +42,9 @@ import torch
 
 __all__ = [
     "BellmanResult",
+    "ChainSystem",
     "TorchMDP",
+    "chain_system",
     "hard_bellman",
     "hard_value_iteration",
     "soft_bellman",
@@ -60,6 +62,9 @@ NEWTON_MAX_STATES = 20_000
 #: busy machine it is erratic (measured here on 2 shared cores: 20–40× slower steps at
 #: 29 000 states with 2 threads than with 1). Pass ``threads=`` to override.
 SINGLE_THREAD_NNZ = 4_000_000
+#: Newton's soft VI keeps a stale LU (a chord step) only while the residual falls at
+#: least this much per iteration; slower means it is not yet near the fixed point
+NEWTON_CHORD_RATE = 0.1
 
 
 @contextlib.contextmanager
@@ -415,6 +420,118 @@ def chain_factor(mdp: TorchMDP, policy: np.ndarray, gamma: float) -> spla.SuperL
     return spla.splu(system)
 
 
+class ChainSystem:
+    """``J_π x = b`` and ``J_πᵀ x = b`` with ``J_π = I − γ P_π``, for policies that drift
+    from call to call (training steps), on one reused sparse LU.
+
+    Newton's method for soft VI needs ``J_π`` at its iterates and the adjoint needs
+    ``J_πᵀ`` at the converged policy; between training steps π changes a little, so
+    the LU of a nearby ``J_π₀`` solves the current system by iterative refinement
+    ``x ← x + J_π₀⁻¹ (b − J_π x)`` at the rate ``‖I − J_π₀⁻¹ J_π‖`` (small when π is near
+    π₀), each sweep one pair of triangular solves and one sparse matvec with P — no
+    matrix is formed. The LU is refactorised at the current policy only when the
+    observed rate means more sweeps than a factorisation is worth
+    (:data:`REFACTOR_SWEEPS`): a factorisation costs 15–30 sweeps here at every
+    size measured (748 to 50 000 states). The rule depends on residuals only, never
+    on timings, so runs are repeatable.
+
+    Attributes:
+        factorizations: LUs computed so far (for diagnostics and benchmarks).
+    """
+
+    #: a factorisation is worth about this many refinement sweeps
+    REFACTOR_SWEEPS = 20
+
+    def __init__(self, mdp: TorchMDP, gamma: float) -> None:
+        self.mdp = mdp
+        self.gamma = float(gamma)
+        self._p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
+        self._pt = self._p.T.tocsr()
+        self._live = ~mdp.absorbing.cpu().numpy()
+        self._lu: spla.SuperLU | None = None
+        self.factorizations = 0
+
+    def fits(self, mdp: TorchMDP, gamma: float) -> bool:
+        """Whether this system is the one of ``mdp`` at discount ``gamma``."""
+        return self.mdp is mdp and self.gamma == float(gamma)
+
+    def factor(self, policy: np.ndarray) -> spla.SuperLU:
+        """Factorise ``J_π`` at ``policy`` and keep it."""
+        self._lu = chain_factor(self.mdp, policy, self.gamma)
+        self.factorizations += 1
+        return self._lu
+
+    def lu(self, policy: np.ndarray) -> spla.SuperLU:
+        """The kept LU, factorising at ``policy`` when there is none yet."""
+        return self._lu if self._lu is not None else self.factor(policy)
+
+    def apply(self, policy: np.ndarray, x: np.ndarray, *, trans: bool = False) -> np.ndarray:
+        """``J_π x`` (or ``J_πᵀ x``), matrix-free."""
+        n, a = self.mdp.num_states, self.mdp.num_actions
+        weights = policy * self._live[:, None]
+        if trans:
+            return x - self.gamma * (self._pt @ (weights * x[:, None]).reshape(-1))
+        return x - self.gamma * (weights * (self._p @ x).reshape(n, a)).sum(axis=1)
+
+    def worth_refactoring(self, rate: float, residual: float, tol: float) -> bool:
+        """Whether, converging at ``rate`` per sweep from ``residual``, reaching ``tol``
+        takes more sweeps than a factorisation costs."""
+        if residual <= tol:
+            return False
+        if not rate < 1.0:
+            return True
+        return math.log(tol / residual) / math.log(max(rate, 1e-300)) > self.REFACTOR_SWEEPS
+
+    def solve(
+        self,
+        policy: np.ndarray,
+        rhs: np.ndarray,
+        *,
+        trans: bool = False,
+        rtol: float = 1e-12,
+        max_sweeps: int = 200,
+    ) -> tuple[np.ndarray, int]:
+        """Solve ``J_π x = rhs`` (``trans=True``: ``J_πᵀ x = rhs``) to a residual of
+        ``‖rhs − J x‖₁ <= rtol ‖rhs‖₁``.
+
+        Returns:
+            ``(x, sweeps, residual)``, the relative residual of ``x``; after
+            ``max_sweeps`` the last iterate is returned.
+        """
+        mode = "T" if trans else "N"
+        scale = float(np.abs(rhs).sum())
+        if scale == 0.0:
+            return np.zeros_like(rhs), 0, 0.0
+        lu = self.lu(policy)
+        x = lu.solve(rhs, trans=mode)
+        previous = residual = float("inf")
+        fresh = False
+        for sweep in range(1, max_sweeps + 1):
+            r = rhs - self.apply(policy, x, trans=trans)
+            residual = float(np.abs(r).sum()) / scale
+            if residual <= rtol or not math.isfinite(residual):
+                return x, sweep, residual
+            if not fresh and self.worth_refactoring(residual / previous, residual, rtol):
+                lu, fresh = self.factor(policy), True
+                x = lu.solve(rhs, trans=mode)
+                previous = float("inf")
+                continue
+            previous = residual
+            x = x + lu.solve(r, trans=mode)
+        return x, max_sweeps, residual
+
+
+def chain_system(mdp: TorchMDP, gamma: float, cache: dict[str, Any] | None) -> ChainSystem:
+    """The :class:`ChainSystem` kept in ``cache`` for ``mdp`` (a new one when there is
+    none or it belongs to another MDP or discount; a new one is stored in ``cache``)."""
+    system = None if cache is None else cache.get("chain")
+    if system is None or not system.fits(mdp, gamma):
+        system = ChainSystem(mdp, gamma)
+        if cache is not None:
+            cache["chain"] = system
+    return system
+
+
 def _richardson(chain: sp.csr_matrix, f: np.ndarray, forcing: float) -> np.ndarray:
     """Approximately solve ``(I − chain) δ = f`` by ``δ ← f + chain δ`` (chain = γ P_π),
     until a sweep changes δ by at most ``forcing · ‖f‖∞``."""
@@ -449,10 +566,12 @@ def _soft_newton(
 
     ``V ← V − J⁻¹ (V − T(V))`` with ``T(V) = logsumexp(R + γ P V)`` on non-absorbing
     states and the terminal reward on absorbing ones. With J at the current policy
-    this is soft policy iteration (quadratic convergence); a factorisation from a
-    nearby policy (``cache["lu"]``, e.g. the last training step's) converges
-    linearly at a small rate and costs only triangular solves; J is refactorised
-    whenever the residual falls by less than 10× in an iteration. Stops when
+    this is soft policy iteration (quadratic convergence); the LU of a nearby
+    policy's J (the :class:`ChainSystem` in ``cache``, e.g. from the last training
+    step) converges linearly at a small rate and costs only triangular solves; J is
+    refactorised when the residual falls by less than :data:`NEWTON_CHORD_RATE` in an
+    iteration, or the observed rate means more iterations than a factorisation is
+    worth (:meth:`ChainSystem.worth_refactoring`). Stops when
     ``γ ‖V − T(V)‖∞ <= tol`` (the largest Q change one more backup could make) and
     returns ``Q = R + γ P T(V)``.
     """
@@ -463,9 +582,7 @@ def _soft_newton(
     p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
     q = r if q_init is None else q_init.detach().cpu().to(torch.float64).numpy()
     v = np.where(absorbing, term, _log_softmax(q)[0])
-    lu = None
-    if cache is not None and cache.get("gamma") == gamma and cache.get("n") == n:
-        lu = cache.get("lu")
+    system = chain_system(mdp, gamma, cache) if inner == "lu" else None
     residual = previous = float("inf")
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007
@@ -478,15 +595,17 @@ def _soft_newton(
         if residual <= tol or not np.isfinite(residual):
             v = t
             break
-        if inner == "richardson":
-            v = v - _richardson(gamma * state_chain(mdp, np.exp(logpi)), f, forcing)
+        policy = np.exp(logpi)
+        if system is None:
+            v = v - _richardson(gamma * state_chain(mdp, policy), f, forcing)
         else:
-            if lu is None or size > 0.1 * previous:
-                lu = chain_factor(mdp, np.exp(logpi), gamma)
-            v = v - lu.solve(f)
+            # chord steps only where they converge fast: far from the fixed point they
+            # can undo the monotone progress of true Newton (policy iteration) steps
+            rate = size / previous
+            if rate > NEWTON_CHORD_RATE or system.worth_refactoring(rate, residual, tol):
+                system.factor(policy)
+            v = v - system.lu(policy).solve(f)
         previous = size
-    if cache is not None and lu is not None:
-        cache.update(lu=lu, gamma=gamma, n=n)
     q = r + gamma * (p @ v).reshape(n, a)
     out = torch.from_numpy(q).to(device=reward.device, dtype=reward.dtype)
     return out, iterations, residual
@@ -530,8 +649,9 @@ def soft_bellman(
         max_iter: cap on the number of backups.
         q_init: (N, A) starting Q (e.g. the previous training step's).
         method: ``"auto"``, ``"vi"``, ``"newton"`` or ``"inexact-newton"``.
-        cache: a dict kept by the caller between calls on the same MDP (Newton
-            stores its LU factorisation there; the adjoint's direct solve too).
+        cache: a dict kept by the caller between calls on the same MDP: Newton keeps
+            its :class:`ChainSystem` (the LU of ``I − γ P_π``) there, shared with the
+            adjoint's direct solve.
 
     Returns:
         A :class:`BellmanResult` with the soft policy.

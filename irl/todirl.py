@@ -43,9 +43,12 @@ from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman, 
 __all__ = ["TODIRL", "IRLOptions", "MaxEntIRL", "TrainingHistory", "demo_counts"]
 
 _DTYPES = {"float64": torch.float64, "float32": torch.float32}
-#: above this many (x, a) rows the reward network runs in chunks: a no-grad forward for
-#: the solvers, then forward + backward chunk by chunk (memory O(chunk), one extra forward)
+#: above this many (x, a) rows no autograd graph is kept over all rows: a no-grad forward
+#: for the solvers, then forward + backward block by block (memory O(block), one more forward)
 CHUNK_ROWS = 262_144
+#: the reward network always runs on blocks of this many rows: a block's activations stay
+#: in cache (measured: one pass over 200 000 rows at once is 2× slower than in blocks)
+BLOCK_ROWS = 4096
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,13 @@ class IRLOptions:
         early_stop_tol: stop when the relative change of L_D over one step is
             below this (None: never stop early).
         device: torch device (None: CPU); ``"cuda"`` works unchanged.
-        dtype: ``"float64"`` (default) or ``"float32"``, for the network and the solvers.
+        dtype: ``"float64"`` (default) or ``"float32"``: the solvers' dtype (soft VI,
+            adjoint, L_D), and of ``reward()`` / ``policy()``.
+        model_dtype: ``"float32"`` (default) or ``"float64"``: the reward network's
+            dtype (the default model and a given one are cast to it). Its rewards are
+            cast to ``dtype`` for the solvers and λ back for the backward pass.
+            float64 costs about 2× per step (the network's passes are the bulk of a
+            step) and gives gradients exact to float64 rounding (finite-difference checks).
         progress: show a tqdm progress bar during ``fit``.
         threads: torch CPU threads during a step (None: 1 for products with fewer
             than 4 000 000 state–action pairs, see ``irl.solvers.SINGLE_THREAD_NNZ``,
@@ -88,17 +97,20 @@ class IRLOptions:
     early_stop_tol: float | None = None
     device: str | None = None
     dtype: str = "float64"
+    model_dtype: str = "float32"
     progress: bool = True
     threads: int | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.dtype, torch.dtype):
-            names = {v: k for k, v in _DTYPES.items()}
-            if self.dtype not in names:
-                raise ValueError(f"dtype must be float64 or float32, got {self.dtype}")
-            object.__setattr__(self, "dtype", names[self.dtype])
-        if self.dtype not in _DTYPES:
-            raise ValueError(f"dtype must be 'float64' or 'float32', got {self.dtype!r}")
+        names = {v: k for k, v in _DTYPES.items()}
+        for option in ("dtype", "model_dtype"):
+            value = getattr(self, option)
+            if isinstance(value, torch.dtype):
+                if value not in names:
+                    raise ValueError(f"{option} must be float64 or float32, got {value}")
+                object.__setattr__(self, option, names[value])
+            elif value not in _DTYPES:
+                raise ValueError(f"{option} must be 'float64' or 'float32', got {value!r}")
         if self.device is not None:
             object.__setattr__(self, "device", str(self.device))
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
@@ -123,7 +135,13 @@ class IRLOptions:
 
     @property
     def torch_dtype(self) -> torch.dtype:
+        """The solvers' torch dtype."""
         return _DTYPES[self.dtype]
+
+    @property
+    def model_torch_dtype(self) -> torch.dtype:
+        """The reward network's torch dtype."""
+        return _DTYPES[self.model_dtype]
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -197,22 +215,28 @@ class _StepResult:
     vi_converged: bool
 
 
-def _forward(model: nn.Module, x: torch.Tensor | PairInputs, chunk: int | None) -> torch.Tensor:
-    if chunk is None or x.shape[0] <= chunk:
-        return model(x[0 : x.shape[0]]).reshape(-1)
-    return torch.cat([model(x[lo : lo + chunk]).reshape(-1) for lo in range(0, x.shape[0], chunk)])
+def _forward(model: nn.Module, x: torch.Tensor | PairInputs) -> torch.Tensor:
+    """The network on all rows of ``x``, :data:`BLOCK_ROWS` at a time, shape (rows,)."""
+    rows = x.shape[0]
+    if rows <= BLOCK_ROWS:
+        return model(x[0:rows]).reshape(-1)
+    blocks = [model(x[lo : lo + BLOCK_ROWS]).reshape(-1) for lo in range(0, rows, BLOCK_ROWS)]
+    return torch.cat(blocks)
 
 
 def _evaluate_reward(
-    model: nn.Module, problem: _Problem, chunk: int | None = None
-) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Forward pass: (N, A) rewards, (N,) terminal rewards (0 off absorbing), (N_abs,) raw."""
+    model: nn.Module, problem: _Problem
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Forward pass: (N, A) rewards and (N_abs,) terminal rewards of the absorbing states
+    as the network gives them (its dtype, with the autograd graph if enabled), and
+    both detached in the solvers' dtype, the terminal ones as (N,) (0 off absorbing)."""
     n, a = problem.mdp.num_states, problem.mdp.num_actions
-    r = _forward(model, problem.x_actions, chunk).reshape(n, a)
-    t_abs = _forward(model, problem.x_terminal, chunk)
-    terminal = torch.zeros(n, dtype=r.dtype, device=r.device)
-    terminal = terminal.index_put((problem.absorbing_index,), t_abs.detach())
-    return r, terminal, t_abs
+    r = _forward(model, problem.x_actions).reshape(n, a)
+    t_abs = _forward(model, problem.x_terminal)
+    dtype = problem.mdp.dtype
+    terminal = torch.zeros(n, dtype=dtype, device=r.device)
+    terminal = terminal.index_put((problem.absorbing_index,), t_abs.detach().to(dtype))
+    return r, t_abs, r.detach().to(dtype), terminal
 
 
 def likelihood_gradient(
@@ -238,16 +262,13 @@ def likelihood_gradient(
     if problem.counts is None:
         raise ValueError("the problem has no demonstration counts")
     chunked = problem.x_actions.shape[0] > CHUNK_ROWS
-    if chunked:  # no graph now; the backward pass below recomputes chunk by chunk
-        with torch.no_grad():
-            r, terminal, t_abs = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
-    else:
-        r, terminal, t_abs = _evaluate_reward(model, problem)
-    if not bool(torch.isfinite(r).all()) or not bool(torch.isfinite(t_abs).all()):
+    with torch.set_grad_enabled(not chunked):  # chunked: the backward pass recomputes
+        r_net, t_net, r, terminal = _evaluate_reward(model, problem)
+    if not bool(torch.isfinite(r).all()) or not bool(torch.isfinite(terminal).all()):
         raise FloatingPointError("the reward network produced NaN or inf")
     vi = soft_bellman(
         problem.mdp,
-        r.detach(),
+        r,
         gamma,
         terminal=terminal,
         tol=vi_tol,
@@ -269,18 +290,17 @@ def likelihood_gradient(
         method=adjoint_method,
         cache=cache,
     )
-    flow = gamma * adj.mu[problem.absorbing_index]  # upstream gradient of terminal rewards
+    # upstream gradients, in the network's dtype: λ on R, γμ on the terminal rewards
+    lam = adj.lam.to(r_net.dtype)
+    flow = (gamma * adj.mu[problem.absorbing_index]).to(r_net.dtype)
     if not chunked:
-        surrogate = (adj.lam * r).sum() + (flow * t_abs).sum()
+        surrogate = (lam * r_net).sum() + (flow * t_net).sum()
         (scale * surrogate).backward()
     else:
-        lam = adj.lam.reshape(-1)
-        for lo in range(0, lam.shape[0], CHUNK_ROWS):
-            part = model(problem.x_actions[lo : lo + CHUNK_ROWS]).reshape(-1)
-            (scale * (lam[lo : lo + CHUNK_ROWS] * part).sum()).backward()
-        for lo in range(0, flow.shape[0], CHUNK_ROWS):
-            part = model(problem.x_terminal[lo : lo + CHUNK_ROWS]).reshape(-1)
-            (scale * (flow[lo : lo + CHUNK_ROWS] * part).sum()).backward()
+        for x, upstream in ((problem.x_actions, lam.reshape(-1)), (problem.x_terminal, flow)):
+            for lo in range(0, upstream.shape[0], BLOCK_ROWS):
+                part = model(x[lo : lo + BLOCK_ROWS]).reshape(-1)
+                (scale * (upstream[lo : lo + BLOCK_ROWS] * part).sum()).backward()
     return _StepResult(float(value), vi.q, adj.lam, vi.iterations, adj.iterations, vi.converged)
 
 
@@ -341,8 +361,9 @@ class _MaxEntEngine:
     def _prepare_model(self, layout: FeatureLayout) -> nn.Module:
         if self.model is None:
             self.model = self._new_model(layout)
-        self.model.to(device=self.device, dtype=self.options.torch_dtype)
-        probe = torch.zeros(2, layout.input_dim, dtype=self.options.torch_dtype, device=self.device)
+        dtype = self.options.model_torch_dtype
+        self.model.to(device=self.device, dtype=dtype)
+        probe = torch.zeros(2, layout.input_dim, dtype=dtype, device=self.device)
         try:
             out = self.model(probe)
         except RuntimeError as err:
@@ -362,7 +383,9 @@ class _MaxEntEngine:
         _, layout = self._require_fitted()
         dtype, device = self.options.torch_dtype, self.device
         mdp = product_to_torch(view, device=device, dtype=dtype)
-        pairs, x_states = pair_inputs(view, layout, device=device, dtype=dtype)
+        pairs, x_states = pair_inputs(
+            view, layout, device=device, dtype=self.options.model_torch_dtype
+        )
         x_actions: torch.Tensor | PairInputs = pairs
         if pairs.shape[0] <= CHUNK_ROWS:
             x_actions = pairs[0 : pairs.shape[0]]  # small: materialise once
@@ -538,7 +561,7 @@ class _MaxEntEngine:
         layout.check(product, what=f"this {type(self).__name__}")
         problem = self._problem(product, None)
         with self._threads(problem), torch.no_grad():
-            r, _, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
+            _, _, r, _ = _evaluate_reward(model, problem)
         return r.cpu().numpy()
 
     def terminal_reward(self, product: Any) -> np.ndarray:
@@ -547,7 +570,7 @@ class _MaxEntEngine:
         layout.check(product, what=f"this {type(self).__name__}")
         problem = self._problem(product, None)
         with self._threads(problem), torch.no_grad():
-            _, terminal, _ = _evaluate_reward(model, problem, CHUNK_ROWS)
+            _, _, _, terminal = _evaluate_reward(model, problem)
         return terminal.cpu().numpy()
 
     def policy(self, product: Any, kind: str = "soft") -> np.ndarray:
@@ -574,7 +597,7 @@ class _MaxEntEngine:
         o = self.options
         with self._threads(problem):
             with torch.no_grad():
-                r, terminal, _ = _evaluate_reward(model, problem, chunk=CHUNK_ROWS)
+                _, _, r, terminal = _evaluate_reward(model, problem)
             if kind == "soft":
                 same = self._warm_key == id(view.transitions)  # training product: warm start
                 result = soft_bellman(
@@ -665,6 +688,7 @@ class _MaxEntEngine:
         try:
             saved = dict(config["options"])
             saved["hidden"] = tuple(saved["hidden"])
+            saved.setdefault("model_dtype", saved.get("dtype", "float64"))  # older checkpoints
             saved.update(options)
             layout = FeatureLayout.from_json(config["layout"])
             spec = config["model"]
@@ -685,7 +709,7 @@ class _MaxEntEngine:
             else RewardMLP(layout.input_dim, tuple(spec["hidden"]))
         )
         # cast before loading, so float64 weights are not rounded through float32
-        model.to(device=engine.device, dtype=engine.options.torch_dtype)
+        model.to(device=engine.device, dtype=engine.options.model_torch_dtype)
         try:
             model.load_state_dict(state)
         except RuntimeError as err:
@@ -753,7 +777,8 @@ class TODIRL(_MaxEntEngine):
         gamma: discount in [0, 1).
         seed: seeds the default network's initialisation.
         **options: see :class:`IRLOptions` (lr, optimizer, weight_decay, vi_tol,
-            adjoint_tol, eval_every, early_stop_tol, device, dtype, progress, ...).
+            adjoint_tol, eval_every, early_stop_tol, device, dtype, model_dtype,
+            progress, ...).
 
     Example:
         >>> model = TODIRL(gamma=0.95, seed=0, lr=0.01)      # doctest: +SKIP

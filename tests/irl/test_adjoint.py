@@ -23,7 +23,7 @@ def problem():
     return prod, counts
 
 
-def _engine(method: str) -> TODIRL:
+def _engine(method: str, model_dtype: str = "float64") -> TODIRL:
     return TODIRL(
         gamma=0.9,
         seed=0,
@@ -31,6 +31,7 @@ def _engine(method: str) -> TODIRL:
         vi_tol=1e-13,
         adjoint_tol=1e-14,
         adjoint_method=method,
+        model_dtype=model_dtype,
         progress=False,
     )
 
@@ -59,6 +60,17 @@ def test_adjoint_gradient_equals_central_finite_differences(problem, method):
     # the gradient is not trivially zero, and the terminal-reward path matters
     assert np.linalg.norm(fd) > 1e-2
     assert value < 0
+
+
+def test_a_float32_network_gives_the_float64_gradient_to_float32_precision(problem):
+    # the default: the network in float32, soft VI and the adjoint in float64
+    prod, counts = problem
+    value64, grad64 = _engine("direct").log_likelihood_and_gradient(prod, counts)
+    value32, grad32 = _engine("direct", "float32").log_likelihood_and_gradient(prod, counts)
+    assert grad32.dtype == np.float32
+    assert value32 == pytest.approx(value64, rel=1e-6)
+    assert np.linalg.norm(grad32 - grad64) <= 1e-5 * np.linalg.norm(grad64)
+    assert np.linalg.norm(grad32 - grad64) > 0  # it really ran in float32
 
 
 def test_adjoint_gradient_equals_autograd_through_unrolled_value_iteration(problem):
