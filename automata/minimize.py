@@ -52,6 +52,13 @@ def minimize(dfa: DFA) -> DFA:
     Accepting states and the description of each block's first state (in
     breadth-first order) are kept. The initial state of the result is 0.
     """
+    return minimize_with_origins(dfa)[0]
+
+
+def minimize_with_origins(dfa: DFA) -> tuple[DFA, tuple[int, ...]]:
+    """:func:`minimize`, and for each state of the result the state of ``dfa`` it
+    stands for: the first of its block in breadth-first order (whose description
+    it keeps)."""
     states = reachable_states(dfa)
     guards = {g for q in states for g, _ in dfa.edges[q]}
     num_letters = (len(dfa.atoms) + 1) if dfa.exclusive else (1 << len(dfa.atoms))
@@ -251,8 +258,8 @@ def _quotient(
     states: list[int],
     block: dict[int, int],
     first_letters: Callable[[int], list[int]],
-) -> DFA:
-    """The automaton of the blocks, numbered canonically.
+) -> tuple[DFA, tuple[int, ...]]:
+    """The automaton of the blocks, numbered canonically, and each block's first state.
 
     ``first_letters(q)`` gives the smallest letter of each of ``q``'s edges.
     Blocks are numbered breadth-first from the initial block, visiting a
@@ -303,13 +310,11 @@ def _quotient(
         for b in order
     )
     accepting = frozenset(number[b] for b in accepting_blocks)
-    descriptions = (
-        None
-        if dfa.descriptions is None
-        else tuple(dfa.descriptions[representative[b]] for b in order)
-    )
+    origins = tuple(representative[b] for b in order)
+    descriptions = None if dfa.descriptions is None else tuple(dfa.descriptions[q] for q in origins)
     traps = frozenset() if trap is None else frozenset({number[trap]})
-    return DFA._unchecked(dfa.atoms, dfa.exclusive, edges, accepting, 0, descriptions, traps)
+    small = DFA._unchecked(dfa.atoms, dfa.exclusive, edges, accepting, 0, descriptions, traps)
+    return small, origins
 
 
-__all__ = ["minimize", "reachable_states"]
+__all__ = ["minimize", "minimize_with_origins", "reachable_states"]

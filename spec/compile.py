@@ -15,14 +15,13 @@ states it merges.
 from __future__ import annotations
 
 import os
-from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from automata.dfa import DFA
 from automata.guards import FALSE, TRUE, Guard, disjunction
-from automata.minimize import minimize
+from automata.minimize import minimize_with_origins
 from spec import ast
 from spec.errors import EmptySpecError, SpecError, StateLimitError
 from spec.parse import parse, parse_file, read_text
@@ -109,21 +108,17 @@ def compile_formula(
         q += 1
     accepting = frozenset(i for i, res in enumerate(states) if not res & 1)
     dfa = DFA._unchecked(tuple(atoms), exclusive, tuple(edges), accepting, 0, None)
-    small = minimize(dfa)
+    small, origins = minimize_with_origins(dfa)
     if describe and small.num_states <= DESCRIBE_LIMIT:
+        simplify = simplify_descriptions and small.num_states <= SIMPLIFY_LIMIT
+        alphabet = (small.atoms, small.exclusive) if simplify else None
+        texts = _Texts(engine)
+        descriptions = tuple(
+            _sink_text(small, q) or texts.state(states[origin], alphabet)
+            for q, origin in enumerate(origins)
+        )
         small = DFA._unchecked(
-            small.atoms,
-            small.exclusive,
-            small.edges,
-            small.accepting,
-            0,
-            _describe(
-                engine,
-                small,
-                states,
-                dfa,
-                simplify_descriptions and small.num_states <= SIMPLIFY_LIMIT,
-            ),
+            small.atoms, small.exclusive, small.edges, small.accepting, 0, descriptions, small.traps
         )
     return small
 
@@ -162,47 +157,56 @@ def _exclusive_guards(
     return result
 
 
-def _describe(
-    engine: Engine, small: DFA, states: list[int], big: DFA, simplify: bool = False
-) -> tuple[str, ...]:
-    """The residual formula of one original state per minimized state (the first found
-    breadth-first), pretty-printed."""
-    care = small.care
-    representative = {0: 0}
-    queue = deque([0])
-    while queue:
-        q = queue.popleft()
-        for guard, target in small.edges[q]:
-            if target in representative:
-                continue
-            letter = (guard & care).pick(small.atoms)
-            representative[target] = big.step(representative[q], letter)
-            queue.append(target)
-    alphabet = (small.atoms, small.exclusive) if simplify else None
-    return tuple(
-        _state_text(engine, states[representative[q]], alphabet) for q in range(small.num_states)
-    )
-
-
-def _state_text(
-    engine: Engine, res: int, alphabet: tuple[tuple[str, ...], bool] | None = None
-) -> str:
-    """A state's residual as text: its BDD written as a short sum of products of leaves
-    (with ``alphabet``: minus the products that the others imply there)."""
-    node, strong = res >> 1, res & 1
-    if node == 0:
-        return "false" if strong else "end here"
-    if node == 1:
-        return "one more step" if strong else "true"
-    cubes = _monotone_cover(engine, node, {})
-    if cubes is None or len(cubes) > 64:
-        cubes = _isop_cover(engine, node)
-    if alphabet is not None and 1 < len(cubes) <= 6:
-        cubes = _drop_implied(cubes, engine, alphabet)
-    return " | ".join(_cube_text(engine, c) for c in cubes)
+def _sink_text(dfa: DFA, q: int) -> str | None:
+    """ "true" for a state that accepts whatever follows, "false" for the trap (whichever
+    residual of theirs the minimizer kept); None for the others."""
+    if len(dfa.edges[q]) > 1 or dfa.edges[q][0][1] != q:
+        return None
+    return "true" if q in dfa.accepting else "false"
 
 
 Cube = tuple[tuple[int, bool], ...]  # ((leaf formula id, polarity), ...)
+
+
+class _Texts:
+    """Residuals as text, for one compilation: its states share leaves and BDD nodes,
+    so each leaf is written, and each node's cover found, once."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self.covers: dict[int, list[Cube] | None] = {}
+        self.leaves: dict[tuple[int, bool], str] = {}
+
+    def state(self, res: int, alphabet: tuple[tuple[str, ...], bool] | None = None) -> str:
+        """A state's residual: its BDD written as a short sum of products of leaves
+        (with ``alphabet``: minus the products that the others imply there)."""
+        node, strong = res >> 1, res & 1
+        if node == 0:
+            return "false" if strong else "end here"
+        if node == 1:
+            return "one more step" if strong else "true"
+        cubes = _monotone_cover(self.engine, node, self.covers)
+        if cubes is None or len(cubes) > 64:
+            cubes = _isop_cover(self.engine, node)
+        if alphabet is not None and 1 < len(cubes) <= 6:
+            cubes = _drop_implied(cubes, self, alphabet)
+        return " | ".join(self.cube(c) for c in cubes)
+
+    def cube(self, cube: Cube) -> str:
+        """Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |: only
+        a U/R/W leaf under ! needs parentheses."""
+        return " & ".join(self.literal(leaf, positive) for leaf, positive in cube) or "true"
+
+    def literal(self, leaf: int, positive: bool) -> str:
+        text = self.leaves.get((leaf, positive))
+        if text is None:
+            engine = self.engine
+            text = ast.to_string(engine.to_ast(leaf))
+            if not positive:
+                binary = engine.kind[leaf] in (UNTIL, RELEASE, WUNTIL)
+                text = "!" + (f"({text})" if binary else text)
+            self.leaves[leaf, positive] = text
+        return text
 
 
 def _monotone_cover(
@@ -246,24 +250,12 @@ def _isop_cover(engine: Engine, node: int) -> list[Cube]:
     ]
 
 
-def _cube_text(engine: Engine, cube: Cube) -> str:
-    """Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |: only a
-    U/R/W leaf under ! needs parentheses."""
-    parts = []
-    for leaf, positive in cube:
-        text = ast.to_string(engine.to_ast(leaf))
-        if not positive:
-            binary = engine.kind[leaf] in (UNTIL, RELEASE, WUNTIL)
-            text = "!" + (f"({text})" if binary else text)
-        parts.append(text)
-    return " & ".join(parts) if parts else "true"
-
-
 def _drop_implied(
-    cubes: list[Cube], engine: Engine, alphabet: tuple[tuple[str, ...], bool]
+    cubes: list[Cube], texts: _Texts, alphabet: tuple[tuple[str, ...], bool]
 ) -> list[Cube]:
     """Drop products implied by the others: same minimal DFA without them."""
     atoms, exclusive = alphabet
+    engine = texts.engine
 
     def formula(products: list[Cube]) -> ast.Formula:
         terms = []
@@ -287,7 +279,7 @@ def _drop_implied(
 
     keep = list(cubes)
     reference = language(keep)
-    for cube in sorted(cubes, key=lambda c: -len(_cube_text(engine, c))):
+    for cube in sorted(cubes, key=lambda c: -len(texts.cube(c))):
         trial = [c for c in keep if c != cube]
         if trial and language(trial) == reference:
             keep = trial
