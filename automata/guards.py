@@ -548,19 +548,17 @@ def cube_bits_of(
     memo: dict[int, list[tuple[int, int]]] = {0: [], 1: [(0, 0)]}
 
     def go(node: int) -> list[tuple[int, int]]:
-        out = memo.get(node)
-        if out is None:
-            b = bit.get(_VAR[node])
-            if b is None:
-                raise ValueError(
-                    f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}"
-                )
-            out = [(m | b, v) for m, v in go(_LO[node])]
-            out += [(m | b, v | b) for m, v in go(_HI[node])]
-            memo[node] = out
+        b = bit.get(_VAR[node])
+        if b is None:
+            raise ValueError(f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}")
+        lo, hi = _LO[node], _HI[node]
+        out = [(m | b, v) for m, v in (memo[lo] if lo in memo else go(lo))] if lo else []
+        if hi:
+            out += [(m | b, v | b) for m, v in (memo[hi] if hi in memo else go(hi))]
+        memo[node] = out
         return out
 
-    return {g: go(g._node) for g in guards}
+    return {g: memo[g._node] if g._node in memo else go(g._node) for g in guards}
 
 
 def exclusive_care(atoms: Sequence[str]) -> Guard:

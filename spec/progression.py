@@ -70,6 +70,8 @@ RES_FALSE = (0 << 1) | 1  # false, and the rest must be non-empty: the trap
 
 
 Partition = tuple[tuple[Guard, int], ...]
+_TRUE_PARTITION: Partition = ((G_TRUE, RES_TRUE),)
+_FALSE_PARTITION: Partition = ((G_TRUE, RES_FALSE),)
 
 
 class Engine:
@@ -669,7 +671,7 @@ class Engine:
     def psym(self, u: int) -> Partition:
         """The partition of state BDD ``u``'s progression over all letters."""
         if u < 2:
-            return ((G_TRUE, RES_TRUE if u == 1 else RES_FALSE),)
+            return _TRUE_PARTITION if u == 1 else _FALSE_PARTITION
         done = self._psym.get(u)
         if done is not None:
             return done
@@ -691,6 +693,13 @@ class Engine:
                         add(g, r2)
                 continue
             nl = (self.bnot(rl >> 1) << 1) | (1 - (rl & 1))
+            if lo is _FALSE_PARTITION or hi is _FALSE_PARTITION:  # u = leaf & hi, !leaf & lo
+                lit, rest = (rl, hi) if lo is _FALSE_PARTITION else (nl, lo)
+                for g2, r2 in rest:
+                    g = gl & g2
+                    if not g.is_false:
+                        add(g, self._and_res(lit, r2))
+                continue
             for gh, rh in hi:
                 g = gl & gh
                 if g.is_false:
