@@ -14,8 +14,10 @@ states it merges.
 
 from __future__ import annotations
 
+import gc
 import os
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +65,45 @@ def compile_formula(
     Raises:
         StateLimitError: more than ``max_states`` states before minimization.
     """
+    with _collector_paused():
+        return _compile(
+            formula,
+            atoms,
+            exclusive,
+            max_states=max_states,
+            describe=describe,
+            simplify_descriptions=simplify_descriptions,
+        )
+
+
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector, restoring its state after.
+
+    Compiling allocates hundreds of thousands of small objects (guards, partitions,
+    edges) that mostly live on, and almost no cycles; each time the collector runs
+    it traverses every object the process holds, guard tables included. On
+    ``F p1 & … & F p10`` that was 40% of the time. Reference counting frees the
+    rest as usual; the few cycles wait for the next collection.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _compile(
+    formula: ast.Formula,
+    atoms: tuple[str, ...],
+    exclusive: bool,
+    *,
+    max_states: int,
+    describe: bool,
+    simplify_descriptions: bool,
+) -> DFA:
     engine = Engine(atoms)
     root = engine.bdd(engine.formula(formula))
     engine.care = engine.invariants()
