@@ -1,9 +1,10 @@
 """Minimization: the reachable, minimal DFA of a language, states numbered from 0.
 
 Moore's partition refinement. On alphabets small enough to tabulate (an
-exclusive alphabet's n + 1 letters, or 2^n letters for n ≤ 12 atoms) each
-round groups the rows ``(block, block[δ(q, σ)] for σ)`` in numpy, by a hash
-of each row that is then checked; on larger alphabets the rounds work on guards instead: a state's
+exclusive alphabet's n + 1 letters, or 2^n letters for n ≤ 12 atoms), where
+the table is not much larger than the list of edges, each round groups the
+rows ``(block, block[δ(q, σ)] for σ)`` in numpy, by a hash of each row that is
+then checked; elsewhere the rounds work on guards instead: a state's
 signature is its block and, per successor block, the union of the guards
 leading there — hash-consed, so signatures compare by identity.
 
@@ -29,6 +30,11 @@ _MAX_SMALL_CELLS = 20_000
 _MAX_TABLE_CELLS = 50_000_000
 _MAX_POWERSET_ATOMS = 12
 _FILL_CELLS = 1 << 22  # table cells filled per numpy call
+# Tabulate only where the table has at most this many cells per edge: a round
+# costs a few ns per cell in numpy, a symbolic round about a microsecond per
+# edge in Python (measured: F p1 & … & F p10, 18 cells per edge, minimizes 1.4x
+# faster tabulated; ordered sequences, 600 cells per edge, 12x faster symbolic).
+_CELLS_PER_EDGE = 28
 
 
 def reachable_states(dfa: DFA) -> list[int]:
@@ -68,8 +74,11 @@ def minimize_with_origins(dfa: DFA) -> tuple[DFA, tuple[int, ...]]:
         first = {g: row.index(True) for g, row in rows.items()}
         block = _refine_small(dfa, states, rows)
         return _quotient(dfa, states, block, lambda q: [first[g] for g, _ in dfa.edges[q]])
-    tabulate = (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS) and (
-        num_letters * len(states) <= _MAX_TABLE_CELLS
+    cells = num_letters * len(states)
+    tabulate = (
+        (dfa.exclusive or len(dfa.atoms) <= _MAX_POWERSET_ATOMS)
+        and cells <= _MAX_TABLE_CELLS
+        and cells <= _CELLS_PER_EDGE * sum(len(dfa.edges[q]) for q in states)
     )
     if tabulate:  # numpy is imported only on this path: small tasks never load it
         table, firsts = _tabulate(dfa, states, guards)
@@ -153,7 +162,9 @@ def _tabulate(
         firsts[q] = edge_firsts[k : k + len(dfa.edges[q])]
         k += len(dfa.edges[q])
     # Fill the table by the number of free atoms of a path: 2^size letters each.
-    size = np.array([bin(m).count("1") for m in range(full + 1)], dtype=np.int64)[free]
+    size = np.zeros(len(free), dtype=np.int64)
+    for b in range(n):
+        size += (free >> b) & 1
     table = np.empty((len(states), (n + 1) if dfa.exclusive else (1 << n)), dtype=np.int64)
     for s in np.unique(size).tolist():
         chunk = max(1, _FILL_CELLS >> s)  # bounds the index arrays' memory
