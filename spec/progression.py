@@ -102,6 +102,8 @@ class Engine:
         self.bhi: list[int] = [0, 1]
         self.bunique: dict[tuple[int, int, int], int] = {}
         self._band: dict[tuple[int, int], int] = {}
+        self._bor: dict[tuple[int, int], int] = {}
+        self._bite: dict[tuple[int, int, int], int] = {}
         self._bnot: dict[int, int] = {}
         self._bdd: dict[int, int] = {}
         self.var_leaf: list[int] = []
@@ -441,7 +443,49 @@ class Engine:
 
     def bor(self, u: int, v: int) -> int:
         """BDD disjunction."""
-        return self.bnot(self.band(self.bnot(u), self.bnot(v)))
+        if u == 1 or v == 1:
+            return 1
+        if u == 0:
+            return v
+        if v == 0 or u == v:
+            return u
+        if u > v:
+            u, v = v, u
+        key = (u, v)
+        done = self._bor.get(key)
+        if done is None:
+            bvar, blo, bhi = self.bvar, self.blo, self.bhi
+            x, y = bvar[u], bvar[v]
+            if x == y:
+                done = self._bnode(x, self.bor(blo[u], blo[v]), self.bor(bhi[u], bhi[v]))
+            elif x < y:
+                done = self._bnode(x, self.bor(blo[u], v), self.bor(bhi[u], v))
+            else:
+                done = self._bnode(y, self.bor(u, blo[v]), self.bor(u, bhi[v]))
+            self._bor[key] = done
+        return done
+
+    def bite(self, f: int, g: int, h: int) -> int:
+        """BDD if-then-else: ``(f & g) | (!f & h)``."""
+        if f == 1 or g == h:
+            return g
+        if f == 0:
+            return h
+        if g == 1:
+            return self.bor(f, h)
+        if h == 0:
+            return self.band(f, g)
+        key = (f, g, h)
+        done = self._bite.get(key)
+        if done is None:
+            bvar, blo, bhi = self.bvar, self.blo, self.bhi
+            v = min(bvar[f], bvar[g], bvar[h])
+            f0, f1 = (blo[f], bhi[f]) if bvar[f] == v else (f, f)
+            g0, g1 = (blo[g], bhi[g]) if bvar[g] == v else (g, g)
+            h0, h1 = (blo[h], bhi[h]) if bvar[h] == v else (h, h)
+            done = self._bnode(v, self.bite(f0, g0, h0), self.bite(f1, g1, h1))
+            self._bite[key] = done
+        return done
 
     def leaf_var(self, t: int) -> int:
         """The BDD variable of a leaf formula (a positive literal or a temporal node)."""
@@ -497,13 +541,7 @@ class Engine:
         elif lit == RES_FALSE:
             done = self.prog(self.blo[u], mask)
         else:
-            hi = self.prog(self.bhi[u], mask)
-            lo = self.prog(self.blo[u], mask)
-            # (v & hi) | (!v & lo); !(strong, φ) = (weak, !φ) and vice versa
-            nlit = (self.bnot(lit >> 1) << 1) | (1 - (lit & 1))
-            a = (self.band(lit >> 1, hi >> 1) << 1) | ((lit | hi) & 1)
-            b = (self.band(nlit >> 1, lo >> 1) << 1) | ((nlit | lo) & 1)
-            done = (self.bor(a >> 1, b >> 1) << 1) | (a & b & 1)
+            done = self._ite_res(lit, self.prog(self.bhi[u], mask), self.prog(self.blo[u], mask))
         self._prog[key] = done
         return done
 
@@ -512,6 +550,12 @@ class Engine:
 
     def _or_res(self, x: int, y: int) -> int:
         return (self.bor(x >> 1, y >> 1) << 1) | (x & y & 1)
+
+    def _ite_res(self, x: int, y: int, z: int) -> int:
+        """``(x & y) | (!x & z)`` of progression results. ``!(strong, φ)`` is
+        ``(weak, !φ)`` and vice versa, so the rest may be empty iff it may for ``y``
+        (``x`` weak: an empty rest makes ``x`` true) or for ``z`` (``x`` strong)."""
+        return (self.bite(x >> 1, y >> 1, z >> 1) << 1) | ((z if x & 1 else y) & 1)
 
     def prog_leaf(self, t: int, mask: int) -> int:
         """Progress a leaf formula (positive literal or temporal node) through one step."""
@@ -692,23 +736,20 @@ class Engine:
                     if not g.is_false:
                         add(g, r2)
                 continue
-            nl = (self.bnot(rl >> 1) << 1) | (1 - (rl & 1))
-            if lo is _FALSE_PARTITION or hi is _FALSE_PARTITION:  # u = leaf & hi, !leaf & lo
-                lit, rest = (rl, hi) if lo is _FALSE_PARTITION else (nl, lo)
-                for g2, r2 in rest:
-                    g = gl & g2
+            if lo is _FALSE_PARTITION:  # u = leaf & hi
+                for gh, rh in hi:
+                    g = gl & gh
                     if not g.is_false:
-                        add(g, self._and_res(lit, r2))
+                        add(g, self._and_res(rl, rh))
                 continue
             for gh, rh in hi:
                 g = gl & gh
                 if g.is_false:
                     continue
-                a = self._and_res(rl, rh)
                 for go, ro in lo:
                     g2 = g & go
                     if not g2.is_false:
-                        add(g2, self._or_res(a, self._and_res(nl, ro)))
+                        add(g2, self._ite_res(rl, rh, ro))
         done = tuple((g, r) for r, g in acc.items())
         self._psym[u] = done
         return done
