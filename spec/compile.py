@@ -118,9 +118,9 @@ def _compile(
     q = 0
     while q < len(states):
         formula_id = states[q] >> 1
-        support = engine.state_support(formula_id)
         by_target: list[tuple[int, Any]]  # (successor, letter index or guard)
         if exclusive:
+            support = engine.state_support(formula_id)
             by_target = _exclusive_successors(prog, formula_id, support)
         else:
             by_target = [(res, guard) for guard, res in engine.psym(formula_id)]
