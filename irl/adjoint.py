@@ -20,8 +20,8 @@ Two solvers, both warm-startable (the engine passes the previous step's λ):
   at most 1), so the stopping rule is ``‖Δλ‖₁ <= tol ‖g‖₁``.
 * ``"direct"`` — eliminate the action dimension: ``(I − γ P_πᵀ) μ = Pᵀ g`` with
   the N×N state chain ``P_π``, solved on a sparse LU (scipy) and
-  ``λ = g + γ Π μ``. Exact to a relative residual of ``min(tol, 1e-12)``,
-  independent of γ (good when γ → 1), CPU only. The LU is the
+  ``λ = g + γ Π μ``, to a relative ℓ1 residual of ``tol``, warm-started from
+  the last step's μ; independent of γ (good when γ → 1), CPU only. The LU is the
   :class:`irl.solvers.ChainSystem` shared with Newton's soft VI: usually one of a
   nearby policy (the same training step's, or an earlier one's), which
   iterative refinement corrects in a few triangular solves; it is refactorised
@@ -31,11 +31,11 @@ Two solvers, both warm-startable (the engine passes the previous step's λ):
   is one N×N sparse matvec, several times cheaper than the N·A-sized torch sweep.
 
 ``"auto"`` takes ``"direct"`` on CPU for products up to
-:data:`DIRECT_MAX_STATES` states (LU fill grows fast beyond: 0.24 s at 29 000
-states, 2.8 s at 95 000, measured), ``"state"`` on larger CPU products, and
-``"iterative"`` on CUDA. The module also holds :func:`unrolled_log_likelihood`, autograd through
-an unrolled value iteration — the reference the tests and the benchmark compare
-against; the engine never uses it.
+:data:`irl.solvers.LU_MAX_STATES` states (where the LU stays cheap enough, see
+there), ``"state"`` on larger CPU products, and ``"iterative"`` on CUDA. The
+module also holds :func:`unrolled_log_likelihood`, autograd through an unrolled
+value iteration — the reference the tests and the benchmark compare against;
+the engine never uses it.
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ import numpy as np
 import torch
 
 from irl.solvers import (
+    LU_MAX_STATES,
     TorchMDP,
     _to_host,
     chain_system,
@@ -56,15 +57,12 @@ from irl.solvers import (
 )
 
 __all__ = [
-    "DIRECT_MAX_STATES",
     "AdjointResult",
     "adjoint_solve",
     "likelihood_residual",
     "log_likelihood",
     "unrolled_log_likelihood",
 ]
-
-DIRECT_MAX_STATES = 20_000
 
 
 @dataclass(frozen=True)
@@ -168,6 +166,7 @@ def _direct(
     g: torch.Tensor,
     gamma: float,
     tol: float,
+    lam_init: torch.Tensor | None,
     cache: dict[str, Any] | None,
 ) -> AdjointResult:
     p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)  # (N*A, N)
@@ -175,14 +174,16 @@ def _direct(
     live = ~mdp.absorbing.cpu().numpy()
     g_np = g.detach().cpu().to(torch.float64).numpy()
     rhs = p.T @ g_np.reshape(-1)
+    mu0 = None  # the last step's μ = Pᵀλ is a close start
+    if lam_init is not None:
+        mu0 = p.T @ lam_init.detach().cpu().to(torch.float64).numpy().reshape(-1)
     # (I − γ P_π)ᵀ μ = Pᵀ g on the LU shared with Newton's soft VI, refined to tol
-    rtol = min(tol, 1e-12)
     system = chain_system(mdp, gamma, cache)
-    mu, sweeps, residual = system.solve(pi, rhs, trans=True, rtol=rtol)
+    mu, sweeps, residual = system.solve(pi, rhs, trans=True, rtol=tol, x0=mu0)
     lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
     lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
     mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
-    converged = residual <= rtol and bool(np.isfinite(lam).all())
+    converged = residual <= tol and bool(np.isfinite(lam).all())
     return AdjointResult(lam_t, mu_t, sweeps, residual, converged)
 
 
@@ -267,9 +268,9 @@ def adjoint_solve(
         if mdp.device.type != "cpu":
             method = "iterative"
         else:
-            method = "direct" if mdp.num_states <= DIRECT_MAX_STATES else "state"
+            method = "direct" if mdp.num_states <= LU_MAX_STATES else "state"
     if method == "direct":
-        return _direct(mdp, policy, g, gamma, tol, cache)
+        return _direct(mdp, policy, g, gamma, tol, lam_init, cache)
     if method == "iterative":
         return _iterative(mdp, policy, g, gamma, tol, max_iter, lam_init)
     if method == "state":

@@ -54,9 +54,13 @@ __all__ = [
 
 DEFAULT_TOL = 1e-8
 DEFAULT_MAX_ITER = 100_000
-#: ``method="auto"`` uses Newton (soft policy iteration with a sparse LU solve) on CPU up to
-#: this many states, value iteration above (and always on CUDA)
-NEWTON_MAX_STATES = 20_000
+#: on CPU, products up to this many states are solved on a sparse LU of I − γP_π (Newton's
+#: soft VI and the adjoint's direct solve, sharing one :class:`ChainSystem`); larger ones
+#: by inexact Newton and fixed-point sweeps. Measured on grid products (minimum-degree
+#: ordering): the LU of 50 000 states takes 0.22 s and 3.3·10^6 entries, of 100 000
+#: 1.1 s and 8.8·10^6, of 200 000 2.3 s and 21·10^6; a warm step is faster on the LU
+#: than by sweeps at 50 000 and 100 000 states (0.32 vs 0.35 s, 0.81 vs 0.92 s).
+LU_MAX_STATES = 120_000
 #: below this many elements (stored transitions, state–action rows), CPU work runs
 #: single-threaded: the per-call cost of torch's thread pool exceeds the work, and on a
 #: busy machine it is erratic (measured here on 2 shared cores: 20–40× slower steps at
@@ -404,20 +408,40 @@ def _to_host(matrix: torch.Tensor) -> sp.csr_matrix:
     return sp.csr_matrix((val, col, crow), shape=tuple(matrix.shape))
 
 
-def _log_softmax(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(logsumexp(q, axis=1), log_softmax(q))`` in numpy, stably."""
-    top = q.max(axis=1, keepdims=True)
-    logz = top + np.log(np.exp(q - top).sum(axis=1, keepdims=True))
-    return logz[:, 0], q - logz
+def _soft_max(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(logsumexp(q, axis=1), softmax(q, axis=1))`` of an (N, A) array in numpy, stably.
+
+    Computed on the (A, N) transpose: numpy reduces over a short last axis 4–5×
+    slower than across rows (measured for A = 4)."""
+    work = q.T.copy()
+    top = work.max(axis=0)
+    work -= top
+    np.exp(work, out=work)
+    total = work.sum(axis=0)
+    work /= total
+    return top + np.log(total), work.T
 
 
 def chain_factor(mdp: TorchMDP, policy: np.ndarray, gamma: float) -> spla.SuperLU:
     """Sparse LU of ``J = I − γ P_π`` (absorbing rows: identity), the Jacobian of
     ``V − T(V)`` for the soft Bellman operator T at policy π; ``.solve(b, trans="T")``
-    solves the adjoint's transposed system."""
+    solves the adjoint's transposed system.
+
+    J is strictly diagonally dominant by rows (``J_xx = 1 − γP_π(x, x) > γ Σ_{x'≠x}
+    P_π(x, x')``), a nonsingular M-matrix: Gaussian elimination needs no pivoting
+    and stays stable, so the LU takes the diagonal pivots of a symmetric
+    minimum-degree ordering of J + Jᵀ — measured on grid products, 20–30 % faster
+    factorisations and triangular solves with 30–45 % less fill than the default
+    (partial pivoting, COLAMD).
+    """
     n = mdp.num_states
     system = (sp.identity(n, format="csr") - gamma * state_chain(mdp, policy)).tocsc()
-    return spla.splu(system)
+    return spla.splu(
+        system,
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
 
 
 class ChainSystem:
@@ -440,7 +464,7 @@ class ChainSystem:
     """
 
     #: a factorisation is worth about this many refinement sweeps
-    REFACTOR_SWEEPS = 20
+    REFACTOR_SWEEPS = 10
 
     def __init__(self, mdp: TorchMDP, gamma: float) -> None:
         self.mdp = mdp
@@ -490,9 +514,11 @@ class ChainSystem:
         trans: bool = False,
         rtol: float = 1e-12,
         max_sweeps: int = 200,
-    ) -> tuple[np.ndarray, int]:
+        x0: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, int, float]:
         """Solve ``J_π x = rhs`` (``trans=True``: ``J_πᵀ x = rhs``) to a residual of
-        ``‖rhs − J x‖₁ <= rtol ‖rhs‖₁``.
+        ``‖rhs − J x‖₁ <= rtol ‖rhs‖₁``, from ``x0`` (e.g. the last step's solution)
+        corrected by one sweep, or from ``J_π₀⁻¹ rhs``.
 
         Returns:
             ``(x, sweeps, residual)``, the relative residual of ``x``; after
@@ -503,7 +529,10 @@ class ChainSystem:
         if scale == 0.0:
             return np.zeros_like(rhs), 0, 0.0
         lu = self.lu(policy)
-        x = lu.solve(rhs, trans=mode)
+        if x0 is None:
+            x = lu.solve(rhs, trans=mode)
+        else:
+            x = x0 + lu.solve(rhs - self.apply(policy, x0, trans=trans), trans=mode)
         previous = residual = float("inf")
         fresh = False
         for sweep in range(1, max_sweeps + 1):
@@ -581,13 +610,14 @@ def _soft_newton(
     absorbing = mdp.absorbing.cpu().numpy()
     p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
     q = r if q_init is None else q_init.detach().cpu().to(torch.float64).numpy()
-    v = np.where(absorbing, term, _log_softmax(q)[0])
+    v = np.where(absorbing, term, _soft_max(q)[0])
     system = chain_system(mdp, gamma, cache) if inner == "lu" else None
     residual = previous = float("inf")
+    newton = False
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007
         q = r + gamma * (p @ v).reshape(n, a)
-        logz, logpi = _log_softmax(q)
+        logz, policy = _soft_max(q)
         t = np.where(absorbing, term, logz)
         f = v - t
         size = float(np.abs(f).max())
@@ -595,14 +625,14 @@ def _soft_newton(
         if residual <= tol or not np.isfinite(residual):
             v = t
             break
-        policy = np.exp(logpi)
         if system is None:
             v = v - _richardson(gamma * state_chain(mdp, policy), f, forcing)
         else:
-            # chord steps only where they converge fast: far from the fixed point they
-            # can undo the monotone progress of true Newton (policy iteration) steps
+            # chord steps (the kept LU) only while they converge: once the residual
+            # grows, true Newton steps (soft policy iteration, monotone) to the end
             rate = size / previous
-            if rate > NEWTON_CHORD_RATE or system.worth_refactoring(rate, residual, tol):
+            newton = newton or rate >= 1.0
+            if newton or system.worth_refactoring(rate, residual, tol):
                 system.factor(policy)
             v = v - system.lu(policy).solve(f)
         previous = size
@@ -636,7 +666,7 @@ def soft_bellman(
     ``method="inexact-newton"`` does the same Newton iterations with each linear
     solve done approximately by Richardson sweeps on the N×N state chain (scipy,
     CPU): no factorisation, each sweep one N×N sparse matvec.
-    ``"auto"`` picks Newton on CPU up to :data:`NEWTON_MAX_STATES` states,
+    ``"auto"`` picks Newton on CPU up to :data:`LU_MAX_STATES` states,
     inexact Newton on larger CPU products, and VI on CUDA.
     Does not warn: the caller inspects ``converged``.
 
@@ -660,7 +690,7 @@ def soft_bellman(
         if mdp.device.type != "cpu":
             method = "vi"
         else:
-            method = "newton" if mdp.num_states <= NEWTON_MAX_STATES else "inexact-newton"
+            method = "newton" if mdp.num_states <= LU_MAX_STATES else "inexact-newton"
     if method == "vi":
         q, v, it, res, ok = _value_iteration(
             mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=True

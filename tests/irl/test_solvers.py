@@ -159,3 +159,69 @@ def test_float32_iterations_stop_at_their_precision_instead_of_stalling():
     g = likelihood_residual(counts, res.policy, mdp32.absorbing)
     adj = adjoint_solve(mdp32, res.policy, g, 0.95, tol=1e-14, max_iter=5_000, method="iterative")
     assert adj.converged and adj.iterations < 1_000
+
+
+def _dense_chain(prod, policy, gamma):
+    """J = I − γ P_π built densely from the arrays (absorbing rows: identity)."""
+    p = prod.transitions.toarray().reshape(prod.num_states, prod.num_actions, -1)
+    chain = np.einsum("xa,xay->xy", policy * (~prod.absorbing)[:, None], p)
+    return np.eye(prod.num_states) - gamma * chain
+
+
+@pytest.mark.parametrize("trans", [False, True])
+def test_chain_system_solves_at_a_new_policy_on_a_stale_lu(trans):
+    from irl.solvers import ChainSystem, product_to_torch
+
+    prod = random_product(15, 3, seed=4)
+    mdp = product_to_torch(prod)
+    rng = np.random.default_rng(0)
+    old = rng.dirichlet(np.ones(3), size=15)
+    new = 0.9 * old + 0.1 * rng.dirichlet(np.ones(3), size=15)  # a nearby policy
+    system = ChainSystem(mdp, 0.9)
+    system.factor(old)
+    rhs = rng.normal(size=15)
+    x, sweeps, residual = system.solve(new, rhs, trans=trans, rtol=1e-13)
+    dense = _dense_chain(prod, new, 0.9)
+    exact = np.linalg.solve(dense.T if trans else dense, rhs)
+    np.testing.assert_allclose(x, exact, atol=1e-11)
+    assert residual <= 1e-13
+    assert sweeps > 1 and system.factorizations == 1  # refined on the old LU, not refactorised
+    # from the exact answer as start, one residual check suffices
+    x, sweeps, _ = system.solve(new, rhs, trans=trans, rtol=1e-13, x0=exact)
+    assert sweeps == 1
+    np.testing.assert_allclose(x, exact, atol=1e-12)
+
+
+def test_chain_system_refactorises_when_refinement_would_be_slow():
+    from irl.solvers import ChainSystem, product_to_torch
+
+    prod = random_product(15, 3, seed=4)
+    mdp = product_to_torch(prod)
+    rng = np.random.default_rng(1)
+    greedy = np.eye(3)[rng.integers(0, 3, size=15)]  # far from the uniform policy
+    system = ChainSystem(mdp, 0.99)
+    system.factor(np.full((15, 3), 1 / 3))
+    rhs = rng.normal(size=15)
+    x, _, residual = system.solve(greedy, rhs, rtol=1e-12)
+    assert system.factorizations == 2 and residual <= 1e-12
+    np.testing.assert_allclose(x, np.linalg.solve(_dense_chain(prod, greedy, 0.99), rhs), atol=1e-9)
+
+
+def test_newton_warm_started_on_a_stale_lu_reaches_the_fixed_point_of_a_new_reward():
+    # the training-step pattern: the cache keeps the LU of the last reward's policy
+    from irl.solvers import product_to_torch, soft_bellman
+
+    prod = random_product(15, 3, seed=7)
+    mdp = product_to_torch(prod)
+    rng = np.random.default_rng(2)
+    r = torch.from_numpy(rng.normal(size=(15, 3)))
+    cache: dict = {}
+    first = soft_bellman(mdp, r, 0.95, tol=1e-11, method="newton", cache=cache)
+    for scale in (0.01, 0.3, 30.0):  # a small, a large and a huge change of reward
+        r2 = r + scale * torch.from_numpy(rng.normal(size=(15, 3)))
+        warm = soft_bellman(
+            mdp, r2, 0.95, tol=1e-11, method="newton", cache=cache, q_init=first.q
+        )
+        ref = soft_bellman(mdp, r2, 0.95, tol=1e-12, method="vi")
+        assert warm.converged
+        np.testing.assert_allclose(warm.q.numpy(), ref.q.numpy(), atol=1e-9)
