@@ -168,9 +168,11 @@ def _support(node: int) -> frozenset[str]:
 
 
 def _guard(node: int) -> Guard:
-    while len(_GUARDS) <= node:
-        _GUARDS.append(None)  # type: ignore[arg-type]
-    g = _GUARDS[node]
+    try:
+        g = _GUARDS[node]
+    except IndexError:  # rarer than a hit: a guard is made once per node
+        _GUARDS.extend([None] * (node + 1 - len(_GUARDS)))  # type: ignore[list-item]
+        g = None
     if g is None:
         g = object.__new__(Guard)
         object.__setattr__(g, "_node", node)
