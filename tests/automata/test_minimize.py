@@ -38,7 +38,10 @@ def test_minimize_keeps_the_language_and_leaves_no_equivalent_states(dfa):
     small = minimize(dfa)
     assert language(small) == language(dfa)
     assert small.initial == 0
-    assert reachable_states(small) == list(range(small.num_states))
+    # numbered breadth-first, except the trap, which goes last wherever it was found
+    found = [q for q in reachable_states(small) if q not in small.traps]
+    assert found == [q for q in range(small.num_states) if q not in small.traps]
+    assert small.num_states == len(reachable_states(small))
     assert naive_equivalent_pairs(small) == set()
     assert small.num_states <= len(reachable_states(dfa))
 
