@@ -252,7 +252,12 @@ def main(argv: list[str] | None = None) -> None:
         f"gamma {args.gamma}, solvers {args.dtype}, network {args.model_dtype}, "
         f"steps per size {args.steps}"
     )
-    print("VI it = soft-VI sweeps per warm step (Newton iterations up to 20 000 states on CPU)")
+    from irl.solvers import LU_MAX_STATES
+
+    print(
+        "VI it = soft-VI sweeps per warm step (Newton iterations on CPU up to "
+        f"{LU_MAX_STATES} states)"
+    )
     print(
         f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "
         f"{'unrolled s':>11} {'unr it':>7} {'unr MB':>8} {'speed-up':>9}"

@@ -35,7 +35,7 @@ def _mlp(width: int, hidden: Sequence[int], generator: torch.Generator) -> nn.Se
         with torch.no_grad():
             linear.weight.uniform_(-bound, bound, generator=generator)
             linear.bias.uniform_(-bound, bound, generator=generator)
-        layers += [linear, nn.ReLU()]
+        layers += [linear, nn.ReLU(inplace=True)]
         width = h
     return nn.Sequential(*layers[:-1])
 

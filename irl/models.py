@@ -235,8 +235,8 @@ class RewardMLP(nn.Module):
         self.hidden = tuple(int(h) for h in hidden)
         layers: list[nn.Module] = []
         width = self.input_dim
-        for h in self.hidden:
-            layers += [nn.Linear(width, h), nn.ReLU()]
+        for h in self.hidden:  # in-place ReLU: one activation less per layer in memory
+            layers += [nn.Linear(width, h), nn.ReLU(inplace=True)]
             width = h
         layers.append(nn.Linear(width, 1))
         self.net = nn.Sequential(*layers)

@@ -219,9 +219,7 @@ def test_newton_warm_started_on_a_stale_lu_reaches_the_fixed_point_of_a_new_rewa
     first = soft_bellman(mdp, r, 0.95, tol=1e-11, method="newton", cache=cache)
     for scale in (0.01, 0.3, 30.0):  # a small, a large and a huge change of reward
         r2 = r + scale * torch.from_numpy(rng.normal(size=(15, 3)))
-        warm = soft_bellman(
-            mdp, r2, 0.95, tol=1e-11, method="newton", cache=cache, q_init=first.q
-        )
+        warm = soft_bellman(mdp, r2, 0.95, tol=1e-11, method="newton", cache=cache, q_init=first.q)
         ref = soft_bellman(mdp, r2, 0.95, tol=1e-12, method="vi")
         assert warm.converged
         np.testing.assert_allclose(warm.q.numpy(), ref.q.numpy(), atol=1e-9)
