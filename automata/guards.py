@@ -170,8 +170,8 @@ def _support(node: int) -> frozenset[str]:
 def _guard(node: int) -> Guard:
     try:
         g = _GUARDS[node]
-    except IndexError:  # rarer than a hit: a guard is made once per node
-        _GUARDS.extend([None] * (node + 1 - len(_GUARDS)))  # type: ignore[list-item]
+    except IndexError:  # grown geometrically, so this stays rare
+        _GUARDS.extend([None] * (node + 1))  # type: ignore[list-item]
         g = None
     if g is None:
         g = object.__new__(Guard)
