@@ -586,7 +586,7 @@ def _soft_newton(
     cache: dict[str, Any] | None,
     inner: str = "lu",
     forcing: float = 1e-2,
-) -> tuple[torch.Tensor, int, float]:
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, int, float]:
     """Newton's method on ``V = T(V)`` (3.4), with the Jacobian ``I − γ P_π`` factorised
     once and reused while it keeps converging fast (``inner="lu"``), or solved
     inexactly by Richardson sweeps on the N×N state chain (``inner="richardson"``,
@@ -602,7 +602,8 @@ def _soft_newton(
     iteration, or the observed rate means more iterations than a factorisation is
     worth (:meth:`ChainSystem.worth_refactoring`). Stops when
     ``γ ‖V − T(V)‖∞ <= tol`` (the largest Q change one more backup could make) and
-    returns ``Q = R + γ P T(V)``.
+    returns ``Q = R + γ P T(V)``, its values and its soft policy (3.5), as
+    :func:`soft_policy` gives them.
     """
     n, a = mdp.num_states, mdp.num_actions
     r = reward.detach().cpu().to(torch.float64).numpy()
@@ -637,8 +638,13 @@ def _soft_newton(
             v = v - system.lu(policy).solve(f)
         previous = size
     q = r + gamma * (p @ v).reshape(n, a)
-    out = torch.from_numpy(q).to(device=reward.device, dtype=reward.dtype)
-    return out, iterations, residual
+    logz, policy = _soft_max(q)
+    policy[absorbing] = 1.0 / a  # absorbing states take no action (soft_policy's rule)
+
+    def back(x: np.ndarray) -> torch.Tensor:
+        return torch.from_numpy(np.ascontiguousarray(x)).to(reward.device, reward.dtype)
+
+    return back(q), back(np.where(absorbing, term, logz)), back(policy), iterations, residual
 
 
 def soft_bellman(
@@ -705,11 +711,10 @@ def soft_bellman(
                 f"expected ({mdp.num_states}, {mdp.num_actions})"
             )
         inner = "lu" if method == "newton" else "richardson"
-        q, it, res = _soft_newton(
+        q, v, policy, it, res = _soft_newton(
             mdp, reward, gamma, terminal_t, tol, min(max_iter, 500), q_init, cache, inner
         )
-        v = torch.where(mdp.absorbing, terminal_t, torch.logsumexp(q, dim=1))
-        ok = res <= tol
+        return BellmanResult(q, v, policy, it, res, res <= tol)
     else:
         raise ValueError(
             f"unknown method {method!r}; use 'auto', 'vi', 'newton' or 'inexact-newton'"
