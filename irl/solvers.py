@@ -66,9 +66,6 @@ LU_MAX_STATES = 120_000
 #: busy machine it is erratic (measured here on 2 shared cores: 20–40× slower steps at
 #: 29 000 states with 2 threads than with 1). Pass ``threads=`` to override.
 SINGLE_THREAD_NNZ = 4_000_000
-#: Newton's soft VI keeps a stale LU (a chord step) only while the residual falls at
-#: least this much per iteration; slower means it is not yet near the fixed point
-NEWTON_CHORD_RATE = 0.1
 
 
 @contextlib.contextmanager
@@ -453,18 +450,21 @@ class ChainSystem:
     the LU of a nearby ``J_π₀`` solves the current system by iterative refinement
     ``x ← x + J_π₀⁻¹ (b − J_π x)`` at the rate ``‖I − J_π₀⁻¹ J_π‖`` (small when π is near
     π₀), each sweep one pair of triangular solves and one sparse matvec with P — no
-    matrix is formed. The LU is refactorised at the current policy only when the
-    observed rate means more sweeps than a factorisation is worth
-    (:data:`REFACTOR_SWEEPS`): a factorisation costs 15–30 sweeps here at every
-    size measured (748 to 50 000 states). The rule depends on residuals only, never
-    on timings, so runs are repeatable.
+    matrix is formed. The LU is refactorised at the current policy when it has gone
+    stale (:meth:`stale`): the observed rate is worse than :data:`REFACTOR_RATE`
+    (the LU then costs extra sweeps in every later step too), or means more sweeps
+    in this solve than a factorisation is worth (:data:`REFACTOR_SWEEPS`; measured,
+    a factorisation costs 15–30 sweeps at every size from 748 to 100 000 states).
+    The rule depends on residuals only, never on timings, so runs are repeatable.
 
     Attributes:
         factorizations: LUs computed so far (for diagnostics and benchmarks).
     """
 
     #: a factorisation is worth about this many refinement sweeps
-    REFACTOR_SWEEPS = 10
+    REFACTOR_SWEEPS = 20
+    #: a kept LU whose sweeps shrink the residual by less than this is refactorised
+    REFACTOR_RATE = 0.25
 
     def __init__(self, mdp: TorchMDP, gamma: float) -> None:
         self.mdp = mdp
@@ -497,12 +497,12 @@ class ChainSystem:
             return x - self.gamma * (self._pt @ (weights * x[:, None]).reshape(-1))
         return x - self.gamma * (weights * (self._p @ x).reshape(n, a)).sum(axis=1)
 
-    def worth_refactoring(self, rate: float, residual: float, tol: float) -> bool:
-        """Whether, converging at ``rate`` per sweep from ``residual``, reaching ``tol``
-        takes more sweeps than a factorisation costs."""
+    def stale(self, rate: float, residual: float, tol: float) -> bool:
+        """Whether the kept LU should be refactorised, given the rate its last sweep
+        converged at and the residual left to bring down to ``tol``."""
         if residual <= tol:
             return False
-        if not rate < 1.0:
+        if not rate <= self.REFACTOR_RATE:
             return True
         return math.log(tol / residual) / math.log(max(rate, 1e-300)) > self.REFACTOR_SWEEPS
 
@@ -540,7 +540,7 @@ class ChainSystem:
             residual = float(np.abs(r).sum()) / scale
             if residual <= rtol or not math.isfinite(residual):
                 return x, sweep, residual
-            if not fresh and self.worth_refactoring(residual / previous, residual, rtol):
+            if not fresh and self.stale(residual / previous, residual, rtol):
                 lu, fresh = self.factor(policy), True
                 x = lu.solve(rhs, trans=mode)
                 previous = float("inf")
@@ -598,9 +598,11 @@ def _soft_newton(
     this is soft policy iteration (quadratic convergence); the LU of a nearby
     policy's J (the :class:`ChainSystem` in ``cache``, e.g. from the last training
     step) converges linearly at a small rate and costs only triangular solves; J is
-    refactorised when the residual falls by less than :data:`NEWTON_CHORD_RATE` in an
-    iteration, or the observed rate means more iterations than a factorisation is
-    worth (:meth:`ChainSystem.worth_refactoring`). Stops when
+    refactorised at the current iterate when that LU has gone stale
+    (:meth:`ChainSystem.stale`). Far from the fixed point a chord step can make the
+    residual grow; after the second time, every iteration refactorises (true
+    Newton steps, i.e. soft policy iteration, which converges from anywhere).
+    Stops when
     ``γ ‖V − T(V)‖∞ <= tol`` (the largest Q change one more backup could make) and
     returns ``Q = R + γ P T(V)``, its values and its soft policy (3.5), as
     :func:`soft_policy` gives them.
@@ -614,7 +616,7 @@ def _soft_newton(
     v = np.where(absorbing, term, _soft_max(q)[0])
     system = chain_system(mdp, gamma, cache) if inner == "lu" else None
     residual = previous = float("inf")
-    newton = False
+    growths = 0  # iterations whose residual grew
     iterations = 0
     for iterations in range(1, max_iter + 1):  # noqa: B007
         q = r + gamma * (p @ v).reshape(n, a)
@@ -629,11 +631,9 @@ def _soft_newton(
         if system is None:
             v = v - _richardson(gamma * state_chain(mdp, policy), f, forcing)
         else:
-            # chord steps (the kept LU) only while they converge: once the residual
-            # grows, true Newton steps (soft policy iteration, monotone) to the end
             rate = size / previous
-            newton = newton or rate >= 1.0
-            if newton or system.worth_refactoring(rate, residual, tol):
+            growths += rate >= 1.0
+            if growths >= 2 or system.stale(rate, residual, tol):
                 system.factor(policy)
             v = v - system.lu(policy).solve(f)
         previous = size
