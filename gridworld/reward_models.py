@@ -26,8 +26,9 @@ from torch import nn
 
 
 def _mlp(width: int, hidden: Sequence[int], generator: torch.Generator) -> nn.Sequential:
-    """Linear/ReLU layers ``width → hidden… → 1`` in float64, initialised from ``generator``
-    with PyTorch's default uniform bound 1/√fan_in."""
+    """Linear/ReLU layers ``width → hidden… → 1``, initialised from ``generator`` (in
+    float64, then cast to the engine's ``model_dtype``) with PyTorch's default uniform
+    bound 1/√fan_in."""
     layers: list[nn.Module] = []
     for h in (*hidden, 1):
         linear = nn.Linear(width, h, dtype=torch.float64)
