@@ -145,3 +145,17 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, prod_and_counts, monkeypat
         model.save(path)
     assert path.read_bytes() == before
     assert sorted(os.listdir(tmp_path)) == ["m.pt"]
+
+
+def test_a_checkpoint_from_before_model_dtype_loads_its_float64_network(tmp_path, prod_and_counts):
+    # checkpoints written before the network got its own dtype held a float64 network
+    prod, counts = prod_and_counts
+    model = TODIRL(gamma=0.9, eval_every=0, progress=False, model_dtype="float64")
+    model.fit(prod, counts, iterations=2)
+    config, state = load_checkpoint(model.save(tmp_path / "new.pt"), kind="TODIRL")
+    del config["options"]["model_dtype"]
+    old = save_checkpoint(tmp_path / "old.pt", kind="TODIRL", config=config, state_dict=state)
+    loaded = TODIRL.load(old)
+    assert loaded.options.model_dtype == "float64"
+    assert next(loaded.model.parameters()).dtype == torch.float64
+    np.testing.assert_array_equal(loaded.reward(prod), model.reward(prod))
