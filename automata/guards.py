@@ -87,6 +87,7 @@ def _not(u: int) -> int:
 
 
 def _and(u: int, v: int) -> int:
+    """The conjunction of BDD nodes ``u`` and ``v``."""
     if u == 0 or v == 0:
         return 0
     if u == 1:
@@ -137,6 +138,7 @@ def _xor(u: int, v: int) -> int:
 
 
 def _or(u: int, v: int) -> int:
+    """The disjunction of BDD nodes ``u`` and ``v``."""
     if u == 1 or v == 1:
         return 1
     if u == 0:
@@ -532,6 +534,23 @@ def conjunction(guards: Iterable[Guard]) -> Guard:
     node = 1
     for g in guards:
         node = _and(node, g._node)
+    return _guard(node)
+
+
+# A fast path for loops that combine many guards (the compiler's products of
+# partitions): they work on BDD node ids and wrap only what they keep.
+node_and = _and
+node_or = _or
+
+
+def node_of(guard: Guard) -> int:
+    """The BDD node id of a guard (0 false, 1 true), for :data:`node_and`,
+    :data:`node_or` and :func:`guard_of`."""
+    return guard._node
+
+
+def guard_of(node: int) -> Guard:
+    """The guard of a BDD node id built by :data:`node_and` / :data:`node_or`."""
     return _guard(node)
 
 

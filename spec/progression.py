@@ -37,7 +37,7 @@ from typing import Any
 
 from automata.guards import FALSE as G_FALSE
 from automata.guards import TRUE as G_TRUE
-from automata.guards import Guard
+from automata.guards import Guard, guard_of, node_and, node_of, node_or
 from spec import ast
 
 __all__ = ["Engine"]
@@ -69,9 +69,20 @@ RES_TRUE = (1 << 1) | 0  # true, the rest may be empty: accept everything from h
 RES_FALSE = (0 << 1) | 1  # false, and the rest must be non-empty: the trap
 
 
-Partition = tuple[tuple[Guard, int], ...]
-_TRUE_PARTITION: Partition = ((G_TRUE, RES_TRUE),)
-_FALSE_PARTITION: Partition = ((G_TRUE, RES_FALSE),)
+Partition = tuple[tuple[int, int, int, int], ...]  # (guard node, pos, neg, result) parts
+_TRUE_PARTITION: Partition = ((1, 0, 0, RES_TRUE),)
+_FALSE_PARTITION: Partition = ((1, 0, 0, RES_FALSE),)
+
+
+def _add(acc: dict[int, list[int]], r: int, g: int, pos: int, neg: int) -> None:
+    """Merge the part (g, pos, neg) into result ``r``'s part of ``acc``."""
+    old = acc.get(r)
+    if old is None:
+        acc[r] = [g, pos, neg]
+    else:
+        old[0] = node_or(old[0], g)
+        old[1] &= pos
+        old[2] &= neg
 
 
 class Engine:
@@ -109,12 +120,12 @@ class Engine:
         self.var_leaf: list[int] = []
         self._var_of: dict[int, int] = {}
         self._bsupport: dict[int, int] = {}
-        self._psym: dict[int, Partition] = {}
+        self._psym_cache: dict[int, Partition] = {}
         self._constrain: dict[tuple[int, int], int] = {}
         self._canon: dict[int, int] = {}
         self.care = 1  # set from invariants() by the compiler
         self._psym_leaf: dict[int, Partition] = {}
-        self._dsym: dict[int, tuple[tuple[Guard, int], ...]] = {}
+        self._dsym: dict[int, Partition] = {}
         self._neg_lit: dict[int, int] = {}
 
     # ------------------------------------------------------------------ formula table
@@ -692,70 +703,88 @@ class Engine:
 
     # ------------------------------------------------------------------ symbolic progression
 
-    # A *partition* is a tuple of (guard, result) pairs: guards over the atoms, non-false,
-    # pairwise disjoint and covering every letter, one pair per distinct result. It is
-    # prog(·, σ) for all letters σ at once, computed compositionally, so a state's
-    # edges split only on the atoms that matter there (never 2^n letters unless the
-    # successors really differ that much).
+    # A *partition* is a tuple of parts (guard, pos, neg, result): guards over the atoms
+    # (BDD node ids of automata.guards), non-false, pairwise disjoint and covering every
+    # letter, one part per distinct result. It is prog(·, σ) for all letters σ at once,
+    # computed compositionally, so a state's edges split only on the atoms that matter
+    # there (never 2^n letters unless the successors really differ that much). ``pos``
+    # and ``neg`` are bit masks of atoms that every letter of the guard makes true and
+    # false (some of them: a product's are its operands' together, a merge's those they
+    # share): two parts whose masks clash ((pos1 & neg2) | (neg1 & pos2)) are disjoint
+    # without a conjunction. Most pairs of a product are, and they cost a test each.
 
     def _combine(self, left: Partition, right: Partition, op, canon: bool = True) -> Partition:
-        acc: dict[int, Guard] = {}
-        for g1, r1 in left:
-            for g2, r2 in right:
-                g = g1 & g2
-                if g.is_false:
+        acc: dict[int, list[int]] = {}
+        for g1, p1, n1, r1 in left:
+            for g2, p2, n2, r2 in right:
+                if p1 & n2 or n1 & p2:
+                    continue
+                g = node_and(g1, g2)
+                if g == 0:
                     continue
                 r = op(r1, r2)
                 if canon:
                     r = self.canon(r)
-                old = acc.get(r)
-                acc[r] = g if old is None else old | g
-        return tuple((g, r) for r, g in acc.items())
+                _add(acc, r, g, p1 | p2, n1 | n2)
+        return tuple((g, p, n, r) for r, (g, p, n) in acc.items())
 
-    def psym(self, u: int) -> Partition:
-        """The partition of state BDD ``u``'s progression over all letters."""
+    def psym(self, u: int) -> tuple[tuple[Guard, int], ...]:
+        """State BDD ``u``'s progression over all letters as (guard, result) pairs: guards
+        non-false, pairwise disjoint and covering every letter, one pair per result."""
+        return tuple((guard_of(g), r) for g, _, _, r in self._psym(u))
+
+    def _psym(self, u: int) -> Partition:
+        """The partition of state BDD ``u``'s progression: ite(leaf, hi, lo) of the
+        partitions of its variable's leaf and of its two branches."""
         if u < 2:
             return _TRUE_PARTITION if u == 1 else _FALSE_PARTITION
-        done = self._psym.get(u)
+        done = self._psym_cache.get(u)
         if done is not None:
             return done
         leaf = self.psym_leaf(self.var_leaf[self.bvar[u]])
-        hi = self.psym(self.bhi[u])
-        lo = self.psym(self.blo[u])
-        acc: dict[int, Guard] = {}
-
-        def add(g: Guard, r: int) -> None:
-            r = self.canon(r)
-            old = acc.get(r)
-            acc[r] = g if old is None else old | g
-
-        for gl, rl in leaf:
+        hi = self._psym(self.bhi[u])
+        lo = self._psym(self.blo[u])
+        canon = self.canon
+        acc: dict[int, list[int]] = {}
+        pairs: list[tuple[int, int, int, int, int]] | None = None  # hi × lo, when needed
+        for gl, pl, nl, rl in leaf:
             if rl in (RES_TRUE, RES_FALSE):
-                for g2, r2 in hi if rl == RES_TRUE else lo:
-                    g = gl & g2
-                    if not g.is_false:
-                        add(g, r2)
+                for g2, p2, n2, r2 in hi if rl == RES_TRUE else lo:
+                    if pl & n2 or nl & p2:
+                        continue
+                    g = node_and(gl, g2)
+                    if g:
+                        _add(acc, canon(r2), g, pl | p2, nl | n2)
                 continue
             if lo is _FALSE_PARTITION:  # u = leaf & hi
-                for gh, rh in hi:
-                    g = gl & gh
-                    if not g.is_false:
-                        add(g, self._and_res(rl, rh))
+                for gh, ph, nh, rh in hi:
+                    if pl & nh or nl & ph:
+                        continue
+                    g = node_and(gl, gh)
+                    if g:
+                        _add(acc, canon(self._and_res(rl, rh)), g, pl | ph, nl | nh)
                 continue
-            for gh, rh in hi:
-                g = gl & gh
-                if g.is_false:
+            if pairs is None:  # the same for every part of the leaf: computed once
+                pairs = []
+                for gh, ph, nh, rh in hi:
+                    for go, po, no, ro in lo:
+                        if ph & no or nh & po:
+                            continue
+                        g = node_and(gh, go)
+                        if g:
+                            pairs.append((g, ph | po, nh | no, rh, ro))
+            for g2, p2, n2, rh, ro in pairs:
+                if pl & n2 or nl & p2:
                     continue
-                for go, ro in lo:
-                    g2 = g & go
-                    if not g2.is_false:
-                        add(g2, self._ite_res(rl, rh, ro))
-        done = tuple((g, r) for r, g in acc.items())
-        self._psym[u] = done
+                g = node_and(gl, g2)
+                if g:
+                    _add(acc, canon(self._ite_res(rl, rh, ro)), g, pl | p2, nl | n2)
+        done = tuple((g, p, n, r) for r, (g, p, n) in acc.items())
+        self._psym_cache[u] = done
         return done
 
     def psym_term(self, t: int) -> Partition:
-        return self.psym(self.bdd(t))
+        return self._psym(self.bdd(t))
 
     def psym_leaf(self, t: int) -> Partition:
         """The partition of a leaf's progression over all letters."""
@@ -767,33 +796,33 @@ class Engine:
         And, Or = self._and_res, self._or_res
         if kind == LIT:
             g = Guard.atom(self.atoms[args[0]])
-            done = ((g, RES_TRUE), (~g, RES_FALSE))
+            bit = 1 << args[0]
+            done = ((node_of(g), bit, 0, RES_TRUE), (node_of(~g), 0, bit, RES_FALSE))
         elif kind == NEXT:
-            done = ((G_TRUE, (self.bdd(args[0]) << 1) | 1),)
+            done = ((1, 0, 0, (self.bdd(args[0]) << 1) | 1),)
         elif kind == WNEXT:
-            done = ((G_TRUE, self.bdd(args[0]) << 1),)
+            done = ((1, 0, 0, self.bdd(args[0]) << 1),)
         elif kind == EVENTUALLY:
-            done = self._combine(term(args[0]), ((G_TRUE, (self.bdd(t) << 1) | 1),), Or)
+            done = self._combine(term(args[0]), ((1, 0, 0, (self.bdd(t) << 1) | 1),), Or)
         elif kind == ALWAYS:
-            done = self._combine(term(args[0]), ((G_TRUE, self.bdd(t) << 1),), And)
+            done = self._combine(term(args[0]), ((1, 0, 0, self.bdd(t) << 1),), And)
         elif kind == UNTIL:
-            rest = self._combine(term(args[0]), ((G_TRUE, (self.bdd(t) << 1) | 1),), And)
+            rest = self._combine(term(args[0]), ((1, 0, 0, (self.bdd(t) << 1) | 1),), And)
             done = self._combine(term(args[1]), rest, Or)
         elif kind == RELEASE:
-            rest = self._combine(term(args[0]), ((G_TRUE, self.bdd(t) << 1),), Or)
+            rest = self._combine(term(args[0]), ((1, 0, 0, self.bdd(t) << 1),), Or)
             done = self._combine(term(args[1]), rest, And)
         elif kind == WUNTIL:
-            rest = self._combine(term(args[0]), ((G_TRUE, self.bdd(t) << 1),), And)
+            rest = self._combine(term(args[0]), ((1, 0, 0, self.bdd(t) << 1),), And)
             done = self._combine(term(args[1]), rest, Or)
         else:  # MATCH / NMATCH: one result per derivative
             positive = kind == MATCH
-            acc: dict[int, Guard] = {}
-            for g, d in self.dsym(args[0]):
+            acc: dict[int, list[int]] = {}
+            for g, p, n, d in self.dsym(args[0]):
                 weak = self.nullable(d) == positive
                 r = (self.bdd(self.mk_match(d, positive)) << 1) | (0 if weak else 1)
-                old = acc.get(r)
-                acc[r] = g if old is None else old | g
-            done = tuple((g, r) for r, g in acc.items())
+                _add(acc, r, g, p, n)
+            done = tuple((g, p, n, r) for r, (g, p, n) in acc.items())
         self._psym_leaf[t] = done
         return done
 
@@ -813,20 +842,20 @@ class Engine:
             out = (out & p) if kind == AND else (out | p)
         return out
 
-    def dsym(self, r: int) -> tuple[tuple[Guard, int], ...]:
-        """The derivatives of regex ``r`` by all letters: (guard, derivative) pairs."""
+    def dsym(self, r: int) -> Partition:
+        """The derivatives of regex ``r`` by all letters: a partition of derivatives."""
         done = self._dsym.get(r)
         if done is not None:
             return done
         kind, args = self.rkind[r], self.rargs[r]
         if kind in (R_EMPTY, R_EPS):
-            done = ((G_TRUE, 0),)
-        elif kind == R_LETTER:
+            done = ((1, 0, 0, 0),)
+        elif kind == R_LETTER:  # no masks: the letter's formula need not be a cube
             g = self.prop_guard(args[0])
-            done = tuple((h, d) for h, d in ((g, 1), (~g, 0)) if not h.is_false)
+            done = tuple((node_of(h), 0, 0, d) for h, d in ((g, 1), (~g, 0)) if not h.is_false)
         elif kind == R_CAT:
             left, right = args
-            first = tuple((g, self.r_cat(d, right)) for g, d in self.dsym(left))
+            first = tuple((g, p, n, self.r_cat(d, right)) for g, p, n, d in self.dsym(left))
             if self.nullable(left):
                 done = self._combine(
                     first, self.dsym(right), lambda x, y: self.r_union([x, y]), canon=False
@@ -834,23 +863,24 @@ class Engine:
             else:
                 done = self._merge(first)
         elif kind == R_UNION:
-            done = ((G_TRUE, 0),)
+            done = ((1, 0, 0, 0),)
             for a in args:
                 done = self._combine(
                     done, self.dsym(a), lambda x, y: self.r_union([x, y]), canon=False
                 )
         else:  # R_STAR
-            done = self._merge(tuple((g, self.r_cat(d, r)) for g, d in self.dsym(args[0])))
+            done = self._merge(
+                tuple((g, p, n, self.r_cat(d, r)) for g, p, n, d in self.dsym(args[0]))
+            )
         self._dsym[r] = done
         return done
 
     @staticmethod
-    def _merge(pairs: tuple[tuple[Guard, int], ...]) -> tuple[tuple[Guard, int], ...]:
-        acc: dict[int, Guard] = {}
-        for g, x in pairs:
-            old = acc.get(x)
-            acc[x] = g if old is None else old | g
-        return tuple((g, x) for x, g in acc.items())
+    def _merge(parts: Partition) -> Partition:
+        acc: dict[int, list[int]] = {}
+        for g, p, n, x in parts:
+            _add(acc, x, g, p, n)
+        return tuple((g, p, n, x) for x, (g, p, n) in acc.items())
 
     # ------------------------------------------------------------------ support
 
