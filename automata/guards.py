@@ -170,6 +170,7 @@ def _support(node: int) -> frozenset[str]:
 
 
 def _guard(node: int) -> Guard:
+    """The guard of BDD node id ``node`` (the one object for its function)."""
     try:
         g = _GUARDS[node]
     except IndexError:  # grown geometrically, so this stays rare
@@ -541,17 +542,13 @@ def conjunction(guards: Iterable[Guard]) -> Guard:
 # partitions): they work on BDD node ids and wrap only what they keep.
 node_and = _and
 node_or = _or
+guard_of = _guard
 
 
 def node_of(guard: Guard) -> int:
     """The BDD node id of a guard (0 false, 1 true), for :data:`node_and`,
-    :data:`node_or` and :func:`guard_of`."""
+    :data:`node_or` and :data:`guard_of`."""
     return guard._node
-
-
-def guard_of(node: int) -> Guard:
-    """The guard of a BDD node id built by :data:`node_and` / :data:`node_or`."""
-    return _guard(node)
 
 
 def cube_bits_of(

@@ -123,7 +123,7 @@ def _compile(
             support = engine.state_support(formula_id)
             by_target = _exclusive_successors(prog, formula_id, support)
         else:
-            by_target = [(res, guard) for guard, res in engine.psym(formula_id)]
+            by_target = engine.psym(formula_id)
         out: list[tuple[Any, int]] = []
         for res, guard in by_target:
             res = canonical(res)

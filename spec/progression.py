@@ -74,15 +74,13 @@ _TRUE_PARTITION: Partition = ((1, 0, 0, RES_TRUE),)
 _FALSE_PARTITION: Partition = ((1, 0, 0, RES_FALSE),)
 
 
-def _add(acc: dict[int, list[int]], r: int, g: int, pos: int, neg: int) -> None:
-    """Merge the part (g, pos, neg) into result ``r``'s part of ``acc``."""
+def _add(acc: dict[int, tuple[int, int, int, int]], r: int, g: int, pos: int, neg: int) -> None:
+    """Merge the part (g, pos, neg, r) into result ``r``'s part of ``acc``."""
     old = acc.get(r)
     if old is None:
-        acc[r] = [g, pos, neg]
+        acc[r] = (g, pos, neg, r)
     else:
-        old[0] = node_or(old[0], g)
-        old[1] &= pos
-        old[2] &= neg
+        acc[r] = (node_or(old[0], g), old[1] & pos, old[2] & neg, r)
 
 
 class Engine:
@@ -708,13 +706,14 @@ class Engine:
     # letter, one part per distinct result. It is prog(·, σ) for all letters σ at once,
     # computed compositionally, so a state's edges split only on the atoms that matter
     # there (never 2^n letters unless the successors really differ that much). ``pos``
-    # and ``neg`` are bit masks of atoms that every letter of the guard makes true and
-    # false (some of them: a product's are its operands' together, a merge's those they
-    # share): two parts whose masks clash ((pos1 & neg2) | (neg1 & pos2)) are disjoint
-    # without a conjunction. Most pairs of a product are, and they cost a test each.
+    # and ``neg`` are masks (bit i = atoms[i]) of atoms that every letter of the guard
+    # makes true and false (some of them: a product's are its operands' together, a
+    # merge's those they share): two parts whose masks clash ((pos1 & neg2) | (neg1 &
+    # pos2)) are disjoint without a conjunction. In right-nested chains (a U (b U …))
+    # most pairs of a product are, and they cost a test each.
 
     def _combine(self, left: Partition, right: Partition, op, canon: bool = True) -> Partition:
-        acc: dict[int, list[int]] = {}
+        acc: dict[int, tuple[int, int, int, int]] = {}
         for g1, p1, n1, r1 in left:
             for g2, p2, n2, r2 in right:
                 if p1 & n2 or n1 & p2:
@@ -726,12 +725,12 @@ class Engine:
                 if canon:
                     r = self.canon(r)
                 _add(acc, r, g, p1 | p2, n1 | n2)
-        return tuple((g, p, n, r) for r, (g, p, n) in acc.items())
+        return tuple(acc.values())
 
-    def psym(self, u: int) -> tuple[tuple[Guard, int], ...]:
-        """State BDD ``u``'s progression over all letters as (guard, result) pairs: guards
+    def psym(self, u: int) -> list[tuple[int, Guard]]:
+        """State BDD ``u``'s progression over all letters as (result, guard) pairs: guards
         non-false, pairwise disjoint and covering every letter, one pair per result."""
-        return tuple((guard_of(g), r) for g, _, _, r in self._psym(u))
+        return [(r, guard_of(g)) for g, _, _, r in self._psym(u)]
 
     def _psym(self, u: int) -> Partition:
         """The partition of state BDD ``u``'s progression: ite(leaf, hi, lo) of the
@@ -744,9 +743,8 @@ class Engine:
         leaf = self.psym_leaf(self.var_leaf[self.bvar[u]])
         hi = self._psym(self.bhi[u])
         lo = self._psym(self.blo[u])
-        canon = self.canon
-        acc: dict[int, list[int]] = {}
-        pairs: list[tuple[int, int, int, int, int]] | None = None  # hi × lo, when needed
+        canon, add = self.canon, _add
+        acc: dict[int, tuple[int, int, int, int]] = {}
         for gl, pl, nl, rl in leaf:
             if rl in (RES_TRUE, RES_FALSE):
                 for g2, p2, n2, r2 in hi if rl == RES_TRUE else lo:
@@ -754,7 +752,7 @@ class Engine:
                         continue
                     g = node_and(gl, g2)
                     if g:
-                        _add(acc, canon(r2), g, pl | p2, nl | n2)
+                        add(acc, canon(r2), g, pl | p2, nl | n2)
                 continue
             if lo is _FALSE_PARTITION:  # u = leaf & hi
                 for gh, ph, nh, rh in hi:
@@ -762,24 +760,22 @@ class Engine:
                         continue
                     g = node_and(gl, gh)
                     if g:
-                        _add(acc, canon(self._and_res(rl, rh)), g, pl | ph, nl | nh)
+                        add(acc, canon(self._and_res(rl, rh)), g, pl | ph, nl | nh)
                 continue
-            if pairs is None:  # the same for every part of the leaf: computed once
-                pairs = []
-                for gh, ph, nh, rh in hi:
-                    for go, po, no, ro in lo:
-                        if ph & no or nh & po:
-                            continue
-                        g = node_and(gh, go)
-                        if g:
-                            pairs.append((g, ph | po, nh | no, rh, ro))
-            for g2, p2, n2, rh, ro in pairs:
-                if pl & n2 or nl & p2:
+            for gh, ph, nh, rh in hi:
+                if pl & nh or nl & ph:
                     continue
-                g = node_and(gl, g2)
-                if g:
-                    _add(acc, canon(self._ite_res(rl, rh, ro)), g, pl | p2, nl | n2)
-        done = tuple((g, p, n, r) for r, (g, p, n) in acc.items())
+                g = node_and(gl, gh)
+                if not g:
+                    continue
+                p, n = pl | ph, nl | nh
+                for go, po, no, ro in lo:
+                    if p & no or n & po:
+                        continue
+                    g2 = node_and(g, go)
+                    if g2:
+                        add(acc, canon(self._ite_res(rl, rh, ro)), g2, p | po, n | no)
+        done = tuple(acc.values())
         self._psym_cache[u] = done
         return done
 
@@ -817,12 +813,12 @@ class Engine:
             done = self._combine(term(args[1]), rest, Or)
         else:  # MATCH / NMATCH: one result per derivative
             positive = kind == MATCH
-            acc: dict[int, list[int]] = {}
+            acc: dict[int, tuple[int, int, int, int]] = {}
             for g, p, n, d in self.dsym(args[0]):
                 weak = self.nullable(d) == positive
                 r = (self.bdd(self.mk_match(d, positive)) << 1) | (0 if weak else 1)
                 _add(acc, r, g, p, n)
-            done = tuple((g, p, n, r) for r, (g, p, n) in acc.items())
+            done = tuple(acc.values())
         self._psym_leaf[t] = done
         return done
 
@@ -877,10 +873,10 @@ class Engine:
 
     @staticmethod
     def _merge(parts: Partition) -> Partition:
-        acc: dict[int, list[int]] = {}
+        acc: dict[int, tuple[int, int, int, int]] = {}
         for g, p, n, x in parts:
             _add(acc, x, g, p, n)
-        return tuple((g, p, n, x) for x, (g, p, n) in acc.items())
+        return tuple(acc.values())
 
     # ------------------------------------------------------------------ support
 
