@@ -64,7 +64,8 @@ class IRLOptions:
         vi_max_iter: cap on value-iteration sweeps per step (reaching it warns).
         vi_method: ``"auto"``, ``"vi"``, ``"newton"`` or ``"inexact-newton"``
             (see :func:`irl.solvers.soft_bellman`).
-        adjoint_tol: relative ℓ1 tolerance of the iterative adjoint solve.
+        adjoint_tol: relative ℓ1 tolerance of the adjoint solve, raised to the
+            machine epsilon of ``model_dtype`` (λ is cast to it for the backward pass).
         adjoint_method: ``"auto"``, ``"iterative"``, ``"state"`` or ``"direct"``
             (see :mod:`irl.adjoint`).
         eval_every: compute L_φ on the training product every k steps (0: never).
@@ -280,12 +281,14 @@ def likelihood_gradient(
     mdp = problem.mdp
     value = log_likelihood(problem.counts, vi.q, vi.v, mdp.absorbing)
     g = likelihood_residual(problem.counts, vi.policy, mdp.absorbing)
+    # λ goes to the network in its dtype: solving beyond that precision changes nothing
+    # the backward pass sees (float32: 4 of 12 sweeps saved, gradient within 2e-7)
     adj = adjoint_solve(
         mdp,
         vi.policy,
         g,
         gamma,
-        tol=adjoint_tol,
+        tol=max(adjoint_tol, float(torch.finfo(r_net.dtype).eps)),
         lam_init=lam_init,
         method=adjoint_method,
         cache=cache,
