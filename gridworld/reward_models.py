@@ -56,6 +56,9 @@ class StateOnlyRewardMLP(nn.Module):
         seed: seeds the initialisation (``torch.Generator``), so runs repeat.
     """
 
+    #: the engines evaluate it once per state (irl.models: action-free reward models)
+    reads_action = False
+
     def __init__(
         self, input_dim: int, num_actions: int, hidden: Sequence[int] = (80, 80), *, seed: int = 0
     ) -> None:
@@ -102,6 +105,9 @@ class StagewiseRewardMLP(nn.Module):
         hidden: hidden widths of every head.
         seed: seeds the initialisation.
     """
+
+    #: the engines evaluate it once per state (irl.models: action-free reward models)
+    reads_action = False
 
     def __init__(
         self,

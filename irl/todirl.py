@@ -204,6 +204,7 @@ class _Problem:
     x_terminal: torch.Tensor  # (N_abs, D), rows of the absorbing states
     absorbing_index: torch.Tensor  # (N_abs,) int64
     counts: torch.Tensor | None  # (N, A)
+    per_state: bool = False  # the model ignores the action: x_actions is (N, D), one per state
 
 
 @dataclass(frozen=True)
@@ -232,7 +233,8 @@ def _evaluate_reward(
     as the network gives them (its dtype, with the autograd graph if enabled), and
     both detached in the solvers' dtype, the terminal ones as (N,) (0 off absorbing)."""
     n, a = problem.mdp.num_states, problem.mdp.num_actions
-    r = _forward(model, problem.x_actions).reshape(n, a)
+    r = _forward(model, problem.x_actions)
+    r = r[:, None].expand(n, a) if problem.per_state else r.reshape(n, a)
     t_abs = _forward(model, problem.x_terminal)
     dtype = problem.mdp.dtype
     terminal = torch.zeros(n, dtype=dtype, device=r.device)
@@ -300,7 +302,8 @@ def likelihood_gradient(
         surrogate = (lam * r_net).sum() + (flow * t_net).sum()
         (scale * surrogate).backward()
     else:
-        for x, upstream in ((problem.x_actions, lam.reshape(-1)), (problem.x_terminal, flow)):
+        per_row = lam.sum(dim=1) if problem.per_state else lam.reshape(-1)
+        for x, upstream in ((problem.x_actions, per_row), (problem.x_terminal, flow)):
             for lo in range(0, upstream.shape[0], BLOCK_ROWS):
                 part = model(x[lo : lo + BLOCK_ROWS]).reshape(-1)
                 (scale * (upstream[lo : lo + BLOCK_ROWS] * part).sum()).backward()
@@ -383,19 +386,22 @@ class _MaxEntEngine:
         return self.model
 
     def _problem(self, view: Any, counts: np.ndarray | None) -> _Problem:
-        _, layout = self._require_fitted()
+        model, layout = self._require_fitted()
         dtype, device = self.options.torch_dtype, self.device
         mdp = product_to_torch(view, device=device, dtype=dtype)
         pairs, x_states = pair_inputs(
             view, layout, device=device, dtype=self.options.model_torch_dtype
         )
+        per_state = not getattr(model, "reads_action", True)
         x_actions: torch.Tensor | PairInputs = pairs
-        if pairs.shape[0] <= CHUNK_ROWS:
+        if per_state:  # one row per state (action part zero), A× less network work
+            x_actions = x_states
+        elif pairs.shape[0] <= CHUNK_ROWS:
             x_actions = pairs[0 : pairs.shape[0]]  # small: materialise once
         index = torch.nonzero(mdp.absorbing).reshape(-1)
         x_terminal = x_states[index]
         c = None if counts is None else torch.from_numpy(counts).to(device=device, dtype=dtype)
-        return _Problem(mdp, x_actions, x_terminal, index, c)
+        return _Problem(mdp, x_actions, x_terminal, index, c, per_state)
 
     def _threads(self, problem: _Problem) -> contextlib.AbstractContextManager[None]:
         return threads_for(problem.x_actions.shape[0], self.device, self.options.threads)
@@ -779,6 +785,8 @@ class TODIRL(_MaxEntEngine):
     Args:
         reward_model: a ``torch.nn.Module`` mapping (B, d + |Q| + A) inputs to B
             rewards; default :class:`~irl.models.RewardMLP` (2 × 80, ReLU), seeded.
+            One with ``reads_action = False`` (it ignores the action one-hot) runs
+            once per state instead of once per state–action pair.
         gamma: discount in [0, 1).
         seed: seeds the default network's initialisation.
         **options: see :class:`IRLOptions` (lr, optimizer, weight_decay, vi_tol,

@@ -162,6 +162,61 @@ def test_a_custom_reward_model_is_used(setting):
     assert model.model is linear and not torch.equal(before, linear.weight)
 
 
+class _ActionFree(torch.nn.Module):
+    """An MLP on the state part only; ``reads_action`` is set per instance in the test."""
+
+    def __init__(self, width: int, num_actions: int, reads_action: bool) -> None:
+        super().__init__()
+        torch.manual_seed(5)
+        self.state_width = width - num_actions
+        self.net = torch.nn.Sequential(
+            torch.nn.Linear(self.state_width, 16), torch.nn.Tanh(), torch.nn.Linear(16, 1)
+        )
+        self.reads_action = reads_action
+
+    def forward(self, x):
+        return self.net(x[:, : self.state_width]).squeeze(-1)
+
+
+@pytest.mark.parametrize("chunked", [False, True])
+def test_an_action_free_model_runs_once_per_state_with_the_same_result(
+    setting, chunked, monkeypatch
+):
+    import irl.todirl
+
+    prod, demos, _, _ = setting
+    if chunked:  # no graph over all rows; forward and backward in blocks of 5 rows
+        monkeypatch.setattr(irl.todirl, "CHUNK_ROWS", 7)
+        monkeypatch.setattr(irl.todirl, "BLOCK_ROWS", 5)
+    results = []
+    for reads_action in (True, False):
+        net = _ActionFree(53, 4, reads_action)
+        rows = []
+        forward = net.forward
+
+        def counting(x, forward=forward, rows=rows):
+            rows.append(x.shape[0])
+            return forward(x)
+
+        net.forward = counting
+        model = TODIRL(
+            reward_model=net, gamma=GAMMA, model_dtype="float64", eval_every=0, progress=False
+        )
+        value, grad = model.log_likelihood_and_gradient(prod, demos)
+        history = model.fit(prod, demos, iterations=3)
+        results.append((value, grad, history.log_likelihood, model.reward(prod), max(rows)))
+    (v1, g1, h1, r1, rows1), (v2, g2, h2, r2, rows2) = results
+    if chunked:
+        assert rows1 == rows2 == 5
+    else:
+        assert rows1 == prod.num_states * prod.num_actions and rows2 == prod.num_states
+    assert v2 == pytest.approx(v1, rel=1e-12)
+    np.testing.assert_allclose(g2, g1, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(h2, h1, rtol=1e-10)
+    np.testing.assert_allclose(r2, r1, rtol=1e-10, atol=1e-12)
+    assert r2.shape == (prod.num_states, prod.num_actions)
+
+
 class _NaNAfter(torch.nn.Module):
     """A reward network whose output turns NaN once its bias was stepped."""
 
