@@ -33,29 +33,13 @@ import numpy as np
 import scipy.sparse as sp
 import torch
 
-from automata.dfa import DFA
 from automata.mdp import FiniteMDP
 from automata.product_mdp import product as make_product
+from benchmarks.bench_product import seed_task
 
 ACTIONS = ((-1, 0), (1, 0), (0, -1), (0, 1))  # up, down, left, right
 COLOURS = 5
 OBJECTS = ("O1", "O2", "O3", "OB")
-
-
-def sequence_dfa() -> DFA:
-    """The seed's 5-state task: O1, O2, O3 in this order, never OB (q3 accepting, q4 trap)."""
-    return DFA.from_table(
-        [
-            {"O1": 1, "OB": 4, "else": 0},
-            {"O2": 2, "OB": 4, "else": 1},
-            {"O3": 3, "OB": 4, "else": 2},
-            {"else": 3},
-            {"else": 4},
-        ],
-        accepting=[3],
-        atoms=list(OBJECTS),
-        exclusive=True,
-    )
 
 
 def grid_mdp(
@@ -113,8 +97,8 @@ def grid_mdp(
 
 
 def grid_product(height: int, width: int, *, seed: int = 0, gamma: float = 0.95):
-    """:func:`grid_mdp` × :func:`sequence_dfa` (the reachable part)."""
-    return make_product(grid_mdp(height, width, seed=seed, gamma=gamma), sequence_dfa())
+    """:func:`grid_mdp` × the seed's 5-state task (the reachable part)."""
+    return make_product(grid_mdp(height, width, seed=seed, gamma=gamma), seed_task())
 
 
 def side_for(states: int) -> int:

@@ -427,9 +427,9 @@ def chain_factor(mdp: TorchMDP, policy: np.ndarray, gamma: float) -> spla.SuperL
     J is strictly diagonally dominant by rows (``J_xx = 1 − γP_π(x, x) > γ Σ_{x'≠x}
     P_π(x, x')``), a nonsingular M-matrix: Gaussian elimination needs no pivoting
     and stays stable, so the LU takes the diagonal pivots of a symmetric
-    minimum-degree ordering of J + Jᵀ — measured on grid products, 20–30 % faster
-    factorisations and triangular solves with 30–45 % less fill than the default
-    (partial pivoting, COLAMD).
+    minimum-degree ordering of J + Jᵀ — measured on grid products of 748 to 50 111
+    states against the default (partial pivoting, COLAMD): factorisations 20–30 %
+    faster, triangular solves 35–50 % faster, 28–46 % less fill.
     """
     n = mdp.num_states
     system = (sp.identity(n, format="csr") - gamma * state_chain(mdp, policy)).tocsc()
@@ -454,7 +454,7 @@ class ChainSystem:
     stale (:meth:`stale`): the observed rate is worse than :data:`REFACTOR_RATE`
     (the LU then costs extra sweeps in every later step too), or means more sweeps
     in this solve than a factorisation is worth (:data:`REFACTOR_SWEEPS`; measured,
-    a factorisation costs 15–30 sweeps at every size from 748 to 100 000 states).
+    a factorisation costs 13–26 sweeps on grid products of 748 to 50 111 states).
     The rule depends on residuals only, never on timings, so runs are repeatable.
 
     Attributes:

@@ -562,27 +562,26 @@ class _MaxEntEngine:
         model.zero_grad(set_to_none=True)
         return result.log_likelihood, grad.detach().cpu().numpy()
 
+    def _rewards(self, product: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(N, A) rewards and (N,) terminal rewards of the network on ``product``."""
+        model, layout = self._require_fitted()
+        layout.check(product, what=f"this {type(self).__name__}")
+        problem = self._problem(product, None)
+        with self._threads(problem), torch.no_grad():
+            _, _, r, terminal = _evaluate_reward(model, problem)
+        return r.cpu().numpy(), terminal.cpu().numpy()
+
     def reward(self, product: Any) -> np.ndarray:
         """R_θ(x, a) on any product the model can read, shape (N, A).
 
         Raises:
             LayoutError: the product's features, DFA or actions do not match.
         """
-        model, layout = self._require_fitted()
-        layout.check(product, what=f"this {type(self).__name__}")
-        problem = self._problem(product, None)
-        with self._threads(problem), torch.no_grad():
-            _, _, r, _ = _evaluate_reward(model, problem)
-        return r.cpu().numpy()
+        return self._rewards(product)[0]
 
     def terminal_reward(self, product: Any) -> np.ndarray:
         """R_θ^term(x) on the absorbing states of a product, 0 elsewhere, shape (N,)."""
-        model, layout = self._require_fitted()
-        layout.check(product, what=f"this {type(self).__name__}")
-        problem = self._problem(product, None)
-        with self._threads(problem), torch.no_grad():
-            _, _, _, terminal = _evaluate_reward(model, problem)
-        return terminal.cpu().numpy()
+        return self._rewards(product)[1]
 
     def policy(self, product: Any, kind: str = "soft") -> np.ndarray:
         """The policy of the learned reward on a product: training product or a new one.
