@@ -119,7 +119,7 @@ class Engine:
         self._var_of: dict[int, int] = {}
         self._bsupport: dict[int, int] = {}
         self._psym_cache: dict[int, Partition] = {}
-        self._constrain: dict[tuple[int, int], int] = {}
+        self._reduce: dict[tuple[int, int], int] = {}
         self._canon: dict[int, int] = {}
         self.care = 1  # set from invariants() by the compiler
         self._psym_leaf: dict[int, Partition] = {}
@@ -617,11 +617,12 @@ class Engine:
         """The conjunction C of facts valid at every step, one or two per leaf.
 
         ``b -> a U b``, ``a U b -> a | b``, ``b -> F b``, ``G a -> a``, ``a R b -> b``,
-        ``a & b -> a R b``, ``b -> a W b``, ``a W b -> a | b``. A state ``φ`` is then
-        replaced by the generalized cofactor ``φ ↓ C`` (Coudert & Madre), which is equal
-        to ``φ`` wherever C holds — everywhere that matters — and is the same node for
-        any two states equal under C. So ``(a U (b U c)) | (b U c)`` and ``a U (b U c)``
-        become one state. Gives up (C = true) past ``max_nodes`` BDD nodes.
+        ``a & b -> a R b``, ``b -> a W b``, ``a W b -> a | b``, and ``F(a & F b) -> F b``,
+        ``a U (c & F b) -> F b``. A state ``φ`` is then replaced by ``reduce(φ, C)``,
+        which is equal to ``φ`` wherever C holds — everywhere that matters — and is the
+        same node for any two states equal under C. So ``(a U (b U c)) | (b U c)`` and
+        ``a U (b U c)`` become one state. Gives up (C = true) past ``max_nodes`` BDD
+        nodes.
         """
         c = 1
         either = self.bor  # either(!x, y) is the fact x -> y
@@ -636,6 +637,7 @@ class Engine:
             if kind == EVENTUALLY:
                 if not lit[0]:
                     facts.append(either(self.bnot(self.bdd(args[0])), v))
+                facts.extend(either(nv, x) for x in self._eventual_conjuncts(args[0]))
             elif kind == ALWAYS:
                 if not lit[0]:
                     facts.append(either(nv, self.bdd(args[0])))
@@ -649,6 +651,8 @@ class Engine:
                 else:
                     if not lit[1]:
                         facts.append(either(self.bnot(b), v))
+                    if kind == UNTIL:
+                        facts.extend(either(nv, x) for x in self._eventual_conjuncts(args[1]))
                     if not (lit[0] or lit[1]):
                         facts.append(either(nv, self.bor(a, b)))
             for fact in facts:
@@ -657,13 +661,19 @@ class Engine:
                 return 1
         return c
 
+    def _eventual_conjuncts(self, t: int) -> list[int]:
+        """The BDDs of the ``F`` conjuncts of node ``t`` (``F(a & F b) -> F b``)."""
+        if self.kind[t] != AND:
+            return []
+        return [self.bdd(x) for x in self.args[t] if self.kind[x] == EVENTUALLY]
+
     def canon(self, res: int) -> int:
-        """A progression result with its BDD cofactored by ``self.care`` (see invariants)."""
+        """A progression result with its BDD reduced under ``self.care`` (see invariants)."""
         if self.care == 1 or res < 4:
             return res
         out = self._canon.get(res)
         if out is None:
-            out = (self.constrain(res >> 1, self.care) << 1) | (res & 1)
+            out = (self.reduce(res >> 1, self.care) << 1) | (res & 1)
             self._canon[res] = out
         return out
 
@@ -676,14 +686,25 @@ class Engine:
             return any(self._top_literal(c) for c in self.args[t])
         return False
 
-    def constrain(self, f: int, c: int) -> int:
-        """The generalized cofactor ``f ↓ c`` (``c`` not false)."""
+    def reduce(self, f: int, c: int) -> int:
+        """A BDD equal to ``f`` wherever ``c`` holds (``c`` not false) that depends only
+        on ``f & c``, with the variables that ``c`` makes unnecessary dropped.
+
+        Top-down, like the generalized cofactor ``f ↓ c`` (Coudert & Madre), which
+        follows the branch where ``c`` rules the other out; and where ``c`` allows both
+        but ``f`` agrees on both (``f0 & c0 & c1 = f1 & c0 & c1``), the variable is
+        dropped: ``f`` goes on as ``ite(c1, f1, f0)`` under ``c0 | c1``. Each test and
+        each operand depends on ``f & c`` only, so two BDDs equal under ``c`` give the
+        same node. In a chain of leaves that imply one another (``φ_k+1 -> φ_k`` for
+        ``φ_k = p_k U φ_k+1``) the cofactor keeps the chain (``φ_1 & (φ_2 | … | φ_n)``);
+        this keeps the one leaf that decides (``φ_2``).
+        """
         if c == 1 or f < 2:
             return f
         if f == c:
             return 1
         key = (f, c)
-        done = self._constrain.get(key)
+        done = self._reduce.get(key)
         if done is not None:
             return done
         bvar, blo, bhi = self.bvar, self.blo, self.bhi
@@ -691,12 +712,18 @@ class Engine:
         f0, f1 = (blo[f], bhi[f]) if bvar[f] == v else (f, f)
         c0, c1 = (blo[c], bhi[c]) if bvar[c] == v else (c, c)
         if c1 == 0:
-            done = self.constrain(f0, c0)
+            done = self.reduce(f0, c0)
         elif c0 == 0:
-            done = self.constrain(f1, c1)
+            done = self.reduce(f1, c1)
+        elif f0 == f1:
+            done = self.reduce(f0, self.bor(c0, c1))
         else:
-            done = self._bnode(v, self.constrain(f0, c0), self.constrain(f1, c1))
-        self._constrain[key] = done
+            both = self.band(c0, c1)
+            if self.band(f0, both) == self.band(f1, both):
+                done = self.reduce(self.bite(c1, f1, f0), self.bor(c0, c1))
+            else:
+                done = self._bnode(v, self.reduce(f0, c0), self.reduce(f1, c1))
+        self._reduce[key] = done
         return done
 
     # ------------------------------------------------------------------ symbolic progression

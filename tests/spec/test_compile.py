@@ -243,3 +243,29 @@ def test_descriptions_are_residual_formulas():
     after_a = dfa.step(0, {"a"})
     assert dfa.descriptions[after_a] == "G !b"
     assert dfa.descriptions[dfa.step(0, {"b"})] == "false"
+
+
+@pytest.mark.parametrize(
+    "formula, descriptions",
+    [
+        (
+            "p1 U (p2 U (p3 U p4))",
+            ("p1 U p2 U p3 U p4", "p2 U p3 U p4", "p3 U p4", "true", "false"),
+        ),
+        (
+            "F(p1 & F(p2 & F(p3 & F p4)))",
+            (
+                "F (p1 & F (p2 & F (p3 & F p4)))",
+                "F (p2 & F (p3 & F p4))",
+                "F (p3 & F p4)",
+                "F p4",
+                "true",
+            ),
+        ),
+    ],
+    ids=["until chain", "ordered sequence"],
+)
+def test_chain_states_are_one_leaf(formula, descriptions):
+    # the leaves imply one another (p2 U … -> p1 U p2 U …, F(p1 & F x) -> F x): each
+    # state is the one leaf that decides, not a combination of the chain
+    assert spec.compile(formula).dfa.descriptions == descriptions
