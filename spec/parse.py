@@ -99,13 +99,17 @@ class _ReservedWords:
 
 
 @cache
-def _parser() -> lark.Lark:
+def _parser(positions: bool = True) -> lark.Lark:
+    """The LALR parser. With ``positions``, every tree carries its line and column
+    (``meta``), which only errors and task sources read: one formula is parsed
+    without them (a third faster), and again with them if an error must point into it.
+    """
     return lark.Lark(
         grammar(),
         parser="lalr",
         lexer="contextual",
         start=["start", "formula"],
-        propagate_positions=True,
+        propagate_positions=positions,
         postlex=_ReservedWords(),
         cache=True,  # LALR tables cached in the temp dir: ~0.2 s saved per process
     )
@@ -323,9 +327,9 @@ def _syntax_error(
     )
 
 
-def _lark_parse(text: str, file: str | None, start: str) -> Tree:
+def _lark_parse(text: str, file: str | None, start: str, positions: bool = True) -> Tree:
     try:
-        return _parser().parse(text, start=start)
+        return _parser(positions).parse(text, start=start)
     except lark.exceptions.UnexpectedInput as err:
         raise _syntax_error(err, text, file, start) from None
     except lark.exceptions.LarkError as err:  # pragma: no cover - any other Lark failure
@@ -335,6 +339,10 @@ def _lark_parse(text: str, file: str | None, start: str) -> Tree:
 
 
 # ----------------------------------------------------------------------------- tree -> AST
+
+
+class _NoPositions(Exception):
+    """An error must point into a tree that was parsed without positions."""
 
 
 class _Builder:
@@ -356,6 +364,8 @@ class _Builder:
     def at(self, node: Tree | Token, cls: type[SpecError], message: str) -> SpecError:
         if isinstance(node, Token):
             return self.error(cls, message, node.line or 1, node.column or 1)
+        if node.meta.empty:  # tokens always have positions, trees only when asked
+            raise _NoPositions
         return self.error(cls, message, node.meta.line, node.meta.column)
 
     def check_name(self, token: Token) -> None:
@@ -620,10 +630,13 @@ def parse(formula: str, *, atoms: Iterable[str] | None = None) -> ast.Formula:
     if not formula.strip() or not re.sub(r"#[^\n]*", "", formula).strip():
         raise EmptySpecError("empty formula: nothing to compile")
     builder = _Builder(formula, None)
-    tree = _lark_parse(formula, None, "formula")
+    tree = _lark_parse(formula, None, "formula", positions=False)
     declared = None if atoms is None else tuple(atoms)
     try:
-        raw = builder.formula(tree)
+        try:
+            raw = builder.formula(tree)
+        except _NoPositions:  # raises the error again, now with its line and column
+            raw = builder.formula(_lark_parse(formula, None, "formula"))
         return _Resolver(builder, declared, False, {}).resolve(raw)
     except RecursionError:
         raise TaskSyntaxError("the formula is nested too deeply") from None

@@ -104,7 +104,7 @@ class Engine:
         self._nullable: dict[int, bool] = {0: False, 1: True}
         self._support: dict[int, int] = {}
         self._rfirst: dict[int, int] = {}
-        self._nnf: dict[tuple[ast.Formula, bool], int] = {}
+        self._nnf: dict[tuple[int, bool], tuple[ast.Formula, int]] = {}
         # State BDDs: node 0 false, 1 true; variables are leaf formulas in var_leaf.
         self.bvar: list[int] = [1 << 30, 1 << 30]
         self.blo: list[int] = [0, 1]
@@ -283,13 +283,16 @@ class Engine:
     # ------------------------------------------------------------------ from the AST
 
     def formula(self, node: ast.Formula, negated: bool = False) -> int:
-        """The NNF node of ``node`` (of ``!node`` if ``negated``)."""
-        key = (node, negated)
+        """The NNF node of ``node`` (of ``!node`` if ``negated``).
+
+        Memoised per AST object (a definition used twice is one object), not by the
+        nodes' structural hash, which walks the whole subtree at every level of it."""
+        key = (id(node), negated)
         done = self._nnf.get(key)
         if done is None:
-            done = self._formula(node, negated)
+            done = (node, self._formula(node, negated))  # kept alive: its id stays its own
             self._nnf[key] = done
-        return done
+        return done[1]
 
     def _formula(self, node: ast.Formula, neg: bool) -> int:
         f = self.formula

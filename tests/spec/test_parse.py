@@ -240,6 +240,22 @@ def test_bad_input_is_a_spec_error_in_words(text, error, words):
     assert words in str(info.value)
 
 
+@pytest.mark.parametrize(
+    ("formula", "line", "column"),
+    [
+        ("F {(a ; b) & c}", 1, 5),  # the parenthesised operand, from its '('
+        ("G {!(a ; b)}", 1, 6),
+        ("\n  F {a & b*}", 2, 10),
+    ],
+)
+def test_formula_errors_inside_a_regex_point_at_the_operand(formula, line, column):
+    # one formula is parsed without tree positions; such errors still have them
+    with pytest.raises(TaskSyntaxError) as info:
+        parse(formula)
+    assert (info.value.line, info.value.column) == (line, column)
+    assert str(info.value).endswith(formula.splitlines()[-1] + "\n" + " " * (3 + column) + "^")
+
+
 def test_non_utf8_file_is_an_encoding_error(tmp_path):
     path = tmp_path / "latin1.task"
     path.write_bytes("task t = F caf\xe9\n".encode("latin-1"))
