@@ -559,16 +559,11 @@ def cube_bits_of(
     The guards of one automaton share most of their nodes (a state's edges are
     cofactors of one another), so each node's paths are listed once.
     """
-    key = tuple(atoms)
-    bit = _BITS.get(key)
-    if bit is None:
-        bit = _BITS[key] = {_var_index(name): 1 << i for i, name in enumerate(key)}
+    bit = _bits(atoms)
     memo: dict[int, list[tuple[int, int]]] = {0: [], 1: [(0, 0)]}
 
     def go(node: int) -> list[tuple[int, int]]:
-        b = bit.get(_VAR[node])
-        if b is None:
-            raise ValueError(f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}")
+        b = _bit(bit, node, atoms)
         lo, hi = _LO[node], _HI[node]
         out = [(m | b, v) for m, v in (memo[lo] if lo in memo else go(lo))] if lo else []
         if hi:
@@ -577,6 +572,43 @@ def cube_bits_of(
         return out
 
     return {g: memo[g._node] if g._node in memo else go(g._node) for g in guards}
+
+
+def first_letters_of(guards: Iterable[Guard], atoms: Sequence[str]) -> dict[Guard, int]:
+    """The smallest letter of each non-false guard, as a bit mask over ``atoms`` (bit
+    ``i`` = ``atoms[i]``): the smallest value of its :meth:`Guard.cube_bits`, found
+    without listing the paths (per node, the smaller of its low branch's and its high
+    branch's with the node's bit set)."""
+    bit = _bits(atoms)
+    memo: dict[int, int] = {1: 0}
+
+    def go(node: int) -> int:
+        b = _bit(bit, node, atoms)
+        lo, hi = _LO[node], _HI[node]
+        best = (memo[lo] if lo in memo else go(lo)) if lo else None
+        if hi:
+            high = (memo[hi] if hi in memo else go(hi)) | b
+            best = high if best is None or high < best else best
+        memo[node] = best  # type: ignore[assignment]  # a non-false node has a letter
+        return best  # type: ignore[return-value]
+
+    return {g: memo[g._node] if g._node in memo else go(g._node) for g in guards}
+
+
+def _bits(atoms: Sequence[str]) -> dict[int, int]:
+    """Variable index -> bit of its atom in ``atoms`` (cached per atom tuple)."""
+    key = tuple(atoms)
+    bit = _BITS.get(key)
+    if bit is None:
+        bit = _BITS[key] = {_var_index(name): 1 << i for i, name in enumerate(key)}
+    return bit
+
+
+def _bit(bit: dict[int, int], node: int, atoms: Sequence[str]) -> int:
+    b = bit.get(_VAR[node])
+    if b is None:
+        raise ValueError(f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}")
+    return b
 
 
 def exclusive_care(atoms: Sequence[str]) -> Guard:

@@ -20,7 +20,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from automata.dfa import DFA
-from automata.guards import FALSE, Guard, cube_bits_of
+from automata.guards import FALSE, Guard, cube_bits_of, first_letters_of
 
 if TYPE_CHECKING:
     import numpy as np
@@ -260,8 +260,8 @@ def _first_letters(dfa: DFA, guards: set[Guard]) -> dict[Guard, int]:
     """
     care = dfa.care
     within = {g: g & care for g in guards}
-    paths = cube_bits_of(set(within.values()), dfa.atoms)
-    return {g: min(value for _, value in paths[h]) for g, h in within.items()}
+    first = first_letters_of(set(within.values()), dfa.atoms)
+    return {g: first[h] for g, h in within.items()}
 
 
 def _quotient(

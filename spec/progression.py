@@ -105,6 +105,7 @@ class Engine:
         self._support: dict[int, int] = {}
         self._rfirst: dict[int, int] = {}
         self._nnf: dict[tuple[int, bool], tuple[ast.Formula, int]] = {}
+        self._ast: dict[int, ast.Formula] = {}
         # State BDDs: node 0 false, 1 true; variables are leaf formulas in var_leaf.
         self.bvar: list[int] = [1 << 30, 1 << 30]
         self.blo: list[int] = [0, 1]
@@ -120,6 +121,8 @@ class Engine:
         self._bsupport: dict[int, int] = {}
         self._psym_cache: dict[int, Partition] = {}
         self._reduce: dict[tuple[int, int], int] = {}
+        self._exists: dict[tuple[int, int], int] = {}
+        self._variables: dict[int, int] = {}
         self._canon: dict[int, int] = {}
         self.care = 1  # set from invariants() by the compiler
         self._psym_leaf: dict[int, Partition] = {}
@@ -711,22 +714,46 @@ class Engine:
         if done is not None:
             return done
         bvar, blo, bhi = self.bvar, self.blo, self.bhi
-        v = min(bvar[f], bvar[c])
-        f0, f1 = (blo[f], bhi[f]) if bvar[f] == v else (f, f)
-        c0, c1 = (blo[c], bhi[c]) if bvar[c] == v else (c, c)
-        if c1 == 0:
-            done = self.reduce(f0, c0)
-        elif c0 == 0:
-            done = self.reduce(f1, c1)
-        elif f0 == f1:
-            done = self.reduce(f0, self.bor(c0, c1))
+        v = bvar[f]
+        if bvar[c] < v:  # f does not depend on c's variables above its own: drop them all
+            done = self.reduce(f, self._exists_above(c, v))
+        elif not self.variables(f) & self.variables(c):  # nothing to rule out or drop
+            done = f
         else:
-            both = self.band(c0, c1)
-            if self.band(f0, both) == self.band(f1, both):
-                done = self.reduce(self.bite(c1, f1, f0), self.bor(c0, c1))
+            f0, f1 = blo[f], bhi[f]
+            c0, c1 = (blo[c], bhi[c]) if bvar[c] == v else (c, c)
+            if c1 == 0:
+                done = self.reduce(f0, c0)
+            elif c0 == 0:
+                done = self.reduce(f1, c1)
             else:
-                done = self._bnode(v, self.reduce(f0, c0), self.reduce(f1, c1))
+                both = self.band(c0, c1)
+                if self.band(f0, both) == self.band(f1, both):
+                    done = self.reduce(self.bite(c1, f1, f0), self.bor(c0, c1))
+                else:
+                    done = self._bnode(v, self.reduce(f0, c0), self.reduce(f1, c1))
         self._reduce[key] = done
+        return done
+
+    def _exists_above(self, c: int, v: int) -> int:
+        """``c`` with its variables above ``v`` (smaller indices) quantified out."""
+        if self.bvar[c] >= v:
+            return c
+        key = (c, v)
+        done = self._exists.get(key)
+        if done is None:
+            done = self.bor(self._exists_above(self.blo[c], v), self._exists_above(self.bhi[c], v))
+            self._exists[key] = done
+        return done
+
+    def variables(self, u: int) -> int:
+        """The variables (bit mask over their indices) that state BDD ``u`` depends on."""
+        if u < 2:
+            return 0
+        done = self._variables.get(u)
+        if done is None:
+            done = (1 << self.bvar[u]) | self.variables(self.blo[u]) | self.variables(self.bhi[u])
+            self._variables[u] = done
         return done
 
     # ------------------------------------------------------------------ symbolic progression
@@ -965,7 +992,14 @@ class Engine:
     # ------------------------------------------------------------------ back to the AST
 
     def to_ast(self, t: int) -> ast.Formula:
-        """An AST equal (as a formula) to node ``t``, for describing states."""
+        """An AST equal (as a formula) to node ``t``, for describing states (one object
+        per node: the leaves of a chain share their subtrees)."""
+        done = self._ast.get(t)
+        if done is None:
+            done = self._ast[t] = self._to_ast(t)
+        return done
+
+    def _to_ast(self, t: int) -> ast.Formula:
         kind, args = self.kind[t], self.args[t]
         if kind in (TRUE, FALSE):
             return ast.Const(kind == TRUE)

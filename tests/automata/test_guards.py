@@ -11,7 +11,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from automata.guards import FALSE, TRUE, Guard, conjunction, disjunction, exclusive_care
+from automata.guards import (
+    FALSE,
+    TRUE,
+    Guard,
+    conjunction,
+    disjunction,
+    exclusive_care,
+    first_letters_of,
+)
 
 ATOMS = ("a", "b", "c", "d")
 
@@ -78,6 +86,12 @@ def test_guard_agrees_with_direct_evaluation(f):
     for m in range(16):
         hits = [mask for mask, v in g.cube_bits(ATOMS) if m & mask == v]
         assert len(hits) == bool(table[m])  # the paths are disjoint and cover the guard
+    if any(truth):  # the smallest letter, as a bit mask over ATOMS
+        order = ATOMS[::-1]  # another atom order than the variables'
+        first = first_letters_of([g], order)[g]
+        assert first == min(
+            sum(1 << i for i, a in enumerate(order) if a in x) for x in ALL_LETTERS if g.evaluate(x)
+        )
     picked = g.pick()
     assert (picked is None) == (not any(truth))
     if picked is not None:
