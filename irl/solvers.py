@@ -40,6 +40,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import torch
 
+from irl.block_lu import BlockTriangularLU, ChainBlocks, chain_blocks, diagonal_lu
+
 __all__ = [
     "BellmanResult",
     "ChainSystem",
@@ -419,31 +421,28 @@ def _soft_max(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return top + np.log(total), work.T
 
 
-def chain_factor(mdp: TorchMDP, policy: np.ndarray, gamma: float) -> spla.SuperLU:
+def chain_factor(
+    mdp: TorchMDP, policy: np.ndarray, gamma: float, blocks: ChainBlocks | None = None
+) -> spla.SuperLU | BlockTriangularLU:
     """Sparse LU of ``J = I − γ P_π`` (absorbing rows: identity), the Jacobian of
     ``V − T(V)`` for the soft Bellman operator T at policy π; ``.solve(b, trans="T")``
     solves the adjoint's transposed system.
 
     J is strictly diagonally dominant by rows (``J_xx = 1 − γP_π(x, x) > γ Σ_{x'≠x}
-    P_π(x, x')``), a nonsingular M-matrix: Gaussian elimination needs no pivoting
-    and stays stable, so the LU takes the diagonal pivots of a symmetric
-    minimum-degree ordering of J + Jᵀ — measured on grid products of 748 to 50 111
-    states against the default (partial pivoting, COLAMD): factorisations 20–30 %
-    faster, triangular solves 35–50 % faster, 28–46 % less fill.
+    P_π(x, x')``), a nonsingular M-matrix, and so is every diagonal block of it:
+    :func:`~irl.block_lu.diagonal_lu` factorises it without pivoting. With ``blocks``
+    (the product's block triangular form, :func:`~irl.block_lu.chain_blocks`) only the
+    diagonal blocks are factorised.
     """
     n = mdp.num_states
-    system = (sp.identity(n, format="csr") - gamma * state_chain(mdp, policy)).tocsc()
-    return spla.splu(
-        system,
-        permc_spec="MMD_AT_PLUS_A",
-        diag_pivot_thresh=0.0,
-        options={"SymmetricMode": True},
-    )
+    system = sp.identity(n, format="csr") - gamma * state_chain(mdp, policy)
+    return diagonal_lu(system) if blocks is None else BlockTriangularLU(system, blocks)
 
 
 class ChainSystem:
     """``J_π x = b`` and ``J_πᵀ x = b`` with ``J_π = I − γ P_π``, for policies that drift
-    from call to call (training steps), on one reused sparse LU.
+    from call to call (training steps), on one reused sparse LU (in block triangular
+    form where the product's chain has one, :mod:`irl.block_lu`).
 
     Newton's method for soft VI needs ``J_π`` at its iterates and the adjoint needs
     ``J_πᵀ`` at the converged policy; between training steps π changes a little, so
@@ -472,20 +471,23 @@ class ChainSystem:
         self._p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
         self._pt = self._p.T.tocsr()
         self._live = ~mdp.absorbing.cpu().numpy()
-        self._lu: spla.SuperLU | None = None
+        # every policy's P_π lies within the pattern of all actions' transitions
+        everything = np.ones((mdp.num_states, mdp.num_actions))
+        self._blocks = chain_blocks(state_chain(mdp, everything))
+        self._lu: spla.SuperLU | BlockTriangularLU | None = None
         self.factorizations = 0
 
     def fits(self, mdp: TorchMDP, gamma: float) -> bool:
         """Whether this system is the one of ``mdp`` at discount ``gamma``."""
         return self.mdp is mdp and self.gamma == float(gamma)
 
-    def factor(self, policy: np.ndarray) -> spla.SuperLU:
+    def factor(self, policy: np.ndarray) -> spla.SuperLU | BlockTriangularLU:
         """Factorise ``J_π`` at ``policy`` and keep it."""
-        self._lu = chain_factor(self.mdp, policy, self.gamma)
+        self._lu = chain_factor(self.mdp, policy, self.gamma, self._blocks)
         self.factorizations += 1
         return self._lu
 
-    def lu(self, policy: np.ndarray) -> spla.SuperLU:
+    def lu(self, policy: np.ndarray) -> spla.SuperLU | BlockTriangularLU:
         """The kept LU, factorising at ``policy`` when there is none yet."""
         return self._lu if self._lu is not None else self.factor(policy)
 

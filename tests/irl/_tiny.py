@@ -101,3 +101,47 @@ def random_product(n: int = 12, a: int = 3, *, seed: int = 0) -> TinyProduct:
         states=np.stack([np.arange(n), q], axis=1),
         num_dfa_states=4,
     )
+
+
+def layered_product(layers: int = 3, width: int = 6, a: int = 3, *, seed: int = 0) -> TinyProduct:
+    """A random product whose DFA only moves forward, as most tasks' do: ``layers``
+    stages of ``width`` states each (every stage strongly connected: each action
+    stays in it, mostly, or moves on to the next), then a success and a failure
+    state (absorbing). The states are shuffled, so the stages are not contiguous.
+    """
+    rng = np.random.default_rng(seed)
+    live = layers * width
+    n = live + 2
+    success, failure = live, live + 1
+    p = np.zeros((n * a, n))
+    for x in range(live):
+        stage = x // width
+        here = stage * width + rng.choice(width, size=2, replace=False)
+        onward = success if stage == layers - 1 else (stage + 1) * width + rng.integers(width)
+        for act in range(a):
+            w = rng.dirichlet(np.ones(4))
+            for target, weight in zip((*here, onward, failure), w, strict=True):
+                p[x * a + act, target] += weight
+        p[x * a, stage * width + (x + 1) % width] += 1.0  # a cycle through the stage
+        p[x * a] /= p[x * a].sum()
+    for x in (success, failure):
+        p[x * a : x * a + a, x] = 1
+    shuffle = rng.permutation(n)  # state x of the construction is state shuffle[x]
+    rows = (shuffle[:, None] * a + np.arange(a)).reshape(-1)
+    shuffled = np.zeros_like(p)
+    shuffled[rows] = p @ np.eye(n)[shuffle]  # column y moves to shuffle[y]
+    absorbing = np.zeros(n, bool)
+    absorbing[shuffle[[success, failure]]] = True
+    is_success = np.zeros(n, bool)
+    is_success[shuffle[success]] = True
+    q = np.empty(n, np.int64)
+    q[shuffle] = np.concatenate([np.repeat(np.arange(layers), width), [layers, layers + 1]])
+    return TinyProduct(
+        transitions=sp.csr_matrix(shuffled),
+        num_actions=a,
+        absorbing=absorbing,
+        success=is_success,
+        features=rng.normal(size=(n, 4)),
+        states=np.stack([np.arange(n), q], axis=1),
+        num_dfa_states=layers + 2,
+    )

@@ -1,0 +1,114 @@
+"""The block triangular LU of I − γP_π against dense solves, on products whose DFA
+only moves forward (the block form) and on ones that are strongly connected."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import torch
+
+from irl import block_lu
+from irl.block_lu import BlockTriangularLU, chain_blocks
+
+from ._tiny import layered_product, random_product
+
+
+def _pattern(prod) -> sp.csr_matrix:
+    """Which state can lead to which, under some action (absorbing states: nowhere)."""
+    p = prod.transitions.toarray().reshape(prod.num_states, prod.num_actions, -1).sum(axis=1)
+    p[prod.absorbing] = 0.0
+    return sp.csr_matrix(p)
+
+
+def _system(prod, policy, gamma):
+    p = prod.transitions.toarray().reshape(prod.num_states, prod.num_actions, -1)
+    chain = np.einsum("xa,xay->xy", policy * (~prod.absorbing)[:, None], p)
+    return np.eye(prod.num_states) - gamma * chain
+
+
+def test_chain_blocks_make_every_transition_go_to_its_own_or_a_later_block():
+    prod = layered_product(layers=4, width=5, seed=1)
+    blocks = chain_blocks(_pattern(prod), min_block=3, min_states=0)
+    assert blocks is not None
+    assert sorted(blocks.order.tolist()) == list(range(prod.num_states))
+    assert blocks.bounds[0] == 0 and blocks.bounds[-1] == prod.num_states
+    # 4 stages of 5 states, then the two absorbing states merged into one block
+    assert np.diff(blocks.bounds).tolist() == [5, 5, 5, 5, 2]
+    position = np.empty(prod.num_states, np.int64)
+    position[blocks.order] = np.arange(prod.num_states)
+    block_at = np.searchsorted(blocks.bounds, np.arange(prod.num_states), side="right") - 1
+    coo = _pattern(prod).tocoo()
+    assert np.all(block_at[position[coo.row]] <= block_at[position[coo.col]])
+    # each stage is one block: its states share a DFA state
+    for start, stop in zip(blocks.bounds[:-2], blocks.bounds[1:-1], strict=True):
+        assert len(set(prod.states[blocks.order[start:stop], 1].tolist())) == 1
+
+
+def test_chain_blocks_is_none_where_one_lu_is_better():
+    layered = _pattern(layered_product(seed=2))
+    assert chain_blocks(layered, min_block=3, min_states=10**6) is None  # too small a chain
+    assert chain_blocks(layered, min_block=100, min_states=0) is None  # components too small
+    cycle = sp.csr_matrix(np.roll(np.eye(8), 1, axis=1))
+    assert chain_blocks(cycle, min_block=1, min_states=0) is None  # strongly connected
+
+
+def test_chain_blocks_checks_the_component_order_it_is_given(monkeypatch):
+    graph = _pattern(layered_product(seed=3))
+    count, labels = block_lu.connected_components(graph, directed=True, connection="strong")
+    assert chain_blocks(graph, min_block=3, min_states=0) is not None
+    reversed_labels = count - 1 - labels  # topological instead of reverse topological
+    monkeypatch.setattr(block_lu, "connected_components", lambda *a, **k: (count, reversed_labels))
+    assert chain_blocks(graph, min_block=3, min_states=0) is None  # falls back to one LU
+
+
+@pytest.mark.parametrize("trans", ["N", "T"])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_block_triangular_lu_solves_like_a_dense_solve(trans, seed):
+    prod = layered_product(layers=3, width=7, seed=seed)
+    blocks = chain_blocks(_pattern(prod), min_block=2, min_states=0)
+    rng = np.random.default_rng(seed)
+    policy = rng.dirichlet(np.ones(prod.num_actions), size=prod.num_states)
+    dense = _system(prod, policy, 0.97)
+    lu = BlockTriangularLU(sp.csr_matrix(dense), blocks)
+    rhs = rng.normal(size=prod.num_states)
+    exact = np.linalg.solve(dense.T if trans == "T" else dense, rhs)
+    np.testing.assert_allclose(lu.solve(rhs, trans=trans), exact, atol=1e-11)
+    assert lu.nnz > 0
+    with pytest.raises(ValueError, match="trans"):
+        lu.solve(rhs, trans="H")
+
+
+@pytest.mark.parametrize("trans", [False, True])
+def test_chain_system_on_blocks_solves_at_a_new_policy_on_a_stale_lu(monkeypatch, trans):
+    from irl.solvers import ChainSystem, product_to_torch
+
+    monkeypatch.setattr(block_lu, "MIN_STATES", 0)
+    monkeypatch.setattr(block_lu, "MIN_BLOCK_STATES", 2)
+    prod = layered_product(layers=3, width=6, seed=4)
+    mdp = product_to_torch(prod)
+    rng = np.random.default_rng(0)
+    n, a = prod.num_states, prod.num_actions
+    old = rng.dirichlet(np.ones(a), size=n)
+    new = 0.9 * old + 0.1 * rng.dirichlet(np.ones(a), size=n)
+    system = ChainSystem(mdp, 0.9)
+    assert isinstance(system.factor(old), BlockTriangularLU)
+    rhs = rng.normal(size=n)
+    x, sweeps, residual = system.solve(new, rhs, trans=trans, rtol=1e-13)
+    dense = _system(prod, new, 0.9)
+    np.testing.assert_allclose(x, np.linalg.solve(dense.T if trans else dense, rhs), atol=1e-11)
+    assert residual <= 1e-13 and sweeps > 1 and system.factorizations == 1
+
+
+def test_newton_on_blocks_reaches_the_value_iteration_fixed_point(monkeypatch):
+    from irl.solvers import product_to_torch, soft_bellman
+
+    monkeypatch.setattr(block_lu, "MIN_STATES", 0)
+    monkeypatch.setattr(block_lu, "MIN_BLOCK_STATES", 2)
+    for prod in (layered_product(layers=4, width=5, seed=5), random_product(15, 3, seed=7)):
+        mdp = product_to_torch(prod)
+        r = torch.from_numpy(np.random.default_rng(1).normal(size=(prod.num_states, 3)))
+        newton = soft_bellman(mdp, r, 0.95, tol=1e-11, method="newton", cache={})
+        ref = soft_bellman(mdp, r, 0.95, tol=1e-12, method="vi")
+        assert newton.converged
+        np.testing.assert_allclose(newton.q.numpy(), ref.q.numpy(), atol=1e-9)
