@@ -146,11 +146,24 @@ class StagewiseRewardMLP(nn.Module):
         }
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, D) inputs → (B,) rewards: the head of each row's DFA state."""
-        obs = x[..., : self.feature_dim]
-        onehot_q = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
-        per_head = torch.stack([head(obs).squeeze(-1) for head in self.heads], dim=-1)
-        return (per_head * onehot_q).sum(-1)
+        """(B, D) inputs → (B,) rewards: ``Σ_q onehot(q)_q · MLP_q(obs)``, the head of
+        each row's DFA state.
+
+        Each head runs only on the rows that give it a nonzero weight (one in |Q| on
+        a product), not on all of them: |Q| times less work than evaluating every
+        head everywhere and masking (5× on the grid-world's task).
+        """
+        batch = x.shape[:-1]
+        obs = x[..., : self.feature_dim].reshape(-1, self.feature_dim)
+        weights = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
+        weights = weights.reshape(-1, self.num_dfa_states)
+        out = weights.new_zeros(weights.shape[0])
+        for k, head in enumerate(self.heads):
+            rows = torch.nonzero(weights[:, k]).squeeze(-1)
+            if rows.numel():
+                part = weights[rows, k] * head(obs[rows]).squeeze(-1)
+                out = out.index_add(0, rows, part)
+        return out.reshape(batch)
 
 
 def input_dim(product: Any, *, with_dfa_state: bool = True) -> int:

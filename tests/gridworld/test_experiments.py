@@ -116,6 +116,34 @@ def test_stagewise_reward_uses_the_head_of_the_dfa_state() -> None:
     torch.testing.assert_close(r0, model(torch.cat([obs, q0, torch.zeros_like(act)], dim=1)))
 
 
+def test_stagewise_reward_equals_every_head_weighted_by_the_dfa_part() -> None:
+    # rows of several DFA states at once, fractional and zero weights included, and the
+    # gradient: the same as evaluating every head on every row and weighting
+    model = StagewiseRewardMLP(3 + 3 + 4, 4, 3, hidden=(5, 4), seed=2).double()
+    gen = torch.Generator().manual_seed(0)
+    obs = torch.rand(9, 3, dtype=torch.float64, generator=gen)
+    weights = torch.eye(3, dtype=torch.float64)[torch.tensor([0, 2, 2, 1, 0, 2, 1, 1, 0])]
+    weights[4] = torch.tensor([0.25, 0.0, 0.75], dtype=torch.float64)
+    weights[7] = 0.0
+    x = torch.cat([obs, weights, torch.rand(9, 4, dtype=torch.float64, generator=gen)], dim=1)
+    upstream = torch.rand(9, dtype=torch.float64, generator=gen)
+
+    def dense(x: torch.Tensor) -> torch.Tensor:
+        heads = torch.stack([h(x[:, :3]).squeeze(-1) for h in model.heads], dim=-1)
+        return (heads * x[:, 3:6]).sum(-1)
+
+    grads = []
+    for f in (model, dense):
+        model.zero_grad()
+        r = f(x)
+        (upstream * r).sum().backward()
+        grads.append((r.detach(), [p.grad.clone() for p in model.parameters()]))
+    torch.testing.assert_close(grads[0][0], grads[1][0])
+    for ours, theirs in zip(grads[0][1], grads[1][1], strict=True):
+        torch.testing.assert_close(ours, theirs)
+    assert model(x[2]).shape == ()  # one row without a batch dimension
+
+
 def test_reach_probability_agrees_with_task_performance() -> None:
     tasks = load_tasks()
     p = product(random_test_grid(3).to_mdp(), tasks["complete"])
