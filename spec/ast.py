@@ -306,15 +306,34 @@ _BINARY_OPS = {Until: "U", Release: "R", WeakUntil: "W"}
 _UNARY_OPS = {Next: "X", WeakNext: "WX", Eventually: "F", Always: "G"}
 
 
-def to_string(node: Formula | Regex) -> str:
+Printed = dict[int, tuple[Formula, tuple[str, int]]]
+"""What :func:`to_string` printed, by node identity (each node kept alive with its text)."""
+
+
+def to_string(node: Formula | Regex, *, memo: Printed | None = None) -> str:
     """Print a formula (or a regex, without braces) in the surface syntax, parseable again.
+
+    Args:
+        node: the formula or regex.
+        memo: kept between calls on trees that share subtrees (the same objects), so
+            that each shared subtree is printed once.
 
     >>> to_string(Until(Not(Atom("a")), And(Atom("b"), Eventually(Atom("c")))))
     '!a U (b & F c)'
     """
     if isinstance(node, Regex.__args__):  # type: ignore[attr-defined]
         return _rx(node)[0]
-    return _fm(node)[0]
+    return _sub(node, memo)[0]
+
+
+def _sub(node: Formula, memo: Printed | None) -> tuple[str, int]:
+    """A subformula's text and binding strength, through ``memo`` where there is one."""
+    if memo is None:
+        return _fm(node, None)
+    done = memo.get(id(node))
+    if done is None:
+        done = memo[id(node)] = (node, _fm(node, memo))
+    return done[1]
 
 
 def _wrap(pair: tuple[str, int], need: int) -> str:
@@ -323,49 +342,49 @@ def _wrap(pair: tuple[str, int], need: int) -> str:
 
 
 @singledispatch
-def _fm(node: object) -> tuple[str, int]:
+def _fm(node: object, memo: Printed | None) -> tuple[str, int]:
     raise TypeError(f"not a formula node: {node!r}")
 
 
 @_fm.register
-def _(node: Atom) -> tuple[str, int]:
+def _(node: Atom, memo: Printed | None) -> tuple[str, int]:
     return node.name, _ATOMIC
 
 
 @_fm.register
-def _(node: Name) -> tuple[str, int]:
+def _(node: Name, memo: Printed | None) -> tuple[str, int]:
     return node.name, _ATOMIC
 
 
 @_fm.register
-def _(node: Const) -> tuple[str, int]:
+def _(node: Const, memo: Printed | None) -> tuple[str, int]:
     return ("true" if node.value else "false"), _ATOMIC
 
 
 @_fm.register
-def _(node: Last) -> tuple[str, int]:
+def _(node: Last, memo: Printed | None) -> tuple[str, int]:
     return "last", _ATOMIC
 
 
 @_fm.register
-def _(node: Not) -> tuple[str, int]:
-    return "!" + _wrap(_fm(node.arg), _UNARY), _UNARY
+def _(node: Not, memo: Printed | None) -> tuple[str, int]:
+    return "!" + _wrap(_sub(node.arg, memo), _UNARY), _UNARY
 
 
 @_fm.register(Next)
 @_fm.register(WeakNext)
 @_fm.register(Eventually)
 @_fm.register(Always)
-def _(node: Next | WeakNext | Eventually | Always) -> tuple[str, int]:
-    return f"{_UNARY_OPS[type(node)]} {_wrap(_fm(node.arg), _UNARY)}", _UNARY
+def _(node: Next | WeakNext | Eventually | Always, memo: Printed | None) -> tuple[str, int]:
+    return f"{_UNARY_OPS[type(node)]} {_wrap(_sub(node.arg, memo), _UNARY)}", _UNARY
 
 
 @_fm.register(Until)
 @_fm.register(Release)
 @_fm.register(WeakUntil)
-def _(node: Until | Release | WeakUntil) -> tuple[str, int]:
-    left = _wrap(_fm(node.left), _UNARY)
-    right = _wrap(_fm(node.right), _BINARY)
+def _(node: Until | Release | WeakUntil, memo: Printed | None) -> tuple[str, int]:
+    left = _wrap(_sub(node.left, memo), _UNARY)
+    right = _wrap(_sub(node.right, memo), _BINARY)
     return f"{left} {_BINARY_OPS[type(node)]} {right}", _BINARY
 
 
@@ -375,36 +394,40 @@ def _operand(pair: tuple[str, int], need: int) -> str:
 
 
 @_fm.register
-def _(node: And) -> tuple[str, int]:
-    return f"{_operand(_fm(node.left), _AND)} & {_operand(_fm(node.right), _BINARY)}", _AND
+def _(node: And, memo: Printed | None) -> tuple[str, int]:
+    left, right = _sub(node.left, memo), _sub(node.right, memo)
+    return f"{_operand(left, _AND)} & {_operand(right, _BINARY)}", _AND
 
 
 @_fm.register
-def _(node: Or) -> tuple[str, int]:
-    return f"{_operand(_fm(node.left), _OR)} | {_operand(_fm(node.right), _AND)}", _OR
+def _(node: Or, memo: Printed | None) -> tuple[str, int]:
+    left, right = _sub(node.left, memo), _sub(node.right, memo)
+    return f"{_operand(left, _OR)} | {_operand(right, _AND)}", _OR
 
 
 @_fm.register
-def _(node: Implies) -> tuple[str, int]:
-    left, right = _operand(_fm(node.left), _OR), _operand(_fm(node.right), _IMPLIES)
+def _(node: Implies, memo: Printed | None) -> tuple[str, int]:
+    left = _operand(_sub(node.left, memo), _OR)
+    right = _operand(_sub(node.right, memo), _IMPLIES)
     return f"{left} -> {right}", _IMPLIES
 
 
 @_fm.register
-def _(node: Iff) -> tuple[str, int]:
-    left, right = _operand(_fm(node.left), _IFF), _operand(_fm(node.right), _IMPLIES)
+def _(node: Iff, memo: Printed | None) -> tuple[str, int]:
+    left = _operand(_sub(node.left, memo), _IFF)
+    right = _operand(_sub(node.right, memo), _IMPLIES)
     return f"{left} <-> {right}", _IFF
 
 
 @_fm.register
-def _(node: Match) -> tuple[str, int]:
+def _(node: Match, memo: Printed | None) -> tuple[str, int]:
     return "{" + _rx(node.regex)[0] + "}", _ATOMIC
 
 
 def _letter(node: Formula) -> tuple[str, int]:
     """A propositional formula printed as a regex letter."""
     if isinstance(node, (Atom, Name, Const)):
-        return _fm(node)[0], _R_BASE
+        return _fm(node, None)[0], _R_BASE
     if isinstance(node, Not):
         return "!" + _wrap(_letter(node.arg), _R_NOT), _R_NOT
     if isinstance(node, And):

@@ -217,6 +217,7 @@ class _Texts:
         self.engine = engine
         self.covers: dict[int, list[Cube] | None] = {}
         self.leaves: dict[tuple[int, bool], str] = {}
+        self.printed: ast.Printed = {}  # the leaves' ASTs share subtrees (Engine.to_ast)
 
     def state(self, res: int, alphabet: tuple[tuple[str, ...], bool] | None = None) -> str:
         """A state's residual: its BDD written as a short sum of products of leaves
@@ -242,7 +243,7 @@ class _Texts:
         text = self.leaves.get((leaf, positive))
         if text is None:
             engine = self.engine
-            text = ast.to_string(engine.to_ast(leaf))
+            text = ast.to_string(engine.to_ast(leaf), memo=self.printed)
             if not positive:
                 binary = engine.kind[leaf] in (UNTIL, RELEASE, WUNTIL)
                 text = "!" + (f"({text})" if binary else text)

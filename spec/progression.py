@@ -121,7 +121,7 @@ class Engine:
         self._bsupport: dict[int, int] = {}
         self._psym_cache: dict[int, Partition] = {}
         self._reduce: dict[tuple[int, int], int] = {}
-        self._exists: dict[tuple[int, int], int] = {}
+        self._exists: dict[int, int] = {}  # c -> c with its top variable quantified out
         self._variables: dict[int, int] = {}
         self._canon: dict[int, int] = {}
         self.care = 1  # set from invariants() by the compiler
@@ -736,15 +736,15 @@ class Engine:
         return done
 
     def _exists_above(self, c: int, v: int) -> int:
-        """``c`` with its variables above ``v`` (smaller indices) quantified out."""
-        if self.bvar[c] >= v:
-            return c
-        key = (c, v)
-        done = self._exists.get(key)
-        if done is None:
-            done = self.bor(self._exists_above(self.blo[c], v), self._exists_above(self.bhi[c], v))
-            self._exists[key] = done
-        return done
+        """``c`` with its variables above ``v`` (smaller indices) quantified out, the top
+        one at a time (``∃x c = c0 | c1``, one disjunction each)."""
+        bvar, blo, bhi, exists = self.bvar, self.blo, self.bhi, self._exists
+        while bvar[c] < v:
+            done = exists.get(c)
+            if done is None:
+                done = exists[c] = self.bor(blo[c], bhi[c])
+            c = done
+        return c
 
     def variables(self, u: int) -> int:
         """The variables (bit mask over their indices) that state BDD ``u`` depends on."""

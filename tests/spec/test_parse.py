@@ -128,6 +128,15 @@ def test_printing_round_trips(formula):
     assert parse(ast.to_string(formula)) == formula
 
 
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(formulas(), formulas())
+def test_printing_with_a_memo_prints_shared_subtrees_alike(left, right):
+    # trees that share subtrees (the same objects), printed through one memo
+    memo: ast.Printed = {}
+    for tree in (left, ast.Until(left, right), ast.Not(ast.And(right, left)), right):
+        assert ast.to_string(tree, memo=memo) == ast.to_string(tree)
+
+
 def test_task_file_statements():
     tf = parse_file(
         """
