@@ -239,8 +239,8 @@ def main(argv: list[str] | None = None) -> None:
     from irl.solvers import LU_MAX_STATES
 
     print(
-        "VI it = soft-VI sweeps per warm step (Newton iterations on CPU up to "
-        f"{LU_MAX_STATES} states)"
+        "VI it = soft-VI sweeps per warm step (Newton iterations on CPU where the LU's "
+        f"diagonal blocks have up to {LU_MAX_STATES} states)"
     )
     print(
         f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "

@@ -30,9 +30,10 @@ Two solvers, both warm-startable (the engine passes the previous step's λ):
   scipy (CPU), warm-started: the same rate γ as ``"iterative"`` but each sweep
   is one N×N sparse matvec, several times cheaper than the N·A-sized torch sweep.
 
-``"auto"`` takes ``"direct"`` on CPU for products up to
-:data:`irl.solvers.LU_MAX_STATES` states (where the LU stays cheap enough, see
-there), ``"state"`` on larger CPU products, and ``"iterative"`` on CUDA. The
+``"auto"`` takes ``"direct"`` on CPU where the LU stays cheap enough
+(:func:`irl.solvers.lu_fits`: diagonal blocks up to
+:data:`irl.solvers.LU_MAX_STATES` states, see there), ``"state"`` on larger CPU
+products, and ``"iterative"`` on CUDA. The
 module also holds :func:`unrolled_log_likelihood`, autograd through an unrolled
 value iteration — the reference the tests and the benchmark compare against;
 the engine never uses it.
@@ -47,11 +48,11 @@ import numpy as np
 import torch
 
 from irl.solvers import (
-    LU_MAX_STATES,
     TorchMDP,
     _to_host,
     chain_system,
     loop_threads,
+    lu_fits,
     precision_floor,
     state_chain,
 )
@@ -268,7 +269,7 @@ def adjoint_solve(
         if mdp.device.type != "cpu":
             method = "iterative"
         else:
-            method = "direct" if mdp.num_states <= LU_MAX_STATES else "state"
+            method = "direct" if lu_fits(mdp, gamma, cache) else "state"
     if method == "direct":
         return _direct(mdp, policy, g, gamma, tol, lam_init, cache)
     if method == "iterative":

@@ -56,12 +56,15 @@ __all__ = [
 
 DEFAULT_TOL = 1e-8
 DEFAULT_MAX_ITER = 100_000
-#: on CPU, products up to this many states are solved on a sparse LU of I − γP_π (Newton's
-#: soft VI and the adjoint's direct solve, sharing one :class:`ChainSystem`); larger ones
-#: by inexact Newton and fixed-point sweeps. Measured on grid products (minimum-degree
-#: ordering): the LU of 50 000 states takes 0.22 s and 3.3·10^6 entries, of 100 000
-#: 1.1 s and 8.8·10^6, of 200 000 2.3 s and 21·10^6; a warm step is faster on the LU
-#: than by sweeps at 50 000 and 100 000 states (0.32 vs 0.35 s, 0.81 vs 0.92 s).
+#: on CPU, products whose LU has no diagonal block of more than this many states (the
+#: whole chain where it has no block triangular form, :mod:`irl.block_lu`) are solved on
+#: a sparse LU of I − γP_π (Newton's soft VI and the adjoint's direct solve, sharing one
+#: :class:`ChainSystem`); larger ones by inexact Newton and fixed-point sweeps. Measured on
+#: grid products: one LU of 50 000 states takes 0.22 s and 3.3·10^6 entries, of 100 000
+#: 1.1 s and 8.8·10^6, of 200 000 2.3 s and 21·10^6, where a warm step is faster on the
+#: LU than by sweeps at 50 000 and 100 000 states (0.32 vs 0.35 s, 0.81 vs 0.92 s); in
+#: block form (× the seed's task: 3 blocks of a third each) a warm step at 201 973 states
+#: is 1.6 vs 2.6 s (+0.64 vs +0.33 GB) and at 502 898 (blocks of 166 000) 4.8 vs 5.1 s.
 LU_MAX_STATES = 120_000
 #: below this many elements (stored transitions, state–action rows), CPU work runs
 #: single-threaded: the per-call cost of torch's thread pool exceeds the work, and on a
@@ -474,6 +477,9 @@ class ChainSystem:
         # every policy's P_π lies within the pattern of all actions' transitions
         everything = np.ones((mdp.num_states, mdp.num_actions))
         self._blocks = chain_blocks(state_chain(mdp, everything))
+        bounds = (0, mdp.num_states) if self._blocks is None else self._blocks.bounds
+        #: states of the largest diagonal block the LU factorises
+        self.largest_block = int(np.diff(bounds).max())
         self._lu: spla.SuperLU | BlockTriangularLU | None = None
         self.factorizations = 0
 
@@ -550,6 +556,16 @@ class ChainSystem:
             previous = residual
             x = x + lu.solve(r, trans=mode)
         return x, max_sweeps, residual
+
+
+def lu_fits(mdp: TorchMDP, gamma: float, cache: dict[str, Any] | None) -> bool:
+    """Whether the ``"auto"`` solvers take the LU of ``I − γ P_π`` for ``mdp``: on CPU,
+    when no diagonal block of it has more than :data:`LU_MAX_STATES` states."""
+    if mdp.device.type != "cpu":
+        return False
+    if mdp.num_states <= LU_MAX_STATES:
+        return True
+    return chain_system(mdp, gamma, cache).largest_block <= LU_MAX_STATES
 
 
 def chain_system(mdp: TorchMDP, gamma: float, cache: dict[str, Any] | None) -> ChainSystem:
@@ -674,8 +690,9 @@ def soft_bellman(
     ``method="inexact-newton"`` does the same Newton iterations with each linear
     solve done approximately by Richardson sweeps on the N×N state chain (scipy,
     CPU): no factorisation, each sweep one N×N sparse matvec.
-    ``"auto"`` picks Newton on CPU up to :data:`LU_MAX_STATES` states,
-    inexact Newton on larger CPU products, and VI on CUDA.
+    ``"auto"`` picks Newton on CPU where the LU fits (:func:`lu_fits`: diagonal
+    blocks up to :data:`LU_MAX_STATES` states), inexact Newton on larger CPU
+    products, and VI on CUDA.
     Does not warn: the caller inspects ``converged``.
 
     Args:
@@ -698,7 +715,7 @@ def soft_bellman(
         if mdp.device.type != "cpu":
             method = "vi"
         else:
-            method = "newton" if mdp.num_states <= LU_MAX_STATES else "inexact-newton"
+            method = "newton" if lu_fits(mdp, gamma, cache) else "inexact-newton"
     if method == "vi":
         q, v, it, res, ok = _value_iteration(
             mdp, reward, gamma, terminal, tol, max_iter, q_init, soft=True

@@ -112,3 +112,32 @@ def test_newton_on_blocks_reaches_the_value_iteration_fixed_point(monkeypatch):
         ref = soft_bellman(mdp, r, 0.95, tol=1e-12, method="vi")
         assert newton.converged
         np.testing.assert_allclose(newton.q.numpy(), ref.q.numpy(), atol=1e-9)
+
+
+def test_auto_solvers_take_the_lu_where_its_blocks_fit(monkeypatch):
+    import irl.solvers as solvers
+    from irl.adjoint import adjoint_solve
+    from irl.solvers import lu_fits, product_to_torch, soft_bellman
+
+    monkeypatch.setattr(block_lu, "MIN_STATES", 0)
+    monkeypatch.setattr(block_lu, "MIN_BLOCK_STATES", 2)
+    monkeypatch.setattr(solvers, "LU_MAX_STATES", 10)
+    layered = product_to_torch(layered_product(layers=3, width=6, seed=6))  # 20 states
+    strongly = product_to_torch(random_product(15, 3, seed=7))  # one block of 13
+    assert lu_fits(layered, 0.95, {})  # blocks of 6 ≤ 10 < 20 states
+    assert not lu_fits(strongly, 0.95, {})
+    monkeypatch.setattr(solvers, "LU_MAX_STATES", 5)
+    assert not lu_fits(layered, 0.95, {})
+    monkeypatch.setattr(solvers, "LU_MAX_STATES", 10)
+    for mdp, direct in ((layered, True), (strongly, False)):
+        cache: dict = {}
+        r = torch.from_numpy(np.random.default_rng(2).normal(size=(mdp.num_states, 3)))
+        vi = soft_bellman(mdp, r, 0.95, tol=1e-11, cache=cache)
+        ref = soft_bellman(mdp, r, 0.95, tol=1e-12, method="vi")
+        np.testing.assert_allclose(vi.q.numpy(), ref.q.numpy(), atol=1e-9)
+        g = torch.from_numpy(np.random.default_rng(3).normal(size=(mdp.num_states, 3)))
+        adj = adjoint_solve(mdp, vi.policy, g, 0.95, tol=1e-12, cache=cache)
+        exact = adjoint_solve(mdp, vi.policy, g, 0.95, tol=1e-13, method="iterative")
+        np.testing.assert_allclose(adj.lam.numpy(), exact.lam.numpy(), atol=1e-9)
+        factorised = "chain" in cache and cache["chain"].factorizations > 0
+        assert factorised == direct  # Newton and the direct adjoint ran on the LU
