@@ -630,16 +630,16 @@ class Engine:
         ``a U (b U c)`` become one state. Gives up (C = true) past ``max_nodes`` BDD
         nodes.
         """
-        c = 1
         either = self.bor  # either(!x, y) is the fact x -> y
+        # Literals rarely sit in states: facts about them would only cost time.
+        facts: list[int] = []
         for t in range(2, len(self.kind)):
             kind, args = self.kind[t], self.args[t]
             if kind not in (EVENTUALLY, ALWAYS, UNTIL, RELEASE, WUNTIL):
                 continue
             v = self.bdd(t)
             nv = self.bnot(v)
-            lit = [self._top_literal(x) for x in args]  # literals rarely sit in states:
-            facts = []  # facts about them would only cost time
+            lit = [self._top_literal(x) for x in args]
             if kind == EVENTUALLY:
                 if not lit[0]:
                     facts.append(either(self.bnot(self.bdd(args[0])), v))
@@ -661,8 +661,11 @@ class Engine:
                         facts.extend(either(nv, x) for x in self._eventual_conjuncts(args[1]))
                     if not (lit[0] or lit[1]):
                         facts.append(either(nv, self.bor(a, b)))
-            for fact in facts:
-                c = self.band(c, fact)
+        # Inner leaves have the smaller variables: conjoined last first, each fact lies
+        # above the conjunction so far, and band does not walk down all of it each time.
+        c = 1
+        for fact in reversed(facts):
+            c = self.band(fact, c)
             if len(self.bvar) > max_nodes:
                 return 1
         return c
