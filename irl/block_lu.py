@@ -22,7 +22,15 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["BlockTriangularLU", "ChainBlocks", "chain_blocks", "diagonal_lu"]
+__all__ = [
+    "BlockTriangularLU",
+    "ChainBlocks",
+    "FactorPlan",
+    "chain_blocks",
+    "diagonal_lu",
+    "factorize",
+    "min_degree_order",
+]
 
 #: strongly connected components smaller than this are merged with their neighbours in
 #: topological order into one diagonal block (a block per absorbing state would cost a
@@ -99,48 +107,159 @@ def chain_blocks(
     return ChainBlocks(order=order, bounds=tuple(bounds))
 
 
-def diagonal_lu(matrix: sp.spmatrix) -> spla.SuperLU:
+def diagonal_lu(matrix: sp.spmatrix, *, ordered: bool = False) -> spla.SuperLU:
     """SuperLU of a strictly diagonally dominant M-matrix with diagonal pivots.
 
     Such a matrix needs no pivoting for stability, so the LU takes the diagonal
     pivots of a symmetric minimum-degree ordering of ``A + Aᵀ`` (measured on grid
     products of 748 to 50 111 states against SuperLU's default, partial pivoting
     and COLAMD: factorisations 20–30 % faster, triangular solves 35–50 % faster,
-    28–46 % less fill).
+    28–46 % less fill). ``ordered=True``: the matrix is already in that order
+    (:func:`min_degree_order`), and SuperLU keeps it instead of computing it again
+    (30–40 % of a factorisation from 748 to 11 591 states).
     """
     return spla.splu(
         sp.csc_matrix(matrix),
-        permc_spec="MMD_AT_PLUS_A",
+        permc_spec="NATURAL" if ordered else "MMD_AT_PLUS_A",
         diag_pivot_thresh=0.0,
         options={"SymmetricMode": True},
     )
 
 
-class BlockTriangularLU:
-    """LU of a matrix that is block upper triangular in a :class:`ChainBlocks` order,
-    with :class:`scipy.sparse.linalg.SuperLU`'s ``solve(b, trans=)``.
+def min_degree_order(pattern: sp.spmatrix) -> np.ndarray:
+    """The order of rows and columns in which :func:`diagonal_lu` factorises matrices
+    of this pattern (its minimum-degree ordering, with SuperLU's elimination-tree
+    postorder): ``A[order][:, order]`` is factorised in place, with the same fill.
 
-    Each diagonal block must be nonsingular; they are factorised by
-    :func:`diagonal_lu`, so the matrix must suit it (a strictly diagonally dominant
-    M-matrix such as ``I − γ P_π``).
+    The ordering depends on the pattern only; it is taken from the LU of a strictly
+    diagonally dominant matrix of the pattern (plus the diagonal).
+    """
+    dummy = sp.csr_matrix(pattern, dtype=np.float64, copy=True)
+    dummy.data[:] = -1.0
+    degree = np.diff(dummy.indptr).astype(np.float64)
+    dummy = dummy + sp.diags(degree + 2.0)
+    return np.argsort(diagonal_lu(dummy).perm_c)
+
+
+@dataclass(frozen=True)
+class _Part:
+    """A submatrix of a fixed-pattern matrix: its structure, and where each of its
+    entries sits in the matrix's ``data`` array."""
+
+    indices: np.ndarray
+    indptr: np.ndarray
+    gather: np.ndarray
+    shape: tuple[int, int]
+
+    @classmethod
+    def of(cls, slots: sp.spmatrix) -> _Part | None:
+        """From a submatrix of the slot matrix (entry = 1 + its position in ``data``),
+        None when it has no entries."""
+        if slots.nnz == 0:
+            return None
+        return cls(slots.indices, slots.indptr, slots.data.astype(np.int64) - 1, slots.shape)
+
+    def csc(self, data: np.ndarray) -> sp.csc_matrix:
+        return sp.csc_matrix((data[self.gather], self.indices, self.indptr), shape=self.shape)
+
+    def csr(self, data: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((data[self.gather], self.indices, self.indptr), shape=self.shape)
+
+
+class FactorPlan:
+    """How to factorise any matrix of one sparsity pattern (``I − γ P_π`` for every
+    policy π of one MDP), worked out once: the block triangular form, each diagonal
+    block in its minimum-degree order, and every block and off-diagonal part as a
+    gather from the matrix's CSR ``data``.
+
+    A factorisation is then a few gathers and one :func:`diagonal_lu` per block, with
+    no ordering, permutation, slicing or transposition of the matrix (at 11 591
+    states 18 instead of 23 ms, and 30–40 % less again for the kept ordering).
+
+    Args:
+        pattern: N×N CSR matrix in canonical form (sorted indices, no duplicates):
+            the structure of every matrix to be factorised; its values are ignored.
+            It must hold the diagonal.
+        blocks: the block triangular form, or None for one LU of the whole matrix.
     """
 
-    def __init__(self, matrix: sp.spmatrix, blocks: ChainBlocks) -> None:
-        order = blocks.order
-        permuted = sp.csr_matrix(matrix)[order][:, order]
+    def __init__(self, pattern: sp.csr_matrix, blocks: ChainBlocks | None) -> None:
+        if not pattern.has_canonical_format:
+            raise ValueError("the pattern must be a CSR matrix in canonical format")
+        n, nnz = pattern.shape[0], pattern.nnz
+        if blocks is None:
+            blocks = ChainBlocks(order=np.arange(n), bounds=(0, n))
+        slots = sp.csr_matrix(
+            (np.arange(1, nnz + 1, dtype=np.float64), pattern.indices, pattern.indptr),
+            shape=pattern.shape,
+        )
+        spans = list(zip(blocks.bounds[:-1], blocks.bounds[1:], strict=True))
+        order = blocks.order.copy()
+        permuted = slots[order][:, order]
+        for start, stop in spans:  # each block in its own minimum-degree order
+            block = permuted[start:stop, start:stop]
+            if block.nnz == 0:
+                raise ValueError("a diagonal block has no entries: the matrix is singular")
+            order[start:stop] = order[start:stop][min_degree_order(block)]
+        self.nnz = nnz
+        self.blocks = ChainBlocks(order=order, bounds=blocks.bounds)
+        permuted = slots[order][:, order]
         transposed = permuted.T.tocsr()
-        self._order = order
-        self._spans = list(zip(blocks.bounds[:-1], blocks.bounds[1:], strict=True))
-        self._lu: list[spla.SuperLU] = []
-        self._upper: list[sp.csr_matrix | None] = []  # rows of a block, later columns
-        self._lower_t: list[sp.csr_matrix | None] = []  # (earlier rows, its columns)ᵀ
-        for start, stop in self._spans:
+        self._diagonal: list[_Part] = []
+        self._upper: list[_Part | None] = []  # rows of a block, later columns
+        self._lower_t: list[_Part | None] = []  # (earlier rows, its columns)ᵀ
+        for start, stop in spans:
             rows = permuted[start:stop]
-            self._lu.append(diagonal_lu(rows[:, start:stop]))
-            upper = rows[:, stop:]
-            self._upper.append(upper if upper.nnz else None)
-            lower_t = transposed[start:stop, :start]
-            self._lower_t.append(lower_t if lower_t.nnz else None)
+            diagonal = _Part.of(rows[:, start:stop].tocsc())
+            assert diagonal is not None  # checked above
+            self._diagonal.append(diagonal)
+            self._upper.append(_Part.of(rows[:, stop:]))
+            self._lower_t.append(_Part.of(transposed[start:stop, :start]))
+
+    def factor(self, data: np.ndarray) -> BlockTriangularLU:
+        """The LU of the matrix with this pattern and CSR values ``data`` (nnz,)."""
+        if data.shape != (self.nnz,):
+            raise ValueError(f"data has shape {data.shape}, the pattern {self.nnz} entries")
+        return BlockTriangularLU(
+            self.blocks,
+            [diagonal_lu(part.csc(data), ordered=True) for part in self._diagonal],
+            [None if part is None else part.csr(data) for part in self._upper],
+            [None if part is None else part.csr(data) for part in self._lower_t],
+        )
+
+
+def factorize(matrix: sp.spmatrix, blocks: ChainBlocks | None) -> BlockTriangularLU:
+    """The LU of one matrix (:class:`FactorPlan` of its own pattern): for matrices
+    factorised once; keep the plan to factorise many of one pattern."""
+    csr = sp.csr_matrix(matrix, copy=True)
+    csr.sum_duplicates()
+    return FactorPlan(csr, blocks).factor(csr.data)
+
+
+class BlockTriangularLU:
+    """LU of a matrix that is block upper triangular in a :class:`ChainBlocks` order
+    (one block: any matrix), with :class:`scipy.sparse.linalg.SuperLU`'s
+    ``solve(b, trans=)``; built by :meth:`FactorPlan.factor`.
+
+    Args:
+        blocks: the order and block bounds.
+        lus: the LU of each diagonal block (in that order).
+        upper: per block, its rows' entries in later blocks' columns (None: none).
+        lower_t: per block, the transpose of earlier blocks' rows in its columns.
+    """
+
+    def __init__(
+        self,
+        blocks: ChainBlocks,
+        lus: list[spla.SuperLU],
+        upper: list[sp.csr_matrix | None],
+        lower_t: list[sp.csr_matrix | None],
+    ) -> None:
+        self._order = blocks.order
+        self._spans = list(zip(blocks.bounds[:-1], blocks.bounds[1:], strict=True))
+        self._lu = lus
+        self._upper = upper
+        self._lower_t = lower_t
 
     @property
     def nnz(self) -> int:

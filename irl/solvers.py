@@ -37,10 +37,9 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 import torch
 
-from irl.block_lu import BlockTriangularLU, ChainBlocks, chain_blocks, diagonal_lu
+from irl.block_lu import BlockTriangularLU, FactorPlan, chain_blocks
 
 __all__ = [
     "BellmanResult",
@@ -424,24 +423,6 @@ def _soft_max(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return top + np.log(total), work.T
 
 
-def chain_factor(
-    mdp: TorchMDP, policy: np.ndarray, gamma: float, blocks: ChainBlocks | None = None
-) -> spla.SuperLU | BlockTriangularLU:
-    """Sparse LU of ``J = I − γ P_π`` (absorbing rows: identity), the Jacobian of
-    ``V − T(V)`` for the soft Bellman operator T at policy π; ``.solve(b, trans="T")``
-    solves the adjoint's transposed system.
-
-    J is strictly diagonally dominant by rows (``J_xx = 1 − γP_π(x, x) > γ Σ_{x'≠x}
-    P_π(x, x')``), a nonsingular M-matrix, and so is every diagonal block of it:
-    :func:`~irl.block_lu.diagonal_lu` factorises it without pivoting. With ``blocks``
-    (the product's block triangular form, :func:`~irl.block_lu.chain_blocks`) only the
-    diagonal blocks are factorised.
-    """
-    n = mdp.num_states
-    system = sp.identity(n, format="csr") - gamma * state_chain(mdp, policy)
-    return diagonal_lu(system) if blocks is None else BlockTriangularLU(system, blocks)
-
-
 class ChainSystem:
     """``J_π x = b`` and ``J_πᵀ x = b`` with ``J_π = I − γ P_π``, for policies that drift
     from call to call (training steps), on one reused sparse LU (in block triangular
@@ -471,39 +452,80 @@ class ChainSystem:
     def __init__(self, mdp: TorchMDP, gamma: float) -> None:
         self.mdp = mdp
         self.gamma = float(gamma)
+        n, a = mdp.num_states, mdp.num_actions
         self._p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
         self._pt = self._p.T.tocsr()
-        self._live = ~mdp.absorbing.cpu().numpy()
-        # every policy's P_π lies within the pattern of all actions' transitions
-        everything = np.ones((mdp.num_states, mdp.num_actions))
-        self._blocks = chain_blocks(state_chain(mdp, everything))
-        bounds = (0, mdp.num_states) if self._blocks is None else self._blocks.bounds
+        absorbing = mdp.absorbing.cpu().numpy()
+        self._absorbing = np.flatnonzero(absorbing)
+        # J_π's pattern for every π: the diagonal and every transition of a live state
+        # (one entry per state pair); each stored transition P(x'|x, a) adds to one slot
+        p = self._p.tocoo()
+        live = ~absorbing[p.row // a]
+        self._entry = p.row[live]  # row x*A + a of each live transition
+        self._entry_p = p.data[live]
+        state_row = np.concatenate([p.row[live] // a, np.arange(n)])
+        state_col = np.concatenate([p.col[live], np.arange(n)])
+        keys = np.unique(state_row.astype(np.int64) * n + state_col)
+        pattern = sp.csr_matrix(
+            (np.ones(keys.size), (keys // n, keys % n)), shape=(n, n)
+        )  # keys are sorted: row-major, columns ascending, which is CSR's canonical order
+        self._slot = np.searchsorted(keys, self._entry // a * np.int64(n) + p.col[live])
+        self._diagonal_slot = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+        blocks = chain_blocks(pattern)
+        self._plan = FactorPlan(pattern, blocks)
+        bounds = (0, n) if blocks is None else blocks.bounds
         #: states of the largest diagonal block the LU factorises
         self.largest_block = int(np.diff(bounds).max())
-        self._lu: spla.SuperLU | BlockTriangularLU | None = None
+        self._lu: BlockTriangularLU | None = None
         self.factorizations = 0
 
     def fits(self, mdp: TorchMDP, gamma: float) -> bool:
         """Whether this system is the one of ``mdp`` at discount ``gamma``."""
         return self.mdp is mdp and self.gamma == float(gamma)
 
-    def factor(self, policy: np.ndarray) -> spla.SuperLU | BlockTriangularLU:
-        """Factorise ``J_π`` at ``policy`` and keep it."""
-        self._lu = chain_factor(self.mdp, policy, self.gamma, self._blocks)
+    def matrix_data(self, policy: np.ndarray) -> np.ndarray:
+        """The CSR values of ``J_π = I − γ P_π`` (absorbing rows: identity) on the
+        system's fixed pattern: ``J_xx' = [x = x'] − γ Σ_a π(a|x) P(x'|x, a)``."""
+        weights = policy.reshape(-1)[self._entry] * self._entry_p
+        data = np.bincount(self._slot, weights=weights, minlength=self._plan.nnz)
+        data *= -self.gamma
+        data[self._diagonal_slot] += 1.0
+        return data
+
+    def factor(self, policy: np.ndarray) -> BlockTriangularLU:
+        """Factorise ``J_π`` at ``policy`` and keep it.
+
+        J is strictly diagonally dominant by rows (``J_xx = 1 − γP_π(x, x) > γ
+        Σ_{x'≠x} P_π(x, x')``), a nonsingular M-matrix, and so is each diagonal block
+        of it: :func:`~irl.block_lu.diagonal_lu` factorises them without pivoting. Where
+        the product's chain has a block triangular form
+        (:func:`~irl.block_lu.chain_blocks`), only the diagonal blocks are factorised.
+        """
+        self._lu = self._plan.factor(self.matrix_data(policy))
         self.factorizations += 1
         return self._lu
 
-    def lu(self, policy: np.ndarray) -> spla.SuperLU | BlockTriangularLU:
+    def lu(self, policy: np.ndarray) -> BlockTriangularLU:
         """The kept LU, factorising at ``policy`` when there is none yet."""
         return self._lu if self._lu is not None else self.factor(policy)
 
     def apply(self, policy: np.ndarray, x: np.ndarray, *, trans: bool = False) -> np.ndarray:
         """``J_π x`` (or ``J_πᵀ x``), matrix-free."""
-        n, a = self.mdp.num_states, self.mdp.num_actions
-        weights = policy * self._live[:, None]
+        return self._apply(self._weights(policy), x, trans)
+
+    def _weights(self, policy: np.ndarray) -> np.ndarray:
+        """π with the rows of absorbing states zeroed (they take no action)."""
+        weights = policy.copy()
+        weights[self._absorbing] = 0.0
+        return weights
+
+    def _apply(self, weights: np.ndarray, x: np.ndarray, trans: bool) -> np.ndarray:
         if trans:
             return x - self.gamma * (self._pt @ (weights * x[:, None]).reshape(-1))
-        return x - self.gamma * (weights * (self._p @ x).reshape(n, a)).sum(axis=1)
+        px = (self._p @ x).reshape(weights.shape)
+        # einsum, not (weights * px).sum(axis=1): numpy reduces a short last axis slowly
+        # (for A = 4 at 11 591 states: 52 vs 280 µs)
+        return x - self.gamma * np.einsum("xa,xa->x", weights, px)
 
     def stale(self, rate: float, residual: float, tol: float) -> bool:
         """Whether the kept LU should be refactorised, given the rate its last sweep
@@ -537,14 +559,15 @@ class ChainSystem:
         if scale == 0.0:
             return np.zeros_like(rhs), 0, 0.0
         lu = self.lu(policy)
+        weights = self._weights(policy)
         if x0 is None:
             x = lu.solve(rhs, trans=mode)
         else:
-            x = x0 + lu.solve(rhs - self.apply(policy, x0, trans=trans), trans=mode)
+            x = x0 + lu.solve(rhs - self._apply(weights, x0, trans), trans=mode)
         previous = residual = float("inf")
         fresh = False
         for sweep in range(1, max_sweeps + 1):
-            r = rhs - self.apply(policy, x, trans=trans)
+            r = rhs - self._apply(weights, x, trans)
             residual = float(np.abs(r).sum()) / scale
             if residual <= rtol or not math.isfinite(residual):
                 return x, sweep, residual

@@ -9,7 +9,7 @@ import scipy.sparse as sp
 import torch
 
 from irl import block_lu
-from irl.block_lu import BlockTriangularLU, chain_blocks
+from irl.block_lu import BlockTriangularLU, FactorPlan, chain_blocks, factorize
 
 from ._tiny import layered_product, random_product
 
@@ -70,13 +70,59 @@ def test_block_triangular_lu_solves_like_a_dense_solve(trans, seed):
     rng = np.random.default_rng(seed)
     policy = rng.dirichlet(np.ones(prod.num_actions), size=prod.num_states)
     dense = _system(prod, policy, 0.97)
-    lu = BlockTriangularLU(sp.csr_matrix(dense), blocks)
     rhs = rng.normal(size=prod.num_states)
     exact = np.linalg.solve(dense.T if trans == "T" else dense, rhs)
-    np.testing.assert_allclose(lu.solve(rhs, trans=trans), exact, atol=1e-11)
-    assert lu.nnz > 0
+    for lu in (factorize(sp.csr_matrix(dense), blocks), factorize(sp.csc_matrix(dense), None)):
+        np.testing.assert_allclose(lu.solve(rhs, trans=trans), exact, atol=1e-11)
+    lu = factorize(sp.csr_matrix(dense), blocks)
+    assert isinstance(lu, BlockTriangularLU) and lu.nnz > 0
     with pytest.raises(ValueError, match="trans"):
         lu.solve(rhs, trans="H")
+
+
+def test_factor_plan_refactorises_new_values_on_its_pattern():
+    prod = layered_product(layers=3, width=5, seed=8)
+    blocks = chain_blocks(_pattern(prod), min_block=2, min_states=0)
+    rng = np.random.default_rng(8)
+    first = sp.csr_matrix(_system(prod, rng.dirichlet(np.ones(3), size=prod.num_states), 0.9))
+    plans = [FactorPlan(first, blocks), FactorPlan(first, None)]
+    for _ in range(3):  # other policies: the same pattern (full-support policies)
+        dense = _system(prod, rng.dirichlet(np.ones(3), size=prod.num_states), 0.9)
+        csr = sp.csr_matrix(dense)
+        assert np.array_equal(csr.indices, first.indices)
+        rhs = rng.normal(size=prod.num_states)
+        for plan in plans:
+            np.testing.assert_allclose(
+                plan.factor(csr.data).solve(rhs), np.linalg.solve(dense, rhs), atol=1e-11
+            )
+    with pytest.raises(ValueError, match="entries"):
+        plans[0].factor(first.data[:-1])
+    unsorted = sp.csr_matrix((first.data, first.indices[::-1].copy(), first.indptr), first.shape)
+    unsorted.has_sorted_indices = False
+    with pytest.raises(ValueError, match="canonical"):
+        FactorPlan(unsorted, blocks)
+    empty_block = sp.csr_matrix(first.shape)  # no entries at all: singular
+    with pytest.raises(ValueError, match="singular"):
+        FactorPlan(empty_block, blocks)
+
+
+def test_chain_system_builds_i_minus_gamma_p_pi_on_its_fixed_pattern():
+    from irl.solvers import ChainSystem, product_to_torch
+
+    for prod in (layered_product(seed=9), random_product(12, 3, seed=9)):
+        system = ChainSystem(product_to_torch(prod), 0.9)
+        policy = np.random.default_rng(9).dirichlet(np.ones(3), size=prod.num_states)
+        policy[0] = [1.0, 0.0, 0.0]  # a zero probability keeps its entries (explicit zeros)
+        data = system.matrix_data(policy)
+        pattern = system._plan  # the values go into the pattern's CSR slots
+        assert data.shape == (pattern.nnz,)
+        dense = _system(prod, policy, 0.9)
+        rebuilt = sp.csr_matrix(dense)
+        np.testing.assert_allclose(np.sort(data[data != 0]), np.sort(rebuilt.data), atol=1e-15)
+        rhs = np.random.default_rng(10).normal(size=prod.num_states)
+        np.testing.assert_allclose(
+            system.factor(policy).solve(rhs), np.linalg.solve(dense, rhs), atol=1e-11
+        )
 
 
 @pytest.mark.parametrize("trans", [False, True])
@@ -141,3 +187,19 @@ def test_auto_solvers_take_the_lu_where_its_blocks_fit(monkeypatch):
         np.testing.assert_allclose(adj.lam.numpy(), exact.lam.numpy(), atol=1e-9)
         factorised = "chain" in cache and cache["chain"].factorizations > 0
         assert factorised == direct  # Newton and the direct adjoint ran on the LU
+
+
+def test_min_degree_order_is_the_order_superlu_would_pick():
+    from irl.block_lu import diagonal_lu, min_degree_order
+
+    prod = random_product(40, 3, seed=11)
+    policy = np.random.default_rng(11).dirichlet(np.ones(3), size=40)
+    matrix = sp.csr_matrix(_system(prod, policy, 0.95))
+    order = min_degree_order(matrix)
+    assert sorted(order.tolist()) == list(range(40))
+    free = diagonal_lu(matrix)
+    kept = diagonal_lu(matrix[order][:, order], ordered=True)
+    assert kept.L.nnz + kept.U.nnz == free.L.nnz + free.U.nnz  # the same fill
+    np.testing.assert_array_equal(kept.perm_c, np.arange(40))  # SuperLU kept the order
+    rhs = np.random.default_rng(12).normal(size=40)
+    np.testing.assert_allclose(kept.solve(rhs[order]), free.solve(rhs)[order], atol=1e-12)
