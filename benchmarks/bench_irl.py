@@ -2,7 +2,7 @@
 
 Usage: ``python -m benchmarks irl`` (720 to 50 000 states) or
 ``python benchmarks/bench_irl.py [--sizes 500000,1000000] [--steps 3] [--device cuda]
-[--dtype float32] [--model-dtype float64] [--gamma 0.95]``.
+[--dtype float32] [--model-dtype float64] [--network state] [--gamma 0.95]``.
 
 For each product size it reports seconds per training step of
 
@@ -140,6 +140,19 @@ def _counts(prod, seed: int = 0) -> np.ndarray:
     return counts
 
 
+NETWORKS = ("seed", "state")
+
+
+def _reward_model(network: str, prod) -> torch.nn.Module | None:
+    """The seed's MLP on obs ⊕ q ⊕ a (irl's default, None) or the grid-world's
+    action-free MLP on obs ⊕ q, which the engine evaluates once per state."""
+    if network == "seed":
+        return None
+    from gridworld.reward_models import StateOnlyRewardMLP, input_dim
+
+    return StateOnlyRewardMLP(input_dim(prod), prod.num_actions, seed=0)
+
+
 def bench_size(
     target: int,
     *,
@@ -149,6 +162,7 @@ def bench_size(
     unrolled_max: int,
     dtype: str = "float64",
     model_dtype: str = "float32",
+    network: str = "seed",
 ) -> Row:
     from irl.adjoint import unrolled_log_likelihood
     from irl.models import FeatureLayout, reward_inputs
@@ -163,6 +177,7 @@ def bench_size(
         torch.cuda.reset_peak_memory_stats()
     base = _rss_mb()
     engine = TODIRL(
+        _reward_model(network, prod),
         gamma=gamma,
         seed=0,
         lr=1e-3,
@@ -230,10 +245,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--unrolled-max", type=int, default=12_000)
     parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
     parser.add_argument("--model-dtype", default="float32", choices=["float64", "float32"])
+    parser.add_argument(
+        "--network",
+        default="seed",
+        choices=NETWORKS,
+        help="reward network: the seed's MLP on obs ⊕ q ⊕ a (default) or the action-free "
+        "MLP on obs ⊕ q (gridworld.reward_models.StateOnlyRewardMLP)",
+    )
     args = parser.parse_args(argv if argv is not None else [])
     print(
         f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
-        f"gamma {args.gamma}, solvers {args.dtype}, network {args.model_dtype}, "
+        f"gamma {args.gamma}, solvers {args.dtype}, network {args.network} in {args.model_dtype}, "
         f"steps per size {args.steps}"
     )
     from irl.solvers import LU_MAX_STATES
@@ -255,6 +277,7 @@ def main(argv: list[str] | None = None) -> None:
             unrolled_max=args.unrolled_max,
             dtype=args.dtype,
             model_dtype=args.model_dtype,
+            network=args.network,
         )
         unr = "-" if row.unrolled_step is None else f"{row.unrolled_step:.4f}"
         unr_it = "-" if row.unrolled_iters is None else str(row.unrolled_iters)
