@@ -767,9 +767,14 @@ def _task_name(product: Any) -> str | None:
 def _check_finite(model: nn.Module, value: float, step: int) -> None:
     if not math.isfinite(value):
         raise FloatingPointError(f"step {step}: the log-likelihood L_D is {value}")
-    for name, p in model.named_parameters():
-        if p.grad is not None and not bool(torch.isfinite(p.grad).all()):
-            raise FloatingPointError(f"step {step}: the gradient of {name!r} has NaN or inf")
+    grads = [(name, p.grad) for name, p in model.named_parameters() if p.grad is not None]
+    if not grads:
+        return
+    # one check of all gradients together (a check per tensor cost 0.2 ms a step)
+    if bool(torch.isfinite(torch.cat([g.reshape(-1) for _, g in grads])).all()):
+        return
+    name = next(name for name, g in grads if not bool(torch.isfinite(g).all()))
+    raise FloatingPointError(f"step {step}: the gradient of {name!r} has NaN or inf")
 
 
 def _progress(total: int, show: bool, name: str) -> Any:

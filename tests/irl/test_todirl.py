@@ -238,6 +238,26 @@ def test_nan_in_training_names_the_step(setting):
         model.fit(prod, demos, iterations=5)
 
 
+class _NaNGradient(torch.nn.Module):
+    """A finite reward whose gradient in ``kink`` is NaN (0 · ∞ through sqrt at 0)."""
+
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        self.lin = torch.nn.Linear(width, 1)
+        self.kink = torch.nn.Parameter(torch.zeros(()))
+
+    def forward(self, x):
+        out = self.lin(x).squeeze(-1)
+        return out + torch.where(torch.tensor(True), 0.0, torch.sqrt(self.kink))
+
+
+def test_nan_gradient_names_the_step_and_the_parameter(setting):
+    prod, demos, _, _ = setting
+    model = TODIRL(reward_model=_NaNGradient(53).double(), gamma=GAMMA, eval_every=0, progress=False)
+    with pytest.raises(FloatingPointError, match="step 1: the gradient of 'kink' has NaN or inf"):
+        model.fit(prod, demos, iterations=3)
+
+
 @pytest.mark.parametrize(
     ("demos", "message"),
     [
