@@ -253,7 +253,9 @@ class _NaNGradient(torch.nn.Module):
 
 def test_nan_gradient_names_the_step_and_the_parameter(setting):
     prod, demos, _, _ = setting
-    model = TODIRL(reward_model=_NaNGradient(53).double(), gamma=GAMMA, eval_every=0, progress=False)
+    model = TODIRL(
+        reward_model=_NaNGradient(53).double(), gamma=GAMMA, eval_every=0, progress=False
+    )
     with pytest.raises(FloatingPointError, match="step 1: the gradient of 'kink' has NaN or inf"):
         model.fit(prod, demos, iterations=3)
 
