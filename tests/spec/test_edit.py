@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -110,9 +111,23 @@ def test_replace_with_true_folds_constants() -> None:
 
 
 def _substitute(node: object, part: ast.Formula) -> object:
-    """Reference substitution by true, without any folding."""
+    """Reference substitution by true, without any folding, of the occurrences that
+    ``replace_with_true`` documents: a sub-tree equal to ``part`` and, when ``part`` is a
+    conjunction, conjuncts of a conjunction that include ``part``'s as a multiset
+    (``b & a`` and ``a & (b & c)`` hold ``a & b``)."""
     if node == part:
         return ast.Const(True)
+    wanted = Counter(conjuncts(part))
+    if isinstance(node, ast.And) and len(conjuncts(part)) > 1:
+        have = Counter(conjuncts(node))
+        if not wanted - have:  # every conjunct of part is there, as often
+            rest = list((have - wanted).elements())
+            if not rest:
+                return ast.Const(True)
+            conjunction = rest[0]
+            for other in rest[1:]:
+                conjunction = ast.And(conjunction, other)
+            return _substitute(conjunction, part)
     if not dataclasses.is_dataclass(node) or isinstance(node, type):
         return node
     changes = {
