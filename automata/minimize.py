@@ -20,7 +20,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from automata.dfa import DFA
-from automata.guards import FALSE, Guard, cube_bits_of, first_letters_of
+from automata.guards import Guard, cube_bits_of, first_letters_of
 
 if TYPE_CHECKING:
     import numpy as np
@@ -243,7 +243,8 @@ def _refine_symbolic(dfa: DFA, states: list[int]) -> dict[int, int]:
             merged: dict[int, Guard] = {}
             for g, t in dfa.edges[q]:
                 b = block[t]
-                merged[b] = merged.get(b, FALSE) | g
+                old = merged.get(b)
+                merged[b] = g if old is None else old | g
             key = (block[q], frozenset(merged.items()))
             new_block[q] = signatures.setdefault(key, len(signatures))
         block = new_block
@@ -258,6 +259,8 @@ def _first_letters(dfa: DFA, guards: set[Guard]) -> dict[Guard, int]:
     The same order as the letter indices of the tabulated paths: exclusive
     letters are no atom (0), then ``atoms[i]`` alone (``1 << i``).
     """
+    if not dfa.exclusive:  # every assignment is a letter
+        return first_letters_of(guards, dfa.atoms)
     care = dfa.care
     within = {g: g & care for g in guards}
     first = first_letters_of(set(within.values()), dfa.atoms)
