@@ -661,8 +661,9 @@ class Engine:
                         facts.extend(either(nv, x) for x in self._eventual_conjuncts(args[1]))
                     if not (lit[0] or lit[1]):
                         facts.append(either(nv, self.bor(a, b)))
-        # Inner leaves have the smaller variables: conjoined last first, each fact lies
-        # above the conjunction so far, and band does not walk down all of it each time.
+        # Facts come inner leaves first, and later leaves mostly get the larger variables:
+        # conjoined from the last one, each fact lies above the conjunction so far, and
+        # band does not walk down all of it each time.
         c = 1
         for fact in reversed(facts):
             c = self.band(fact, c)
@@ -697,16 +698,18 @@ class Engine:
 
     def reduce(self, f: int, c: int) -> int:
         """A BDD equal to ``f`` wherever ``c`` holds (``c`` not false) that depends only
-        on ``f & c``, with the variables that ``c`` makes unnecessary dropped.
+        on ``f & c``, dropping top-down each variable that ``c`` makes unnecessary.
 
-        Top-down, like the generalized cofactor ``f ↓ c`` (Coudert & Madre), which
-        follows the branch where ``c`` rules the other out; and where ``c`` allows both
-        but ``f`` agrees on both (``f0 & c0 & c1 = f1 & c0 & c1``), the variable is
-        dropped: ``f`` goes on as ``ite(c1, f1, f0)`` under ``c0 | c1``. Each test and
-        each operand depends on ``f & c`` only, so two BDDs equal under ``c`` give the
-        same node. In a chain of leaves that imply one another (``φ_k+1 -> φ_k`` for
-        ``φ_k = p_k U φ_k+1``) the cofactor keeps the chain (``φ_1 & (φ_2 | … | φ_n)``);
-        this keeps the one leaf that decides (``φ_2``).
+        Like the generalized cofactor ``f ↓ c`` (Coudert & Madre), which follows the
+        branch where ``c`` rules the other out; and where ``c`` allows both but ``f``
+        agrees on both (``f0 & c0 & c1 = f1 & c0 & c1``), the variable is dropped: ``f``
+        goes on as ``ite(c1, f1, f0)`` under ``c0 | c1``. Each test and each operand
+        depends on ``f & c`` only, so two BDDs equal under ``c`` give the same node. (A
+        variable of ``c`` alone always drops: those above ``f``'s top are quantified out
+        at once, and where ``f`` and ``c`` share no variable the answer is ``f``.) In a
+        chain of leaves that imply one another (``φ_k+1 -> φ_k`` for ``φ_k = p_k U
+        φ_k+1``) the cofactor keeps the chain (``φ_1 & (φ_2 | … | φ_n)``); this keeps
+        the one leaf that decides (``φ_2``).
         """
         if c == 1 or f < 2:
             return f
