@@ -454,7 +454,7 @@ class ChainSystem:
         self.gamma = float(gamma)
         n, a = mdp.num_states, mdp.num_actions
         self._p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
-        self._pt = self._p.T.tocsr()
+        self._pt: sp.csr_matrix | None = None  # Pᵀ, for transposed solves
         absorbing = mdp.absorbing.cpu().numpy()
         self._absorbing = np.flatnonzero(absorbing)
         # J_π's pattern for every π: the diagonal and every transition of a live state
@@ -465,14 +465,16 @@ class ChainSystem:
         self._entry_p = p.data[live]
         state_row = np.concatenate([p.row[live] // a, np.arange(n)])
         state_col = np.concatenate([p.col[live], np.arange(n)])
-        keys = np.unique(state_row.astype(np.int64) * n + state_col)
-        pattern = sp.csr_matrix(
-            (np.ones(keys.size), (keys // n, keys % n)), shape=(n, n)
-        )  # keys are sorted: row-major, columns ascending, which is CSR's canonical order
+        pattern = sp.csr_matrix((np.ones(state_row.size), (state_row, state_col)), shape=(n, n))
+        pattern.sum_duplicates()  # canonical: the slots are in row-major order, as keys
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(pattern.indptr))
+        keys = rows * n + pattern.indices  # sorted (np.unique of the pairs: 4.5 s at 10^6)
         self._slot = np.searchsorted(keys, self._entry // a * np.int64(n) + p.col[live])
         self._diagonal_slot = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
         blocks = chain_blocks(pattern)
-        self._plan = FactorPlan(pattern, blocks)
+        self._pattern, self._blocks = pattern, blocks
+        # worked out at the first factorisation: a system may only be asked lu_fits
+        self._plan: FactorPlan | None = None
         bounds = (0, n) if blocks is None else blocks.bounds
         #: states of the largest diagonal block the LU factorises
         self.largest_block = int(np.diff(bounds).max())
@@ -487,7 +489,7 @@ class ChainSystem:
         """The CSR values of ``J_π = I − γ P_π`` (absorbing rows: identity) on the
         system's fixed pattern: ``J_xx' = [x = x'] − γ Σ_a π(a|x) P(x'|x, a)``."""
         weights = policy.reshape(-1)[self._entry] * self._entry_p
-        data = np.bincount(self._slot, weights=weights, minlength=self._plan.nnz)
+        data = np.bincount(self._slot, weights=weights, minlength=self._pattern.nnz)
         data *= -self.gamma
         data[self._diagonal_slot] += 1.0
         return data
@@ -501,6 +503,8 @@ class ChainSystem:
         the product's chain has a block triangular form
         (:func:`~irl.block_lu.chain_blocks`), only the diagonal blocks are factorised.
         """
+        if self._plan is None:
+            self._plan = FactorPlan(self._pattern, self._blocks)
         self._lu = self._plan.factor(self.matrix_data(policy))
         self.factorizations += 1
         return self._lu
@@ -521,6 +525,8 @@ class ChainSystem:
 
     def _apply(self, weights: np.ndarray, x: np.ndarray, trans: bool) -> np.ndarray:
         if trans:
+            if self._pt is None:
+                self._pt = self._p.T.tocsr()
             return x - self.gamma * (self._pt @ (weights * x[:, None]).reshape(-1))
         px = (self._p @ x).reshape(weights.shape)
         # einsum, not (weights * px).sum(axis=1): numpy reduces a short last axis slowly

@@ -114,7 +114,7 @@ def test_chain_system_builds_i_minus_gamma_p_pi_on_its_fixed_pattern():
         policy = np.random.default_rng(9).dirichlet(np.ones(3), size=prod.num_states)
         policy[0] = [1.0, 0.0, 0.0]  # a zero probability keeps its entries (explicit zeros)
         data = system.matrix_data(policy)
-        pattern = system._plan  # the values go into the pattern's CSR slots
+        pattern = system._pattern  # the values go into the pattern's CSR slots
         assert data.shape == (pattern.nnz,)
         dense = _system(prod, policy, 0.9)
         rebuilt = sp.csr_matrix(dense)
