@@ -423,6 +423,33 @@ def _soft_max(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return top + np.log(total), work.T
 
 
+@dataclass(frozen=True)
+class _Slots:
+    """Where each live transition P(x'|x, a) goes in J_π's CSR values (the entry of the
+    state pair (x, x')), and where the diagonal is."""
+
+    entry: np.ndarray  # row x*A + a of each live transition
+    probability: np.ndarray  # its P(x'|x, a)
+    slot: np.ndarray  # its position in the pattern's data
+    diagonal: np.ndarray  # the position of (x, x) for every x
+
+    @classmethod
+    def of(cls, p: sp.csr_matrix, absorbing: np.ndarray, pattern: sp.csr_matrix) -> _Slots:
+        """For transitions ``p`` (N*A, N), the absorbing states' indices, and J's pattern."""
+        n = pattern.shape[0]
+        a = p.shape[0] // n
+        coo = p.tocoo()
+        dead = np.zeros(n, dtype=bool)
+        dead[absorbing] = True
+        live = ~dead[coo.row // a]
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(pattern.indptr))
+        keys = rows * n + pattern.indices  # sorted: the pattern is canonical
+        entry = coo.row[live]
+        slot = np.searchsorted(keys, entry // a * np.int64(n) + coo.col[live])
+        diagonal = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+        return cls(entry, coo.data[live], slot, diagonal)
+
+
 class ChainSystem:
     """``J_π x = b`` and ``J_πᵀ x = b`` with ``J_π = I − γ P_π``, for policies that drift
     from call to call (training steps), on one reused sparse LU (in block triangular
@@ -458,23 +485,17 @@ class ChainSystem:
         absorbing = mdp.absorbing.cpu().numpy()
         self._absorbing = np.flatnonzero(absorbing)
         # J_π's pattern for every π: the diagonal and every transition of a live state
-        # (one entry per state pair); each stored transition P(x'|x, a) adds to one slot
         p = self._p.tocoo()
         live = ~absorbing[p.row // a]
-        self._entry = p.row[live]  # row x*A + a of each live transition
-        self._entry_p = p.data[live]
         state_row = np.concatenate([p.row[live] // a, np.arange(n)])
         state_col = np.concatenate([p.col[live], np.arange(n)])
         pattern = sp.csr_matrix((np.ones(state_row.size), (state_row, state_col)), shape=(n, n))
-        pattern.sum_duplicates()  # canonical: the slots are in row-major order, as keys
-        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(pattern.indptr))
-        keys = rows * n + pattern.indices  # sorted (np.unique of the pairs: 4.5 s at 10^6)
-        self._slot = np.searchsorted(keys, self._entry // a * np.int64(n) + p.col[live])
-        self._diagonal_slot = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+        pattern.sum_duplicates()  # canonical (np.unique of the pairs took 4.5 s at 10^6)
         blocks = chain_blocks(pattern)
         self._pattern, self._blocks = pattern, blocks
         # worked out at the first factorisation: a system may only be asked lu_fits
         self._plan: FactorPlan | None = None
+        self._slots: _Slots | None = None
         bounds = (0, n) if blocks is None else blocks.bounds
         #: states of the largest diagonal block the LU factorises
         self.largest_block = int(np.diff(bounds).max())
@@ -488,10 +509,13 @@ class ChainSystem:
     def matrix_data(self, policy: np.ndarray) -> np.ndarray:
         """The CSR values of ``J_π = I − γ P_π`` (absorbing rows: identity) on the
         system's fixed pattern: ``J_xx' = [x = x'] − γ Σ_a π(a|x) P(x'|x, a)``."""
-        weights = policy.reshape(-1)[self._entry] * self._entry_p
-        data = np.bincount(self._slot, weights=weights, minlength=self._pattern.nnz)
+        if self._slots is None:
+            self._slots = _Slots.of(self._p, self._absorbing, self._pattern)
+        slots = self._slots
+        weights = policy.reshape(-1)[slots.entry] * slots.probability
+        data = np.bincount(slots.slot, weights=weights, minlength=self._pattern.nnz)
         data *= -self.gamma
-        data[self._diagonal_slot] += 1.0
+        data[slots.diagonal] += 1.0
         return data
 
     def factor(self, policy: np.ndarray) -> BlockTriangularLU:
