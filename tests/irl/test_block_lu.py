@@ -203,3 +203,31 @@ def test_min_degree_order_is_the_order_superlu_would_pick():
     np.testing.assert_array_equal(kept.perm_c, np.arange(40))  # SuperLU kept the order
     rhs = np.random.default_rng(12).normal(size=40)
     np.testing.assert_allclose(kept.solve(rhs[order]), free.solve(rhs)[order], atol=1e-12)
+
+
+def test_training_on_the_block_lu_matches_one_lu_on_a_grid_product(monkeypatch):
+    # a real product past MIN_STATES (5 152 states, three DFA layers): the engine's
+    # gradient and a short training run do not depend on how J is factorised
+    import irl.solvers as solvers
+    from benchmarks.bench_irl import _counts, grid_product
+    from irl.todirl import TODIRL
+
+    prod = grid_product(42, 42)
+    assert prod.num_states >= block_lu.MIN_STATES
+    system = solvers.ChainSystem(solvers.product_to_torch(prod), 0.95)
+    assert system.largest_block < prod.num_states  # the block form is used
+    counts = _counts(prod)
+    runs = []
+    for blocks in (True, False):
+        if not blocks:
+            monkeypatch.setattr(solvers, "chain_blocks", lambda pattern: None)
+        engine = TODIRL(
+            gamma=0.95, seed=3, lr=1e-3, eval_every=0, progress=False, model_dtype="float64"
+        )
+        value, grad = engine.log_likelihood_and_gradient(prod, counts)
+        history = engine.fit(prod, counts, iterations=4)
+        runs.append((value, grad, history.log_likelihood))
+    (v1, g1, h1), (v2, g2, h2) = runs
+    assert v1 == pytest.approx(v2, rel=1e-10)
+    np.testing.assert_allclose(g1, g2, rtol=1e-7, atol=1e-9 * np.abs(g2).max())
+    np.testing.assert_allclose(h1, h2, rtol=1e-9)
