@@ -251,6 +251,16 @@ class _NaNGradient(torch.nn.Module):
         return out + torch.where(torch.tensor(True), 0.0, torch.sqrt(self.kink))
 
 
+def test_all_finite_is_exact_where_the_sum_is_not():
+    from irl.todirl import _all_finite
+
+    big = torch.tensor([3e38, 3e38, -1.0], dtype=torch.float32)  # the sum overflows
+    assert _all_finite(big) and _all_finite(torch.zeros(0))
+    for bad in (float("nan"), float("inf"), -float("inf")):
+        assert not _all_finite(torch.tensor([1.0, bad, 2.0]))
+    assert not _all_finite(torch.tensor([float("inf"), -float("inf")], dtype=torch.float64))
+
+
 def test_nan_gradient_names_the_step_and_the_parameter(setting):
     prod, demos, _, _ = setting
     model = TODIRL(
