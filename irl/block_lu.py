@@ -37,9 +37,11 @@ __all__ = [
 #: Python call per block in every solve)
 MIN_BLOCK_STATES = 64
 #: below this many states one LU of the whole matrix is faster: a solve then costs
-#: more in Python calls per block than it saves in fill (measured crossover on grid
-#: products: about 3 000 states; at 748 a factorisation takes 0.8 vs 1.4 ms)
-MIN_STATES = 4_096
+#: more in Python calls per block than it saves in fill (measured on grid products,
+#: a factorisation and a solve with one LU vs blocks: 0.73 vs 0.78 ms and 27 vs 49 µs
+#: at 748 states, 3.3 vs 2.6 ms and 117 vs 127 µs at 2 992, 5.8 vs 4.6 ms and 222 vs
+#: 215 µs at 5 152; a step takes about a third of a factorisation and 12 solves)
+MIN_STATES = 3_000
 
 
 @dataclass(frozen=True)
