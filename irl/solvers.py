@@ -463,8 +463,10 @@ class ChainSystem:
     matrix is formed. The LU is refactorised at the current policy when it has gone
     stale (:meth:`stale`): the observed rate is worse than :data:`REFACTOR_RATE`
     (the LU then costs extra sweeps in every later step too), or means more sweeps
-    in this solve than a factorisation is worth (:data:`REFACTOR_SWEEPS`; measured,
-    a factorisation costs 13–26 sweeps on grid products of 748 to 50 111 states).
+    in this solve than a factorisation is worth (:data:`REFACTOR_SWEEPS`; measured
+    on grid products, a factorisation on the block LU's plan costs about 7 sweeps at
+    748 states and 14 at 11 591, and a training step's cost stays flat for limits of
+    6 to 20 sweeps and rates of 0.1 to 0.25).
     The rule depends on residuals only, never on timings, so runs are repeatable.
 
     Attributes:
