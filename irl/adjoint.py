@@ -161,6 +161,51 @@ def _iterative(
     return AdjointResult(lam, _pull_back(mdp, lam), iterations, residual, residual <= tol)
 
 
+@dataclass(frozen=True)
+class _StateSystem:
+    """The adjoint reduced to the state chain, on the host in float64:
+    ``(I − γ P_π)ᵀ μ = Pᵀ g``, then ``λ = g + γ Π μ`` (Π zero on absorbing rows)."""
+
+    pi: np.ndarray  # (N, A)
+    live: np.ndarray  # (N,) bool
+    g: np.ndarray  # (N, A)
+    rhs: np.ndarray  # (N,) Pᵀ g
+    mu0: np.ndarray | None  # Pᵀ lam_init: the last step's μ, a close start
+
+    @classmethod
+    def of(
+        cls, mdp: TorchMDP, policy: torch.Tensor, g: torch.Tensor, lam_init: torch.Tensor | None
+    ) -> _StateSystem:
+        p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)  # (N*A, N)
+        g_np = g.detach().cpu().to(torch.float64).numpy()
+        mu0 = None
+        if lam_init is not None:
+            mu0 = p.T @ lam_init.detach().cpu().to(torch.float64).numpy().reshape(-1)
+        return cls(
+            policy.detach().cpu().to(torch.float64).numpy(),
+            ~mdp.absorbing.cpu().numpy(),
+            g_np,
+            p.T @ g_np.reshape(-1),
+            mu0,
+        )
+
+    def result(
+        self,
+        mu: np.ndarray,
+        gamma: float,
+        like: torch.Tensor,
+        iterations: int,
+        residual: float,
+        tol: float,
+    ) -> AdjointResult:
+        """λ from μ, both as tensors on ``like``'s device and dtype."""
+        lam = self.g + gamma * (self.pi * self.live[:, None]) * mu[:, None]
+        lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=like.device, dtype=like.dtype)
+        mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=like.device, dtype=like.dtype)
+        converged = residual <= tol and bool(np.isfinite(lam).all())
+        return AdjointResult(lam_t, mu_t, iterations, residual, converged)
+
+
 def _direct(
     mdp: TorchMDP,
     policy: torch.Tensor,
@@ -170,22 +215,11 @@ def _direct(
     lam_init: torch.Tensor | None,
     cache: dict[str, Any] | None,
 ) -> AdjointResult:
-    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)  # (N*A, N)
-    pi = policy.detach().cpu().to(torch.float64).numpy()
-    live = ~mdp.absorbing.cpu().numpy()
-    g_np = g.detach().cpu().to(torch.float64).numpy()
-    rhs = p.T @ g_np.reshape(-1)
-    mu0 = None  # the last step's μ = Pᵀλ is a close start
-    if lam_init is not None:
-        mu0 = p.T @ lam_init.detach().cpu().to(torch.float64).numpy().reshape(-1)
+    state = _StateSystem.of(mdp, policy, g, lam_init)
     # (I − γ P_π)ᵀ μ = Pᵀ g on the LU shared with Newton's soft VI, refined to tol
     system = chain_system(mdp, gamma, cache)
-    mu, sweeps, residual = system.solve(pi, rhs, trans=True, rtol=tol, x0=mu0)
-    lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
-    lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
-    mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
-    converged = residual <= tol and bool(np.isfinite(lam).all())
-    return AdjointResult(lam_t, mu_t, sweeps, residual, converged)
+    mu, sweeps, residual = system.solve(state.pi, state.rhs, trans=True, rtol=tol, x0=state.mu0)
+    return state.result(mu, gamma, g, sweeps, residual, tol)
 
 
 def _state_iterative(
@@ -201,16 +235,10 @@ def _state_iterative(
     ``μ ← Pᵀg + γ P_πᵀ μ``, then ``λ = g + γ Π μ``. The same contraction as
     ``"iterative"``, but each sweep is one N×N sparse matvec instead of N·A-sized
     torch work. Warm start: ``μ = Pᵀ lam_init``. Stops when ``‖Δμ‖₁ <= tol ‖Pᵀg‖₁``."""
-    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
-    pi = policy.detach().cpu().to(torch.float64).numpy()
-    live = ~mdp.absorbing.cpu().numpy()
-    g_np = g.detach().cpu().to(torch.float64).numpy()
-    rhs = p.T @ g_np.reshape(-1)
-    chain_t = (gamma * state_chain(mdp, pi)).T.tocsr()  # γ P_πᵀ
-    if lam_init is None:
-        mu = rhs.copy()
-    else:
-        mu = p.T @ lam_init.detach().cpu().to(torch.float64).numpy().reshape(-1)
+    state = _StateSystem.of(mdp, policy, g, lam_init)
+    rhs = state.rhs
+    chain_t = (gamma * state_chain(mdp, state.pi)).T.tocsr()  # γ P_πᵀ
+    mu = rhs.copy() if state.mu0 is None else state.mu0
     scale = float(np.abs(rhs).sum())
     tol = max(tol, precision_floor(g.dtype, 1.0 / (1.0 - gamma)))
     residual = 0.0 if scale == 0.0 else float("inf")
@@ -222,10 +250,7 @@ def _state_iterative(
             mu = mu_new
             if residual <= tol:
                 break
-    lam = g_np + gamma * (pi * live[:, None]) * mu[:, None]
-    lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=g.device, dtype=g.dtype)
-    mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=g.device, dtype=g.dtype)
-    return AdjointResult(lam_t, mu_t, iterations, residual, residual <= tol)
+    return state.result(mu, gamma, g, iterations, residual, tol)
 
 
 def adjoint_solve(

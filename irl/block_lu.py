@@ -57,10 +57,6 @@ class ChainBlocks:
     order: np.ndarray
     bounds: tuple[int, ...]
 
-    @property
-    def num_blocks(self) -> int:
-        return len(self.bounds) - 1
-
 
 def chain_blocks(
     graph: sp.spmatrix, min_block: int | None = None, min_states: int | None = None
