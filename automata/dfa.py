@@ -10,7 +10,7 @@ Alphabets: by default every subset of the atoms is a letter (2^n letters). An
 *exclusive* alphabet allows at most one atom at a time (n + 1 letters: no atom,
 or exactly one); its ``care`` guard says which assignments are letters.
 
-Traces follow DESIGN.md: a trace is the list of labels of the visited states,
+Traces follow docs/semantics.md, Semantics 1: a trace is the list of labels of the visited states,
 the DFA starts in ``initial`` before reading the first letter, and a trace is
 accepted iff the state after reading all of it is accepting. The empty trace is
 never accepted.
@@ -200,7 +200,7 @@ class DFA:
         return states
 
     def accepts(self, trace: Trace) -> bool:
-        """Whether the trace is accepted; the empty trace never is (DESIGN.md Semantics 3)."""
+        """Whether the trace is accepted; the empty trace never is (docs/semantics.md, Semantics 3)."""
         states = self.run(trace)
         return len(states) > 1 and states[-1] in self.accepting
 

@@ -6,7 +6,7 @@ and symmetric difference differ only in the acceptance test applied to a pair.
 Complement is the difference from the language of all non-empty traces.
 Results are minimized with :func:`automata.minimize.minimize`.
 
-Two conventions matter (DESIGN.md, Semantics 3 and CONTRACTS.md):
+Two conventions matter (docs/semantics.md, Semantics 3 and CONTRACTS.md):
 
 * **The empty trace is never accepted.** The product starts in a fresh
   *start* state that is never accepting and has the outgoing edges of the pair
@@ -118,7 +118,7 @@ def product(a: DFA, b: DFA, accept: AcceptTest, *, minimal: bool = True) -> DFA:
     """The product of two DFAs: one breadth-first search over reachable pairs.
 
     States of the result are the pairs ``(p, q)`` reachable from the pair of
-    initial states, plus a fresh start state (never accepting, DESIGN.md
+    initial states, plus a fresh start state (never accepting, docs/semantics.md
     Semantics 3). An edge from ``(p, q)`` to ``(p', q')`` carries the
     conjunction of the two guards; false conjunctions are dropped, so the
     result is complete and deterministic when ``a`` and ``b`` are. A pair is
@@ -229,7 +229,7 @@ def symmetric_difference(a: DFA, b: DFA) -> DFA:
 def complement(a: DFA) -> DFA:
     """All non-empty traces over ``a``'s alphabet that ``a`` rejects, minimized.
 
-    The empty trace stays rejected (DESIGN.md Semantics 3): the complement is
+    The empty trace stays rejected (docs/semantics.md, Semantics 3): the complement is
     taken relative to the non-empty traces, not by flipping the initial state.
     """
     return difference(universal(a.atoms, a.exclusive), a)

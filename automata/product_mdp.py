@@ -1,6 +1,6 @@
 """The product of a finite MDP with a task DFA, built on its reachable part.
 
-Product states are pairs ``x = (s, q)``. Following DESIGN.md, Semantics 1 and 5:
+Product states are pairs ``x = (s, q)``. Following docs/semantics.md, Semantics 1 and 5:
 
 * the DFA reads the label of every *visited* state, the initial one included,
   so the initial product states are ``(s0, delta(q0, L(s0)))`` for ``s0`` in the

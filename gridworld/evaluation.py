@@ -95,7 +95,7 @@ def transfer_policy(policy: np.ndarray, src: Any, dst: Any) -> np.ndarray:
 def relabel_demonstrations(demos: Any, mdp: Any, task: Any) -> Any:
     """The same MDP trajectories with the DFA states of another task.
 
-    q_0 = δ(q_init, L(s_0)), q_{t+1} = δ(q_t, L(s_{t+1})) (DESIGN.md semantics 1).
+    q_0 = δ(q_init, L(s_0)), q_{t+1} = δ(q_t, L(s_{t+1})) (docs/semantics.md, Semantics 1).
 
     Args:
         demos: ``irl.Demonstrations``.

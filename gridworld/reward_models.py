@@ -47,7 +47,7 @@ class StateOnlyRewardMLP(nn.Module):
     It takes the inputs ``irl.TODIRL`` / ``irl.MaxEntIRL`` build, ``(B, D)`` rows of
     ``features ⊕ [onehot(q)] ⊕ onehot(a)``, and ignores the last ``num_actions``
     columns. The terminal reward of an absorbing state (the engine zeroes the action
-    part, DESIGN.md (3.4)) is therefore the same function of ``obs(s) ⊕ onehot(q)``.
+    part, docs/semantics.md (3.4)) is therefore the same function of ``obs(s) ⊕ onehot(q)``.
 
     Args:
         input_dim: D, the full input width the engine builds.

@@ -1,6 +1,6 @@
 """The exact gradient of the demonstration log-likelihood through the soft Bellman fixed point.
 
-DESIGN.md (3.6)–(3.7): with ``M = P Π_θ``,
+docs/semantics.md (3.6)–(3.7): with ``M = P Π_θ``,
 ``∂L_D/∂θ = gᵀ (I − γM)^-1 ∂R/∂θ``, ``g(x, a) = n(x, a) − n(x) π(a|x)``.
 We never form ``∂Q/∂θ``: :func:`adjoint_solve` solves ``(I − γM)ᵀ λ = g`` once,
 and the engine then runs one backward pass of R_θ with upstream gradient λ

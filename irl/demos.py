@@ -2,7 +2,7 @@
 
 A trajectory is ``x_0, a_0, x_1, ..., a_{T-1}, x_T`` over product states
 ``x_t = (s_t, q_t)``. It ends when it *enters* an absorbing state (success or
-failure, DESIGN.md Semantics 5) — absorbing states take no action, so a
+failure, docs/semantics.md, Semantics 5) — absorbing states take no action, so a
 trajectory that starts in one has ``T = 0`` — or when it has taken
 ``horizon`` actions.
 

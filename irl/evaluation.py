@@ -1,7 +1,7 @@
 """Exact task performance of a policy on the product (seed eqs. 3.8 and 3.9).
 
 ``y(x)`` is the probability that the chain a policy induces on the product
-reaches a success state from ``x`` (DESIGN.md, Semantics 6):
+reaches a success state from ``x`` (docs/semantics.md, Semantics 6):
 
 * ``y = 1`` on success states;
 * ``y = 0`` on states from which no success state is reachable in that chain
@@ -229,7 +229,7 @@ def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
     """The probability ``y`` of finishing the task from each product state, and ``L_phi``.
 
     Implements seed eq. (3.8) exactly (graph search for the zeros, then a sparse
-    direct solve) and eq. (3.9) with the initial-label convention of DESIGN.md
+    direct solve) and eq. (3.9) with the initial-label convention of docs/semantics.md
     Semantics 1: ``L_phi = product.initial @ y``.
 
     Args:

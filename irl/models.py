@@ -4,7 +4,7 @@ A reward model is any ``torch.nn.Module`` mapping a batch of inputs of shape
 (B, D) to B scalars (shape (B,) or (B, 1)). The input of product state
 x = (s, q) and action a is ``obs(s) ⊕ onehot(q) ⊕ onehot(a)`` (docs/CONTRACTS.md);
 the terminal reward of an absorbing state is the same network with the action
-part zeroed (DESIGN.md (3.4)). The memoryless baseline drops ``onehot(q)``.
+part zeroed (docs/semantics.md (3.4)). The memoryless baseline drops ``onehot(q)``.
 A model whose output does not depend on the action part may say so with a
 ``reads_action = False`` attribute: the engines then evaluate it once per state
 (action part zeroed) instead of once per (state, action) pair, A× less work.

@@ -1,6 +1,6 @@
 """Soft and hard value iteration on a (product) MDP, in torch, float64 by default.
 
-The soft solver is the fixed point of DESIGN.md (3.4)–(3.5):
+The soft solver is the fixed point of docs/semantics.md (3.4)–(3.5):
 
     Q(x, a) = R(x, a) + γ Σ_x' P(x'|x, a) V(x')
     V(x)    = log Σ_a exp Q(x, a)        on non-absorbing x,

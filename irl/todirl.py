@@ -1,6 +1,6 @@
 """TODIRL (seed Algorithm 1) and the memoryless MaxEnt IRL baseline, on one engine.
 
-Each training step (DESIGN.md "TODIRL"):
+Each training step (docs/semantics.md, "The TODIRL equations"):
 
 1. one forward pass of R_θ over all (x, a) — and over absorbing x with the
    action input zeroed, the terminal reward;

@@ -1,4 +1,4 @@
-"""The reference evaluator: does a finite trace satisfy a formula? (DESIGN.md Semantics 3–4).
+"""The reference evaluator: does a finite trace satisfy a formula? (docs/semantics.md, Semantics 3–4).
 
 A direct, recursive reading of the LTLf semantics of De Giacomo & Vardi
 (IJCAI 2013) on finite, non-empty traces, with regular expressions matched

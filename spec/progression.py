@@ -10,7 +10,7 @@ node. That keeps the states finite (finitely many leaves, hence finitely many
 functions of them) where syntactic simplification alone can let residuals
 grow forever (``(a W last) W G a``).
 
-Progression (DESIGN.md Semantics 3). A formula ``ψ`` speaks about the current
+Progression (docs/semantics.md, Semantics 3). A formula ``ψ`` speaks about the current
 step, which exists. Reading that step's letter ``σ`` leaves an obligation on
 the rest of the trace, which may be empty; ``prog(ψ, σ)`` returns it as a pair
 ``(strong, φ)``: the rest must satisfy ``φ`` at its first step, and

@@ -1,4 +1,4 @@
-"""The package boundaries of DESIGN.md: what importing each layer loads."""
+"""The package boundaries of docs/CONTRACTS.md: what importing each layer loads."""
 
 from __future__ import annotations
 
