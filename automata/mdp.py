@@ -19,9 +19,9 @@ name is known is decided by the task when the product is built
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -180,8 +180,9 @@ def _check_names(names: Sequence[str] | None, count: int, what: str) -> tuple[st
 class FiniteMDP:
     """A finite MDP ``(S, A, P, rho, gamma)`` with a label and optional features per state.
 
-    Build one with :meth:`from_dense`, :meth:`from_sparse`, :meth:`from_successors`
-    or :meth:`from_gymnasium`, or pass a sparse ``(S*A, S)`` matrix directly.
+    Build one with :meth:`from_dense`, :meth:`from_sparse`, :meth:`from_successors`,
+    the Gymnasium adapters of :mod:`automata.envs`, or pass a sparse ``(S*A, S)``
+    matrix directly.
     Construction validates everything once; afterwards the object is frozen and
     its arrays are read-only.
 
@@ -484,112 +485,6 @@ class FiniteMDP:
             features,
             **kwargs,
         )
-
-    @classmethod
-    def from_gymnasium(
-        cls,
-        env_or_P: Any,
-        *,
-        labels: Sequence[LabelLike] | Callable[[int], LabelLike] | None = None,
-        initial: Any = None,
-        gamma: float = 0.99,
-        terminal: Literal["absorb", "keep"] = "absorb",
-        features: Any = None,
-        **kwargs: Any,
-    ) -> FiniteMDP:
-        """Builds an MDP from a Gymnasium toy-text environment or its ``P`` dictionary.
-
-        ``P[s][a]`` is a list of ``(probability, next_state, reward, terminated)``
-        (FrozenLake, CliffWalking, Taxi). The same next state may be listed
-        more than once (FrozenLake's slippery corners): the probabilities are
-        summed. Rewards are dropped — a task supplies the objective.
-
-        Terminal states: every state ``s'`` that some entry enters with
-        ``terminated=True`` ends the episode in Gymnasium, but ``P[s']`` may
-        still list ordinary moves (CliffWalking's goal, Taxi's delivered
-        states). With ``terminal="absorb"`` (the default) those states become
-        self-loops under every action, which is what an ended episode means;
-        ``terminal="keep"`` uses ``P`` exactly as given.
-
-        Args:
-            env_or_P: a Gymnasium env (``env.unwrapped.P`` is read, and
-                ``initial_state_distrib`` when ``initial`` is None), or the
-                ``P`` dictionary itself.
-            labels: S labels, or a function ``s -> label``; default: every label empty.
-            initial: the initial distribution; required when a bare ``P`` is passed.
-            gamma: the discount factor.
-            terminal: ``"absorb"`` or ``"keep"`` (see above).
-            features: optional ``(S, d)`` features.
-            **kwargs: ``feature_shape``, ``state_names``, ``action_names``.
-
-        Raises:
-            MDPError: if ``P`` is malformed (missing states or actions, entries that
-                are not 4-tuples), ``initial`` is missing, or any check fails.
-        """
-        if terminal not in ("absorb", "keep"):
-            raise MDPError(f"terminal must be 'absorb' or 'keep', got {terminal!r}")
-        if isinstance(env_or_P, Mapping):
-            P, unwrapped = env_or_P, None
-        else:
-            unwrapped = getattr(env_or_P, "unwrapped", env_or_P)
-            found = getattr(unwrapped, "P", None)
-            if not isinstance(found, Mapping):
-                raise MDPError(
-                    f"{type(env_or_P).__name__} has no toy-text transition dictionary "
-                    "env.unwrapped.P; pass P itself or a toy-text env (FrozenLake, Taxi, ...)"
-                )
-            P = found
-        S = len(P)
-        if S == 0 or set(P) != set(range(S)):
-            raise MDPError(f"P must have the states 0..{S - 1} as keys")
-        A = len(P[0])
-        rows: list[int] = []
-        cols: list[int] = []
-        probs: list[float] = []
-        terminal_states: set[int] = set()
-        for s in range(S):
-            if len(P[s]) != A or set(P[s]) != set(range(A)):
-                raise MDPError(f"P[{s}] must have the actions 0..{A - 1} as keys, like P[0]")
-            for a in range(A):
-                for entry in P[s][a]:
-                    if len(entry) != 4:
-                        raise MDPError(
-                            f"P[{s}][{a}] entries must be (prob, next, reward, terminated), "
-                            f"got {entry!r}"
-                        )
-                    p, nxt, _reward, done = entry
-                    rows.append(s * A + a)
-                    cols.append(int(nxt))
-                    probs.append(float(p))
-                    if done:
-                        terminal_states.add(int(nxt))
-        rows_a = np.asarray(rows, dtype=np.int64)
-        cols_a = np.asarray(cols, dtype=np.int64)
-        probs_a = np.asarray(probs, dtype=np.float64)
-        bad = np.flatnonzero((cols_a < 0) | (cols_a >= S))
-        if bad.size:
-            s, a = divmod(int(rows_a[bad[0]]), A)
-            raise MDPError(f"P[{s}][{a}] names next state {cols_a[bad[0]]}, not in [0, {S})")
-        if terminal == "absorb" and terminal_states:
-            term = np.fromiter(sorted(terminal_states), dtype=np.int64)
-            keep = ~np.isin(rows_a // A, term)
-            loop_rows = (term[:, None] * A + np.arange(A)).ravel()
-            rows_a = np.concatenate([rows_a[keep], loop_rows])
-            cols_a = np.concatenate([cols_a[keep], np.repeat(term, A)])
-            probs_a = np.concatenate([probs_a[keep], np.ones(loop_rows.size)])
-        matrix = sp.coo_matrix((probs_a, (rows_a, cols_a)), shape=(S * A, S)).tocsr()
-
-        if initial is None:
-            initial = getattr(unwrapped, "initial_state_distrib", None)
-            if initial is None:
-                raise MDPError("initial is required when the env has no initial_state_distrib")
-        if labels is None:
-            label_list: list[LabelLike] = [None] * S
-        elif callable(labels):
-            label_list = [labels(s) for s in range(S)]
-        else:
-            label_list = list(labels)
-        return cls(S, A, matrix, initial, _normalize_labels(label_list), gamma, features, **kwargs)
 
 
 __all__ = ["PROB_TOL", "FiniteMDP", "Label", "LabelLike", "normalize_label"]

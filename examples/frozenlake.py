@@ -1,7 +1,7 @@
 """Gymnasium's FrozenLake 8x8 with a task of its own: fetch a key, then reach the goal.
 
 The lake comes from Gymnasium (``env.unwrapped.P``) through
-``FiniteMDP.from_gymnasium``; each cell is labelled with its map letter
+``automata.envs.from_gymnasium``; each cell is labelled with its map letter
 (S, F, H, G) and one chosen frozen cell also with ``key``. The task file
 ``examples/tasks/frozenlake.task`` says: key first, then the goal, never a hole.
 
@@ -53,7 +53,7 @@ def import_gymnasium():
 
 def lake_mdp(opts: Options):
     """FrozenLake 8x8 as a FiniteMDP, cells labelled by their map letter (+ the key)."""
-    from automata import FiniteMDP
+    from automata.envs import from_gymnasium
 
     gym = import_gymnasium()
     env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=bool(opts.slippery))
@@ -67,7 +67,7 @@ def lake_mdp(opts: Options):
     def label(s: int) -> set[str]:
         return {desc.flat[s].decode(), "key"} if s == key else {desc.flat[s].decode()}
 
-    mdp = FiniteMDP.from_gymnasium(env, labels=label, gamma=opts.gamma)
+    mdp = from_gymnasium(env, labels=label, gamma=opts.gamma)
     # Gymnasium's reward: 1 on entering G. Expected reward of (s, a):
     reward = np.zeros((mdp.num_states, mdp.num_actions))
     for s, row in env.unwrapped.P.items():

@@ -56,7 +56,7 @@ def import_gymnasium():
 
 def taxi_mdp(opts: Options):
     """Taxi as a FiniteMDP with event labels, and Gymnasium's expected reward (S, A)."""
-    from automata import FiniteMDP
+    from automata.envs import from_gymnasium
 
     gym = import_gymnasium()
     env_id = "Taxi-v4" if "Taxi-v4" in gym.registry else "Taxi-v3"
@@ -74,7 +74,7 @@ def taxi_mdp(opts: Options):
             names.add("checkpoint")
         return names
 
-    mdp = FiniteMDP.from_gymnasium(env, labels=label, gamma=opts.gamma)
+    mdp = from_gymnasium(env, labels=label, gamma=opts.gamma)
     reward = np.zeros((mdp.num_states, mdp.num_actions))
     for s, row in env.P.items():
         if "delivered" in mdp.labels[s]:

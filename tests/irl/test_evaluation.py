@@ -173,12 +173,12 @@ def test_monte_carlo_agrees_within_confidence() -> None:
 
 def frozenlake(slippery: bool):
     gym = pytest.importorskip("gymnasium")
-    from automata import FiniteMDP
+    from automata.envs import from_gymnasium
 
     env = gym.make("FrozenLake-v1", map_name="8x8", is_slippery=slippery)
     desc = env.unwrapped.desc
     names = {b"H": "hole", b"G": "goal"}
-    return FiniteMDP.from_gymnasium(env, labels=lambda s: names.get(desc.flat[s])), desc
+    return from_gymnasium(env, labels=lambda s: names.get(desc.flat[s])), desc
 
 
 def goal_no_hole():
@@ -248,7 +248,7 @@ def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
     """End to end: Gymnasium's own simulator agrees with L_phi of a policy on the product."""
     gym = pytest.importorskip("gymnasium")
     import spec
-    from automata import FiniteMDP
+    from automata.envs import from_gymnasium
     from irl import hard_value_iteration
 
     task_file = Path(__file__).resolve().parents[2] / "examples" / "tasks" / "frozenlake.task"
@@ -260,7 +260,7 @@ def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
     def label(s: int) -> set[str]:
         return {desc.flat[s].decode(), "key"} if s == key else {desc.flat[s].decode()}
 
-    prod = product(FiniteMDP.from_gymnasium(env, labels=label), task)
+    prod = product(from_gymnasium(env, labels=label), task)
     N, A = prod.num_states, prod.num_actions
     # a deliberately imperfect policy: mostly the optimal one, some uniform noise
     _, _, best = hard_value_iteration(prod, np.zeros((N, A)), 0.95, terminal=prod.success * 1.0)
