@@ -22,7 +22,7 @@ bare ``DFA`` works too, with ``DFA.letter`` as the labeling map.
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -268,33 +268,61 @@ def _letters(
     letter_fn = getattr(task, "letter", None)
     if letter_fn is None:
         raise TypeError(f"{type(task).__name__} has no .letter (the labeling map)")
-    out: list[Any] = []
     ignored: set[str] = set()
-    for k, label in enumerate(distinct):
-        try:
-            out.append(letter_fn(label))
-            continue
-        except LabelError as err:
-            first = int(np.flatnonzero(label_id == k)[0])
-            if unknown_labels == "error":
-                raise LabelError(
-                    f"MDP state {first} has label {sorted(label)}: {err.message}; "
-                    "pass unknown_labels='warn' or 'ignore' to drop names the task does not know"
-                ) from err
-        known = set()
-        for name in label:
-            try:
-                letter_fn(frozenset((name,)))
-                known.add(name)
-            except LabelError:
-                ignored.add(name)
-        out.append(letter_fn(frozenset(known)))  # still raises for e.g. two exclusive atoms
+    out = [
+        letter_of(
+            letter_fn,
+            label,
+            unknown_labels,
+            lambda k=k: f"MDP state {int(np.flatnonzero(label_id == k)[0])}",
+            ignored,
+        )
+        for k, label in enumerate(distinct)
+    ]
     if ignored and unknown_labels == "warn":
         warnings.warn(
             f"MDP labels name events the task does not know, ignored: {sorted(ignored)}",
             stacklevel=3,
         )
     return out
+
+
+def letter_of(
+    letter_fn: Callable[[Label], Any],
+    label: Label,
+    unknown_labels: UnknownLabels,
+    where: Callable[[], str],
+    ignored: set[str],
+) -> Any:
+    """The DFA letter of one label set under the ``unknown_labels`` policy of :func:`product`.
+
+    Args:
+        letter_fn: the task's labeling map (``task.letter``).
+        label: the names one state emits.
+        unknown_labels: ``"error"``, ``"warn"`` or ``"ignore"`` (see :func:`product`).
+        where: names the state for the error message (called only on an error).
+        ignored: collects the names dropped under ``"warn"`` / ``"ignore"``.
+
+    Raises:
+        LabelError: naming the state, for a label the task rejects under ``"error"``, or
+            one that is wrong as a whole (two atoms of an exclusive task) under any policy.
+    """
+    try:
+        return letter_fn(label)
+    except LabelError as err:
+        if unknown_labels == "error":
+            raise LabelError(
+                f"{where()} has label {sorted(label)}: {err.message}; "
+                "pass unknown_labels='warn' or 'ignore' to drop names the task does not know"
+            ) from err
+    known = set()
+    for name in label:
+        try:
+            letter_fn(frozenset((name,)))
+            known.add(name)
+        except LabelError:
+            ignored.add(name)
+    return letter_fn(frozenset(known))  # still raises for e.g. two exclusive atoms
 
 
 def _reachable_by_levels(
@@ -541,4 +569,4 @@ def product(
     )
 
 
-__all__ = ["ProductMDP", "UnknownLabels", "product"]
+__all__ = ["ProductMDP", "UnknownLabels", "letter_of", "product"]
