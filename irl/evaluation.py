@@ -10,9 +10,13 @@ reaches a success state from ``x`` (docs/semantics.md, Semantics 6):
 * on the remaining states ``U``, ``(I - P_UU) y_U = P_{U,succ} 1``, which is
   nonsingular because every state of ``U`` reaches success with positive
   probability, so ``P_UU`` is strictly substochastic on every closed class.
-  It is solved directly with SuperLU (``scipy.sparse.linalg.splu``, minimum
-  degree ordering on ``A^T + A``), one block per strongly connected component
-  of the DFA, downstream components first.
+  It is solved on the *jump chain* (each row conditioned on leaving its state),
+  block by block in the topological order of the chain's strongly connected
+  classes, downstream first, by sparse LU — and every LU answer must pass an a
+  posteriori proof that it is accurate to 1e-10 (:func:`_certified`). A class the
+  chain leaves only with negligible probability (a policy that dawdles in a loop)
+  makes ``I - P_UU`` singular to rounding; there the LU fails the proof, and
+  state elimination, which never subtracts, gives the exact answer.
 
 ``L_phi = sum_s rho(s) y(s, delta(q0, L(s)))``, i.e. ``product.initial @ y``.
 
@@ -21,6 +25,7 @@ Only numpy and scipy are used here.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -29,6 +34,7 @@ import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 from automata.errors import MDPError
+from irl.block_lu import chain_blocks
 
 POLICY_TOL = 1e-6
 """Absolute tolerance on the row sums of a policy."""
@@ -122,107 +128,248 @@ def can_reach(chain: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
     return mask[:N]
 
 
-def _solve_order(product: Any, idx: np.ndarray) -> list[np.ndarray]:
-    """Splits the unknowns into blocks by DFA strongly connected component, downstream first.
-
-    The chain only moves from DFA state q to states the DFA can reach from q,
-    so solving the components that reach fewer others first lets each block's
-    right-hand side use the blocks already solved. One block when the DFA is
-    large or unknown.
-
-    Returns:
-        Position arrays into ``idx``, in solve order.
-    """
-    dfa = getattr(product, "dfa", None)
-    Q = int(getattr(dfa, "num_states", 0) or 0)
-    if dfa is None or Q <= 1 or Q > 512:
-        return [np.arange(idx.size)]
-    adj = np.eye(Q, dtype=np.int64)
-    for q in range(Q):
-        adj[q, list(dfa.targets(q))] = 1
-    reach = adj > 0
-    while True:  # transitive closure by squaring
-        nxt = (reach.astype(np.int64) @ reach.astype(np.int64)) > 0
-        if np.array_equal(nxt, reach):
-            break
-        reach = nxt
-    _, comp = csgraph.connected_components(sp.csr_matrix(adj), directed=True, connection="strong")
-    q = np.asarray(product.states)[idx, 1]
-    blocks = []
-    for c in sorted(set(comp[q].tolist()), key=lambda c: int(reach[comp == c][0].sum())):
-        blocks.append(np.flatnonzero(comp[q] == c))
-    return blocks
-
+#: bound on the absolute error of a reach probability (and on the relative error of an
+#: expected time) that an LU solution must be certified to before it is returned
+CERTIFIED_TOL = 1e-10
 
 STATE_ELIMINATION_MAX = 3000
-"""Largest block solved by state elimination when the sparse LU fails."""
+"""Largest strongly connected class solved by state elimination when the LU's answer
+cannot be certified."""
 
 
-def _solve_block(
-    system: sp.csc_matrix, jump: sp.csr_matrix, rhs: np.ndarray, loss: np.ndarray
-) -> np.ndarray:
-    """``(I - jump) y = rhs`` by sparse LU; by state elimination when the LU fails.
+@dataclass(frozen=True)
+class _Transient:
+    """The jump chain among the unknown states and where it leaves them.
 
-    ``loss`` is each row's remaining mass (towards failure), ``1 - jump - rhs``
-    computed without subtracting, which the elimination needs.
-
-    A class of states the policy leaves only with tiny probability (a 2-cycle
-    left with probability 1e-20, say) makes ``I - jump`` singular in floating
-    point although the answer is well defined. The LU's answer is kept when it
-    solves the system to 1e-9; otherwise :func:`_eliminate` gives it.
+    Attributes:
+        jump: ``(n, n)`` CSR, transitions among the unknown states conditioned on
+            leaving the current one (no self-loops): ``jump[k, j] = P(j|k) / (1 - P(k|k))``.
+        exit: ``(n,)`` each row's jump mass out of the unknown states, computed as a sum
+            of positive entries (never ``1 - sum(jump[k])``), so ``jump 1 + exit = 1``
+            holds to rounding *relative to each term* however small the exit is.
+        leave: ``(n,)`` the probability ``1 - P(k|k)`` of leaving each state in one step
+            (also a sum of positives).
     """
-    try:
-        y = spla.splu(system, permc_spec="MMD_AT_PLUS_A").solve(rhs)
-        if np.all(np.isfinite(y)) and np.max(np.abs(system @ y - rhs), initial=0.0) <= 1e-9:
-            return y
-    except RuntimeError:  # "Factor is exactly singular"
-        pass
-    if system.shape[0] > STATE_ELIMINATION_MAX:
-        raise RuntimeError(
-            f"the policy's chain is numerically singular on {system.shape[0]} states (it"
-            " leaves a set of states only with negligible probability), too many for"
-            f" state elimination (at most {STATE_ELIMINATION_MAX})"
-        )
-    return _eliminate(jump.toarray(), rhs, loss)
+
+    jump: sp.csr_matrix
+    exit: np.ndarray
+    leave: np.ndarray
 
 
-def _eliminate(jump: np.ndarray, rhs: np.ndarray, loss: np.ndarray) -> np.ndarray:
-    """Reach probabilities by state elimination with sums of positives only.
+def _apply_stably(
+    jump: sp.coo_matrix, exit: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(I - jump) v`` written as ``exit ∘ v + Σ_j jump[k, j] (v_k - v_j)``, and the sum of
+    its terms' magnitudes (for a rounding margin).
 
-    Grassmann–Taksar–Heyman style: states are eliminated last to first; the
-    probability of leaving a state is the *sum* of its off-diagonal entries
-    (never ``1 - P(x|x)``), so no step subtracts nearly equal numbers, and the
-    answer is exact to rounding however rarely a set of states is left.
+    Because ``jump 1 + exit = 1``, this equals ``(I - jump) v`` exactly, but each term is
+    a product of positive data with a difference of nearby values: it keeps its relative
+    accuracy where the textbook form ``v_k - (jump v)_k`` cancels to rounding noise.
+    """
+    n = exit.size
+    diff = jump.data * (v[jump.row] - v[jump.col])
+    value = exit * v + np.bincount(jump.row, weights=diff, minlength=n)
+    size = np.abs(exit * v) + np.bincount(jump.row, weights=np.abs(diff), minlength=n)
+    return value, size
 
-    Args:
-        jump: ``(n, n)`` transitions among the unknown states, no self-loops.
-        rhs: ``(n,)`` one-step expected y of leaving the block (success counts 1).
-        loss: ``(n,)`` one-step expected ``1 - y`` of leaving the block; each row of
-            ``jump`` plus ``rhs`` plus ``loss`` sums to 1.
 
-    Returns:
-        ``(n,)`` the solution ``y`` of ``(I - jump) y = rhs``.
+def _certified(
+    jump: sp.csr_matrix, exit: np.ndarray, rhs: np.ndarray, x: np.ndarray, lu: spla.SuperLU
+) -> bool:
+    """Whether ``x`` provably solves ``(I - jump) x = rhs`` to :data:`CERTIFIED_TOL`.
+
+    ``A = I - jump`` is a nonsingular M-matrix (every unknown state leaves the unknown
+    states with positive probability), so ``A⁻¹ ≥ 0``. With the residual
+    ``r = rhs - A x`` and any ``v ≥ 0`` with ``A v ≥ σ 1`` (σ > 0), ``|A⁻¹ r| ≤ ‖r‖∞
+    A⁻¹ 1 ≤ ‖r‖∞ v / σ``. ``v`` is the LU's own solution of ``A v = 1`` (the expected
+    time to leave), and both ``A x`` and ``A v`` are evaluated by :func:`_apply_stably`
+    from the exit masses, not from the matrix the LU saw: so a block the chain leaves
+    with probability 1e-12, where ``I - jump`` is singular to rounding and the LU's
+    answer may be anything with a residual below 1e-12, fails this check, while a
+    well-conditioned block passes it with a bound near 1e-14.
+    """
+    if not np.all(np.isfinite(x)):
+        return False
+    coo = jump.tocoo()
+    slack = (np.max(np.diff(jump.indptr), initial=0) + 4) * np.finfo(np.float64).eps
+    value, size = _apply_stably(coo, exit, x)
+    residual = np.max(np.abs(rhs - value) + slack * (size + np.abs(rhs)), initial=0.0)
+    v = lu.solve(np.ones(exit.size))
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        return False
+    value, size = _apply_stably(coo, exit, v)
+    sigma = float(np.min(value - slack * size, initial=1.0))
+    if sigma <= 0.0:
+        return False
+    scale = max(1.0, float(np.max(np.abs(x), initial=0.0)))
+    return residual * float(np.max(v, initial=0.0)) / sigma <= CERTIFIED_TOL * scale
+
+
+def _strong_classes(jump: sp.csr_matrix) -> list[np.ndarray]:
+    """The chain's strongly connected classes, downstream first (a class only leads to
+    classes listed before it), with runs of single states merged into one group (a
+    group of single states is triangular: the LU solves it by substitution)."""
+    count, labels = csgraph.connected_components(jump, directed=True, connection="strong")
+    src = np.repeat(np.arange(jump.shape[0]), np.diff(jump.indptr))
+    cross = labels[src] != labels[jump.indices]
+    # scipy numbers the classes so that every edge between two leads to a smaller label
+    # (block_lu.chain_blocks relies on the same numbering); refuse anything else
+    if not bool(np.all(labels[src[cross]] > labels[jump.indices[cross]])):
+        raise RuntimeError("strongly connected classes are not numbered downstream first")
+    order = np.argsort(labels, kind="stable")
+    sizes = np.bincount(labels, minlength=count)
+    groups: list[np.ndarray] = []
+    start, singles = 0, 0
+    for size in sizes.tolist():
+        if size == 1:
+            singles += 1
+            continue
+        if singles:
+            groups.append(order[start : start + singles])
+            start += singles
+            singles = 0
+        groups.append(order[start : start + size])
+        start += size
+    if singles:
+        groups.append(order[start : start + singles])
+    return groups
+
+
+def _solve_transient(chain: _Transient, rhs: np.ndarray) -> np.ndarray:
+    """``x = (I - jump)⁻¹ rhs`` for a nonnegative ``rhs``, exactly to rounding.
+
+    The unknown states are split into the blocks of :func:`irl.block_lu.chain_blocks`
+    (strongly connected classes in topological order, small ones merged) and solved
+    downstream first, each by sparse LU whose answer :func:`_certified` must prove
+    accurate. A block that fails the proof is split into its strongly connected
+    classes; a class that fails it too (the chain lingers in it and leaves it only
+    with negligible probability) is solved by state elimination (:func:`_eliminate`),
+    which is exact to rounding whatever the exit probabilities are.
     """
     n = rhs.size
-    # columns 0..n-1: the block's states; n: a state worth 1; n+1: one worth 0
+    x = np.zeros(n)
+    done = np.zeros(n, dtype=bool)
+
+    def solve(block: np.ndarray, *, split: bool) -> None:
+        rows = chain.jump[block]
+        outside = rows @ done.astype(np.float64)  # mass into solved states
+        b = rhs[block] + rows @ np.where(done, x, 0.0)
+        inner = rows[:, block].tocsr()
+        exit_mass = chain.exit[block] + outside
+        system = sp.csc_matrix(sp.identity(block.size, format="csc") - inner)
+        try:
+            lu = spla.splu(system, permc_spec="MMD_AT_PLUS_A")
+            guess = lu.solve(b)
+            ok = _certified(inner, exit_mass, b, guess, lu)
+        except RuntimeError:  # "Factor is exactly singular"
+            ok = False
+        if ok:
+            x[block] = guess
+        elif split:
+            for group in _strong_classes(inner):
+                solve(block[group], split=False)
+            return
+        else:
+            if block.size > STATE_ELIMINATION_MAX:
+                raise RuntimeError(
+                    f"the policy's chain lingers in a class of {block.size} states that it"
+                    " leaves only with negligible probability, too many for state"
+                    f" elimination (at most {STATE_ELIMINATION_MAX})"
+                )
+            x[block] = _eliminate(inner.toarray(), exit_mass, b)
+        done[block] = True
+
+    blocks = chain_blocks(chain.jump, min_states=0)
+    if blocks is None:
+        solve(np.arange(n), split=True)
+    else:
+        bounds = blocks.bounds
+        for i in range(len(bounds) - 2, -1, -1):  # sources first in that order: reverse
+            solve(blocks.order[bounds[i] : bounds[i + 1]], split=True)
+    return x
+
+
+def _eliminate(jump: np.ndarray, exit: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``x = (I - jump)⁻¹ rhs`` by state elimination with sums of positives only.
+
+    Grassmann–Taksar–Heyman style: states are eliminated last to first; the
+    probability of leaving a state is the *sum* of its off-diagonal entries and its
+    exit mass (never ``1 - P(x|x)``), so no step subtracts nearly equal numbers, and
+    the answer is exact to rounding however rarely a set of states is left.
+
+    Args:
+        jump: ``(n, n)`` transitions among the block's states, no self-loops.
+        exit: ``(n,)`` each row's probability of leaving the block; ``jump 1 + exit = 1``.
+        rhs: ``(n,)`` nonnegative right-hand side (for reach probabilities, the one-step
+            expected value of leaving the block).
+
+    Returns:
+        ``(n,)`` the solution ``x`` of ``(I - jump) x = rhs``.
+    """
+    n = rhs.size
+    # columns 0..n-1: the block's states; n: leaving the block; n+1: the right-hand side
     P = np.zeros((n, n + 2))
     P[:, :n] = jump
-    P[:, n] = rhs
-    P[:, n + 1] = loss
+    P[:, n] = exit
+    P[:, n + 1] = rhs
     leave = np.zeros(n)
     for k in range(n - 1, -1, -1):
         row = P[k]
-        leave[k] = row[:k].sum() + row[n:].sum()  # to states still there, not to itself
+        leave[k] = row[:k].sum() + row[n]  # to states still there or out, not to itself
         if leave[k] <= 0.0:
             raise RuntimeError("state elimination met a state that cannot be left")
         share = P[:k, k] / leave[k]
         P[:k, :k] += np.outer(share, row[:k])
         P[:k, n:] += np.outer(share, row[n:])
         P[:k, k] = 0.0
-    y = np.zeros(n)
+    x = np.zeros(n)
     for k in range(n):
-        y[k] = (P[k, :k] @ y[:k] + P[k, n]) / leave[k]
-    return y
+        x[k] = (P[k, :k] @ x[:k] + P[k, n + 1]) / leave[k]
+    return x
+
+
+def _transient_chain(chain: sp.csr_matrix, unknown: np.ndarray) -> _Transient:
+    """The jump chain among ``unknown`` states (positions in ``np.flatnonzero(unknown)``).
+
+    Each row is conditioned on leaving its state (self-loops removed, the rest divided
+    by the probability of leaving), which keeps the probabilities of where the chain
+    ends. Written as ``1 - P(x|x)``, a state left with probability 1e-20 would have
+    ``P(x|x) == 1.0`` in floating point; every unknown state can reach success, so
+    it leaves itself with positive probability.
+    """
+    idx = np.flatnonzero(unknown)
+    position = np.full(unknown.size, -1)
+    position[idx] = np.arange(idx.size)
+    off = chain[idx].tocoo()
+    keep = off.col != idx[off.row]
+    row, col, data = off.row[keep], off.col[keep], off.data[keep]
+    leave = np.bincount(row, weights=data, minlength=idx.size)
+    inside = unknown[col]
+    jump = sp.csr_matrix(
+        (data[inside] / leave[row[inside]], (row[inside], position[col[inside]])),
+        shape=(idx.size, idx.size),
+    )
+    exit = np.bincount(row[~inside], weights=data[~inside], minlength=idx.size) / leave
+    return _Transient(jump=jump, exit=exit, leave=leave)
+
+
+def _reach(product: Any, pi: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix, np.ndarray]:
+    """``y`` of (3.8), the policy's chain, and the mask of unknown states (neither
+    success nor known to fail)."""
+    success = np.asarray(product.success, dtype=bool)
+    chain = policy_chain(product, pi)
+    # edges out of absorbing states do not matter for reachability
+    live = ~np.asarray(product.absorbing, dtype=bool)
+    reach = can_reach(sp.diags(live.astype(np.float64)) @ chain, success)
+    unknown = reach & ~success
+    y = success.astype(np.float64)
+    if unknown.any():
+        transient = _transient_chain(chain, unknown)
+        into_success = chain[unknown][:, success]
+        leave = transient.leave
+        b = np.asarray(into_success.sum(axis=1)).ravel() / leave
+        y[unknown] = np.clip(_solve_transient(transient, b), 0.0, 1.0)
+    return y, chain, unknown
 
 
 def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
@@ -248,47 +395,142 @@ def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
         On a product whose success state is reached from ``x0`` w.p. 1 under
         any policy, ``task_performance(prod, uniform)`` returns ``L_phi == 1.0``.
     """
-    pi = check_policy(product, policy)
-    success = np.asarray(product.success, dtype=bool)
-    chain = policy_chain(product, pi)
-    # edges out of absorbing states do not matter for reachability
-    live = ~np.asarray(product.absorbing, dtype=bool)
-    reach = can_reach(sp.diags(live.astype(np.float64)) @ chain, success)
-    unknown = reach & ~success
-    y = np.zeros(product.num_states)
-    y[success] = 1.0
-    if unknown.any():
-        idx = np.flatnonzero(unknown)
-        # Solve on the *jump chain*: each state's row is conditioned on leaving it
-        # (self-loops removed, the rest divided by the probability of leaving),
-        # which has the same probabilities of reaching success. Written as
-        # 1 - P(x|x), a state left with probability 1e-20 has P(x|x) == 1.0 in
-        # floating point and the system is singular; and rows scaled by a tiny
-        # leaving probability ruin the LU's pivoting. Every state here can reach
-        # success, so it leaves itself with positive probability.
-        off = chain[idx].tocoo()
-        keep = off.col != idx[off.row]
-        leave = np.bincount(off.row[keep], weights=off.data[keep], minlength=idx.size)
-        jump = sp.csr_matrix(
-            (off.data[keep] / leave[off.row[keep]], (off.row[keep], off.col[keep])),
-            shape=(idx.size, product.num_states),
-        )
-        P_uu = jump[:, idx].tocsr()  # transient part, indexed by positions in idx
-        b = np.asarray(jump[:, np.flatnonzero(success)].sum(axis=1)).ravel()
-        # the one-step mass to states known to fail (y = 0), kept apart for the
-        # elimination fallback, which must not get it as 1 - (everything else)
-        doomed = np.asarray(jump[:, np.flatnonzero(~unknown & ~success)].sum(axis=1)).ravel()
-        y_u = np.zeros(idx.size)
-        done = np.zeros(idx.size, dtype=bool)
-        for block in _solve_order(product, idx):
-            into_done = P_uu[block][:, done]
-            rhs = b[block] + into_done @ y_u[done]
-            loss = doomed[block] + into_done @ (1.0 - y_u[done])
-            system = sp.identity(block.size, format="csc") - P_uu[block][:, block].tocsc()
-            y_u[block] = _solve_block(system, P_uu[block][:, block], rhs, loss)
-            done[block] = True
-        y[idx] = np.clip(y_u, 0.0, 1.0)
+    y, _, _ = _reach(product, check_policy(product, policy))
     return y, float(np.asarray(product.initial) @ y)
 
 
-__all__ = ["POLICY_TOL", "can_reach", "check_policy", "policy_chain", "task_performance"]
+def expected_steps_to_success(product: Any, policy: Any) -> float:
+    """The expected number of steps to reach success, given that the task is finished.
+
+    ``E_ρ[T | success]`` for ``T`` the step at which the chain enters a success state:
+    with ``m(x) = E_x[T · 1{success}]``, ``m = 0`` on success states and on states that
+    cannot succeed, and on the others ``m(x) = y(x) / (1 - P(x|x)) + Σ_{x'≠x} J(x, x') m(x')``
+    (``J`` the jump chain, ``y`` of (3.8)): a visit to ``x`` lasts ``1 / (1 - P(x|x))``
+    steps on average, counted on the runs that succeed. Solved like ``y``, exactly.
+    A policy that dawdles (a loop left with probability 1e-9 per step) finishes with
+    L_φ = 1 but takes about 10^9 steps: this is the measure that shows it.
+
+    Args:
+        product: a :class:`~automata.product_mdp.ProductMDP`.
+        policy: ``(N, A)`` action probabilities (see :func:`task_performance`).
+
+    Returns:
+        ``Σ_s ρ m / Σ_s ρ y`` at the initial product states; ``inf`` when L_φ = 0.
+    """
+    pi = check_policy(product, policy)
+    y, chain, unknown = _reach(product, pi)
+    initial = np.asarray(product.initial)
+    l_phi = float(initial @ y)
+    if l_phi <= 0.0:
+        return float("inf")
+    m = np.zeros(product.num_states)
+    if unknown.any():
+        transient = _transient_chain(chain, unknown)
+        m[unknown] = _solve_transient(transient, y[unknown] / transient.leave)
+    return float(initial @ m) / l_phi
+
+
+def success_within(product: Any, policy: Any, steps: int) -> float:
+    """``Σ_s ρ(s) · P(success within `steps` steps from (s, q))``: L_φ with a time limit.
+
+    L_φ (3.8) counts success after any number of steps, so a policy that dawdles in a
+    loop it leaves with probability 1e-9 per step still scores 1; this does not. The
+    k-th iterate of ``y ← P_π y`` from ``y = 1[success]`` (absorbing states keep their
+    value) is the probability of success within k steps.
+
+    Args:
+        product: a :class:`~automata.product_mdp.ProductMDP`.
+        policy: ``(N, A)`` action probabilities (see :func:`task_performance`).
+        steps: the horizon, ``>= 0``; 0 counts only start states that are successes.
+
+    Raises:
+        MDPError: on a bad policy; ValueError on a negative or non-integer horizon.
+    """
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
+        raise ValueError(f"steps must be a nonnegative integer, not {steps!r}")
+    chain = policy_chain(product, check_policy(product, policy))
+    y = np.asarray(product.success, dtype=np.float64)
+    for _ in range(int(steps)):
+        y = chain @ y  # absorbing rows are self-loops: their value stays
+    return float(np.asarray(product.initial) @ y)
+
+
+def greedy_policy(policy: Any, *, tie_tol: float = 1e-12) -> np.ndarray:
+    """The deterministic policy that takes each row's most probable action.
+
+    Actions within ``tie_tol`` (relative) of the row's maximum share the row equally,
+    so the result does not depend on the order of the actions. Scoring a learned
+    policy this way (L_φ of ``greedy_policy(π)``) sees whether the reward *orders*
+    the actions right, which a soft policy with full support hides when the task has
+    no failure state (any such policy then scores L_φ = 1).
+
+    Args:
+        policy: ``(N, A)`` action probabilities (or any scores: only the order counts).
+
+    Returns:
+        ``(N, A)`` float64 rows summing to 1.
+    """
+    pi = np.asarray(policy, dtype=np.float64)
+    top = pi.max(axis=1, keepdims=True)
+    best = pi >= top - tie_tol * np.abs(top)
+    return best / best.sum(axis=1, keepdims=True)
+
+
+@dataclass(frozen=True)
+class PolicyScores:
+    """How well a policy does the task on one product (each a float).
+
+    Attributes:
+        l_phi: L_φ (3.9), the probability of finishing the task eventually.
+        within_horizon: the probability of finishing within ``horizon`` steps.
+        greedy_l_phi: L_φ of :func:`greedy_policy` of the policy.
+        expected_steps: expected steps to success given success (inf when L_φ = 0).
+        horizon: the horizon ``within_horizon`` used.
+    """
+
+    l_phi: float
+    within_horizon: float
+    greedy_l_phi: float
+    expected_steps: float
+    horizon: int
+
+    def to_json(self) -> dict[str, float | int | None]:
+        """The scores as JSON values (an infinite expected time as None)."""
+        steps = self.expected_steps
+        return {
+            "l_phi": self.l_phi,
+            "within_horizon": self.within_horizon,
+            "greedy_l_phi": self.greedy_l_phi,
+            "expected_steps": steps if np.isfinite(steps) else None,
+            "horizon": self.horizon,
+        }
+
+
+def score_policy(product: Any, policy: Any, horizon: int) -> PolicyScores:
+    """All of :class:`PolicyScores` for one policy on one product.
+
+    Where a task has no failure state, L_φ alone cannot tell a policy that finishes
+    from one that dawdles; the horizon, greedy and expected-time scores can.
+    """
+    pi = check_policy(product, policy)
+    return PolicyScores(
+        l_phi=task_performance(product, pi)[1],
+        within_horizon=success_within(product, pi, horizon),
+        greedy_l_phi=task_performance(product, greedy_policy(pi))[1],
+        expected_steps=expected_steps_to_success(product, pi),
+        horizon=int(horizon),
+    )
+
+
+__all__ = [
+    "POLICY_TOL",
+    "PolicyScores",
+    "can_reach",
+    "check_policy",
+    "expected_steps_to_success",
+    "greedy_policy",
+    "policy_chain",
+    "score_policy",
+    "success_within",
+    "task_performance",
+]

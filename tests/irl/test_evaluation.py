@@ -355,9 +355,9 @@ def test_lingering_on_a_grid_keeps_the_exact_answer(eps):
     """
     import automata
     from gridworld import random_test_grid
-    from gridworld.experts import expert_policy
     from gridworld.tasks import load_tasks
     from irl import task_performance
+    from irl.ground_truth import expert_policy
 
     grid = random_test_grid(10000)
     prod = automata.product(grid.to_mdp(k=3), load_tasks()["complete"])
@@ -414,4 +414,199 @@ def test_state_elimination_agrees_with_a_dense_solve(n, seed):
     raw /= raw.sum(axis=1, keepdims=True)
     jump, rhs, loss = raw[:, :n], raw[:, n], raw[:, n + 1]
     expected = np.linalg.solve(np.eye(n) - jump, rhs)
-    np.testing.assert_allclose(_eliminate(jump, rhs, loss), expected, rtol=1e-10, atol=1e-12)
+    got = _eliminate(jump, rhs + loss, rhs)
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+
+
+# --- chains that linger in a multi-state class they leave with tiny probability ---
+
+
+def _goal_or_bad():
+    from automata import DFA, TRUE, Guard
+
+    bad, goal = Guard.atom("bad"), Guard.atom("goal")
+    return DFA(
+        ("bad", "goal"),
+        True,
+        (((goal, 1), (bad, 2), (~bad & ~goal, 0)), ((TRUE, 1),), ((TRUE, 2),)),
+        frozenset({1}),
+    )
+
+
+def _lingering_product(n: int, eps: float, seed: int, *, with_bad: bool):
+    """n cells wired at random into one strongly connected class (every action), plus a
+    goal cell and a bad cell. Action 0 of cell 0 leaves to the goal with probability
+    eps, and (``with_bad``) action 0 of cell 1 leaves to the bad cell with eps."""
+    from automata import FiniteMDP
+
+    rng = np.random.default_rng(seed)
+    A = 3
+    P = np.zeros((n + 2, A, n + 2))
+    for s in range(n):
+        for a in range(A):
+            w = rng.random(n) * (rng.random(n) < 0.4)
+            w[(s + 1) % n] += 0.5  # a ring keeps the class strongly connected
+            P[s, a, :n] = w / w.sum()
+    exits = [(0, n)] + ([(1 % n, n + 1)] if with_bad else [])
+    for s, target in exits:
+        P[s, 0] *= 1 - eps
+        P[s, 0, target] += eps
+    P[n, :, n] = P[n + 1, :, n + 1] = 1.0
+    mdp = FiniteMDP.from_dense(P, np.eye(n + 2)[n // 2], [set()] * n + [{"goal"}, {"bad"}])
+    prod = product(mdp, _goal_or_bad())
+    policy = rng.dirichlet(np.ones(A), size=prod.num_states)
+    return prod, policy
+
+
+def _exact_reach(prod, policy):
+    """y by exact rational arithmetic on the chain's float entries: for each live state,
+    ``y_k · Σ_{j≠k} C_kj = Σ_{j≠k} C_kj y_j`` (success states worth 1), the diagonal
+    written as the sum of the row's other entries — the chain the floats describe."""
+    from fractions import Fraction
+
+    C = policy_chain(prod, policy).toarray()
+    live = np.flatnonzero(~np.asarray(prod.absorbing))
+    success = np.asarray(prod.success)
+    pos = {int(x): i for i, x in enumerate(live)}
+    n = live.size
+    M = [[Fraction(0)] * (n + 1) for _ in range(n)]
+    for i, x in enumerate(live):
+        for j in np.flatnonzero(C[x]):
+            if j == x:
+                continue
+            c = Fraction(float(C[x, j]))
+            M[i][i] += c
+            if int(j) in pos:
+                M[i][pos[int(j)]] -= c
+            elif success[j]:
+                M[i][n] += c
+    for col in range(n):  # Gauss–Jordan, exact
+        piv = next(r for r in range(col, n) if M[r][col] != 0)
+        M[col], M[piv] = M[piv], M[col]
+        for r in range(n):
+            if r != col and M[r][col] != 0:
+                f = M[r][col] / M[col][col]
+                M[r] = [a - f * b for a, b in zip(M[r], M[col], strict=True)]
+    y = success.astype(object) * Fraction(1)
+    for i, x in enumerate(live):
+        y[x] = M[i][n] / M[i][i]
+    return float(sum(Fraction(float(r)) * v for r, v in zip(prod.initial, y, strict=True)))
+
+
+@pytest.mark.parametrize("eps", [1e-6, 1e-12, 1e-15, 1e-30])
+@pytest.mark.parametrize(("n", "seed"), [(4, 0), (9, 1), (16, 2)])
+def test_a_class_left_rarely_matches_exact_rational_arithmetic(n, seed, eps):
+    """Where I - P_UU is singular to rounding, the answer is still the exact one (the old
+    absolute residual check let the LU's 0.03 stand for 0.48 at 1e-15)."""
+    prod, policy = _lingering_product(n, eps, seed, with_bad=True)
+    assert task_performance(prod, policy)[1] == pytest.approx(
+        _exact_reach(prod, policy), rel=1e-9, abs=1e-12
+    )
+
+
+@pytest.mark.parametrize("eps", [1e-9, 1e-12, 1e-20])
+def test_without_a_failure_state_a_lingering_policy_still_finishes(eps):
+    """No failure state: every policy with full support finishes, L_phi = 1 exactly."""
+    prod, policy = _lingering_product(30, eps, 3, with_bad=False)
+    y, l_phi = task_performance(prod, policy)
+    assert l_phi == pytest.approx(1.0, abs=1e-10)
+    assert y.min() == pytest.approx(1.0, abs=1e-10)
+
+
+def test_the_certificate_refuses_an_lu_answer_with_a_tiny_residual():
+    """x = 0 has residual eps on a ring left with probability eps; it must not pass."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from irl.evaluation import _certified
+
+    n, eps = 5, 1e-13
+    jump = sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * (1 - eps))
+    exit_mass = np.full(n, eps)
+    lu = spla.splu(sp.csc_matrix(sp.identity(n) - jump))
+    assert not _certified(jump, exit_mass, exit_mass, np.zeros(n), lu)
+    # a well-conditioned system passes with the LU's own answer
+    jump = sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * 0.5)
+    exit_mass = np.full(n, 0.5)
+    lu = spla.splu(sp.csc_matrix(sp.identity(n) - jump))
+    assert _certified(jump, exit_mass, exit_mass, lu.solve(exit_mass), lu)
+
+
+def _ring(n: int, eps: float):
+    """A ring of n cells; action 0 moves on, action 1 goes to the goal. Policy: go w.p. eps."""
+    from automata import DFA, TRUE, FiniteMDP, Guard
+
+    g = Guard.atom("g")
+    eventually_g = DFA(("g",), False, (((g, 1), (~g, 0)), ((TRUE, 1),)), frozenset({1}))
+    P = np.zeros((n + 1, 2, n + 1))
+    for s in range(n):
+        P[s, 0, (s + 1) % n] = P[s, 1, n] = 1.0
+    P[n, :, n] = 1.0
+    prod = product(FiniteMDP.from_dense(P, np.eye(n + 1)[0], [set()] * n + [{"g"}]), eventually_g)
+    return prod, np.tile([1 - eps, eps], (prod.num_states, 1))
+
+
+@pytest.mark.parametrize("eps", [0.5, 1e-3, 1e-12, 1e-20])
+def test_expected_steps_of_a_geometric_exit(eps):
+    """Leaving w.p. eps per step: L_phi = 1, success within k steps 1 - (1-eps)^k, E[T] = 1/eps."""
+    from irl.evaluation import expected_steps_to_success, success_within
+
+    prod, policy = _ring(7, eps)
+    assert task_performance(prod, policy)[1] == pytest.approx(1.0)
+    assert expected_steps_to_success(prod, policy) == pytest.approx(1 / eps, rel=1e-9)
+    for k in (0, 1, 5, 40):
+        assert success_within(prod, policy, k) == pytest.approx(-np.expm1(k * np.log1p(-eps)))
+
+
+def test_expected_steps_given_success_on_a_gamblers_walk():
+    """Corridor bad=0 … goal=6 from cell 3, fair walk: E[T | goal] = (36 - 9) / 3 = 9.
+
+    For the fair walk on 0..N started at k, E[T | hit N first] = (N² − k²) / 3.
+    """
+    from automata import FiniteMDP
+    from irl.evaluation import expected_steps_to_success
+
+    n = 7
+    moves = np.zeros((n, 2, n))
+    for s in range(n):
+        moves[s, 0, max(s - 1, 0)] = moves[s, 1, min(s + 1, n - 1)] = 1.0
+    labels = [{"bad"}] + [set()] * (n - 2) + [{"goal"}]
+    prod = product(FiniteMDP.from_dense(moves, np.eye(n)[3], labels), _goal_or_bad())
+    fair = np.full((prod.num_states, 2), 0.5)
+    assert task_performance(prod, fair)[1] == pytest.approx(0.5)
+    assert expected_steps_to_success(prod, fair) == pytest.approx((36 - 9) / 3)
+    never = np.tile([1.0, 0.0], (prod.num_states, 1))
+    assert expected_steps_to_success(prod, never) == float("inf")
+
+
+def test_success_within_approaches_l_phi_and_checks_its_horizon():
+    from irl.evaluation import success_within
+
+    for seed in range(3):
+        prod, policy = _lingering_product(6, 0.3, seed, with_bad=True)
+        exact = task_performance(prod, policy)[1]
+        values = [success_within(prod, policy, k) for k in (0, 10, 100, 3000)]
+        assert values == sorted(values) and values[0] == 0.0
+        assert values[-1] == pytest.approx(exact, abs=1e-9)
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="nonnegative integer"):
+            success_within(prod, policy, bad)
+
+
+def test_greedy_policy_takes_the_best_action_and_splits_ties():
+    from irl.evaluation import greedy_policy
+
+    got = greedy_policy(np.array([[0.2, 0.5, 0.3], [0.4, 0.2, 0.4], [1.0, 0.0, 0.0]]))
+    np.testing.assert_array_equal(got, [[0, 1, 0], [0.5, 0, 0.5], [1, 0, 0]])
+
+
+def test_score_policy_sees_dawdling_that_l_phi_does_not():
+    from irl.evaluation import score_policy
+
+    prod, dawdle = _ring(5, 1e-9)
+    scores = score_policy(prod, dawdle, horizon=50)
+    assert scores.l_phi == pytest.approx(1.0)
+    assert scores.within_horizon < 1e-6
+    assert scores.greedy_l_phi == 0.0  # the greedy policy never leaves the ring
+    assert scores.expected_steps == pytest.approx(1e9, rel=1e-6)
+    assert scores.to_json()["horizon"] == 50
