@@ -148,9 +148,9 @@ def _reward_model(network: str, prod) -> torch.nn.Module | None:
     action-free MLP on obs ⊕ q, which the engine evaluates once per state."""
     if network == "seed":
         return None
-    from gridworld.reward_models import StateOnlyRewardMLP, input_dim
+    from irl.models import FeatureLayout, build_reward_model
 
-    return StateOnlyRewardMLP(input_dim(prod), prod.num_actions, seed=0)
+    return build_reward_model("state", FeatureLayout.of(prod), seed=0)
 
 
 def bench_size(
@@ -250,7 +250,7 @@ def main(argv: list[str] | None = None) -> None:
         default="seed",
         choices=NETWORKS,
         help="reward network: the seed's MLP on obs ⊕ q ⊕ a (default) or the action-free "
-        "MLP on obs ⊕ q (gridworld.reward_models.StateOnlyRewardMLP)",
+        "MLP on obs ⊕ q (irl.models.StateOnlyRewardMLP)",
     )
     args = parser.parse_args(argv if argv is not None else [])
     print(

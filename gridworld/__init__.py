@@ -6,7 +6,6 @@ that need them, so ``import gridworld`` stays light.
 
 from gridworld.grid import ACTION_NAMES, COLOUR_NAMES, Category, Colour, TemporalGridWorld
 from gridworld.layouts import LayoutError, is_solvable, random_test_grid, training_grid
-from gridworld.reward import GroundTruthReward, distance_to_acceptance
 from gridworld.tasks import gridworld_tasks, load_tasks, reference_dfa
 
 __all__ = [
@@ -14,10 +13,8 @@ __all__ = [
     "COLOUR_NAMES",
     "Category",
     "Colour",
-    "GroundTruthReward",
     "LayoutError",
     "TemporalGridWorld",
-    "distance_to_acceptance",
     "gridworld_tasks",
     "is_solvable",
     "load_tasks",

@@ -80,8 +80,7 @@ def run_demo(
     """
     import irl
     from gridworld.draw import draw_grid
-    from gridworld.experts import expert_policy
-    from gridworld.reward_models import make_todirl
+    from irl.ground_truth import expert_policy
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -123,9 +122,7 @@ def run_demo(
 
     echo(f"training TODIRL for {setting.iterations} iterations on {demos} demonstrations")
     t0 = time.perf_counter()
-    model = make_todirl(
-        train, network="stagewise", gamma=setting.gamma, seed=seed, **setting.irl_options()
-    )
+    model = irl.TODIRL("stagewise", gamma=setting.gamma, seed=seed, **setting.irl_options())
     history = model.fit(train, demonstrations, iterations=setting.iterations)
     fit_s = time.perf_counter() - t0
     (out / "models").mkdir(exist_ok=True)

@@ -4,7 +4,7 @@ an incomplete DFA, a 5×5 reward input), with results JSON, a markdown table and
 Protocol (``docs/gridworld.md`` says why for each choice):
 
 * the training grid of Fig. 5a, the complete task, γ = 0.95, the soft expert of
-  :class:`~gridworld.reward.GroundTruthReward` (β = 3), demonstrations from ρ
+  :class:`~irl.ground_truth.StageCostReward` (β = 3), demonstrations from ρ
   (uniform over distractor cells), horizon 200;
 * repetition r draws its demonstrations with seed ``1000 + r`` and initialises
   every learner with seed r; test grid i is ``random_test_grid(10_000 + i)``,
@@ -28,8 +28,8 @@ import numpy as np
 from automata.atomic import write_atomic
 from gridworld.evaluation import mean_ci95, relabel_demonstrations, transfer_policy
 from gridworld.layouts import random_test_grid, training_grid
-from gridworld.reward import GroundTruthReward
 from gridworld.tasks import gridworld_tasks
+from irl.ground_truth import StageCostReward, expert_demonstrations, expert_policy
 
 TEST_GRID_SEED = 10_000
 """Test grid i is ``random_test_grid(TEST_GRID_SEED + i)``."""
@@ -105,8 +105,8 @@ class Setting:
     eval_every: int = 5
     progress: bool = True
 
-    def reward(self) -> GroundTruthReward:
-        return GroundTruthReward(beta=self.beta)
+    def reward(self) -> StageCostReward:
+        return StageCostReward(beta=self.beta)
 
     def irl_options(self) -> dict[str, Any]:
         return {"lr": self.lr, "eval_every": self.eval_every, "progress": self.progress}
@@ -138,8 +138,6 @@ class World:
         return [self.product(f"test{i}", k, task) for i in range(len(self.test_grids))]
 
     def demos(self, n: int, repetition: int) -> Any:
-        from gridworld.experts import expert_demonstrations
-
         return expert_demonstrations(
             self.product("train"),
             n,
@@ -200,8 +198,6 @@ def reach_probability(
 
 
 def _expert_scores(world: World) -> dict[str, Any]:
-    from gridworld.experts import expert_policy
-
     def policy(p: Any) -> np.ndarray:
         return expert_policy(p, world.setting.reward(), gamma=world.setting.gamma)
 
@@ -298,7 +294,6 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
         The :class:`ExperimentResult`.
     """
     import irl
-    from gridworld.reward_models import make_memoryless, make_todirl
 
     config = config or Fig6Config()
     s = config.setting
@@ -311,19 +306,15 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     expert = _expert_scores(world)
 
     learners: dict[str, Callable[[int], Any]] = {
-        TODIRL: lambda r: make_todirl(
-            train, network="stagewise", gamma=s.gamma, seed=r, **s.irl_options()
-        ),
-        MEMORYLESS: lambda r: make_memoryless(
-            train, state_only=True, gamma=s.gamma, seed=r, **s.irl_options()
-        ),
+        TODIRL: lambda r: irl.TODIRL("stagewise", gamma=s.gamma, seed=r, **s.irl_options()),
+        MEMORYLESS: lambda r: irl.MaxEntIRL("state", gamma=s.gamma, seed=r, **s.irl_options()),
     }
     if config.seed_input:
-        learners[TODIRL_ONE_MLP] = lambda r: make_todirl(
-            train, network="state", gamma=s.gamma, seed=r, **s.irl_options()
+        learners[TODIRL_ONE_MLP] = lambda r: irl.TODIRL(
+            "state", gamma=s.gamma, seed=r, **s.irl_options()
         )
-        learners[TODIRL_SEED_INPUT] = lambda r: make_todirl(
-            train, network="seed", gamma=s.gamma, seed=r, **s.irl_options()
+        learners[TODIRL_SEED_INPUT] = lambda r: irl.TODIRL(
+            "seed", gamma=s.gamma, seed=r, **s.irl_options()
         )
     curves: dict[str, list] = {name: [] for name in [*learners, BC]}
     bc_loss: list[list[float]] = []
@@ -551,7 +542,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     Every variant learns from the same demonstrations of the same expert.
     Writes ``out/results.json``, ``out/results.md`` and ``out/fig7.png``.
     """
-    from gridworld.reward_models import make_todirl
+    import irl
 
     config = config or Fig7Config()
     s = config.setting
@@ -571,9 +562,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
                 if task == "complete"
                 else relabel_demonstrations(demos, train.mdp, world.tasks[task])
             )
-            model = make_todirl(
-                train, network="stagewise", gamma=s.gamma, seed=r, **s.irl_options()
-            )
+            model = irl.TODIRL("stagewise", gamma=s.gamma, seed=r, **s.irl_options())
             model.fit(train, variant_demos, iterations=s.iterations)
             test, within = [], []
             for i, judge in enumerate(world.tests(k, "complete")):

@@ -27,7 +27,7 @@ Observation Space:
 
 Rewards:
     None here: the grid-world is a reward-free MDP. The ground-truth reward of the
-    experiments lives in :mod:`gridworld.reward`.
+    experiments is :class:`irl.ground_truth.StageCostReward`.
 
 Episode End:
     Not defined by the grid itself: the task DFA's accepting state (success) and

@@ -10,6 +10,12 @@ A model whose output does not depend on the action part may say so with a
 (action part zeroed) instead of once per (state, action) pair, A× less work.
 The sizes of these parts are a :class:`FeatureLayout`, recorded in checkpoints
 and checked against every product the model is applied to.
+
+The project's reward networks are built by one factory, :func:`build_reward_model`,
+from a layout and a name in :data:`REWARD_MODELS`. Each defines
+``checkpoint_args()`` (the JSON-able keywords of its constructor), so
+``MODEL_CLASSES[name](**args)`` rebuilds any of them from a checkpoint
+(:func:`rebuild_reward_model`) without importing a module named in the file.
 """
 
 from __future__ import annotations
@@ -24,13 +30,19 @@ import torch
 from torch import nn
 
 __all__ = [
+    "MODEL_CLASSES",
+    "REWARD_MODELS",
     "BCNet",
     "FeatureLayout",
     "LayoutError",
     "PairInputs",
     "RewardMLP",
+    "StagewiseRewardMLP",
+    "StateOnlyRewardMLP",
+    "build_reward_model",
     "dfa_fingerprint",
     "pair_inputs",
+    "rebuild_reward_model",
     "reward_inputs",
 ]
 
@@ -223,7 +235,10 @@ def pair_inputs(
 
 
 class RewardMLP(nn.Module):
-    """The seed's reward network: an MLP (default 2 hidden layers of 80, ReLU) to a scalar.
+    """The seed's reward network: an MLP (default 2 hidden layers of 80, ReLU) to a scalar,
+    on the whole input ``obs(s) ⊕ onehot(q) ⊕ onehot(a)`` (seed §3.5).
+
+    Initialised from torch's global generator (:func:`build_reward_model` seeds it).
 
     Args:
         input_dim: D = d + |Q| + A.
@@ -244,9 +259,228 @@ class RewardMLP(nn.Module):
         layers.append(nn.Linear(width, 1))
         self.net = nn.Sequential(*layers)
 
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor keywords, saved with a checkpoint (:func:`rebuild_reward_model`)."""
+        return {"input_dim": self.input_dim, "hidden": list(self.hidden)}
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards."""
         return self.net(x).squeeze(-1)
+
+
+def _mlp(width: int, hidden: Sequence[int], generator: torch.Generator) -> nn.Sequential:
+    """Linear/ReLU layers ``width → hidden… → 1``, initialised from ``generator`` (in
+    float64, then cast to the engine's ``model_dtype``) with PyTorch's default uniform
+    bound 1/√fan_in."""
+    layers: list[nn.Module] = []
+    for h in (*hidden, 1):
+        linear = nn.Linear(width, h, dtype=torch.float64)
+        bound = 1.0 / width**0.5
+        with torch.no_grad():
+            linear.weight.uniform_(-bound, bound, generator=generator)
+            linear.bias.uniform_(-bound, bound, generator=generator)
+        layers += [linear, nn.ReLU(inplace=True)]
+        width = h
+    return nn.Sequential(*layers[:-1])
+
+
+def _check_widths(feature_dim: int, num_dfa_states: int, num_actions: int, *, stages: bool) -> None:
+    if feature_dim < 1 or num_actions < 1 or num_dfa_states < (1 if stages else 0):
+        need = "a positive number of DFA states" if stages else "no negative DFA width"
+        raise ValueError(
+            f"need positive feature and action widths and {need}; got feature_dim "
+            f"{feature_dim}, num_dfa_states {num_dfa_states}, num_actions {num_actions}"
+        )
+
+
+class StateOnlyRewardMLP(nn.Module):
+    """One MLP on ``obs(s) ⊕ onehot(q)``: the seed's network without the action input.
+
+    It takes the rows the engines build, ``obs(s) ⊕ onehot(q) ⊕ onehot(a)``, and
+    ignores the trailing action one-hot, so the terminal reward of an absorbing
+    state (action part zeroed, docs/semantics.md (3.4)) is the same function.
+    With ``num_dfa_states = 0`` it is the memoryless baseline's reward of obs(s).
+
+    Why no action: with deterministic moves, s and a fix the next state, so a
+    reward of (s, a) can absorb a shaping term γΦ(x') − Φ(x) of the training
+    layout; it reproduces the demonstrations and does not transfer (a self-loop
+    on a new layout collects −(1 − γ)Φ(x) > 0 forever). A reward of the state
+    alone cannot express action-dependent shaping (Fu et al., AIRL, 2018).
+
+    Args:
+        feature_dim: d, the width of obs(s).
+        num_dfa_states: |Q| of the one-hot DFA part (0: no DFA part).
+        num_actions: A, the width of the trailing action one-hot.
+        hidden: hidden layer widths (default the seed's 80, 80).
+        seed: seeds the initialisation (``torch.Generator``), so runs repeat.
+    """
+
+    #: the engines evaluate it once per state (see the module docstring)
+    reads_action = False
+
+    def __init__(
+        self,
+        feature_dim: int,
+        num_dfa_states: int,
+        num_actions: int,
+        hidden: Sequence[int] = (80, 80),
+        *,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        _check_widths(feature_dim, num_dfa_states, num_actions, stages=False)
+        self.feature_dim = int(feature_dim)
+        self.num_dfa_states = int(num_dfa_states)
+        self.num_actions = int(num_actions)
+        self.hidden = tuple(int(h) for h in hidden)
+        generator = torch.Generator().manual_seed(int(seed))
+        self.net = _mlp(self.feature_dim + self.num_dfa_states, self.hidden, generator)
+
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor keywords, saved with a checkpoint (:func:`rebuild_reward_model`)."""
+        return {
+            "feature_dim": self.feature_dim,
+            "num_dfa_states": self.num_dfa_states,
+            "num_actions": self.num_actions,
+            "hidden": list(self.hidden),
+        }
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, D) inputs → (B,) rewards (the last ``num_actions`` columns are ignored)."""
+        return self.net(x[..., : self.feature_dim + self.num_dfa_states]).squeeze(-1)
+
+
+class StagewiseRewardMLP(nn.Module):
+    """One reward MLP per DFA state: R_θ(s, q) = MLP_q(obs(s)), no action input.
+
+    The seed: "The agent learns a different reward function and thus derives a
+    different policy at each stage." Each head is the seed's MLP (2 × 80, ReLU) on
+    obs(s); the DFA one-hot selects the head. A window never seen in stage q is
+    extrapolated by head q alone, not by what other stages learned about it (with
+    one shared MLP on the seed's grid-world, the attraction learned near O3 in the
+    last stage leaked into stage q1 on test grids where O1 lies next to O3).
+    Nothing ties the heads' levels to each other (docs/reward-models.md).
+
+    Inputs as the engines build them, ``obs(s) ⊕ onehot(q) ⊕ onehot(a)``; the
+    action part is ignored (see :class:`StateOnlyRewardMLP`), so an absorbing
+    state's terminal reward (action zeroed) is ``MLP_q(obs(s))`` too.
+
+    Args:
+        feature_dim: d.
+        num_dfa_states: |Q|, the number of heads.
+        num_actions: A.
+        hidden: hidden widths of every head.
+        seed: seeds the initialisation.
+    """
+
+    #: the engines evaluate it once per state (see the module docstring)
+    reads_action = False
+
+    def __init__(
+        self,
+        feature_dim: int,
+        num_dfa_states: int,
+        num_actions: int,
+        hidden: Sequence[int] = (80, 80),
+        *,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        _check_widths(feature_dim, num_dfa_states, num_actions, stages=True)
+        self.feature_dim = int(feature_dim)
+        self.num_dfa_states = int(num_dfa_states)
+        self.num_actions = int(num_actions)
+        self.hidden = tuple(int(h) for h in hidden)
+        generator = torch.Generator().manual_seed(int(seed))
+        self.heads = nn.ModuleList(
+            [_mlp(self.feature_dim, self.hidden, generator) for _ in range(self.num_dfa_states)]
+        )
+
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor keywords, saved with a checkpoint (:func:`rebuild_reward_model`)."""
+        return {
+            "feature_dim": self.feature_dim,
+            "num_dfa_states": self.num_dfa_states,
+            "num_actions": self.num_actions,
+            "hidden": list(self.hidden),
+        }
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, D) inputs → (B,) rewards: ``Σ_q onehot(q)_q · MLP_q(obs)``, the head of
+        each row's DFA state.
+
+        Each head runs only on the rows that give it a nonzero weight (one in |Q| on
+        a product), not on all of them: |Q| times less work than evaluating every
+        head everywhere and masking.
+        """
+        batch = x.shape[:-1]
+        obs = x[..., : self.feature_dim].reshape(-1, self.feature_dim)
+        weights = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
+        weights = weights.reshape(-1, self.num_dfa_states)
+        out = weights.new_zeros(weights.shape[0])
+        for k, head in enumerate(self.heads):
+            rows = torch.nonzero(weights[:, k]).squeeze(-1)
+            if rows.numel():
+                part = weights[rows, k] * head(obs[rows]).squeeze(-1)
+                out = out.index_add(0, rows, part)
+        return out.reshape(batch)
+
+
+REWARD_MODELS: dict[str, type[nn.Module]] = {
+    "seed": RewardMLP,
+    "state": StateOnlyRewardMLP,
+    "stagewise": StagewiseRewardMLP,
+}
+"""The reward networks :func:`build_reward_model` builds, by name: the seed's MLP on
+obs ⊕ q ⊕ a; one MLP on obs ⊕ q; a head per DFA state on obs."""
+
+MODEL_CLASSES: dict[str, type[nn.Module]] = {cls.__name__: cls for cls in REWARD_MODELS.values()}
+"""The project's reward-model classes by class name: what a checkpoint may name."""
+
+
+def build_reward_model(
+    name: str, layout: FeatureLayout, *, hidden: Sequence[int] = (80, 80), seed: int = 0
+) -> nn.Module:
+    """The reward network ``name`` (a key of :data:`REWARD_MODELS`) for inputs of ``layout``.
+
+    Args:
+        name: which network.
+        layout: the input's parts (feature, DFA and action widths).
+        hidden: hidden layer widths (of every head).
+        seed: seeds the initialisation; the same seed gives the same weights.
+
+    Raises:
+        ValueError: an unknown name, or a layout the network cannot read (a network
+            with a head per DFA state needs a DFA part).
+    """
+    if name not in REWARD_MODELS:
+        raise ValueError(f"unknown reward model {name!r}; expected one of {sorted(REWARD_MODELS)}")
+    if name == "seed":  # the seed's network draws from torch's global generator
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(int(seed))
+            return RewardMLP(layout.input_dim, hidden)
+    return REWARD_MODELS[name](
+        layout.feature_dim, layout.num_dfa_states, layout.num_actions, hidden, seed=seed
+    )
+
+
+def rebuild_reward_model(class_name: str, args: dict[str, Any]) -> nn.Module:
+    """A reward model of the project rebuilt from a checkpoint's class name and
+    ``checkpoint_args()`` (weights are loaded afterwards); no module is imported.
+
+    Raises:
+        ValueError: a class that is not in :data:`MODEL_CLASSES`, or arguments its
+            constructor rejects.
+    """
+    cls = MODEL_CLASSES.get(class_name)
+    if cls is None:
+        raise ValueError(
+            f"{class_name!r} is not one of the project's reward models {sorted(MODEL_CLASSES)}"
+        )
+    try:
+        return cls(**args)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"cannot rebuild {class_name} from {args}: {err}") from None
 
 
 class BCNet(nn.Module):

@@ -37,7 +37,14 @@ from torch import nn
 
 from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
 from irl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from irl.models import FeatureLayout, PairInputs, RewardMLP, pair_inputs
+from irl.models import (
+    REWARD_MODELS,
+    FeatureLayout,
+    PairInputs,
+    RewardMLP,
+    build_reward_model,
+    pair_inputs,
+)
 from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman, threads_for
 
 __all__ = ["TODIRL", "IRLOptions", "MaxEntIRL", "TrainingHistory", "demo_counts"]
@@ -315,23 +322,34 @@ class _MaxEntEngine:
 
     kind: ClassVar[str] = "engine"
     with_dfa_state: ClassVar[bool] = True
+    #: the reward network built when none is given (irl.models.REWARD_MODELS)
+    default_model: ClassVar[str] = "seed"
 
     def __init__(
         self,
-        reward_model: nn.Module | None = None,
+        reward_model: nn.Module | str | None = None,
         gamma: float = 0.95,
         seed: int = 0,
         **options: Any,
     ) -> None:
         if not 0.0 <= float(gamma) < 1.0:
             raise ValueError(f"gamma must be in [0, 1), got {gamma}")
-        if reward_model is not None and not isinstance(reward_model, nn.Module):
+        if isinstance(reward_model, str) and reward_model not in REWARD_MODELS:
+            raise ValueError(
+                f"unknown reward model {reward_model!r}; expected one of {sorted(REWARD_MODELS)}"
+            )
+        if reward_model is not None and not isinstance(reward_model, (nn.Module, str)):
             raise TypeError(
-                f"reward_model must be a torch.nn.Module, got {type(reward_model).__name__}"
+                "reward_model must be a torch.nn.Module or the name of one of "
+                f"{sorted(REWARD_MODELS)}, got {type(reward_model).__name__}"
             )
         self.gamma = float(gamma)
         self.seed = int(seed)
         self.options = IRLOptions.from_kwargs(options)
+        #: the network built at the first fit: a name of irl.models.REWARD_MODELS
+        self.model_name = reward_model if isinstance(reward_model, str) else self.default_model
+        if isinstance(reward_model, str):
+            reward_model = None
         self.model: nn.Module | None = reward_model
         self.layout: FeatureLayout | None = None
         self.task_name: str | None = None
@@ -360,9 +378,9 @@ class _MaxEntEngine:
         return torch.device(self.options.device or "cpu")
 
     def _new_model(self, layout: FeatureLayout) -> nn.Module:
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(self.seed)
-            return RewardMLP(layout.input_dim, self.options.hidden)
+        return build_reward_model(
+            self.model_name, layout, hidden=self.options.hidden, seed=self.seed
+        )
 
     def _prepare_model(self, layout: FeatureLayout) -> nn.Module:
         if self.model is None:

@@ -13,9 +13,9 @@ from gridworld.evaluation import (
     relabel_demonstrations,
     transfer_policy,
 )
-from gridworld.experts import expert_demonstrations, expert_policy
 from gridworld.layouts import training_grid
 from gridworld.tasks import load_tasks, reference_dfa
+from irl.ground_truth import expert_demonstrations, expert_policy
 
 
 @pytest.fixture(scope="module")

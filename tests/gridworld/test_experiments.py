@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-import torch
 from click.testing import CliRunner
 
 import irl
@@ -23,10 +22,10 @@ from gridworld.experiments import (
     run_fig7,
     success_within,
 )
-from gridworld.experts import expert_policy
 from gridworld.layouts import random_test_grid
-from gridworld.reward_models import StagewiseRewardMLP, StateOnlyRewardMLP
 from gridworld.tasks import load_tasks
+from irl.ground_truth import expert_policy
+from irl.models import StagewiseRewardMLP, StateOnlyRewardMLP
 
 
 def tiny_fig6() -> Fig6Config:
@@ -101,70 +100,12 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     assert seed_input.policy(new).shape == (new.num_states, 4)
 
 
-def test_stagewise_reward_uses_the_head_of_the_dfa_state() -> None:
-    model = StagewiseRewardMLP(3 + 2 + 4, 4, 2, hidden=(5,), seed=0)
-    obs = torch.rand(6, 3, dtype=torch.float64)
-    q0 = torch.tensor([[1.0, 0.0]], dtype=torch.float64).expand(6, 2)
-    q1 = torch.tensor([[0.0, 1.0]], dtype=torch.float64).expand(6, 2)
-    act = torch.zeros(6, 4, dtype=torch.float64)
-    act[:, 2] = 1
-    r0 = model(torch.cat([obs, q0, act], dim=1))
-    r1 = model(torch.cat([obs, q1, act], dim=1))
-    torch.testing.assert_close(r0, model.heads[0](obs).squeeze(-1))
-    torch.testing.assert_close(r1, model.heads[1](obs).squeeze(-1))
-    # the action part is ignored (terminal rows have it zeroed)
-    torch.testing.assert_close(r0, model(torch.cat([obs, q0, torch.zeros_like(act)], dim=1)))
-
-
-def test_stagewise_reward_equals_every_head_weighted_by_the_dfa_part() -> None:
-    # rows of several DFA states at once, fractional and zero weights included, and the
-    # gradient: the same as evaluating every head on every row and weighting
-    model = StagewiseRewardMLP(3 + 3 + 4, 4, 3, hidden=(5, 4), seed=2).double()
-    gen = torch.Generator().manual_seed(0)
-    obs = torch.rand(9, 3, dtype=torch.float64, generator=gen)
-    weights = torch.eye(3, dtype=torch.float64)[torch.tensor([0, 2, 2, 1, 0, 2, 1, 1, 0])]
-    weights[4] = torch.tensor([0.25, 0.0, 0.75], dtype=torch.float64)
-    weights[7] = 0.0
-    x = torch.cat([obs, weights, torch.rand(9, 4, dtype=torch.float64, generator=gen)], dim=1)
-    upstream = torch.rand(9, dtype=torch.float64, generator=gen)
-
-    def dense(x: torch.Tensor) -> torch.Tensor:
-        heads = torch.stack([h(x[:, :3]).squeeze(-1) for h in model.heads], dim=-1)
-        return (heads * x[:, 3:6]).sum(-1)
-
-    grads = []
-    for f in (model, dense):
-        model.zero_grad()
-        r = f(x)
-        (upstream * r).sum().backward()
-        grads.append((r.detach(), [p.grad.clone() for p in model.parameters()]))
-    torch.testing.assert_close(grads[0][0], grads[1][0])
-    for ours, theirs in zip(grads[0][1], grads[1][1], strict=True):
-        torch.testing.assert_close(ours, theirs)
-    assert model(x[2]).shape == ()  # one row without a batch dimension
-
-
 def test_reach_probability_agrees_with_task_performance() -> None:
     tasks = load_tasks()
     p = product(random_test_grid(3).to_mdp(), tasks["complete"])
     for policy in (expert_policy(p), np.full((p.num_states, 4), 0.25)):
         exact = irl.task_performance(p, policy)[1]
         assert reach_probability(p, policy) == pytest.approx(exact, abs=1e-8)
-
-
-def test_state_only_reward_ignores_the_action() -> None:
-    model = StateOnlyRewardMLP(10, 4, hidden=(6,), seed=1)
-    x = torch.rand(7, 10, dtype=torch.float64)
-    y = x.clone()
-    y[:, 6:] = torch.rand(7, 4, dtype=torch.float64)
-    torch.testing.assert_close(model(x), model(y))
-    z = x.clone()
-    z[:, 0] += 1.0
-    assert not torch.allclose(model(x), model(z))
-    again = StateOnlyRewardMLP(10, 4, hidden=(6,), seed=1)
-    torch.testing.assert_close(model(x), again(x))
-    with pytest.raises(ValueError, match="num_actions"):
-        StateOnlyRewardMLP(4, 4)
 
 
 def test_fig7_tiny(tmp_path) -> None:

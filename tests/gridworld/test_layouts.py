@@ -13,8 +13,8 @@ from gridworld.layouts import (
     random_test_grid,
     training_grid,
 )
-from gridworld.reward import distance_to_acceptance
 from gridworld.tasks import reference_dfa
+from irl.ground_truth import distance_to_acceptance
 
 
 def test_training_grid_has_the_seeds_cells() -> None:

@@ -8,10 +8,14 @@ import pytest
 import irl
 from automata import product
 from gridworld.draw import draw_grid
-from gridworld.experts import expert_demonstrations, expert_policy
 from gridworld.layouts import random_test_grid, training_grid
-from gridworld.reward import GroundTruthReward, distance_to_acceptance
 from gridworld.tasks import load_tasks, reference_dfa
+from irl.ground_truth import (
+    StageCostReward,
+    distance_to_acceptance,
+    expert_demonstrations,
+    expert_policy,
+)
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +46,7 @@ def test_compiled_tasks_have_the_seeds_shape(tasks: dict) -> None:
 
 def test_reward_arrays(train_product) -> None:
     p = train_product
-    reward, terminal = GroundTruthReward(beta=2.0).arrays(p, 0.9)
+    reward, terminal = StageCostReward(beta=2.0).arrays(p, 0.9)
     assert reward.shape == (p.num_states, 4) and terminal.shape == (p.num_states,)
     dist = distance_to_acceptance(p.dfa)
     q = p.states[:, 1]
@@ -54,7 +58,7 @@ def test_reward_arrays(train_product) -> None:
     np.testing.assert_allclose(terminal[p.failure], -2.0 * 40)
     assert (terminal[live] == 0).all()
     with pytest.raises(ValueError, match="beta"):
-        GroundTruthReward(beta=0)
+        StageCostReward(beta=0)
 
 
 def test_expert_does_the_task(tasks: dict, train_product) -> None:

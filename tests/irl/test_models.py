@@ -1,0 +1,190 @@
+"""The project's reward networks: values and gradients against direct formulas, the one
+factory, the registry checkpoints rebuild from, and round trips through TODIRL."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from irl import TODIRL, MaxEntIRL
+from irl.models import (
+    MODEL_CLASSES,
+    REWARD_MODELS,
+    FeatureLayout,
+    RewardMLP,
+    StagewiseRewardMLP,
+    StateOnlyRewardMLP,
+    build_reward_model,
+    rebuild_reward_model,
+)
+
+from ._grid import task_product
+
+LAYOUT = FeatureLayout(feature_dim=3, num_dfa_states=3, num_actions=4)
+
+
+def _rows(layout: FeatureLayout, n: int, seed: int = 0) -> torch.Tensor:
+    """n rows obs ⊕ onehot(q) ⊕ onehot(a) of ``layout``, random obs, q and a."""
+    gen = torch.Generator().manual_seed(seed)
+    obs = torch.rand(n, layout.feature_dim, dtype=torch.float64, generator=gen)
+    parts = [obs]
+    if layout.num_dfa_states:
+        q = torch.randint(layout.num_dfa_states, (n,), generator=gen)
+        parts.append(torch.eye(layout.num_dfa_states, dtype=torch.float64)[q])
+    a = torch.randint(layout.num_actions, (n,), generator=gen)
+    parts.append(torch.eye(layout.num_actions, dtype=torch.float64)[a])
+    return torch.cat(parts, dim=1)
+
+
+def _relu_mlp(layers: torch.nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """relu(W_k … relu(W_1 x + b_1) …) + b, written out from the Linear weights."""
+    linears = [m for m in layers if isinstance(m, torch.nn.Linear)]
+    for i, lin in enumerate(linears):
+        x = x @ lin.weight.T + lin.bias
+        if i < len(linears) - 1:
+            x = torch.clamp(x, min=0.0)
+    return x.squeeze(-1)
+
+
+def _grads(model: torch.nn.Module, f, x: torch.Tensor, upstream: torch.Tensor):
+    model.zero_grad()
+    r = f(x)
+    (upstream * r).sum().backward()
+    return r.detach(), [p.grad.clone() for p in model.parameters()]
+
+
+def _assert_same_values_and_grads(model: torch.nn.Module, reference, x: torch.Tensor) -> None:
+    upstream = torch.rand(
+        x.shape[0], dtype=torch.float64, generator=torch.Generator().manual_seed(9)
+    )
+    ours, theirs = _grads(model, model, x, upstream), _grads(model, reference, x, upstream)
+    torch.testing.assert_close(ours[0], theirs[0])
+    for a, b in zip(ours[1], theirs[1], strict=True):
+        torch.testing.assert_close(a, b)
+
+
+def test_seed_network_is_one_mlp_on_the_whole_input() -> None:
+    model = build_reward_model("seed", LAYOUT, hidden=(5, 4), seed=1).double()
+    assert isinstance(model, RewardMLP) and model.input_dim == LAYOUT.input_dim
+    x = _rows(LAYOUT, 8)
+    _assert_same_values_and_grads(model, lambda x: _relu_mlp(model.net, x), x)
+    flipped = x.clone()
+    flipped[:, -4:] = flipped[:, -4:].roll(1, dims=1)  # another action
+    assert not torch.allclose(model(x), model(flipped))
+
+
+def test_state_only_network_reads_obs_and_q_only() -> None:
+    model = build_reward_model("state", LAYOUT, hidden=(6,), seed=1).double()
+    assert isinstance(model, StateOnlyRewardMLP) and model.reads_action is False
+    x = _rows(LAYOUT, 7)
+    _assert_same_values_and_grads(model, lambda x: _relu_mlp(model.net, x[:, :6]), x)
+    y = x.clone()
+    y[:, 6:] = torch.rand(7, 4, dtype=torch.float64)  # any action part, zeroed too
+    torch.testing.assert_close(model(x), model(y))
+    z = x.clone()
+    z[:, 0] += 1.0
+    assert not torch.allclose(model(x), model(z))
+    with pytest.raises(ValueError, match="feature and action widths"):
+        StateOnlyRewardMLP(0, 2, 4)
+
+
+def test_memoryless_state_only_network_reads_obs_alone() -> None:
+    layout = FeatureLayout(feature_dim=3, num_dfa_states=0, num_actions=4)
+    model = build_reward_model("state", layout, hidden=(6,), seed=1).double()
+    x = _rows(layout, 5)
+    _assert_same_values_and_grads(model, lambda x: _relu_mlp(model.net, x[:, :3]), x)
+    with pytest.raises(ValueError, match="positive number of DFA states"):
+        build_reward_model("stagewise", layout)
+
+
+def test_stagewise_reward_uses_the_head_of_the_dfa_state() -> None:
+    layout = FeatureLayout(feature_dim=3, num_dfa_states=2, num_actions=4)
+    model = build_reward_model("stagewise", layout, hidden=(5,), seed=0)
+    assert isinstance(model, StagewiseRewardMLP) and model.reads_action is False
+    obs = torch.rand(6, 3, dtype=torch.float64)
+    q0 = torch.tensor([[1.0, 0.0]], dtype=torch.float64).expand(6, 2)
+    q1 = torch.tensor([[0.0, 1.0]], dtype=torch.float64).expand(6, 2)
+    act = torch.zeros(6, 4, dtype=torch.float64)
+    act[:, 2] = 1
+    r0 = model(torch.cat([obs, q0, act], dim=1))
+    r1 = model(torch.cat([obs, q1, act], dim=1))
+    torch.testing.assert_close(r0, _relu_mlp(model.heads[0], obs))
+    torch.testing.assert_close(r1, _relu_mlp(model.heads[1], obs))
+    # the action part is ignored (terminal rows have it zeroed)
+    torch.testing.assert_close(r0, model(torch.cat([obs, q0, torch.zeros_like(act)], dim=1)))
+
+
+def test_stagewise_reward_equals_every_head_weighted_by_the_dfa_part() -> None:
+    # rows of several DFA states at once, fractional and zero weights included, and the
+    # gradient: the same as evaluating every head on every row and weighting
+    model = StagewiseRewardMLP(3, 3, 4, hidden=(5, 4), seed=2).double()
+    gen = torch.Generator().manual_seed(0)
+    obs = torch.rand(9, 3, dtype=torch.float64, generator=gen)
+    weights = torch.eye(3, dtype=torch.float64)[torch.tensor([0, 2, 2, 1, 0, 2, 1, 1, 0])]
+    weights[4] = torch.tensor([0.25, 0.0, 0.75], dtype=torch.float64)
+    weights[7] = 0.0
+    x = torch.cat([obs, weights, torch.rand(9, 4, dtype=torch.float64, generator=gen)], dim=1)
+
+    def dense(x: torch.Tensor) -> torch.Tensor:
+        heads = torch.stack([_relu_mlp(h, x[:, :3]) for h in model.heads], dim=-1)
+        return (heads * x[:, 3:6]).sum(-1)
+
+    _assert_same_values_and_grads(model, dense, x)
+    assert model(x[2]).shape == ()  # one row without a batch dimension
+
+
+@pytest.mark.parametrize("name", sorted(REWARD_MODELS))
+def test_factory_is_seeded_and_the_registry_rebuilds_every_network(name: str) -> None:
+    model = build_reward_model(name, LAYOUT, hidden=(7,), seed=4).double()
+    again = build_reward_model(name, LAYOUT, hidden=(7,), seed=4).double()
+    other = build_reward_model(name, LAYOUT, hidden=(7,), seed=5).double()
+    x = _rows(LAYOUT, 10)
+    torch.testing.assert_close(model(x), again(x))
+    assert not torch.allclose(model(x), other(x))
+    # a checkpoint's class name and checkpoint_args() rebuild the same network
+    cls = type(model).__name__
+    assert MODEL_CLASSES[cls] is REWARD_MODELS[name]
+    rebuilt = rebuild_reward_model(cls, model.checkpoint_args()).double()
+    rebuilt.load_state_dict(model.state_dict())
+    torch.testing.assert_close(rebuilt(x), model(x))
+
+
+def test_registry_rejects_unknown_classes_and_bad_arguments() -> None:
+    with pytest.raises(ValueError, match="not one of the project's reward models"):
+        rebuild_reward_model("os.system", {})
+    with pytest.raises(ValueError, match="cannot rebuild StagewiseRewardMLP"):
+        rebuild_reward_model("StagewiseRewardMLP", {"feature_dim": 3})
+    with pytest.raises(ValueError, match="unknown reward model"):
+        build_reward_model("nope", LAYOUT)
+
+
+@pytest.fixture(scope="module")
+def prod_and_counts():
+    prod = task_product(4, gamma=0.9)
+    rng = np.random.default_rng(0)
+    counts = rng.integers(0, 4, size=(prod.num_states, prod.num_actions)).astype(float)
+    counts[prod.absorbing] = 0
+    return prod, counts
+
+
+@pytest.mark.parametrize("name", sorted(REWARD_MODELS))
+def test_every_named_network_round_trips_through_a_checkpoint(tmp_path, prod_and_counts, name):
+    prod, counts = prod_and_counts
+    model = TODIRL(name, gamma=0.9, seed=2, lr=0.02, hidden=(8,), eval_every=0, progress=False)
+    model.fit(prod, counts, iterations=2)
+    assert isinstance(model.model, REWARD_MODELS[name])
+    loaded = TODIRL.load(model.save(tmp_path / f"{name}.pt"))
+    assert type(loaded.model) is type(model.model)
+    np.testing.assert_array_equal(loaded.reward(prod), model.reward(prod))
+
+
+def test_a_named_network_is_built_from_the_engines_layout(prod_and_counts) -> None:
+    prod, counts = prod_and_counts
+    memoryless = MaxEntIRL("state", gamma=0.9, hidden=(8,), eval_every=0, progress=False)
+    memoryless.fit(prod, counts, iterations=1)
+    assert memoryless.model.num_dfa_states == 0  # the memoryless input has no DFA part
+    with pytest.raises(ValueError, match="unknown reward model 'mlp'"):
+        TODIRL("mlp")
+    with pytest.raises(TypeError, match=r"torch\.nn\.Module or the name"):
+        TODIRL(3)
