@@ -1,0 +1,370 @@
+"""The task at run time: a Gymnasium wrapper that runs a task's DFA beside an environment.
+
+:class:`TaskWrapper` reads the label of every state the environment visits and
+steps the task's DFA on it, with the conventions of ``automata.product``
+(docs/semantics.md, Semantics 1 and 5):
+
+* the label of the *reset* state is read too: the first DFA step happens on
+  entering the initial state, so after ``reset`` the task state is
+  ``delta(q0, L(s0))``;
+* after each ``step`` the label of the state entered is read,
+  ``q' = delta(q, L(s'))``;
+* an accepting task state is *success*, a trap (no accepting state reachable)
+  is *failure*; both absorb: the task state no longer moves, and by default
+  the episode ends (``terminated``).
+
+The DFA steps by table lookup: :class:`DFATable` holds ``delta`` as a
+``Q x letters`` integer array (absorbing rows are self-loops, as in the
+product), so a batch of sub-environments steps with one numpy gather
+(:meth:`DFATable.step`). Labels are mapped to letters by ``task.letter`` and
+cached per distinct label; a name the task does not know gets the error of
+``automata.product`` (:func:`automata.product_mdp.letter_of`).
+
+Gymnasium is imported by this module only (``pip install "todirl[gym]"``);
+``import automata`` does not load it.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Hashable, Iterable
+from typing import Any, Literal, SupportsFloat
+
+import numpy as np
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ImportError as err:  # pragma: no cover - the gym extra is part of the dev install
+    raise ImportError('automata.wrappers needs Gymnasium: pip install "todirl[gym]"') from err
+
+from automata.product_mdp import UnknownLabels, _dfa_of, letter_of
+
+LabelFn = Callable[[Any], Iterable[str] | str | None]
+"""Maps the unwrapped environment to the label of its current state (names, one name, None)."""
+
+ObservationMode = Literal["dict", "onehot"]
+RewardMode = Literal["task", "env", "sum"]
+
+EAGER_LETTERS = 1024
+"""Alphabets up to this many letters get every column of the table at construction;
+larger ones (many non-exclusive atoms) get a column the first time a letter is seen."""
+
+__all__ = [
+    "EAGER_LETTERS",
+    "DFATable",
+    "LabelFn",
+    "ObservationMode",
+    "RewardMode",
+    "TaskWrapper",
+    "counterfactual",
+]
+
+
+class DFATable:
+    """A task's DFA as a ``Q x letters`` table, absorbing states made self-loops.
+
+    Attributes:
+        next_q: ``next_q[q, k]`` = the state after ``q`` on letter ``letters[k]``;
+            shape ``(Q, L)`` int64. Rows of absorbing states are ``q`` itself
+            (docs/semantics.md, Semantics 5).
+        letters: the letters of the columns, in column order.
+        accepting: ``(Q,)`` bool, q accepting (success).
+        failure: ``(Q,)`` bool, q a trap (failure).
+        absorbing: ``(Q,)`` bool, ``accepting | failure``.
+        initial: the DFA's initial state q0.
+    """
+
+    def __init__(self, task: Any) -> None:
+        dfa = _dfa_of(task)
+        self.dfa = dfa
+        Q = int(dfa.num_states)
+        self.accepting = np.zeros(Q, dtype=bool)
+        self.accepting[sorted(dfa.accepting)] = True
+        self.failure = np.zeros(Q, dtype=bool)
+        self.failure[sorted(dfa.traps)] = True
+        self.absorbing = self.accepting | self.failure
+        self.initial = int(dfa.initial)
+        self.letters: list[frozenset[str]] = []
+        self._column: dict[frozenset[str], int] = {}
+        self.next_q = np.zeros((Q, 0), dtype=np.int64)
+        n_letters = len(dfa.atoms) + 1 if dfa.exclusive else 2 ** len(dfa.atoms)
+        if n_letters <= EAGER_LETTERS:
+            self._add(dfa.letters())
+
+    @property
+    def num_states(self) -> int:
+        """Q, the number of DFA states."""
+        return int(self.next_q.shape[0])
+
+    def _add(self, letters: list[frozenset[str]]) -> None:
+        Q = self.num_states
+        cols = np.array(
+            [[self.dfa.step(q, letter) for letter in letters] for q in range(Q)], dtype=np.int64
+        ).reshape(Q, len(letters))
+        stay = np.flatnonzero(self.absorbing)
+        cols[stay] = stay[:, None]
+        for letter in letters:
+            self._column[letter] = len(self.letters)
+            self.letters.append(letter)
+        self.next_q = np.concatenate([self.next_q, cols], axis=1)
+
+    def column(self, letter: frozenset[str]) -> int:
+        """The column of a letter (a validated letter of the DFA, e.g. from ``task.letter``)."""
+        k = self._column.get(letter)
+        if k is None:
+            self._add([letter])
+            k = self._column[letter]
+        return k
+
+    def step(self, q: np.ndarray | int, columns: np.ndarray | int) -> np.ndarray:
+        """Vectorised ``delta``: the states after ``q`` on the letters of ``columns``.
+
+        Args:
+            q: DFA states, int array of any shape (or one int).
+            columns: letter columns (:meth:`column`), the same shape.
+
+        Returns:
+            int64 array of that shape; absorbing states stay where they are.
+        """
+        return self.next_q[q, columns]
+
+
+def counterfactual(table: DFATable, columns: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The same transitions under every DFA state, for off-policy relabelling.
+
+    A transition ``s -> s'`` whose entered state has letter ``columns[b]`` is,
+    from task state q, the product transition ``(s, q) -> (s', delta(q, L(s')))``;
+    this gives that for all q at once.
+
+    Args:
+        table: the task's table.
+        columns: ``(B,)`` letter columns of the entered states.
+
+    Returns:
+        ``(q, next_q, accepted, failed)``, each ``(B, Q)``: the task state the
+        transition is relabelled from (``q[b, j] = j``), where it goes, and
+        whether ``next_q`` is success or failure. Rows whose ``q`` already
+        absorbs stay put (the product takes no action there; drop them with
+        ``table.absorbing[q]`` where a learner should not see them).
+    """
+    columns = np.asarray(columns, dtype=np.int64).reshape(-1)
+    Q = table.num_states
+    q = np.broadcast_to(np.arange(Q, dtype=np.int64), (columns.size, Q))
+    next_q = table.next_q[:, columns].T
+    return q, next_q, table.accepting[next_q], table.failure[next_q]
+
+
+def _label_key(label: Any) -> Hashable:
+    """A hashable key for a label: None and one name as they are, any iterable as a frozenset."""
+    if label is None or isinstance(label, str):
+        return label
+    return frozenset(label)
+
+
+def _names(key: Hashable) -> frozenset[str]:
+    if key is None:
+        return frozenset()
+    if isinstance(key, str):
+        return frozenset((key,))
+    return key  # type: ignore[return-value]
+
+
+class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Runs a task's DFA beside a Gymnasium environment (docs/semantics.md, Semantics 1, 5).
+
+    Args:
+        env: the environment.
+        task: a compiled task (``.dfa`` and ``.letter``) or a bare DFA.
+        labels: called with ``env.unwrapped`` after every reset and step; returns
+            the label of the current state — a name, an iterable of names, or None.
+        observation: where q goes: ``"dict"`` (default) makes the observation
+            ``{"observation": obs, "task_state": q}`` (a ``Dict`` space with a
+            ``Discrete(Q)`` entry); ``"onehot"`` flattens a ``Box`` observation and
+            appends ``onehot(q)`` (for policies that take one vector).
+        terminate: end the episode (``terminated=True``) on success or failure;
+            False keeps it running, the task state absorbed.
+        reward: ``"task"`` (default) the sparse task reward, ``"env"`` the
+            environment's own, ``"sum"`` both added.
+        success_reward: the task reward on entering an accepting state.
+        failure_reward: the task reward on entering a trap.
+        unknown_labels: ``"error"``, ``"warn"`` or ``"ignore"``: what a label name
+            the task does not know does, as in ``automata.product``.
+
+    The task reward is paid once, on the step that enters success or failure
+    (on the first step when the reset state already absorbs). ``info`` gets
+    ``"task_state"`` (q after the step), ``"letter"`` (the letter read),
+    ``"accepted"`` and ``"failed"``.
+
+    Raises:
+        ValueError: an unknown option, or ``observation="onehot"`` on an
+            observation space that is not a ``Box``.
+        LabelError: (from reset/step) a label the task rejects, naming the episode
+            and step.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        task: Any,
+        *,
+        labels: LabelFn,
+        observation: ObservationMode = "dict",
+        terminate: bool = True,
+        reward: RewardMode = "task",
+        success_reward: float = 1.0,
+        failure_reward: float = 0.0,
+        unknown_labels: UnknownLabels = "error",
+    ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(  # the spec can rebuild the wrapper
+            self,
+            _disable_deepcopy=True,  # the task and the label function are shared, not copied
+            task=task,
+            labels=labels,
+            observation=observation,
+            terminate=terminate,
+            reward=reward,
+            success_reward=success_reward,
+            failure_reward=failure_reward,
+            unknown_labels=unknown_labels,
+        )
+        gym.Wrapper.__init__(self, env)
+        if observation not in ("dict", "onehot"):
+            raise ValueError(f"observation must be 'dict' or 'onehot', got {observation!r}")
+        if reward not in ("task", "env", "sum"):
+            raise ValueError(f"reward must be 'task', 'env' or 'sum', got {reward!r}")
+        if unknown_labels not in ("error", "warn", "ignore"):
+            raise ValueError(
+                f"unknown_labels must be 'error', 'warn' or 'ignore', got {unknown_labels!r}"
+            )
+        if not callable(labels):
+            raise TypeError(f"labels must be a function of the unwrapped env, got {labels!r}")
+        self.task = task
+        self.table = DFATable(task)
+        self.labels = labels
+        self.terminate = bool(terminate)
+        self.reward_mode = reward
+        self.success_reward = float(success_reward)
+        self.failure_reward = float(failure_reward)
+        self.unknown_labels = unknown_labels
+        self._letter_fn = task.letter
+        self._columns: dict[Hashable, int] = {}
+        self._ignored: set[str] = set()
+        Q = self.table.num_states
+        self.observation_mode = observation
+        if observation == "dict":
+            self.observation_space = spaces.Dict(
+                {"observation": env.observation_space, "task_state": spaces.Discrete(Q)}
+            )
+        else:
+            inner = env.observation_space
+            if not isinstance(inner, spaces.Box):
+                raise ValueError(
+                    f"observation='onehot' appends onehot(q) to a Box observation, but this "
+                    f"environment's observation space is {inner}; use observation='dict' "
+                    "(the default), or flatten the observation to a Box first"
+                )
+            self._eye = np.eye(Q, dtype=inner.dtype)
+            self.observation_space = spaces.Box(
+                low=np.concatenate([inner.low.ravel(), np.zeros(Q, dtype=inner.dtype)]),
+                high=np.concatenate([inner.high.ravel(), np.ones(Q, dtype=inner.dtype)]),
+                dtype=inner.dtype,
+            )
+        self.task_state = self.table.initial
+        self.column = 0
+        self.episode = -1
+        self.steps = 0
+        self._paid = False
+
+    # ---------------------------------------------------------------- state
+
+    @property
+    def letter(self) -> frozenset[str]:
+        """The letter of the current state."""
+        return self.table.letters[self.column]
+
+    @property
+    def accepted(self) -> bool:
+        """Whether the task state is accepting (success)."""
+        return bool(self.table.accepting[self.task_state])
+
+    @property
+    def failed(self) -> bool:
+        """Whether the task state is a trap (failure)."""
+        return bool(self.table.failure[self.task_state])
+
+    def column_of(self, label: Any) -> int:
+        """The table column of a label (cached per distinct label).
+
+        Raises:
+            LabelError: a name the task does not know (under ``unknown_labels="error"``),
+                or two atoms of an exclusive task, naming the episode and step.
+        """
+        key = _label_key(label)
+        k = self._columns.get(key)
+        if k is None:
+            before = len(self._ignored)
+            letter = letter_of(
+                self._letter_fn, _names(key), self.unknown_labels, self._where, self._ignored
+            )
+            if self.unknown_labels == "warn" and len(self._ignored) > before:
+                warnings.warn(
+                    f"labels name events the task does not know, ignored: {sorted(self._ignored)}",
+                    stacklevel=3,
+                )
+            k = self.table.column(letter)
+            self._columns[key] = k
+        return k
+
+    def _where(self) -> str:
+        if self.steps == 0:
+            return f"the reset state of episode {self.episode}"
+        return f"the state entered by step {self.steps} of episode {self.episode}"
+
+    def _observe(self, obs: Any) -> Any:
+        if self.observation_mode == "dict":
+            return {"observation": obs, "task_state": np.int64(self.task_state)}
+        return np.concatenate([np.asarray(obs).ravel(), self._eye[self.task_state]])
+
+    def _info(self, info: dict[str, Any]) -> dict[str, Any]:
+        q = self.task_state
+        info["task_state"] = q
+        info["letter"] = self.table.letters[self.column]
+        info["accepted"] = bool(self.table.accepting[q])
+        info["failed"] = bool(self.table.failure[q])
+        return info
+
+    # ------------------------------------------------------------ gym API
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.episode += 1
+        self.steps = 0
+        self._paid = False
+        self.column = self.column_of(self.labels(self.env.unwrapped))
+        self.task_state = int(self.table.next_q[self.table.initial, self.column])
+        return self._observe(obs), self._info(info)
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, env_reward, terminated, truncated, info = self.env.step(action)
+        self.steps += 1
+        self.column = self.column_of(self.labels(self.env.unwrapped))
+        q = int(self.table.next_q[self.task_state, self.column])
+        self.task_state = q
+        task_reward = 0.0
+        if self.table.absorbing[q]:
+            if not self._paid:
+                self._paid = True
+                task_reward = (
+                    self.success_reward if self.table.accepting[q] else self.failure_reward
+                )
+            terminated = terminated or self.terminate
+        if self.reward_mode == "task":
+            reward: SupportsFloat = task_reward
+        elif self.reward_mode == "env":
+            reward = env_reward
+        else:
+            reward = float(env_reward) + task_reward
+        return self._observe(obs), reward, bool(terminated), bool(truncated), self._info(info)
