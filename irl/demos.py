@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from automata.atomic import atomic_writer
+from automata.npz import read_npz
 from irl.evaluation import can_reach, check_policy, policy_chain
 
 FORMAT_VERSION = 1
@@ -176,34 +177,42 @@ class Demonstrations:
     def load(cls, path: str | os.PathLike[str]) -> Demonstrations:
         """Reads demonstrations written by :meth:`save`, validating the file.
 
+        Every array is checked before it is used (:func:`automata.npz.read_npz`:
+        a damaged or truncated archive, a header that does not match its data,
+        no pickle), then its shape and type, then the offsets against the arrays.
+
         Raises:
             FileNotFoundError: if there is no such file.
-            DemonstrationsError: if it is not a demonstrations file (not an npz,
-                missing arrays, another format version, inconsistent offsets).
+            DemonstrationsError: naming the file and what is wrong: not an npz,
+                damaged, missing arrays, a ``format_version`` that is not this
+                code's, arrays that are not 1-D integers, inconsistent offsets.
         """
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-        except FileNotFoundError:
-            raise
-        except (OSError, ValueError) as err:
-            raise DemonstrationsError(f"{path}: not a demonstrations .npz file ({err})") from None
-        needed = {"format_version", "offsets", "mdp_states", "dfa_states", "actions"}
-        missing = needed - set(arrays)
-        if missing:
-            raise DemonstrationsError(f"{path}: missing arrays {sorted(missing)}")
-        version = int(arrays["format_version"])
-        if version != FORMAT_VERSION:
+        arrays = read_npz(
+            path, DemonstrationsError, what="a demonstrations .npz file", required=_FILE_ARRAYS
+        )
+        version = arrays["format_version"]
+        if version.shape != () or not np.issubdtype(version.dtype, np.integer):
             raise DemonstrationsError(
-                f"{path}: format version {version}, this code reads {FORMAT_VERSION}"
+                f"{path}: format_version must be one integer, "
+                f"got shape {version.shape} of {version.dtype}"
             )
-        offsets = arrays["offsets"]
+        if int(version) != FORMAT_VERSION:
+            raise DemonstrationsError(
+                f"{path}: format version {int(version)}, this code reads {FORMAT_VERSION}"
+            )
+        for name in _FILE_ARRAYS[1:]:
+            arr = arrays[name]
+            if arr.ndim != 1 or not np.issubdtype(arr.dtype, np.integer):
+                raise DemonstrationsError(
+                    f"{path}: {name} must be a 1-D integer array, "
+                    f"got shape {arr.shape} of {arr.dtype}"
+                )
+        offsets = arrays["offsets"].astype(np.int64)
         flat_s, flat_q, flat_a = arrays["mdp_states"], arrays["dfa_states"], arrays["actions"]
         n = offsets.size - 1
         if (
-            offsets.ndim != 1
-            or n < 0
+            n < 0
             or offsets[0] != 0
             or np.any(np.diff(offsets) < 1)
             or offsets[-1] != flat_s.size
@@ -225,6 +234,10 @@ class Demonstrations:
             )
         except DemonstrationsError as err:
             raise DemonstrationsError(f"{path}: {err}") from None
+
+
+_FILE_ARRAYS = ("format_version", "offsets", "mdp_states", "dfa_states", "actions")
+"""The arrays of a demonstrations file (``format_version`` first)."""
 
 
 # ------------------------------------------------------------------ sampling

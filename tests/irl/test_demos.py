@@ -235,3 +235,114 @@ def test_save_load_round_trips_any_demonstrations(lengths, data) -> None:
     for name in ("mdp_states", "dfa_states", "actions"):
         for a, b in zip(getattr(demos, name), getattr(back, name), strict=True):
             assert a.tolist() == b.tolist()
+
+
+# ------------------------------------------------------- damaged and foreign files
+
+
+def _same(a: Demonstrations, b: Demonstrations) -> bool:
+    return len(a) == len(b) and all(
+        np.array_equal(x, y)
+        for name in ("mdp_states", "dfa_states", "actions")
+        for x, y in zip(getattr(a, name), getattr(b, name), strict=True)
+    )
+
+
+@pytest.fixture(scope="module")
+def saved_demos(tmp_path_factory) -> tuple[Demonstrations, bytes]:
+    prod = product(four_state_mdp(), a_then_b())
+    demos = sample_demonstrations(prod, np.ones((5, 1)), 7, seed=3)
+    path = demos.save(tmp_path_factory.mktemp("demos") / "d.npz")
+    return demos, path.read_bytes()
+
+
+def test_every_truncation_of_a_file_is_a_located_error(tmp_path, saved_demos) -> None:
+    demos, data = saved_demos
+    path = tmp_path / "cut.npz"
+    for size in range(len(data)):
+        path.write_bytes(data[:size])
+        with pytest.raises(DemonstrationsError, match=str(path)):
+            Demonstrations.load(path)
+    path.write_bytes(data)
+    assert _same(Demonstrations.load(path), demos)
+
+
+def test_bit_flips_are_refused_or_change_nothing(tmp_path, saved_demos) -> None:
+    demos, data = saved_demos
+    rng = np.random.default_rng(14)
+    path = tmp_path / "flip.npz"
+    refused = 0
+    for bit in rng.choice(len(data) * 8, size=400, replace=False):
+        damaged = bytearray(data)
+        damaged[bit // 8] ^= 1 << (bit % 8)
+        path.write_bytes(bytes(damaged))
+        try:
+            back = Demonstrations.load(path)
+        except DemonstrationsError as err:
+            assert str(path) in str(err)
+            refused += 1
+        else:  # a flip in a field zip readers ignore (a time stamp, an attribute)
+            assert _same(back, demos), f"bit {bit}: changed demonstrations were loaded"
+    assert refused > 200  # most bytes are compressed data, guarded by the CRC
+
+
+GOOD_ARRAYS = dict(
+    format_version=np.int64(1),
+    offsets=np.array([0, 2]),
+    mdp_states=np.array([0, 1]),
+    dfa_states=np.array([0, 1]),
+    actions=np.array([0]),
+)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            {"format_version": np.array([1, 1])},
+            r"format_version must be one integer.*\(2,\)",
+        ),
+        ({"format_version": np.float64(1.0)}, "format_version must be one integer.*float64"),
+        ({"format_version": np.array("1")}, "format_version must be one integer"),
+        ({"offsets": np.array([0.0, 2.0])}, "offsets must be a 1-D integer array.*float64"),
+        (
+            {"offsets": np.array([[0, 2]])},
+            r"offsets must be a 1-D integer.*\(1, 2\)",
+        ),
+        ({"actions": np.array([0.5])}, "actions must be a 1-D integer array"),
+        ({"mdp_states": np.array([0, 1], dtype=object)}, "Python objects"),
+        ({"extra": np.zeros(1)}, "unexpected member 'extra.npy'"),
+    ],
+    ids=[
+        "version-shape",
+        "version-float",
+        "version-str",
+        "float-offsets",
+        "2d-offsets",
+        "float-actions",
+        "objects",
+        "extra-array",
+    ],
+)
+def test_foreign_arrays_are_located_errors(tmp_path, change, message) -> None:
+    path = tmp_path / "bad.npz"
+    np.savez(path, allow_pickle=True, **{**GOOD_ARRAYS, **change})
+    with pytest.raises(DemonstrationsError, match=message) as info:
+        Demonstrations.load(path)
+    assert str(path) in str(info.value)
+
+
+def test_a_header_that_lies_about_its_size_is_refused_before_reading(tmp_path) -> None:
+    import io
+    import zipfile
+
+    path = tmp_path / "huge.npz"
+    np.savez(path, **{k: v for k, v in GOOD_ARRAYS.items() if k != "offsets"})
+    member = io.BytesIO()  # a valid zip member (CRC and all) whose header claims 8 TB
+    header = {"descr": "<i8", "fortran_order": False, "shape": (10**12,)}
+    np.lib.format.write_array_header_1_0(member, header)
+    member.write(np.array([0, 2], dtype="<i8").tobytes())
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr("offsets.npy", member.getvalue())
+    with pytest.raises(DemonstrationsError, match=r"'offsets' declares shape \(1000000000000,\)"):
+        Demonstrations.load(path)
