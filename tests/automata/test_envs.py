@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 
-from automata.envs import from_gymnasium
+from automata.envs import enumerate_env, from_gymnasium, state_index
 from automata.errors import MDPError
+from automata.mdp import FiniteMDP
 
 # --- Gymnasium -----------------------------------------------------------------
 
@@ -140,3 +143,278 @@ def test_docstring_examples() -> None:
 
     result = doctest.testmod(automata.envs, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+# --- enumerate_env ---------------------------------------------------------------
+
+gym = pytest.importorskip("gymnasium")
+
+
+class KeyCorridor(gym.Env):
+    """Cells 0..3 in a row; a key to pick up in cell 1; entering cell 3 ends the episode.
+
+    Actions: 0 left, 1 right, 2 pick up (only in cell 1). The state is
+    ``(cell, has_key)``. Its step keeps moving after the end (as many envs do):
+    the enumerator must absorb cell 3 instead. ``render`` counts its calls.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["human"]}
+    action_space = gym.spaces.Discrete(3)
+    observation_space = gym.spaces.Discrete(8)
+
+    def __init__(self, render_mode: str | None = None) -> None:
+        self.render_mode = render_mode
+        self.renders = 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.cell, self.key = 0, False
+        return self.obs(), {}
+
+    def obs(self) -> int:
+        return self.cell + 4 * self.key
+
+    def step(self, action):
+        if action == 0:
+            self.cell = max(0, self.cell - 1)
+        elif action == 1:
+            self.cell = min(3, self.cell + 1)
+        elif self.cell == 1:
+            self.key = True
+        if self.render_mode == "human":
+            self.render()
+        return self.obs(), 0.0, self.cell == 3, False, {}
+
+    def render(self) -> None:
+        self.renders += 1
+
+
+def corridor_key(env: KeyCorridor) -> tuple[int, bool]:
+    return (env.cell, env.key)
+
+
+def corridor_restore(env: KeyCorridor, snapshot: tuple[int, bool]) -> None:
+    env.cell, env.key = snapshot
+
+
+def corridor_names(cell: int, key: bool) -> set[str]:
+    return ({"key"} if key else set()) | ({"goal"} if cell == 3 else set())
+
+
+def corridor_label(env: KeyCorridor) -> set[str]:
+    return corridor_names(env.cell, env.key)
+
+
+# Breadth-first from (0, F), actions in order left, right, pick up:
+#   0 (0,F): left 0, right 1 (new), pick 0
+#   1 (1,F): left 0, right 2 (new), pick 3 (new)
+#   2 (2,F): left 1, right 4 (new, terminated), pick 2
+#   3 (1,T): left 5 (new), right 6 (new), pick 3
+#   4 (3,F): terminal -> self-loops
+#   5 (0,T): left 5, right 3, pick 5
+#   6 (2,T): left 3, right 7 (new, terminated), pick 6
+#   7 (3,T): terminal -> self-loops
+CORRIDOR_STATES = [(0, False), (1, False), (2, False), (1, True),
+                   (3, False), (0, True), (2, True), (3, True)]  # fmt: skip
+CORRIDOR_NEXT = [[0, 1, 0], [0, 2, 3], [1, 4, 2], [5, 6, 3],
+                 [4, 4, 4], [5, 3, 5], [3, 7, 6], [7, 7, 7]]  # fmt: skip
+
+
+def corridor_expected() -> FiniteMDP:
+    P = np.zeros((8, 3, 8))
+    for s, row in enumerate(CORRIDOR_NEXT):
+        P[s, np.arange(3), row] = 1.0
+    labels = [corridor_names(c, k) for c, k in CORRIDOR_STATES]
+    features = [[c, k] for c, k in CORRIDOR_STATES]
+    return FiniteMDP.from_dense(
+        P, np.eye(8)[0], labels, 0.9, features,
+        state_names=[repr(s) for s in CORRIDOR_STATES], action_names=["left", "right", "pick"],
+    )  # fmt: skip
+
+
+def assert_same_mdp(got: FiniteMDP, want: FiniteMDP) -> None:
+    assert (got.num_states, got.num_actions, got.gamma) == (
+        want.num_states,
+        want.num_actions,
+        want.gamma,
+    )
+    np.testing.assert_array_equal(got.to_dense(), want.to_dense())
+    np.testing.assert_array_equal(got.initial, want.initial)
+    assert got.labels == want.labels
+    assert got.state_names == want.state_names and got.action_names == want.action_names
+    assert got.feature_shape == want.feature_shape
+    if want.features is None:
+        assert got.features is None
+    else:
+        np.testing.assert_array_equal(got.features, want.features)
+
+
+def enumerate_corridor(env: gym.Env, **options) -> FiniteMDP:
+    defaults = dict(
+        key=corridor_key,
+        restore=corridor_restore,
+        labels=corridor_label,
+        features=lambda env: [env.cell, env.key],
+        action_names=["left", "right", "pick"],
+        gamma=0.9,
+    )
+    return enumerate_env(env, **(defaults | options))
+
+
+def test_enumerate_env_matches_the_hand_solved_corridor() -> None:
+    assert_same_mdp(enumerate_corridor(KeyCorridor()), corridor_expected())
+
+
+def test_enumerate_env_deep_copy_path_gives_the_same_mdp() -> None:
+    assert_same_mdp(enumerate_corridor(KeyCorridor(), restore=None), corridor_expected())
+
+
+def test_enumerate_env_removes_the_time_limit_and_keeps_rendering_off() -> None:
+    # with a limit of one step, an episode never reaches the key: the search must ignore it
+    env = gym.wrappers.TimeLimit(KeyCorridor(render_mode="human"), max_episode_steps=1)
+    assert_same_mdp(enumerate_corridor(env), corridor_expected())
+    assert env.unwrapped.renders == 0 and env.unwrapped.render_mode == "human"
+    env.reset()
+    env.step(1)
+    assert env.unwrapped.renders == 1  # rendering is back on after the search
+
+
+def test_enumerate_env_ignores_truncation_reported_by_the_env() -> None:
+    class AlwaysTruncated(KeyCorridor):
+        def step(self, action):
+            obs, reward, terminated, _, info = super().step(action)
+            return obs, reward, terminated, True, info
+
+    assert_same_mdp(enumerate_corridor(AlwaysTruncated()), corridor_expected())
+
+
+def test_enumerate_env_initial_snapshots() -> None:
+    mdp = enumerate_corridor(KeyCorridor(), initial={(2, True): 0.25, (0, False): 0.75})
+    # states are found from both starts: (2,T) first, then (0,F)
+    assert mdp.state_names[:2] == ("(2, True)", "(0, False)")
+    np.testing.assert_array_equal(mdp.initial[:2], [0.25, 0.75])
+    assert mdp.initial[2:].sum() == 0 and mdp.num_states == 8
+    with pytest.raises(MDPError, match="initial snapshots need restore"):
+        enumerate_corridor(KeyCorridor(), restore=None, initial={(0, False): 1.0})
+    with pytest.raises(MDPError, match="initial distribution must sum to 1"):
+        enumerate_corridor(KeyCorridor(), initial={(0, False): 0.5})
+    with pytest.raises(MDPError, match=r"left the env in \(0, False\)"):
+        enumerate_corridor(KeyCorridor(), restore=lambda env, s: None, initial={(1, True): 1.0})
+
+
+def test_enumerate_env_max_states() -> None:
+    with pytest.raises(MDPError, match=r"max_states=5 states with 2 of them still to expand"):
+        enumerate_corridor(KeyCorridor(), max_states=5)
+    assert enumerate_corridor(KeyCorridor(), max_states=8).num_states == 8
+
+
+def test_enumerate_env_progress_callback_sees_every_state() -> None:
+    seen: list[tuple[int, int]] = []
+    enumerate_corridor(KeyCorridor(), progress=lambda done, found: seen.append((done, found)))
+    assert seen == [(8, 8)]  # fewer states than PROGRESS_EVERY: one report at the end
+    assert enumerate_corridor(KeyCorridor(), progress=True).num_states == 8  # a tqdm bar
+
+
+def test_enumerate_env_key_that_merges_terminal_and_not_is_an_error() -> None:
+    # the key merges cells 2 and 3: (2, F) is found first, then (3, F) ends the episode
+    with pytest.raises(
+        MDPError,
+        match=r"state 2 \(2\) was entered with terminated=True from "
+        r"state 2 under action 1, and before with terminated=False",
+    ):
+        enumerate_corridor(KeyCorridor(), key=lambda env: min(env.cell, 2), restore=None)
+
+
+def test_enumerate_env_features_of_different_sizes() -> None:
+    with pytest.raises(MDPError, match=r"features of state 1 \(\(1, False\)\) have 2 entries"):
+        enumerate_corridor(KeyCorridor(), features=lambda env: [0] * (1 + (env.cell > 0)))
+
+
+def test_enumerate_env_action_subset_and_feature_shape() -> None:
+    mdp = enumerate_corridor(
+        KeyCorridor(), actions=[1, 0], action_names=["right", "left"], feature_shape=(2, 1)
+    )
+    # without "pick up" the key is never found: cells 0..3, 3 absorbing
+    assert mdp.state_names == ("(0, False)", "(1, False)", "(2, False)", "(3, False)")
+    np.testing.assert_array_equal(mdp.to_dense()[:, 0].argmax(axis=1), [1, 2, 3, 3])
+    np.testing.assert_array_equal(mdp.to_dense()[:, 1].argmax(axis=1), [0, 0, 1, 3])
+    assert mdp.feature_shape == (2, 1)
+
+
+class CoinFlip(gym.Env):
+    """One cell and a coin: action 0 tosses it with the env's generator (state 0 or 1)."""
+
+    action_space = gym.spaces.Discrete(1)
+    observation_space = gym.spaces.Discrete(2)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.side = 0
+        return 0, {}
+
+    def step(self, action):
+        self.side = int(self.np_random.integers(2))
+        return self.side, 0.0, False, False, {}
+
+
+def coin_options() -> dict:
+    return dict(
+        key=lambda env: env.side,
+        restore=lambda env, side: setattr(env, "side", side),
+        labels=lambda env: None,
+        seed=0,
+    )
+
+
+def test_enumerate_env_refuses_a_step_that_draws_random_numbers() -> None:
+    with pytest.raises(MDPError, match=r"step\(0\) in state 0 \(0\) draws from env.np_random"):
+        enumerate_env(CoinFlip(), **coin_options())
+    # the deep-copy path keeps the live generator, so it sees the draws too
+    with pytest.raises(MDPError, match=r"draws from env\.np_random"):
+        enumerate_env(CoinFlip(), **(coin_options() | {"restore": None}))
+
+
+def test_enumerate_env_samples_a_stochastic_step_when_asked() -> None:
+    mdp = enumerate_env(CoinFlip(), **coin_options(), stochastic="sample", samples=4000)
+    P = mdp.to_dense()[:, 0]
+    np.testing.assert_allclose(P, 0.5, atol=0.03)  # 4.7 standard deviations at n = 4000
+    np.testing.assert_allclose(P.sum(axis=1), 1.0)
+
+
+def test_enumerate_env_samples_catch_randomness_from_elsewhere() -> None:
+    import random
+
+    class OwnCoin(CoinFlip):
+        coin = random.Random(0)
+
+        def step(self, action):
+            self.side = self.coin.randrange(2)
+            return self.side, 0.0, False, False, {}
+
+    with pytest.raises(MDPError, match=r"action 0 in state \d \(\d\) led to \d and to \d"):
+        enumerate_env(OwnCoin(), **coin_options(), samples=20)
+
+
+def test_enumerate_env_needs_a_discrete_action_space() -> None:
+    class Boxed(KeyCorridor):
+        action_space = gym.spaces.Box(0, 1, (2,))
+
+    with pytest.raises(MDPError, match="needs a Discrete action space"):
+        enumerate_corridor(Boxed())
+
+
+def test_state_index_follows_a_rollout() -> None:
+    env = KeyCorridor()
+    mdp = enumerate_corridor(env)
+    env.reset()
+    s = state_index(mdp, env, key=corridor_key)
+    assert s == 0
+    for action in [1, 2, 0, 1, 1, 1]:  # right, pick up, left, right x3: the goal with the key
+        env.step(action)
+        nxt, _ = mdp.successors(s, action)
+        s = state_index(mdp, env, key=corridor_key)
+        assert [s] == nxt.tolist()
+    assert mdp.state_names[s] == "(3, True)" and mdp.labels[s] == {"key", "goal"}
+    env.cell = 7
+    with pytest.raises(MDPError, match=r"the env's state '\(7, True\)' is not a state"):
+        state_index(mdp, env, key=corridor_key)
