@@ -25,7 +25,6 @@ from gridworld.experiments import (
     TEST_GRID_SEED,
     Setting,
     World,
-    success_within,
     write_text,
 )
 
@@ -80,6 +79,7 @@ def run_demo(
     """
     import irl
     from gridworld.draw import draw_grid
+    from irl.evaluation import success_within
     from irl.ground_truth import expert_policy
 
     out = Path(out)

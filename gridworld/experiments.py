@@ -29,6 +29,7 @@ from automata.atomic import write_atomic
 from gridworld.evaluation import mean_ci95, relabel_demonstrations, transfer_policy
 from gridworld.layouts import random_test_grid, training_grid
 from gridworld.tasks import gridworld_tasks
+from irl.evaluation import success_within, task_performance
 from irl.ground_truth import StageCostReward, expert_demonstrations, expert_policy
 
 TEST_GRID_SEED = 10_000
@@ -150,51 +151,7 @@ class World:
 
 def _task_performance(product: Any, policy: np.ndarray) -> float:
     """L_φ (3.9), exactly, by ``irl.task_performance``."""
-    import irl
-
-    return float(irl.task_performance(product, policy)[1])
-
-
-def success_within(product: Any, policy: np.ndarray, steps: int) -> float:
-    """Σ_s ρ(s) · P(success within ``steps`` steps from (s, q)): L_φ with a time limit.
-
-    L_φ (3.8) counts success after any number of steps, so a policy that dawdles in a
-    loop it leaves with probability 1e-9 per step still scores 1; this does not.
-    """
-    return reach_probability(product, policy, tol=0.0, max_iter=steps)
-
-
-def reach_probability(
-    product: Any, policy: np.ndarray, *, tol: float = 1e-12, max_iter: int = 200_000
-) -> float:
-    """L_φ (3.8)-(3.9) by iterating y ← Σ_a π(a|x) Σ_x' P(x'|x, a) y(x') from y = 1[success].
-
-    The k-th iterate is the probability of reaching success within k steps; they
-    increase to the exact value. After ``max_iter`` steps this is a lower bound: a
-    policy that leaves a loop with probability 1e-20 per step succeeds eventually
-    (the exact L_φ counts that) but not within any practical horizon (this does not).
-    """
-    import scipy.sparse as sp
-
-    n, a = product.num_states, product.num_actions
-    pi = sp.csr_matrix(
-        (
-            np.asarray(policy, dtype=np.float64).ravel(),
-            (np.repeat(np.arange(n), a), np.arange(n * a)),
-        ),
-        shape=(n, n * a),
-    )
-    chain = (pi @ product.transitions).tocsr()
-    success = np.asarray(product.success, dtype=bool)
-    live = ~np.asarray(product.absorbing, dtype=bool)
-    y = success.astype(np.float64)
-    for _ in range(max_iter):
-        new = np.where(live, chain @ y, y)
-        if np.max(np.abs(new - y)) <= tol:
-            y = new
-            break
-        y = new
-    return float(np.asarray(product.initial) @ y)
+    return task_performance(product, policy)[1]
 
 
 def _expert_scores(world: World) -> dict[str, Any]:

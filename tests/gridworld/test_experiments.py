@@ -17,13 +17,12 @@ from gridworld.experiments import (
     TODIRL,
     Fig6Config,
     Fig7Config,
-    reach_probability,
     run_fig6,
     run_fig7,
-    success_within,
 )
 from gridworld.layouts import random_test_grid
 from gridworld.tasks import load_tasks
+from irl.evaluation import success_within
 from irl.ground_truth import expert_policy
 from irl.models import StagewiseRewardMLP, StateOnlyRewardMLP
 
@@ -98,14 +97,6 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     assert isinstance(one_mlp, StateOnlyRewardMLP)
     seed_input = irl.TODIRL.load(out / "models" / "todirl_seed_input.pt")
     assert seed_input.policy(new).shape == (new.num_states, 4)
-
-
-def test_reach_probability_agrees_with_task_performance() -> None:
-    tasks = load_tasks()
-    p = product(random_test_grid(3).to_mdp(), tasks["complete"])
-    for policy in (expert_policy(p), np.full((p.num_states, 4), 0.25)):
-        exact = irl.task_performance(p, policy)[1]
-        assert reach_probability(p, policy) == pytest.approx(exact, abs=1e-8)
 
 
 def test_fig7_tiny(tmp_path) -> None:
