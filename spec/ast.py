@@ -10,6 +10,7 @@ the surface syntax with the fewest parentheses, so that
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from functools import singledispatch
 
@@ -306,6 +307,39 @@ _BINARY_OPS = {Until: "U", Release: "R", WeakUntil: "W"}
 _UNARY_OPS = {Next: "X", WeakNext: "WX", Eventually: "F", Always: "G"}
 
 
+# The words of spec/task.lark that no bare name may be; an atom named otherwise than
+# a bare name ("door open", "task") is printed in quotes.
+RESERVED_WORDS = frozenset(
+    [
+        "atoms",
+        "exclusive",
+        "let",
+        "task",
+        "label",
+        "ignore",
+        "syntax",
+        "true",
+        "false",
+        "last",
+        "xor",
+        "X",
+        "F",
+        "G",
+        "U",
+        "R",
+        "W",
+        "M",
+        "N",
+        "WX",
+    ]
+)
+_BARE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+
+
+def _name_text(name: str) -> str:
+    return name if _BARE_NAME.fullmatch(name) and name not in RESERVED_WORDS else f'"{name}"'
+
+
 Printed = dict[int, tuple[Formula, tuple[str, int]]]
 """What :func:`to_string` printed, by node identity (each node kept alive with its text)."""
 
@@ -348,7 +382,7 @@ def _fm(node: object, memo: Printed | None) -> tuple[str, int]:
 
 @_fm.register
 def _(node: Atom, memo: Printed | None) -> tuple[str, int]:
-    return node.name, _ATOMIC
+    return _name_text(node.name), _ATOMIC
 
 
 @_fm.register

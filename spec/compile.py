@@ -25,8 +25,9 @@ from automata.dfa import DFA
 from automata.guards import FALSE, TRUE, Guard, disjunction
 from automata.minimize import minimize_with_origins
 from spec import ast
+from spec.diagnostics import warn_if_trivial
 from spec.errors import EmptySpecError, SpecError, StateLimitError
-from spec.parse import parse, parse_file, read_text
+from spec.parse import Syntax, file_syntax, parse, parse_file, read_text
 from spec.progression import RELEASE, UNTIL, WUNTIL, Engine
 from spec.task import Task
 
@@ -338,6 +339,7 @@ def compile(
     *,
     max_states: int = DEFAULT_MAX_STATES,
     name: str = "task",
+    syntax: Syntax = "todirl",
 ) -> Task:
     """Compile one formula to a ``Task`` with a minimal, complete DFA.
 
@@ -348,6 +350,8 @@ def compile(
         exclusive: at most one atom holds per step (n + 1 letters).
         max_states: the most states the construction may explore.
         name: the task's name.
+        syntax: whose conventions the formula follows: ``"todirl"``, ``"spot"`` or
+            ``"ltlf2dfa"`` (docs/syntax-compatibility.md).
 
     Returns:
         The compiled task.
@@ -355,25 +359,32 @@ def compile(
     Raises:
         SpecError: a syntax error, an unknown atom, or too many states.
 
+    Warns:
+        AmbiguousSyntaxWarning: a form the other tools read otherwise (``spec.parse``).
+        TrivialTaskWarning: the task is unsatisfiable or valid.
+
     >>> task = compile("F a & G !b")
     >>> task.dfa.num_states, task.dfa.accepts([{"a"}]), task.dfa.accepts([{"a"}, {"b"}])
     (3, True, False)
     """
     declared = None if atoms is None else _atom_names(atoms)
-    tree = parse(formula, atoms=declared)
+    tree = parse(formula, atoms=declared, syntax=syntax)
     alphabet = declared if declared is not None else ast.atoms_of(tree)
     try:
         dfa = compile_formula(tree, alphabet, bool(exclusive), max_states=max_states)
     except RecursionError:
         raise SpecError("the formula is nested too deeply to compile") from None
-    return Task(
+    task = Task(
         name=name,
         source=formula.strip(),
         atoms=alphabet,
         exclusive=bool(exclusive),
         dfa=dfa,
         formula=tree,
+        syntax=syntax,
     )
+    warn_if_trivial(name, dfa)
+    return task
 
 
 def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
@@ -389,9 +400,16 @@ def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
 
 
 def loads(
-    text: str, *, file: str | None = None, max_states: int = DEFAULT_MAX_STATES
+    text: str,
+    *,
+    file: str | None = None,
+    max_states: int = DEFAULT_MAX_STATES,
+    syntax: Syntax = "todirl",
 ) -> dict[str, Task]:
     """Compile every task of a ``.task`` file's text.
+
+    ``syntax`` is how the formulas read unless the file starts with a ``syntax``
+    statement (``syntax spot``); warnings as for :func:`compile`.
 
     Returns:
         Task name -> ``Task``, in file order.
@@ -399,7 +417,8 @@ def loads(
     Raises:
         SpecError: anything wrong in the text, with file, line, column and caret.
     """
-    spec = parse_file(text, file)
+    syntax = file_syntax(text, syntax, file)  # type: ignore[assignment]
+    spec = parse_file(text, file, syntax=syntax)
     labeling: dict[str, frozenset[str]] = {b.label: frozenset(b.atoms) for b in spec.bindings}
     labeling.update({name: frozenset() for name in spec.ignored})
     tasks = {}
@@ -428,7 +447,9 @@ def loads(
             labeling=labeling,
             ignore_unknown=spec.ignore_unknown,
             formula=task.formula,
+            syntax=syntax,
         )
+        warn_if_trivial(task.name, dfa, file=file)
     return tasks
 
 
@@ -440,7 +461,12 @@ def _task_atoms(formula: ast.Formula, labeling: Mapping[str, frozenset[str]]) ->
     return tuple(names)
 
 
-def load(path: str | os.PathLike[str], *, max_states: int = DEFAULT_MAX_STATES) -> dict[str, Task]:
+def load(
+    path: str | os.PathLike[str],
+    *,
+    max_states: int = DEFAULT_MAX_STATES,
+    syntax: Syntax = "todirl",
+) -> dict[str, Task]:
     """Compile every task of a ``.task`` file. Errors name the file.
 
     Raises:
@@ -454,4 +480,4 @@ def load(path: str | os.PathLike[str], *, max_states: int = DEFAULT_MAX_STATES) 
     text = read_text(data, name)
     if not text.strip():
         raise EmptySpecError("empty file: no atoms, definitions or tasks", file=name)
-    return loads(text, file=name, max_states=max_states)
+    return loads(text, file=name, max_states=max_states, syntax=syntax)

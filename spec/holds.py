@@ -1,4 +1,6 @@
-"""The reference evaluator: does a finite trace satisfy a formula? (docs/semantics.md, Semantics 3–4).
+"""The reference evaluator: does a finite trace satisfy a formula?
+
+docs/semantics.md, Semantics 3–4.
 
 A direct, recursive reading of the LTLf semantics of De Giacomo & Vardi
 (IJCAI 2013) on finite, non-empty traces, with regular expressions matched
@@ -13,7 +15,7 @@ from collections.abc import Iterable, Sequence
 from functools import cache
 
 from spec import ast
-from spec.parse import parse
+from spec.parse import Syntax, parse
 
 __all__ = ["holds"]
 
@@ -28,11 +30,14 @@ def _letter(label: object) -> Letter:
     return frozenset(label)  # type: ignore[call-overload]
 
 
-def holds(formula: str | ast.Formula, trace: Iterable[object]) -> bool:
+def holds(
+    formula: str | ast.Formula, trace: Iterable[object], *, syntax: Syntax = "todirl"
+) -> bool:
     """True iff the finite trace satisfies the formula at its first step.
 
     Args:
         formula: a formula (text in the task language, or an AST).
+        syntax: how a formula given as text reads (see ``spec.parse``).
         trace: labels, one per step; a label is an iterable of atom names, a single
             atom name, or ``None`` (no atom). The empty trace satisfies nothing.
 
@@ -41,8 +46,10 @@ def holds(formula: str | ast.Formula, trace: Iterable[object]) -> bool:
 
     >>> holds("F b", [{"a"}, {"b"}]), holds("X a", [{"a"}]), holds("WX a", [{"a"}])
     (True, False, True)
+    >>> holds("X a", [{"a"}], syntax="spot")  # Spot's LTLf: X is the weak next
+    True
     """
-    node = parse(formula) if isinstance(formula, str) else formula
+    node = parse(formula, syntax=syntax) if isinstance(formula, str) else formula
     word = tuple(_letter(label) for label in trace)
     if not word:
         return False

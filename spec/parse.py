@@ -5,20 +5,32 @@ that names the file, line and column, shows the line with a caret, and says
 what was expected in words. The words come from ``SYNTAX_ERRORS``: a table of
 bad snippets, each row's message used for every error that leaves the parser
 in the same state as one of the row's snippets (Lark's ``match_examples``).
+
+Three readings (``syntax=``, or a file's first statement ``syntax NAME``):
+``"todirl"`` (``spec/task.lark``), ``"spot"`` (``spec/spot.lark``) and
+``"ltlf2dfa"`` (``spec/ltlf2dfa.lark``), each tool's precedence, associativity,
+next operator and words exactly (docs/syntax-compatibility.md). The foreign
+operators are desugared here into the nodes of ``spec.ast``: ``a xor b`` is
+``!(a <-> b)``, ``a M b`` is ``b U (a & b)``, ltlf2dfa's ``a <-> b <-> c`` is
+``(a <-> b) & (b <-> c)``. In todirl's own syntax the forms the tools read
+differently draw an ``AmbiguousSyntaxWarning`` (``spec.diagnostics``).
 """
 
 from __future__ import annotations
 
+import itertools
 import re
+import warnings
 from collections.abc import Callable, Iterable
 from functools import cache
-from importlib import resources
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal
 
 import lark
 from lark import Token, Tree
 
 from spec import ast
+from spec.diagnostics import AmbiguousSyntaxWarning
 from spec.errors import (
     DefinitionCycleError,
     DuplicateNameError,
@@ -30,40 +42,43 @@ from spec.errors import (
     UnknownNameError,
 )
 
-__all__ = ["SYNTAX_ERRORS", "parse", "parse_file", "read_text"]
+__all__ = ["SYNTAXES", "SYNTAX_ERRORS", "Syntax", "file_syntax", "parse", "parse_file", "read_text"]
 
 MAX_REPEAT = 1000  # the largest bound allowed in r{m,n}
 
-# Reserved words: no atom or definition may be named like one.
-KEYWORDS = frozenset(
-    [
-        "atoms",
-        "exclusive",
-        "let",
-        "task",
-        "label",
-        "ignore",
-        "true",
-        "false",
-        "last",
-        "X",
-        "F",
-        "G",
-        "U",
-        "R",
-        "W",
-        "N",
-        "WX",
-    ]
-)
+Syntax = Literal["todirl", "spot", "ltlf2dfa"]
+SYNTAXES: tuple[str, ...] = ("todirl", "spot", "ltlf2dfa")
+
+# The statement words, reserved in every syntax.
+STATEMENT_WORDS = frozenset(["atoms", "exclusive", "let", "task", "label", "ignore", "syntax"])
+
+# Reserved words: no atom or definition may be named like one (unless quoted).
+KEYWORDS = ast.RESERVED_WORDS
+
+# Words each syntax reads as something other than a name. Spot's scanner makes a
+# lone U R V W M (or xor) an operator wherever it stands; ltlf2dfa's cannot lex
+# such a word as a name at all.
+_RESERVED: dict[str, frozenset[str]] = {
+    "todirl": KEYWORDS,
+    "spot": STATEMENT_WORDS | frozenset(["U", "R", "V", "W", "M", "xor", "X", "F", "G"]),
+    "ltlf2dfa": STATEMENT_WORDS
+    | frozenset(["U", "R", "G", "F", "X", "WX", "true", "false", "last"]),
+}
 
 # ----------------------------------------------------------------------------- the parser
 
 
+_GRAMMAR_DIR = Path(__file__).resolve().parent
+_GRAMMAR_FILES = {"todirl": "task.lark", "spot": "spot.lark", "ltlf2dfa": "ltlf2dfa.lark"}
+
+
 @cache
-def grammar() -> str:
-    """The grammar of the task language (the text of ``spec/task.lark``)."""
-    return resources.files("spec").joinpath("task.lark").read_text(encoding="utf-8")
+def grammar(syntax: str = "todirl") -> str:
+    """The grammar of a syntax (the text of ``spec/task.lark`` for todirl's own)."""
+    return (_GRAMMAR_DIR / _GRAMMAR_FILES[syntax]).read_text(encoding="utf-8")
+
+
+_STATEMENT_TOKENS = ("EXCLUSIVE", "ATOMS", "LET", "TASK", "LABEL", "IGNORE", "SYNTAX")
 
 
 class _ReservedWords:
@@ -74,43 +89,37 @@ class _ReservedWords:
     makes that error say "expected a formula after '&'".
     """
 
-    always_accept = (
-        "EXCLUSIVE",
-        "ATOMS",
-        "LET",
-        "TASK",
-        "LABEL",
-        "IGNORE",
-        "TRUE",
-        "FALSE",
-        "LAST",
-        "F",
-        "G",
-        "X",
-        "WX",
-        "N",
-        "U",
-        "R",
-        "W",
-    )
+    def __init__(self, always_accept: tuple[str, ...]) -> None:
+        self.always_accept = always_accept
 
     def process(self, stream: Iterable[Token]) -> Iterable[Token]:
         return stream
 
 
+_ALWAYS_ACCEPT: dict[str, tuple[str, ...]] = {
+    "todirl": (
+        *_STATEMENT_TOKENS,
+        *("TRUE", "FALSE", "LAST", "F", "G", "X", "WX", "N", "U", "R", "W", "M", "XOR"),
+    ),
+    "spot": _STATEMENT_TOKENS,
+    "ltlf2dfa": _STATEMENT_TOKENS,
+}
+
+
 @cache
-def _parser(positions: bool = True) -> lark.Lark:
-    """The LALR parser. With ``positions``, every tree carries its line and column
-    (``meta``), which only errors and task sources read: one formula is parsed
+def _parser(positions: bool = True, syntax: str = "todirl") -> lark.Lark:
+    """The LALR parser of a syntax. With ``positions``, every tree carries its line and
+    column (``meta``), which only errors and task sources read: one formula is parsed
     without them (a third faster), and again with them if an error must point into it.
     """
     return lark.Lark(
-        grammar(),
+        grammar(syntax),
         parser="lalr",
         lexer="contextual",
         start=["start", "formula"],
         propagate_positions=positions,
-        postlex=_ReservedWords(),
+        postlex=_ReservedWords(_ALWAYS_ACCEPT[syntax]),
+        import_paths=[str(_GRAMMAR_DIR)],
         cache=True,  # LALR tables cached in the temp dir: ~0.2 s saved per process
     )
 
@@ -130,6 +139,9 @@ SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
             "task t = a U",
             "task t = a R",
             "task t = a W",
+            "task t = a M",
+            "task t = a xor",
+            "task t = a ^",
             "task t = a & )",
             "task t = a | )",
             "task t = !",
@@ -156,7 +168,7 @@ SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
         "expected '=' after the name (write: task name = formula)",
         ("task t F a", "task t", "let s G a", "let s"),
     ),
-    ("missing ')'", ("task t = (a & b", "task t = F(a", "task t = (a b")),
+    ("missing ')'", ("task t = (a & b", "task t = F(a", "task t = (a b", "task t = G(a -> F b")),
     ("unbalanced ')': there is no '(' to close", ("task t = a)", "task t = (a))")),
     (
         "two formulas in a row: expected an operator (such as & | -> U) between them",
@@ -202,11 +214,16 @@ SYNTAX_ERRORS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ),
     ("expected label names (or '*') after 'ignore'", ("ignore", "ignore task t = a")),
     ("expected a label name after 'label'", ("label", "label -> OB")),
+    ("expected a syntax after 'syntax': todirl, spot or ltlf2dfa", ("syntax", "syntax task t = a")),
 )
+
+# The rows that hold for one formula too (``parse``): the snippets of a task's formula.
+_FORMULA_PREFIX = "task t = "
 
 
 _TOKEN_RE = re.compile(
-    r'\s+|#[^\n]*|"[^"\n]*"|<->|<=>|->|=>|&&|\|\||X\[!\]|[A-Za-z_][A-Za-z0-9_]*|[0-9]+|.'
+    r'\s+|#[^\n]*|"[^"\n]*"|<-->|<->|<=>|-->|->|=>|&&|\|\||/\\|\\/|\[\]|<>|'
+    r"X\s*\[!\]|[A-Za-z_.][A-Za-z0-9_.]*|[0-9]+|."
 )
 
 
@@ -232,7 +249,7 @@ def _source_line(text: str, line: int) -> str:
     return lines[line - 1] if 0 < line <= len(lines) else ""
 
 
-def _match_examples(err: lark.exceptions.UnexpectedInput) -> str | None:
+def _match_examples(err: lark.exceptions.UnexpectedInput, start: str) -> str | None:
     """The ``SYNTAX_ERRORS`` message whose snippets fail in the parser state of ``err``.
 
     Like Lark's ``UnexpectedInput.match_examples`` (same parser state and the same
@@ -247,7 +264,7 @@ def _match_examples(err: lark.exceptions.UnexpectedInput) -> str | None:
     candidate = None
     # the same LR state (the stack below it may differ: errors in a later statement
     # match the one-statement snippets of the table)
-    for message, position, other_accepts, other_token in _example_errors():
+    for message, position, other_accepts, other_token in _example_errors(start):
         if position != state.position or other_accepts != accepts:
             continue
         if token is not None and other_token == token:
@@ -257,13 +274,18 @@ def _match_examples(err: lark.exceptions.UnexpectedInput) -> str | None:
 
 
 @cache
-def _example_errors() -> tuple[tuple[str, int, object, object], ...]:
-    """(message, LR state, acceptable tokens, failing token) of every snippet of the table."""
+def _example_errors(start: str) -> tuple[tuple[str, int, object, object], ...]:
+    """(message, LR state, acceptable tokens, failing token) of every snippet of the table
+    (for ``start="formula"``: of the snippets of one task's formula, prefix removed)."""
     rows = []
     for message, examples in SYNTAX_ERRORS:
         for example in examples:
+            if start == "formula":
+                if not example.startswith(_FORMULA_PREFIX) or message.endswith("'='"):
+                    continue
+                example = example[len(_FORMULA_PREFIX) :]
             try:
-                _parser().parse(example, start="start")
+                _parser().parse(example, start=start)
             except lark.exceptions.UnexpectedInput as other:
                 other_state = getattr(other, "state", None)
                 if other_state is not None:
@@ -285,34 +307,45 @@ def _describe(token: Token | None) -> str:
 
 
 def _syntax_error(
-    err: lark.exceptions.UnexpectedInput, text: str, file: str | None, start: str
+    err: lark.exceptions.UnexpectedInput,
+    text: str,
+    file: str | None,
+    start: str,
+    syntax: str = "todirl",
 ) -> SpecError:
     """Translate a Lark exception into a ``TaskSyntaxError`` with words and a caret."""
     pos = getattr(err, "pos_in_stream", None)
     token = getattr(err, "token", None)
     if isinstance(token, Token) and token.start_pos is not None:
         pos = token.start_pos
-    if pos is None or (token is not None and token.type == "$END"):
+    at_end = pos is None or (token is not None and token.type == "$END")
+    if at_end:
         pos = len(text.rstrip())
     if isinstance(err, lark.exceptions.UnexpectedCharacters):
         char = text[pos] if pos < len(text) else ""
         if char == '"':
             message = "unterminated string: a label name in quotes must end on the same line"
         else:
-            message = f"unexpected character {char!r}: not part of the task language"
+            message = _foreign_character(text, pos, syntax) or (
+                f"unexpected character {char!r}: not part of the task language"
+            )
     else:
-        label = _match_examples(err) if start == "start" else None
+        label = _match_examples(err, start) if syntax == "todirl" else None
         expected = getattr(err, "expected", None) or set()
+        if label is None and syntax != "todirl" and isinstance(token, Token):
+            label = _foreign_character(text, pos, syntax)  # a word the syntax cannot read
         if text.startswith("==", pos):
             label = "'==' is not an operator: write '<->' for 'if and only if'"
         elif (
             label is None
             and isinstance(token, Token)
-            and str(token) in KEYWORDS
+            and str(token) in _RESERVED[syntax]
             and "NAME" in expected
         ):
             label = f"'{token}' is a keyword of the language and cannot be used as a name"
         before = _token_before(text, pos)
+        if label is None and at_end:
+            label = _at_end(text, before)
         if label is not None:
             message = label.replace("{op}", before[0] if before else "")
             if " after '" in label and before is not None:
@@ -327,11 +360,119 @@ def _syntax_error(
     )
 
 
-def _lark_parse(text: str, file: str | None, start: str, positions: bool = True) -> Tree:
+# What stands before the end of a formula that lacks its operand (every syntax's).
+_OPERATORS = frozenset(
+    [
+        "&",
+        "&&",
+        "|",
+        "||",
+        "^",
+        "->",
+        "=>",
+        "-->",
+        "<->",
+        "<=>",
+        "<-->",
+        "!",
+        "~",
+        "/\\",
+        "\\/",
+        "+",
+        "*",
+        "(",
+        "=",
+        "[]",
+        "<>",
+        "()",
+        "U",
+        "R",
+        "W",
+        "M",
+        "V",
+        "X",
+        "F",
+        "G",
+        "WX",
+        "N",
+        "xor",
+    ]
+)
+
+
+_BRACKETS = {"(": "(", ")": "(", "{": "{", "}": "{"}
+
+
+def _at_end(text: str, before: tuple[str, int] | None) -> str | None:
+    """Words for an input that ends too early, when no row of the table says more:
+    after an operator, a formula is missing; otherwise an open '(' or '{'."""
+    if before is None:
+        return None
+    last = before[0]
+    if last in _OPERATORS or re.fullmatch(r"[FGX]+|X\s*\[!\]", last):
+        return "expected a formula after '{op}'"
+    depth = {"(": 0, "{": 0}
+    for match in _TOKEN_RE.finditer(text):
+        piece = match.group()
+        if piece in _BRACKETS:
+            opening = _BRACKETS[piece]
+            depth[opening] += 1 if piece == opening else -1
+    if depth["("] > 0:
+        return "missing ')'"
+    if depth["{"] > 0:
+        return "missing '}' at the end of the regular expression"
+    return None
+
+
+def _foreign_character(text: str, pos: int, syntax: str) -> str | None:
+    """What a character that the foreign syntax has no use for means there, or None."""
+    char = text[pos] if pos < len(text) else ""
+    word = re.match(r"[A-Za-z0-9_.]+", text[pos:])
+    if syntax == "spot":
+        if char in "{;:":
+            return (
+                f"'{char}': Spot's SERE operators ({{...}}, ;, :) are not read by syntax "
+                "spot (Spot's {r} is not todirl's {r}); write the formula in todirl syntax"
+            )
+        if char == "[":
+            return (
+                "Spot's X[n], F[n..m] and G[n..m] are not read by syntax spot: write "
+                "them out (X X a; X(a | X a))"
+            )
+        return None
+    if syntax == "ltlf2dfa":
+        if word is not None and word.group() in ("xor", "M", "W", "N", "V"):
+            return (
+                f"ltlf2dfa has no operator '{word.group()}' (only ! & | -> <-> X WX F G U R "
+                "and last): write the formula in todirl or Spot syntax"
+            )
+        if char == "{":
+            return "ltlf2dfa has no regular expressions: write {...} in todirl syntax"
+        if word is not None and char.isdigit():
+            return "ltlf2dfa has no constants 1 and 0: write true or false"
+        if word is not None and char.isupper():
+            name = word.group()
+            if re.match(r"(WX|[UGFXR])[a-z]", name):
+                return (
+                    f"ltlf2dfa reads '{name}' as neither an operator nor an atom: an "
+                    "operator letter must not be followed by a lower-case letter; "
+                    f"write '{name[: 2 if name.startswith('WX') else 1]} "
+                    f"{name[2 if name.startswith('WX') else 1 :]}'"
+                )
+            return (
+                f"'{name}' is not an ltlf2dfa atom (atoms are lower case: [a-z][a-z0-9_]*); "
+                f'write "{name}" in quotes for an atom of that name'
+            )
+    return None
+
+
+def _lark_parse(
+    text: str, file: str | None, start: str, positions: bool = True, syntax: str = "todirl"
+) -> Tree:
     try:
-        return _parser(positions).parse(text, start=start)
+        return _parser(positions, syntax).parse(text, start=start)
     except lark.exceptions.UnexpectedInput as err:
-        raise _syntax_error(err, text, file, start) from None
+        raise _syntax_error(err, text, file, start, syntax) from None
     except lark.exceptions.LarkError as err:  # pragma: no cover - any other Lark failure
         raise TaskSyntaxError(f"cannot parse: {err}", file=file) from None
     except RecursionError:
@@ -346,11 +487,14 @@ class _NoPositions(Exception):
 
 
 class _Builder:
-    """Turns Lark trees into AST nodes (names left unresolved as ``ast.Name``)."""
+    """Turns Lark trees into AST nodes (names left unresolved as ``ast.Name``; a quoted
+    name keeps its quotes there, so that it resolves to an atom, never a definition)."""
 
-    def __init__(self, text: str, file: str | None) -> None:
+    def __init__(self, text: str, file: str | None, syntax: str = "todirl") -> None:
         self.text = text
         self.file = file
+        self.syntax = syntax
+        self.reserved = _RESERVED[syntax]
 
     def error(self, cls: type[SpecError], message: str, line: int, column: int) -> SpecError:
         return cls(
@@ -369,11 +513,13 @@ class _Builder:
         return self.error(cls, message, node.meta.line, node.meta.column)
 
     def check_name(self, token: Token) -> None:
-        if str(token) in KEYWORDS:
+        if str(token) in self.reserved:
+            reading = "" if self.syntax == "todirl" else f" (syntax {self.syntax})"
             raise self.at(
                 token,
                 TaskSyntaxError,
-                f"'{token}' is a keyword of the language and cannot be used as a name",
+                f"'{token}' is a keyword of the language{reading} and cannot be used as a "
+                f'name; write "{token}" in quotes for an atom of that name',
             )
 
     # -- formulas
@@ -385,6 +531,11 @@ class _Builder:
             token = kids[0]
             self.check_name(token)
             return ast.Name(str(token), token.line, token.column)
+        if kind == "quoted":
+            token = kids[0]
+            if len(str(token)) == 2:
+                raise self.at(token, TaskSyntaxError, 'an atom name in quotes cannot be empty ("")')
+            return ast.Name(str(token), token.line, token.column)
         if kind == "true":
             return ast.Const(True)
         if kind == "false":
@@ -394,11 +545,9 @@ class _Builder:
         if kind == "not_":
             return ast.Not(self.formula(kids[1]))
         if kind == "unop":
-            op = str(kids[0])
-            arg = self.formula(kids[1])
-            return _UNARY[op](arg)
+            return _UNARY[kids[0].type](self.formula(kids[1]))
         if kind == "strong_next":
-            return ast.Next(self.formula(kids[2]))
+            return ast.Next(self.formula(kids[-1]))
         if kind == "chain":
             node = self.formula(kids[1])
             for op in reversed(str(kids[0])):
@@ -406,8 +555,12 @@ class _Builder:
             return node
         if kind in _BINARY_RULES:
             left, op, right = kids
-            cls = _BINARY_RULES[kind] if kind != "binary" else _TEMPORAL_BINARY[str(op)]
+            cls = _BINARY_RULES[kind] if kind not in ("binary", "arrow") else _BINARY[op.type]
             return cls(self.formula(left), self.formula(right))
+        if kind == "xor":  # a xor b = !(a <-> b)
+            return ast.Not(ast.Iff(self.formula(kids[0]), self.formula(kids[2])))
+        if kind in _CHAINS:  # ltlf2dfa's n-ary operators: operands between the operators
+            return _CHAINS[kind]([self.formula(k) for k in kids[::2]])
         if kind == "match":
             return ast.Match(self.regex(kids[0]))
         raise self.at(tree, TaskSyntaxError, f"unexpected construct {kind!r}")  # pragma: no cover
@@ -478,21 +631,87 @@ class _Builder:
         return value
 
 
+def _strong_release(left: ast.Formula, right: ast.Formula) -> ast.Formula:
+    """``left M right`` (Spot's strong release) = ``right U (left & right)``."""
+    return ast.Until(right, ast.And(left, right))
+
+
+# Operators by token type: todirl's (the letters; OPCHAIN reads its letters here too),
+# Spot's (S_*: its X is the weak next) and ltlf2dfa's (L_*).
 _UNARY: dict[str, Callable[[ast.Formula], ast.Formula]] = {
     "X": ast.Next,
     "WX": ast.WeakNext,
     "N": ast.WeakNext,
     "F": ast.Eventually,
     "G": ast.Always,
+    "S_X": ast.WeakNext,
+    "S_F": ast.Eventually,
+    "S_G": ast.Always,
+    "L_NEXT": ast.Next,
+    "L_WEAK_NEXT": ast.WeakNext,
+    "L_EVENTUALLY": ast.Eventually,
+    "L_ALWAYS": ast.Always,
 }
 _BINARY_RULES: dict[str, Any] = {
     "iff": ast.Iff,
     "implies": ast.Implies,
     "or_": ast.Or,
     "and_": ast.And,
-    "binary": ast.Until,
+    "binary": None,  # by the operator: _BINARY
+    "arrow": None,
 }
-_TEMPORAL_BINARY: dict[str, Any] = {"U": ast.Until, "R": ast.Release, "W": ast.WeakUntil}
+_BINARY: dict[str, Callable[[ast.Formula, ast.Formula], ast.Formula]] = {
+    "U": ast.Until,
+    "R": ast.Release,
+    "W": ast.WeakUntil,
+    "M": _strong_release,
+    "S_U": ast.Until,
+    "S_R": ast.Release,
+    "S_W": ast.WeakUntil,
+    "S_M": _strong_release,
+    "IMPLIES": ast.Implies,
+    "S_IMPLIES": ast.Implies,
+    "S_IFF": ast.Iff,
+}
+
+
+def _fold_left(cls: Callable[[ast.Formula, ast.Formula], ast.Formula]) -> Any:
+    def fold(operands: list[ast.Formula]) -> ast.Formula:
+        node = operands[0]
+        for operand in operands[1:]:
+            node = cls(node, operand)
+        return node
+
+    return fold
+
+
+def _fold_right(cls: Callable[[ast.Formula, ast.Formula], ast.Formula]) -> Any:
+    def fold(operands: list[ast.Formula]) -> ast.Formula:
+        node = operands[-1]
+        for operand in reversed(operands[:-1]):
+            node = cls(operand, node)
+        return node
+
+    return fold
+
+
+def _all_equal(operands: list[ast.Formula]) -> ast.Formula:
+    """ltlf2dfa's ``a <-> b <-> c``: all operands have the same value, i.e.
+    ``(a <-> b) & (b <-> c)`` (for two operands, ``a <-> b``)."""
+    pairs = [ast.Iff(x, y) for x, y in itertools.pairwise(operands)]
+    return _fold_left(ast.And)(pairs)
+
+
+# ltlf2dfa's n-ary rules: ltlf2dfa/ltlf.py folds -> to the left (LTLfImplies.to_nnf),
+# U and R to the right (to_mona recurses on formulas[1:]); & and | are associative.
+_CHAINS: dict[str, Callable[[list[ast.Formula]], ast.Formula]] = {
+    "all_equal": _all_equal,
+    "implies_left": _fold_left(ast.Implies),
+    "or_n": _fold_left(ast.Or),
+    "and_n": _fold_left(ast.And),
+    "until_right": _fold_right(ast.Until),
+    "release_right": _fold_right(ast.Release),
+}
 
 
 # ----------------------------------------------------------------------------- name resolution
@@ -509,6 +728,7 @@ class _Resolver:
         definitions: dict[str, tuple[ast.Formula, Token]],
     ) -> None:
         self.builder = builder
+        self.warned: set[str] = set()
         self.atoms = atoms
         self.atom_set = frozenset(atoms) if atoms is not None else None
         self.exclusive = exclusive
@@ -534,6 +754,11 @@ class _Resolver:
         return resolved
 
     def name(self, node: ast.Name, in_regex: bool) -> ast.Formula:
+        if node.name.startswith('"'):  # a quoted name: always an atom
+            name = node.name[1:-1]
+            if self.atom_set is None or name in self.atom_set:
+                return ast.Atom(name)
+            raise self.builder.error(UnknownNameError, self.unknown(name), node.line, node.column)
         if node.name in self.raw:
             resolved = self.definition(node.name)
             if in_regex and not ast.is_propositional(resolved):
@@ -545,9 +770,50 @@ class _Resolver:
                     node.column,
                 )
             return resolved
-        if self.atom_set is None or node.name in self.atom_set:
+        if self.atom_set is None:
+            if self.builder.syntax == "todirl" and node.name not in self.warned:
+                self.warn_name(node)
+            return ast.Atom(node.name)
+        if node.name in self.atom_set:
             return ast.Atom(node.name)
         raise self.builder.error(UnknownNameError, self.unknown(node.name), node.line, node.column)
+
+    def warn_name(self, node: ast.Name) -> None:
+        """Warn of an undeclared name that Spot or ltlf2dfa would not read as one atom:
+        an operator chain (``GFa``: Spot reads G F a) or a constant in another case
+        (``True``: true in both)."""
+        name = node.name
+        if name.lower() in ("true", "false", "last"):
+            message = (
+                f"'{name}' is read as an atom named {name}; Spot and ltlf2dfa read it as "
+                f"the constant '{name.lower()}'"
+                + (" (Spot: an atom)" if name.lower() == "last" else "")
+                + f": write '{name.lower()}' for the constant, or declare the atoms "
+                f"(atoms {name} ...) to keep the atom"
+            )
+        elif name[0] in "FGX" and not (len(name) > 1 and name[1].isdigit()):
+            ops = re.match(r"[FGX]*", name).group()  # type: ignore[union-attr]
+            rest = name[len(ops) :]
+            spot = " ".join([*ops, rest]) if rest else " ".join(ops)
+            message = (
+                f"'{name}' is read as an atom named {name}; Spot reads it as '{spot}': "
+                f"write '{spot}' for the operators, or declare the atoms (atoms {name} "
+                f'...) or write "{name}" in quotes to keep the atom'
+            )
+        else:
+            return
+        self.warned.add(name)
+        builder = self.builder
+        warnings.warn(
+            AmbiguousSyntaxWarning(
+                message,
+                file=builder.file,
+                line=node.line,
+                column=node.column,
+                source_line=_source_line(builder.text, node.line),
+            ),
+            stacklevel=5,
+        )
 
     def unknown(self, name: str) -> str:
         kind = "exclusive atoms" if self.exclusive else "atoms"
@@ -561,6 +827,8 @@ class _Resolver:
         known = self.atom_set | set(self.raw) if self.atom_set is not None else set(self.raw)
         if len(name) > 1 and name[0] in "FGX" and name[1:] in known:
             message += f"; did you mean '{name[0]} {name[1:]}'?"
+        elif name.lower() in ("true", "false", "last") and name != name.lower():
+            message += f"; did you mean the constant '{name.lower()}'?"
         return message
 
     def resolve(self, node: ast.Formula, in_regex: bool = False) -> ast.Formula:
@@ -609,12 +877,23 @@ def read_text(data: bytes, file: str | None = None) -> str:
         ) from None
 
 
-def parse(formula: str, *, atoms: Iterable[str] | None = None) -> ast.Formula:
+def check_syntax(syntax: object) -> str:
+    """``syntax`` itself if it names a syntax (``SYNTAXES``), else a ``SpecError``."""
+    if syntax not in SYNTAXES:
+        raise SpecError(f"unknown syntax {syntax!r}: use one of {', '.join(SYNTAXES)}")
+    return syntax  # type: ignore[return-value]
+
+
+def parse(
+    formula: str, *, atoms: Iterable[str] | None = None, syntax: Syntax = "todirl"
+) -> ast.Formula:
     """Parse one formula (no ``task``/``let`` statements) into an AST.
 
     Args:
         formula: e.g. ``"F(O1 & F O2) & G !OB"``.
         atoms: if given, the only names allowed; otherwise every name is an atom.
+        syntax: whose conventions to read it with: ``"todirl"`` (ours), ``"spot"`` or
+            ``"ltlf2dfa"`` (docs/syntax-compatibility.md).
 
     Returns:
         The formula's AST, with ``ast.Atom`` leaves.
@@ -622,43 +901,130 @@ def parse(formula: str, *, atoms: Iterable[str] | None = None) -> ast.Formula:
     Raises:
         SpecError: a syntax error or an unknown name, with line, column and caret.
 
+    Warns:
+        AmbiguousSyntaxWarning: in todirl's syntax, a form that Spot or ltlf2dfa read
+            otherwise (an unparenthesised chain of -> and <->, an undeclared name such
+            as ``GFa`` or ``True``).
+
     >>> parse("!a U b")
     Until(left=Not(arg=Atom(name='a')), right=Atom(name='b'))
+    >>> parse("a -> b <-> c", syntax="spot")
+    Implies(left=Atom(name='a'), right=Iff(left=Atom(name='b'), right=Atom(name='c')))
     """
     if not isinstance(formula, str):
         raise SpecError(f"a formula must be a string, not {type(formula).__name__}")
+    check_syntax(syntax)
     if not formula.strip() or not re.sub(r"#[^\n]*", "", formula).strip():
         raise EmptySpecError("empty formula: nothing to compile")
-    builder = _Builder(formula, None)
-    tree = _lark_parse(formula, None, "formula", positions=False)
+    builder = _Builder(formula, None, syntax)
+    tree = _lark_parse(formula, None, "formula", positions=False, syntax=syntax)
     declared = None if atoms is None else tuple(atoms)
+    if syntax == "todirl":
+        _warn_arrow_chains(builder, 0, len(formula))
     try:
         try:
             raw = builder.formula(tree)
         except _NoPositions:  # raises the error again, now with its line and column
-            raw = builder.formula(_lark_parse(formula, None, "formula"))
+            raw = builder.formula(_lark_parse(formula, None, "formula", syntax=syntax))
         return _Resolver(builder, declared, False, {}).resolve(raw)
     except RecursionError:
         raise TaskSyntaxError("the formula is nested too deeply") from None
+
+
+_ARROWS = frozenset(["->", "=>", "<->", "<=>"])
+
+
+def _warn_arrow_chains(builder: _Builder, start: int, end: int) -> None:
+    """Warn at each unparenthesised chain of -> and <-> in ``text[start:end]`` (one
+    formula of todirl's syntax). These are the loosest operators, so two of them in
+    the same parentheses are always one chain, which the tools group differently."""
+    text = builder.text
+    if "->" not in text and "=>" not in text:  # the usual case: nothing to scan
+        return
+    counts = [0]  # arrows seen at each open parenthesis depth
+    for match in _TOKEN_RE.finditer(text, start, end):
+        piece = match.group()
+        if piece in ("(", "{"):
+            counts.append(0)
+        elif piece in (")", "}"):
+            if len(counts) > 1:
+                counts.pop()
+        elif piece in _ARROWS:
+            counts[-1] += 1
+            if counts[-1] == 2:
+                line, column = _line_col(text, match.start())
+                warnings.warn(
+                    AmbiguousSyntaxWarning(
+                        f"an unparenthesised chain of '->' / '<->' at '{piece}': todirl "
+                        "groups '->' to the right and '<->' to the left, looser than '->' "
+                        "(a -> b <-> c is (a -> b) <-> c); Spot groups both to the right "
+                        "at one level (a -> (b <-> c)); ltlf2dfa groups '->' to the left "
+                        "and reads a <-> b <-> c as 'all equal': add parentheses",
+                        file=builder.file,
+                        line=line,
+                        column=column,
+                        source_line=_source_line(text, line),
+                    ),
+                    stacklevel=4,
+                )
+
+
+_SYNTAX_STATEMENT = re.compile(r"(?:\s|#[^\n]*)*syntax\b\s*([^\s#]*)")
+
+
+def file_syntax(text: str, default: Syntax = "todirl", file: str | None = None) -> str:
+    """The syntax a task file's formulas are read with: its first statement's
+    ``syntax NAME`` if it has one, else ``default``.
+
+    Raises:
+        TaskSyntaxError: ``syntax`` followed by a name that is not a syntax.
+    """
+    check_syntax(default)
+    match = _SYNTAX_STATEMENT.match(text)
+    if match is None:
+        return default
+    name = match.group(1)
+    if not name or name in STATEMENT_WORDS:  # the parser says what is missing
+        return default
+    if name not in SYNTAXES:
+        line, column = _line_col(text, match.start(1))
+        raise TaskSyntaxError(
+            f"unknown syntax '{name}': write syntax todirl, syntax spot or syntax ltlf2dfa",
+            file=file,
+            line=line,
+            column=column,
+            source_line=_source_line(text, line),
+        )
+    return name
 
 
 def _clean_source(text: str) -> str:
     return " ".join(re.sub(r"#[^\n]*", " ", text).split())
 
 
-def parse_file(text: str, file: str | None = None) -> ast.TaskFile:
+def parse_file(text: str, file: str | None = None, *, syntax: Syntax = "todirl") -> ast.TaskFile:
     """Parse the text of a ``.task`` file into a ``TaskFile`` with resolved names.
+
+    Args:
+        text: the file's text.
+        file: its name, for error messages.
+        syntax: the syntax of its formulas unless its first statement is ``syntax NAME``
+            (see :func:`parse`).
 
     Raises:
         SpecError: syntax errors, unknown names, cyclic or duplicate definitions, duplicate
             tasks, an empty file, bad label bindings; each with file, line, column and caret.
+
+    Warns:
+        AmbiguousSyntaxWarning: as :func:`parse`.
     """
     if not isinstance(text, str):
         raise SpecError(f"a task file's text must be a string, not {type(text).__name__}")
     if not re.sub(r"#[^\n]*", "", text).strip():
         raise EmptySpecError("empty file: no atoms, definitions or tasks", file=file)
-    tree = _lark_parse(text, file, "start")
-    builder = _Builder(text, file)
+    syntax = file_syntax(text, syntax, file)  # type: ignore[assignment]
+    tree = _lark_parse(text, file, "start", syntax=syntax)
+    builder = _Builder(text, file, syntax)
     try:
         return _file(tree, text, builder)
     except RecursionError:
@@ -685,13 +1051,29 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
             names = stmt.children[-1].children
             seen: set[str] = set()
             for token in names:
-                builder.check_name(token)
-                if str(token) in seen:
-                    raise builder.at(token, DuplicateNameError, f"atom '{token}' is declared twice")
-                seen.add(str(token))
-            atoms = tuple(str(t) for t in names)
+                if token.type != "STRING":
+                    builder.check_name(token)
+                atom = _label_name(token)
+                if atom in seen or not atom:
+                    problem = "is declared twice" if atom else "has an empty name"
+                    raise builder.at(token, DuplicateNameError, f"atom '{atom}' {problem}")
+                seen.add(atom)
+            atoms = tuple(_label_name(t) for t in names)
+        elif kind == "syntax_decl":
+            token = stmt.children[1]
+            if index != 0:
+                raise builder.at(
+                    stmt,
+                    TaskSyntaxError,
+                    "'syntax' must be the first statement of the file (it says how all "
+                    "of the file's formulas read)",
+                )
+            if str(token) not in SYNTAXES:  # pragma: no cover - file_syntax refused it
+                raise builder.at(token, TaskSyntaxError, f"unknown syntax '{token}'")
         elif kind in ("let_decl", "task_decl"):
             _, name_token, body = stmt.children
+            if builder.syntax == "todirl":
+                _warn_arrow_chains(builder, name_token.end_pos, stmt.meta.end_pos)
             formula = builder.formula(body)
             if kind == "let_decl":
                 builder.check_name(name_token)
@@ -715,7 +1097,7 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
                 tasks.append((name_token, formula, source))
         elif kind == "label_decl":
             labels = stmt.children[1].children
-            targets = tuple(str(t) for t in stmt.children[3].children)
+            targets = tuple(_label_name(t) for t in stmt.children[3].children)
             for token in labels:
                 label = _label_name(token)
                 if label in bindings or label in ignored:

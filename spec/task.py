@@ -29,6 +29,8 @@ class Task:
             ``ignore_unknown``.
         ignore_unknown: ``ignore *`` in the task file: unknown label names are ignored.
         formula: the formula's syntax tree, names resolved (``None`` if not kept).
+        syntax: how ``source`` reads: ``"todirl"``, ``"spot"`` or ``"ltlf2dfa"``
+            (docs/syntax-compatibility.md).
     """
 
     name: str
@@ -39,6 +41,7 @@ class Task:
     labeling: Mapping[str, frozenset[str]] = field(default_factory=dict)
     ignore_unknown: bool = False
     formula: ast.Formula | None = field(default=None, compare=False)
+    syntax: str = "todirl"
 
     def __post_init__(self) -> None:
         labeling = MappingProxyType({str(k): frozenset(v) for k, v in self.labeling.items()})
