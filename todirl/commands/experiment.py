@@ -1,4 +1,5 @@
-"""``todirl experiment``: reproduce the seed's Figs. 6 and 7 on the temporal grid-world.
+"""``todirl experiment``: the seed's Figs. 6 and 7 on the temporal grid-world, and the
+transfer suite.
 
 Heavy modules (torch, ``gridworld``, ``irl``) are imported inside the command
 bodies so that ``todirl compile`` and ``todirl --help`` start fast.
@@ -11,9 +12,9 @@ from pathlib import Path
 import click
 
 
-@click.group(name="experiment", short_help="Reproduce the seed's grid-world Figs. 6 and 7.")
+@click.group(name="experiment", short_help="The grid-world Figs. 6 and 7, and the transfer suite.")
 def experiment() -> None:
-    """Reproduce the seed's grid-world experiments (Figs. 6 and 7)."""
+    """The seed's grid-world experiments (Figs. 6 and 7) and the transfer suite."""
 
 
 @experiment.command(name="fig6")
@@ -125,3 +126,88 @@ def fig7(
     )
     result = run_fig7(out, config)
     click.echo(result.summary())
+
+
+@experiment.command(name="transfer")
+@click.option(
+    "--out",
+    "out",
+    type=click.Path(file_okay=False, path_type=Path),
+    required=True,
+    help="Folder for results.json, results.md and transfer.png.",
+)
+@click.option(
+    "--family",
+    "family_names",
+    multiple=True,
+    help="A family to run (repeatable; default: all of them).",
+)
+@click.option(
+    "--learner",
+    "learner_names",
+    multiple=True,
+    help="A learner to run (repeatable; default: all of them).",
+)
+@click.option(
+    "--train-layouts",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Training layouts per family, each in turn (default: 3, quick: 1).",
+)
+@click.option(
+    "--repetitions",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Repetitions per training layout (default: 5, quick: 1).",
+)
+@click.option(
+    "--test-layouts",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Held-out layouts per family (default: 20, quick: 3).",
+)
+@click.option(
+    "--iterations",
+    type=click.IntRange(min=1),
+    default=None,
+    help="IRL iterations (default: the learners' own; quick: 20).",
+)
+@click.option("--quick", is_flag=True, help="Small families and one short run each (smoke test).")
+def transfer(
+    out: Path,
+    family_names: tuple[str, ...],
+    learner_names: tuple[str, ...],
+    train_layouts: int | None,
+    repetitions: int | None,
+    test_layouts: int | None,
+    iterations: int | None,
+    quick: bool,
+) -> None:
+    """The transfer suite: train on one layout, score on held-out layouts, every learner."""
+    from transfer import FAMILIES, SuiteConfig, run_transfer
+    from transfer import learner_names as all_learners
+
+    unknown = [n for n in family_names if n not in FAMILIES]
+    if unknown:
+        raise click.BadParameter(
+            f"unknown families {unknown}; expected some of {sorted(FAMILIES)}",
+            param_hint="--family",
+        )
+    unknown = [n for n in learner_names if n not in all_learners()]
+    if unknown:
+        raise click.BadParameter(
+            f"unknown learners {unknown}; expected some of {all_learners()}",
+            param_hint="--learner",
+        )
+    given = {
+        "train_layouts": train_layouts,
+        "repetitions": repetitions,
+        "test_layouts": test_layouts,
+        "iterations": iterations,
+    }
+    options = {k: v for k, v in given.items() if v is not None}
+    options["families"] = family_names or None
+    options["learners"] = learner_names or None
+    config = SuiteConfig.quick_run(**options) if quick else SuiteConfig(**options)
+    result = run_transfer(out, config)
+    click.echo(result.markdown)

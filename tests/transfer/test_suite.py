@@ -1,0 +1,78 @@
+"""The transfer suite end to end (quick), its bookkeeping, and its families."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from irl.evaluation import score_policy
+from irl.ground_truth import expert_policy
+from transfer import FAMILIES, SuiteConfig, families, learner_names, run_transfer
+
+
+@pytest.mark.slow
+def test_quick_suite_from_the_cli(tmp_path) -> None:
+    from todirl.cli import main
+
+    runner = CliRunner()
+    out = tmp_path / "suite"
+    args = ["experiment", "transfer", "--out", str(out), "--quick"]
+    args += ["--family", "labelled", "--learner", "todirl", "--learner", "maxent"]
+    result = runner.invoke(main, args)
+    assert result.exit_code == 0, result.output
+    data = json.loads((out / "results.json").read_text())
+    assert (out / "results.md").read_text().startswith("### Transfer suite")
+    assert (out / "transfer.png").stat().st_size > 0
+    fam = data["families"]["labelled"]
+    assert set(fam["learners"]) == {"todirl", "maxent"}
+    # the bookkeeping: summaries are the means of the per-layout scores
+    for res in fam["learners"].values():
+        (run,) = res["per_run"]
+        assert len(run) == data["config"]["test_layouts"]
+        mean = np.mean([s["within_horizon"] for s in run])
+        assert res["summary"]["mean"]["within_horizon"] == pytest.approx(mean)
+        expert = fam["expert"]["within_horizon"]
+        assert res["summary"]["ratio_to_expert"]["mean"] == pytest.approx(mean / expert)
+    assert data["commit"] is None or len(data["commit"]) == 40
+
+
+def test_unknown_names_are_refused(tmp_path) -> None:
+    from todirl.cli import main
+
+    result = CliRunner().invoke(
+        main, ["experiment", "transfer", "--out", str(tmp_path), "--family", "nope"]
+    )
+    assert result.exit_code == 2 and "unknown families" in result.output
+    with pytest.raises(ValueError, match="unknown transfer families"):
+        families(["nope"])
+    with pytest.raises(ValueError, match="unknown learner"):
+        run_transfer(tmp_path, SuiteConfig.quick_run(families=("labelled",), learners=("x",)))
+
+
+def test_learner_names_cover_every_reward_model() -> None:
+    from irl.models import REWARD_MODELS
+
+    names = learner_names()
+    assert {"todirl", "maxent", "bc"} <= set(names)
+    assert all(f"todirl[{m}]" in names for m in REWARD_MODELS)
+
+
+@pytest.mark.parametrize("name", sorted(FAMILIES))
+def test_each_quick_family_is_well_posed(name: str) -> None:
+    """Training and held-out layouts differ, share one feature layout, and the expert
+    finishes within the demonstrations' horizon when it finishes (the family's design
+    requirement; on the slippery grid a slip into a hazard can end a run in failure)."""
+    (family,) = families([name], quick=True)
+    train, tests = family.train(0), [family.test(j) for j in range(3)]
+    for p in tests:
+        assert p.features.shape[1] == train.features.shape[1]
+        assert p.dfa.num_states == train.dfa.num_states
+    layouts = [p.mdp.labels for p in [train, *tests]]
+    assert len(set(layouts)) == len(layouts)  # every layout is a different one
+    for p in tests:
+        expert = expert_policy(p, family.truth, gamma=family.gamma)
+        scores = score_policy(p, expert, family.horizon)
+        assert scores.l_phi >= 0.8 and scores.within_horizon >= 0.97 * scores.l_phi, scores

@@ -1,0 +1,269 @@
+"""The transfer suite: train on one layout, score on held-out layouts, for every learner.
+
+For each family, each training layout ``i`` and each repetition ``r``, the expert's
+demonstrations on layout ``i`` train every learner; each learned policy is then
+scored on every held-out layout by :func:`irl.evaluation.score_policy` — exact L_φ,
+success within the demonstrations' horizon, L_φ of the greedy policy, and the
+expected steps to success. The expert is scored on the same layouts. A learner
+*transfers* on a family when its mean success within the horizon is at least 0.9 ×
+the expert's and no single (training layout, repetition) falls below 0.7 × the
+expert's (:data:`MEAN_TARGET`, :data:`MIN_TARGET`).
+
+Outputs (written atomically): ``results.json`` (every score, the configuration,
+the commit and the command), ``results.md`` (one table per family) and
+``transfer.png`` (success within the horizon per learner and family).
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from irl.evaluation import score_policy
+from irl.ground_truth import expert_demonstrations, expert_policy
+from transfer.families import families as build_families
+from transfer.family import Family
+
+__all__ = ["MEAN_TARGET", "MIN_TARGET", "SuiteConfig", "learner_names", "run_transfer"]
+
+MEAN_TARGET = 0.9
+"""A transferring learner's mean success within the horizon, as a fraction of the expert's."""
+MIN_TARGET = 0.7
+"""…and the least any single (training layout, repetition) may reach, as that fraction."""
+
+EXPERT = "expert"
+SCORES = ("within_horizon", "l_phi", "greedy_l_phi", "expected_steps")
+
+
+def learner_names() -> list[str]:
+    """Every learner the suite can run: TODIRL with its default reward, TODIRL with each
+    named reward model of :data:`irl.models.REWARD_MODELS`, memoryless MaxEnt IRL and
+    memory-based behaviour cloning."""
+    from irl.models import REWARD_MODELS
+
+    return ["todirl", *(f"todirl[{name}]" for name in REWARD_MODELS), "maxent", "bc"]
+
+
+@dataclass(frozen=True)
+class SuiteConfig:
+    """What the suite runs.
+
+    Attributes:
+        families: family names (default all of :data:`transfer.families.FAMILIES`).
+        learners: learner names (default :func:`learner_names`).
+        train_layouts: how many training layouts each family trains on, in turn.
+        repetitions: demonstration draws and learner seeds per training layout.
+        test_layouts: held-out layouts per family.
+        iterations: IRL gradient steps (None: the learners' defaults).
+        bc_epochs: behaviour-cloning epochs.
+        quick: the families' small versions (for the tests).
+        progress: progress lines on stderr.
+    """
+
+    families: tuple[str, ...] | None = None
+    learners: tuple[str, ...] | None = None
+    train_layouts: int = 3
+    repetitions: int = 5
+    test_layouts: int = 20
+    iterations: int | None = None
+    bc_epochs: int = 100
+    quick: bool = False
+    progress: bool = True
+
+    @classmethod
+    def quick_run(cls, **overrides: Any) -> SuiteConfig:
+        """The ``--quick`` configuration: small families, one run each, few steps."""
+        values: dict[str, Any] = {
+            "train_layouts": 1,
+            "repetitions": 1,
+            "test_layouts": 3,
+            "iterations": 20,
+            "bc_epochs": 5,
+            "quick": True,
+        }
+        values.update(overrides)
+        return cls(**values)
+
+
+def _make_learner(name: str, family: Family, seed: int, config: SuiteConfig) -> Any:
+    import irl
+
+    common = {"gamma": family.gamma, "seed": seed, "progress": False, "eval_every": 0}
+    if name == "todirl":
+        return irl.TODIRL(**common)
+    if name.startswith("todirl[") and name.endswith("]"):
+        return irl.TODIRL(name[len("todirl[") : -1], **common)
+    if name == "maxent":
+        return irl.MaxEntIRL(**common)
+    if name == "bc":
+        return irl.BehaviourCloning(seed=seed, eval_every=0, progress=False)
+    raise ValueError(f"unknown learner {name!r}; expected one of {learner_names()}")
+
+
+def _fit(model: Any, name: str, product: Any, demos: Any, config: SuiteConfig) -> None:
+    if name == "bc":
+        model.fit(product, demos, epochs=config.bc_epochs)
+    elif config.iterations is None:
+        model.fit(product, demos)
+    else:
+        model.fit(product, demos, iterations=config.iterations)
+
+
+def _summary(runs: list[list[dict[str, Any]]], expert_within: float) -> dict[str, Any]:
+    """Means over the runs of the per-run means over the test layouts, and the verdict."""
+    per_run: dict[str, list[float]] = {}
+    for key in SCORES:
+        values = []
+        for run in runs:
+            vals = [s[key] if s[key] is not None else np.inf for s in run]
+            values.append(float(np.median(vals) if key == "expected_steps" else np.mean(vals)))
+        per_run[key] = values
+    within = np.array(per_run["within_horizon"])
+    ratio = within / expert_within if expert_within > 0 else np.full(within.size, np.nan)
+    return {
+        "mean": {k: float(np.mean(v)) for k, v in per_run.items()},
+        "min": {k: float(np.min(v)) for k, v in per_run.items()},
+        "per_run": per_run,
+        "ratio_to_expert": {"mean": float(np.mean(ratio)), "min": float(np.min(ratio))},
+        "transfers": bool(np.mean(ratio) >= MEAN_TARGET and np.min(ratio) >= MIN_TARGET),
+    }
+
+
+def _run_family(
+    family: Family, config: SuiteConfig, learners: list[str], say: Callable[[str], None]
+) -> dict[str, Any]:
+    tests = [family.test(j) for j in range(config.test_layouts)]
+    truth = family.truth
+    expert_scores = [
+        score_policy(p, expert_policy(p, truth, gamma=family.gamma), family.horizon).to_json()
+        for p in tests
+    ]
+    expert_within = float(np.mean([s["within_horizon"] for s in expert_scores]))
+    scores: dict[str, list[list[dict[str, Any]]]] = {name: [] for name in learners}
+    fit_time: dict[str, list[float]] = {name: [] for name in learners}
+    runs = []
+    for i in range(config.train_layouts):
+        train = family.train(i)
+        for r in range(config.repetitions):
+            demos = expert_demonstrations(
+                train,
+                family.demos,
+                seed=1000 * i + r,
+                reward=truth,
+                horizon=family.horizon,
+                gamma=family.gamma,
+            )
+            runs.append({"train_layout": i, "repetition": r})
+            for name in learners:
+                t0 = time.perf_counter()
+                model = _make_learner(name, family, r, config)
+                _fit(model, name, train, demos, config)
+                fit_time[name].append(time.perf_counter() - t0)
+                scores[name].append(
+                    [score_policy(p, model.policy(p), family.horizon).to_json() for p in tests]
+                )
+                run = scores[name][-1]
+                within = np.mean([s["within_horizon"] for s in run])
+                say(
+                    f"{family.name}: layout {i}, repetition {r}, {name}: success within "
+                    f"{family.horizon} = {within:.3f} (expert {expert_within:.3f})"
+                )
+    return {
+        "description": family.description,
+        "task": family.task_text,
+        "horizon": family.horizon,
+        "demos": family.demos,
+        "gamma": family.gamma,
+        "beta": family.truth.beta,
+        "size_transfer": family.size_transfer,
+        "train_states": [int(family.train(i).num_states) for i in range(config.train_layouts)],
+        "test_states": [int(p.num_states) for p in tests],
+        "runs": runs,
+        "expert": {"per_test": expert_scores, "within_horizon": expert_within},
+        "learners": {
+            name: {
+                "per_run": scores[name],
+                "summary": _summary(scores[name], expert_within),
+                "fit_time_s": float(np.mean(fit_time[name])),
+            }
+            for name in learners
+        },
+    }
+
+
+def _commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return out.stdout.strip() or None
+
+
+@dataclass
+class SuiteResult:
+    """What :func:`run_transfer` wrote and found."""
+
+    data: dict[str, Any]
+    markdown: str
+    files: list[Path] = field(default_factory=list)
+
+
+def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteResult:
+    """Runs the suite and writes ``results.json``, ``results.md`` and ``transfer.png`` to ``out``.
+
+    Args:
+        out: the output folder (created; existing result files are replaced atomically).
+        config: what to run (default :class:`SuiteConfig`: every family and learner).
+    """
+    from gridworld.experiments import write_text
+
+    config = config or SuiteConfig()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    learners = list(config.learners) if config.learners else learner_names()
+    fams = build_families(list(config.families) if config.families else None, quick=config.quick)
+
+    def say(line: str) -> None:
+        if config.progress:
+            print(line, file=sys.stderr, flush=True)
+
+    start = time.perf_counter()
+    results = {}
+    for family in fams:
+        t0 = time.perf_counter()
+        results[family.name] = _run_family(family, config, learners, say)
+        results[family.name]["wall_time_s"] = time.perf_counter() - t0
+    data = {
+        "experiment": "transfer",
+        "config": asdict(config),
+        "learners": learners,
+        "commit": _commit(),
+        "command": shlex.join(sys.argv),
+        "families": results,
+        "targets": {"mean": MEAN_TARGET, "min": MIN_TARGET},
+        "wall_time_s": time.perf_counter() - start,
+    }
+    from transfer.report import markdown, plot
+
+    text = markdown(data)
+    files = [
+        write_text(out / "results.json", json.dumps(data, indent=1) + "\n"),
+        write_text(out / "results.md", text + "\n"),
+        plot(data, out / "transfer.png"),
+    ]
+    return SuiteResult(data=data, markdown=text, files=files)
