@@ -11,3 +11,15 @@ __all__ += ["hard_value_iteration", "soft_value_iteration"]
 __all__ += ["Demonstrations", "sample_demonstrations", "task_performance"]
 __all__ += ["TODIRL", "MaxEntIRL", "TrainingHistory"]
 __all__ += ["BehaviourCloning"]
+__all__ += ["RewardWrapper", "VectorRewardWrapper"]
+
+_LAZY = {"RewardWrapper": "irl.reward_wrapper", "VectorRewardWrapper": "irl.reward_wrapper"}
+
+
+def __getattr__(name: str) -> object:
+    """The Gymnasium parts load on first use: ``import irl`` does not need the gym extra."""
+    if name not in _LAZY:
+        raise AttributeError(f"module 'irl' has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(_LAZY[name]), name)

@@ -1,0 +1,452 @@
+"""A learned TODIRL reward as the reward of a Gymnasium environment.
+
+:class:`RewardWrapper` sits on a :class:`automata.wrappers.TaskWrapper` and pays,
+for the step ``x_t --a_t--> x_{t+1}`` of the product ``x = (s, q)``,
+
+    r_t = R_θ(obs(s_t) ⊕ onehot(q_t) ⊕ onehot(a_t))  +  γ R_θ^term(x_{t+1})  [x_{t+1} absorbing]
+
+— the reward of the state left and the action taken, plus, on entering success
+or failure, the terminal reward (the same network with the action part zeroed,
+docs/semantics.md, Semantics 5 and (3.4)), discounted once so that the
+episode's discounted return under γ is the product's soft-Bellman return.
+``obs(s)`` comes from ``features(env.unwrapped)``, the same observation
+features the model was trained on (the enumerated MDP's ``features``); the
+network's inputs are built by :func:`irl.models.state_inputs`.
+
+:class:`VectorRewardWrapper` does the same for a ``SyncVectorEnv`` of task
+wrappers with one batched forward pass per step, on CPU or GPU.
+:func:`relabel` gives a transition's learned reward under every DFA state (for
+off-policy learners).
+"""
+
+from __future__ import annotations
+
+import copy
+import io
+import os
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, SupportsFloat
+
+import numpy as np
+import torch
+
+try:
+    import gymnasium as gym
+except ImportError as err:  # pragma: no cover - the gym extra is part of the dev install
+    raise ImportError('irl.reward_wrapper needs Gymnasium: pip install "todirl[gym]"') from err
+
+from automata.atomic import write_atomic
+from automata.wrappers import DFATable, TaskWrapper
+from irl.models import FeatureLayout, LayoutError, state_inputs
+
+FeatureFn = Callable[[Any], np.ndarray]
+"""Maps the unwrapped environment to obs(s) of its current state, shape (d,)."""
+
+RewardCombine = Literal["learned", "sum"]
+
+__all__ = [
+    "FeatureFn",
+    "LearnedReward",
+    "RewardWrapper",
+    "VectorRewardWrapper",
+    "export_reward",
+    "relabel",
+]
+
+
+@dataclass(frozen=True)
+class _Rows:
+    """Batch rows seen as a product by :func:`irl.models.state_inputs` (features, one-hot q)."""
+
+    features: np.ndarray  # (B, d)
+    onehot: np.ndarray  # (B, |Q|)
+    dfa: Any = None
+    num_actions: int = 0
+    mdp: Any = None
+
+    def dfa_onehot(self) -> np.ndarray:
+        return self.onehot
+
+
+class LearnedReward:
+    """A fitted TODIRL (or MaxEntIRL) reward network evaluated on batches of (obs(s), q, a).
+
+    Args:
+        engine: a fitted :class:`irl.TODIRL` / :class:`irl.MaxEntIRL` (its ``model``,
+            ``layout`` and ``gamma`` are used).
+        device: where the network runs (default: the engine's device).
+
+    Raises:
+        RuntimeError: the engine is not fitted.
+    """
+
+    def __init__(self, engine: Any, *, device: torch.device | str | None = None) -> None:
+        model, layout = getattr(engine, "model", None), getattr(engine, "layout", None)
+        if model is None or layout is None:
+            raise RuntimeError(f"{type(engine).__name__} is not fitted: call fit() or load() first")
+        self.layout: FeatureLayout = layout
+        self.gamma = float(engine.gamma)
+        self.device = torch.device(device) if device is not None else engine.device
+        # a copy: moving it to ``device`` or training the engine on does not touch the other
+        self.model = copy.deepcopy(model).to(self.device).eval()
+        self.dtype = next(self.model.parameters()).dtype
+        self._eye_q = np.eye(max(layout.num_dfa_states, 1))
+        self._eye_a = np.eye(layout.num_actions)
+
+    def check(self, table: DFATable, num_actions: int, features: np.ndarray | None) -> None:
+        """Refuses an environment the model cannot read (:meth:`FeatureLayout.check`).
+
+        Args:
+            table: the task wrapper's DFA table.
+            num_actions: the environment's number of (discrete) actions.
+            features: one obs(s) row, or None when it cannot be computed yet.
+
+        Raises:
+            LayoutError: features, actions or DFA differ from the training product's.
+        """
+        d = self.layout.feature_dim if features is None else int(np.asarray(features).size)
+        view = _Rows(np.zeros((1, d)), np.zeros((1, table.num_states)), table.dfa, num_actions)
+        self.layout.check(view, what="this reward model")
+
+    def _inputs(self, features: np.ndarray, q: np.ndarray, actions: np.ndarray | None) -> Any:
+        layout = self.layout
+        features = np.asarray(features, dtype=np.float64).reshape(len(q), layout.feature_dim)
+        onehot = self._eye_q[q] if layout.num_dfa_states else np.zeros((len(q), 0))
+        base = state_inputs(_Rows(features, onehot), layout)
+        a = self._eye_a[actions] if actions is not None else np.zeros((len(q), layout.num_actions))
+        return np.concatenate([base, a], axis=1)
+
+    def evaluate(
+        self,
+        features: np.ndarray,
+        q: np.ndarray,
+        actions: np.ndarray | None,
+    ) -> np.ndarray:
+        """R_θ on a batch: ``(B,)`` float64.
+
+        Args:
+            features: ``(B, d)`` obs(s).
+            q: ``(B,)`` DFA states.
+            actions: ``(B,)`` actions, or None for the terminal reward (action part zeroed).
+        """
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        if q.size == 0:
+            return np.zeros(0)
+        x = torch.from_numpy(self._inputs(features, q, actions)).to(self.device, self.dtype)
+        with torch.inference_mode():
+            out = self.model(x).reshape(-1)
+        return out.to(torch.float64).cpu().numpy()
+
+    def step_rewards(
+        self,
+        table: DFATable,
+        features: np.ndarray,
+        q: np.ndarray,
+        actions: np.ndarray,
+        next_features: np.ndarray,
+        next_q: np.ndarray,
+    ) -> np.ndarray:
+        """``r_t`` of a batch of product transitions (see the module docstring), ``(B,)``.
+
+        A transition that leaves an absorbing state earns nothing (the product takes
+        no action there).
+        """
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        next_q = np.asarray(next_q, dtype=np.int64).reshape(-1)
+        live = ~table.absorbing[q]
+        enters = live & table.absorbing[next_q]
+        out = np.zeros(q.size)
+        rows = np.flatnonzero(live)
+        ends = np.flatnonzero(enters)
+        if rows.size + ends.size == 0:
+            return out
+        x = np.concatenate(
+            [
+                self._inputs(np.asarray(features)[rows], q[rows], np.asarray(actions)[rows]),
+                self._inputs(np.asarray(next_features)[ends], next_q[ends], None),
+            ]
+        )
+        with torch.inference_mode():
+            r = self.model(torch.from_numpy(x).to(self.device, self.dtype)).reshape(-1)
+        r = r.to(torch.float64).cpu().numpy()
+        out[rows] = r[: rows.size]
+        out[ends] += self.gamma * r[rows.size :]
+        return out
+
+
+class _Exported(torch.nn.Module):
+    """forward(obs (B, d) float, q (B,) int64, action (B,) int64; -1: terminal) -> (B,)."""
+
+    def __init__(self, model: torch.nn.Module, layout: FeatureLayout) -> None:
+        super().__init__()
+        self.model = model
+        self.register_buffer("q_ids", torch.arange(layout.num_dfa_states))
+        self.register_buffer("a_ids", torch.arange(layout.num_actions))
+
+    def forward(self, obs: torch.Tensor, q: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        dtype = obs.dtype
+        onehot_q = (q[:, None] == self.q_ids[None, :]).to(dtype)
+        onehot_a = (action[:, None] == self.a_ids[None, :]).to(dtype)  # -1: all zero
+        return self.model(torch.cat([obs, onehot_q, onehot_a], dim=1)).reshape(-1)
+
+
+def export_reward(engine: Any, path: str | os.PathLike[str]) -> Path:
+    """Saves the learned reward as a TorchScript function of (observation, q, action).
+
+    The file loads with ``torch.jit.load(path)`` alone — no todirl code — and
+    ``f(obs, q, action)`` takes ``obs`` (B, d) in the network's dtype (float32 by
+    default), ``q`` and ``action`` (B,) int64, and returns R_θ (B,); ``action = -1``
+    gives the terminal reward (action part zeroed, docs/semantics.md (3.4)). A
+    model without q in its input (MaxEntIRL) is refused. Written atomically
+    (docs/CONTRACTS.md, "Writing files").
+
+    Raises:
+        RuntimeError: the engine is not fitted.
+        ValueError: the model's input has no DFA state.
+    """
+    learned = LearnedReward(engine, device="cpu")
+    layout = learned.layout
+    if not layout.num_dfa_states:
+        raise ValueError("this model's input has no DFA state (MaxEntIRL): export needs TODIRL")
+    module = _Exported(learned.model, layout).eval()
+    b = 2
+    example = (
+        torch.zeros(b, layout.feature_dim, dtype=learned.dtype),
+        torch.zeros(b, dtype=torch.int64),
+        torch.full((b,), -1, dtype=torch.int64),
+    )
+    buffer = io.BytesIO()
+    with torch.no_grad(), warnings.catch_warnings():
+        # torch 2.13 marks TorchScript deprecated in favour of torch.export, whose files
+        # need torch.export.load and take ~10 s to write; TorchScript still loads everywhere
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit")
+        traced = torch.jit.trace(module, example, check_trace=False)
+        torch.jit.save(traced, buffer)
+    return write_atomic(path, buffer.getvalue())
+
+
+def relabel(
+    reward: LearnedReward,
+    table: DFATable,
+    features: np.ndarray,
+    actions: np.ndarray,
+    next_features: np.ndarray,
+    next_columns: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The same transitions ``s --a--> s'`` under every DFA state (counterfactual experience).
+
+    Args:
+        reward: the learned reward.
+        table: the task's DFA table (e.g. ``TaskWrapper.table``).
+        features: ``(B, d)`` obs(s); ``actions``: ``(B,)``.
+        next_features: ``(B, d)`` obs(s'); ``next_columns``: ``(B,)`` table columns of
+            the letters of s' (``info["letter"]`` through ``table.column``).
+
+    Returns:
+        ``(q, next_q, rewards, terminated)``, each ``(B * Q_live,)`` over the pairs
+        (transition b, non-absorbing q), transition-major: the DFA state relabelled
+        from, where the product goes, r_t as :class:`RewardWrapper` pays it, and
+        whether ``next_q`` absorbs.
+    """
+    from automata.wrappers import counterfactual
+
+    q_all, next_all, _, _ = counterfactual(table, next_columns)
+    live = ~table.absorbing[q_all]  # absorbing q take no action: nothing to relabel
+    b = np.nonzero(live)[0]
+    q, next_q = q_all[live], next_all[live]
+    features = np.asarray(features).reshape(len(next_columns), -1)
+    next_features = np.asarray(next_features).reshape(len(next_columns), -1)
+    rewards = reward.step_rewards(
+        table, features[b], q, np.asarray(actions)[b], next_features[b], next_q
+    )
+    return q, next_q, rewards, table.absorbing[next_q]
+
+
+def _task_wrapper(env: Any) -> TaskWrapper:
+    """The TaskWrapper in a wrapper stack (raises when there is none)."""
+    inner = env
+    while True:
+        if isinstance(inner, TaskWrapper):
+            return inner
+        if not isinstance(inner, gym.Wrapper):
+            raise TypeError(
+                f"{type(env).__name__} has no automata.wrappers.TaskWrapper in its stack; "
+                "wrap the environment in TaskWrapper(env, task, labels=...) first"
+            )
+        inner = inner.env
+
+
+def _num_actions(space: Any) -> int:
+    if not isinstance(space, gym.spaces.Discrete):
+        raise LayoutError(f"a TODIRL reward reads one-hot discrete actions; the env has {space}")
+    return int(space.n)
+
+
+def _combine(mode: RewardCombine, env_reward: Any, learned: Any) -> Any:
+    return learned if mode == "learned" else env_reward + learned
+
+
+class RewardWrapper(gym.Wrapper):
+    """Pays a learned TODIRL reward on a task-wrapped environment (one step, one row).
+
+    Args:
+        task_env: an environment with a :class:`~automata.wrappers.TaskWrapper` in its stack.
+        model: a fitted :class:`irl.TODIRL` (or MaxEntIRL).
+        features: ``features(env.unwrapped)`` = obs(s) of the current state, shape (d,).
+        reward: ``"learned"`` (default) replaces the reward from below, ``"sum"`` adds to it.
+        device: where the network runs (default: the engine's).
+
+    ``info["learned_reward"]`` holds the learned part of each step's reward.
+
+    Raises:
+        LayoutError: the model's features, actions or DFA do not fit this environment —
+            at construction, or at the first reset when obs(s) cannot be computed before
+            one.
+    """
+
+    def __init__(
+        self,
+        task_env: gym.Env,
+        model: Any,
+        *,
+        features: FeatureFn,
+        reward: RewardCombine = "learned",
+        device: torch.device | str | None = None,
+    ) -> None:
+        super().__init__(task_env)
+        if reward not in ("learned", "sum"):
+            raise ValueError(f"reward must be 'learned' or 'sum', got {reward!r}")
+        self.task_wrapper = _task_wrapper(task_env)
+        self.learned = LearnedReward(model, device=device)
+        self.features = features
+        self.combine = reward
+        self._num_actions = _num_actions(task_env.action_space)
+        self._checked = False
+        try:
+            probe = np.asarray(features(task_env.unwrapped))
+        except Exception:  # e.g. a grid that exists only after reset: check there
+            probe = None
+        self.learned.check(self.task_wrapper.table, self._num_actions, probe)
+        self._checked = probe is not None
+        self._feat = np.zeros(0)
+        self._q = 0
+        self._paid = False
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._feat = np.asarray(self.features(self.env.unwrapped), dtype=np.float64)
+        if not self._checked:
+            self.learned.check(self.task_wrapper.table, self._num_actions, self._feat)
+            self._checked = True
+        self._q = self.task_wrapper.task_state
+        self._paid = False
+        return obs, info
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, env_reward, terminated, truncated, info = self.env.step(action)
+        table = self.task_wrapper.table
+        feat2 = np.asarray(self.features(self.env.unwrapped), dtype=np.float64)
+        q, q2 = self._q, self.task_wrapper.task_state
+        if table.absorbing[q]:  # the reset state absorbed: its terminal reward, once
+            learned = 0.0
+            if not self._paid:
+                learned = float(self.learned.evaluate(self._feat[None], np.array([q]), None)[0])
+        else:
+            learned = float(
+                self.learned.step_rewards(
+                    table, self._feat[None], np.array([q]), np.array([action]), feat2[None],
+                    np.array([q2]),
+                )[0]
+            )  # fmt: skip
+        self._paid = self._paid or bool(table.absorbing[q2])
+        self._feat, self._q = feat2, q2
+        info["learned_reward"] = learned
+        return obs, _combine(self.combine, env_reward, learned), terminated, truncated, info
+
+
+class VectorRewardWrapper(gym.vector.VectorWrapper):
+    """The learned reward on a ``SyncVectorEnv`` of task-wrapped environments, batched.
+
+    One forward pass per step over the sub-environments (on ``device``); obs(s) is
+    read from each sub-environment in this process, so the vector env must be a
+    ``gymnasium.vector.SyncVectorEnv`` in the default (next-step) autoreset mode.
+    Sub-environments that autoreset in a step earn 0 there. Arguments as
+    :class:`RewardWrapper`; ``infos["learned_reward"]`` is ``(n,)``.
+
+    Raises:
+        TypeError: not a SyncVectorEnv, or sub-environments without a TaskWrapper.
+        ValueError: another autoreset mode.
+        LayoutError: the model does not fit the environments.
+    """
+
+    def __init__(
+        self,
+        env: gym.vector.VectorEnv,
+        model: Any,
+        *,
+        features: FeatureFn,
+        reward: RewardCombine = "learned",
+        device: torch.device | str | None = None,
+    ) -> None:
+        super().__init__(env)
+        if reward not in ("learned", "sum"):
+            raise ValueError(f"reward must be 'learned' or 'sum', got {reward!r}")
+        base = env.unwrapped
+        if not isinstance(base, gym.vector.SyncVectorEnv):
+            raise TypeError(
+                f"VectorRewardWrapper reads obs(s) from each sub-environment in this process: "
+                f"it needs a SyncVectorEnv, got {type(base).__name__}; with AsyncVectorEnv wrap "
+                "each sub-environment in irl.RewardWrapper instead"
+            )
+        mode = base.metadata.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+        if mode != gym.vector.AutoresetMode.NEXT_STEP:
+            raise ValueError(f"VectorRewardWrapper needs the next-step autoreset mode, got {mode}")
+        self.sub_envs = list(base.envs)
+        self.task_wrappers = [_task_wrapper(e) for e in self.sub_envs]
+        self.table = self.task_wrappers[0].table
+        self.learned = LearnedReward(model, device=device)
+        self.features = features
+        self.combine = reward
+        self.learned.check(self.table, _num_actions(base.single_action_space), None)
+        self._checked = False
+        n = len(self.sub_envs)
+        self._feat = np.zeros((n, self.learned.layout.feature_dim))
+        self._q = np.zeros(n, dtype=np.int64)
+        self._reset_next = np.zeros(n, dtype=bool)
+
+    def _read(self) -> np.ndarray:
+        return np.stack(
+            [np.asarray(self.features(e.unwrapped), dtype=np.float64) for e in self.sub_envs]
+        )
+
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        obs, infos = self.env.reset(seed=seed, options=options)
+        feats = self._read()
+        if not self._checked:
+            self.learned.check(self.table, self.learned.layout.num_actions, feats[0])
+            self._checked = True
+        self._feat = feats
+        self._q = np.asarray(infos["task_state"], dtype=np.int64)
+        self._reset_next[:] = False
+        return obs, infos
+
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        obs, env_rewards, terminated, truncated, infos = self.env.step(actions)
+        feats = self._read()
+        q2 = np.asarray(infos["task_state"], dtype=np.int64)
+        q = np.where(self._reset_next, self.table.initial, self._q)
+        learned = self.learned.step_rewards(
+            self.table, self._feat, q, np.asarray(actions), feats, q2
+        )
+        learned[self._reset_next] = 0.0  # these sub-environments were reset, not stepped
+        self._feat, self._q = feats, q2
+        self._reset_next = np.logical_or(terminated, truncated)
+        infos["learned_reward"] = learned
+        return obs, _combine(self.combine, env_rewards, learned), terminated, truncated, infos

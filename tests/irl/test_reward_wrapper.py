@@ -1,0 +1,232 @@
+"""irl.reward_wrapper: a fitted TODIRL reward paid by a Gymnasium env, checked against
+TODIRL.reward / terminal_reward on the enumerated product of the same lake."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+gym = pytest.importorskip("gymnasium")
+
+import spec  # noqa: E402
+from automata import product  # noqa: E402
+from automata.envs import from_gymnasium  # noqa: E402
+from automata.wrappers import TaskWrapper  # noqa: E402
+from irl import TODIRL, hard_value_iteration, sample_demonstrations  # noqa: E402
+from irl.models import LayoutError  # noqa: E402
+from irl.reward_wrapper import (  # noqa: E402
+    LearnedReward,
+    RewardWrapper,
+    VectorRewardWrapper,
+    relabel,
+)
+
+TASK = """
+exclusive atoms key goal hole
+label "H" -> hole
+label "G" -> goal
+ignore "S", "F"
+task key_then_goal = (!goal U key) & F goal & G !hole
+"""
+LAKE = ["SFF", "FHF", "FFG"]
+KEY = 1
+CELLS = "".join(LAKE)
+LABELS = [frozenset({c, "key"} if s == KEY else {c}) for s, c in enumerate(CELLS)]
+EYE = np.eye(len(CELLS))
+
+
+def lake_features(u) -> np.ndarray:
+    """obs(s): the one-hot cell, as in the enumerated MDP below."""
+    return EYE[u.s]
+
+
+def task():
+    return spec.loads(TASK)["key_then_goal"]
+
+
+def lake_env() -> TaskWrapper:
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+    return TaskWrapper(env, task(), labels=lambda u: LABELS[u.s])
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+    mdp = from_gymnasium(env, labels=lambda s: LABELS[s], features=EYE, gamma=0.9)
+    prod = product(mdp, task())
+    N, A = prod.num_states, prod.num_actions
+    _, _, expert = hard_value_iteration(
+        prod, np.zeros((N, A)), 0.9, terminal=prod.success.astype(float)
+    )
+    demos = sample_demonstrations(prod, expert, 20, horizon=30, seed=0)
+    engine = TODIRL(gamma=0.9, seed=0, lr=0.02)
+    engine.fit(prod, demos, iterations=15, progress=False)
+    return engine, prod, (engine.reward(prod), engine.terminal_reward(prod))
+
+
+def expected_reward(fitted, s, q, a, s2, q2) -> float:
+    """r_t from TODIRL's own arrays: R(x, a) + γ R_term(x') on entering an absorbing x'."""
+    engine, prod, (reward, terminal) = fitted
+    x, x2 = prod.index_of(s, q), prod.index_of(s2, q2)
+    r = reward[x, a]
+    if prod.absorbing[x2]:
+        r += engine.gamma * terminal[x2]
+    return float(r)
+
+
+def test_single_env_pays_the_product_reward(fitted) -> None:
+    engine, prod, _ = fitted
+    env = RewardWrapper(lake_env(), engine, features=lake_features)
+    rng = np.random.default_rng(0)
+    steps = ends = 0
+    for episode in range(30):
+        obs, _ = env.reset(seed=episode)
+        done = False
+        while not done:
+            a = int(rng.integers(4))
+            s, q = int(obs["observation"]), int(obs["task_state"])
+            obs, reward, terminated, truncated, info = env.step(a)
+            s2, q2 = int(obs["observation"]), int(obs["task_state"])
+            assert reward == pytest.approx(expected_reward(fitted, s, q, a, s2, q2), abs=1e-5)
+            assert info["learned_reward"] == reward
+            steps += 1
+            done = terminated or truncated
+        ends += bool(prod.absorbing[prod.index_of(s2, q2)])
+    assert steps > 50 and ends > 10
+
+
+def test_sum_mode_adds_the_task_reward(fitted) -> None:
+    engine, _, _ = fitted
+    env = RewardWrapper(lake_env(), engine, features=lake_features, reward="sum")
+    env.reset(seed=0)
+    total_gap = []
+    for _ in range(200):
+        _, reward, terminated, truncated, info = env.step(int(env.action_space.sample()))
+        task_part = 1.0 if info["accepted"] and terminated else 0.0
+        total_gap.append(reward - info["learned_reward"] - task_part)
+        if terminated or truncated:
+            env.reset()
+    assert np.allclose(total_gap, 0.0)
+
+
+@pytest.mark.parametrize("device", ["cpu", "cuda"])
+def test_vector_env_batched(fitted, device: str) -> None:
+    if device == "cuda" and not torch.cuda.is_available():
+        pytest.skip("no CUDA device")
+    engine = fitted[0]
+    n = 5
+    venv = gym.vector.SyncVectorEnv([lake_env for _ in range(n)])
+    env = VectorRewardWrapper(venv, engine, features=lake_features, device=device)
+    assert env.learned.device.type == device
+    obs, _ = env.reset(seed=7)
+    rng = np.random.default_rng(1)
+    was_done = np.zeros(n, dtype=bool)
+    checked = 0
+    for _ in range(60):
+        a = rng.integers(4, size=n)
+        s, q = obs["observation"].copy(), obs["task_state"].copy()
+        obs, reward, terminated, truncated, _ = env.step(a)
+        for i in range(n):
+            if was_done[i]:
+                assert reward[i] == 0.0  # autoreset: this sub-env was reset, not stepped
+                continue
+            s2, q2 = int(obs["observation"][i]), int(obs["task_state"][i])
+            expected = expected_reward(fitted, int(s[i]), int(q[i]), int(a[i]), s2, q2)
+            assert reward[i] == pytest.approx(expected, abs=1e-5)
+            checked += 1
+        was_done = terminated | truncated
+    assert checked > 100
+    venv.close()
+
+
+def test_vector_wrapper_needs_sync_and_task_wrappers(fitted) -> None:
+    engine, _, _ = fitted
+    venv = gym.vector.AsyncVectorEnv([lake_env, lake_env])
+    try:
+        with pytest.raises(TypeError, match="SyncVectorEnv"):
+            VectorRewardWrapper(venv, engine, features=lake_features)
+    finally:
+        venv.close()
+    bare = gym.vector.SyncVectorEnv([lambda: gym.make("FrozenLake-v1", desc=LAKE)])
+    with pytest.raises(TypeError, match=r"no automata\.wrappers\.TaskWrapper"):
+        VectorRewardWrapper(bare, engine, features=lake_features)
+
+
+def test_model_that_does_not_fit_is_refused(fitted) -> None:
+    engine, _, _ = fitted
+    with pytest.raises(LayoutError, match="features have dimension 3"):
+        RewardWrapper(lake_env(), engine, features=lambda u: np.zeros(3))
+    other = spec.compile("F goal & G !hole", atoms=("key", "goal", "hole"), exclusive=True)
+    env = TaskWrapper(gym.make("FrozenLake-v1", desc=LAKE), other, labels=lambda u: None)
+    with pytest.raises(LayoutError, match="DFA"):
+        RewardWrapper(env, engine, features=lake_features)
+    cart = TaskWrapper(gym.make("CartPole-v1"), task(), labels=lambda u: None)
+    with pytest.raises(LayoutError, match="actions"):
+        RewardWrapper(cart, engine, features=lambda u: np.zeros(9))
+    with pytest.raises(RuntimeError, match="not fitted"):
+        RewardWrapper(lake_env(), TODIRL(), features=lake_features)
+
+
+def test_relabel_under_every_dfa_state(fitted) -> None:
+    """relabel's rewards equal the network on explicit obs ⊕ onehot(q) ⊕ onehot(a) rows."""
+    engine, _, _ = fitted
+    learned = LearnedReward(engine)
+    table = lake_env().table
+    rng = np.random.default_rng(2)
+    B = 6
+    s, s2 = rng.integers(9, size=B), rng.integers(9, size=B)
+    a = rng.integers(4, size=B)
+    cols = np.array([table.column(task().letter(LABELS[k])) for k in s2])
+    q, next_q, rewards, terminated = relabel(learned, table, EYE[s], a, EYE[s2], cols)
+    live = np.flatnonzero(~table.absorbing)
+    assert q.size == B * live.size
+    Q = table.num_states
+    net = copy.deepcopy(engine.model).double()
+    k = 0
+    for b in range(B):
+        for j in live:
+            assert q[k] == j
+            target = table.step(j, cols[b])
+            assert next_q[k] == target and terminated[k] == table.absorbing[target]
+            row = np.concatenate([EYE[s[b]], np.eye(Q)[j], np.eye(4)[a[b]]])
+            with torch.no_grad():
+                expected = float(net(torch.from_numpy(row[None]))[0])
+                if table.absorbing[target]:
+                    end = np.concatenate([EYE[s2[b]], np.eye(Q)[target], np.zeros(4)])
+                    expected += engine.gamma * float(net(torch.from_numpy(end[None]))[0])
+            assert rewards[k] == pytest.approx(expected, abs=1e-5)
+            k += 1
+
+
+def test_exported_reward_loads_without_todirl(fitted, tmp_path) -> None:
+    """The TorchScript file is evaluated in a fresh process that never imports irl."""
+    import json
+    import subprocess
+    import sys
+
+    from irl.reward_wrapper import export_reward
+
+    engine, prod, (reward, terminal) = fitted
+    path = export_reward(engine, tmp_path / "reward.pt")
+    s, q = prod.states[:, 0], prod.states[:, 1]
+    A = prod.num_actions
+    code = f"""
+import json, sys, torch
+f = torch.jit.load({str(path)!r})
+obs = torch.eye(9)[torch.tensor({s.tolist()})]
+q = torch.tensor({q.tolist()})
+rows = [f(obs, q, torch.full_like(q, a)).tolist() for a in range({A})]
+rows.append(f(obs, q, torch.full_like(q, -1)).tolist())
+loaded = sorted(m.split(".")[0] for m in sys.modules)
+print(json.dumps({{"rows": rows, "irl": "irl" in loaded, "automata": "automata" in loaded}}))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    got = json.loads(out.stdout)
+    assert not got["irl"] and not got["automata"]
+    rows = np.array(got["rows"])
+    assert np.allclose(rows[:A].T, reward, atol=1e-5)
+    absorbing = prod.absorbing
+    assert np.allclose(rows[A][absorbing], terminal[absorbing], atol=1e-5)
