@@ -126,7 +126,7 @@ def run_demo(
     history = model.fit(train, demonstrations, iterations=setting.iterations)
     fit_s = time.perf_counter() - t0
     (out / "models").mkdir(exist_ok=True)
-    files.append(model.save(out / "models" / "todirl.pt"))
+    files.append(model.save(out / "models" / "todirl.pt", overwrite=True))
     train_l = float(irl.task_performance(train, model.policy(train))[1])
 
     rows = []

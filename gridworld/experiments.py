@@ -308,13 +308,19 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
                 [success_within(p, pi, s.horizon) for p, pi in zip(tests, policies, strict=True)]
             )
         if r == 0:
-            files.append(models[TODIRL].save(out / "models" / "todirl.pt"))
-            files.append(models[MEMORYLESS].save(out / "models" / "memoryless.pt"))
-            files.append(bc.save(out / "models" / "bc.pt"))
+            files.append(models[TODIRL].save(out / "models" / "todirl.pt", overwrite=True))
+            files.append(models[MEMORYLESS].save(out / "models" / "memoryless.pt", overwrite=True))
+            files.append(bc.save(out / "models" / "bc.pt", overwrite=True))
             if config.seed_input:
-                files.append(models[TODIRL_ONE_MLP].save(out / "models" / "todirl_one_mlp.pt"))
                 files.append(
-                    models[TODIRL_SEED_INPUT].save(out / "models" / "todirl_seed_input.pt")
+                    models[TODIRL_ONE_MLP].save(
+                        out / "models" / "todirl_one_mlp.pt", overwrite=True
+                    )
+                )
+                files.append(
+                    models[TODIRL_SEED_INPUT].save(
+                        out / "models" / "todirl_seed_input.pt", overwrite=True
+                    )
                 )
     methods: dict[str, Any] = {}
     for name in curves:

@@ -9,6 +9,7 @@ from its trajectories.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -18,7 +19,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from irl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from irl.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from irl.models import BCNet, FeatureLayout
 from irl.solvers import threads_for
 from irl.todirl import _progress, demo_counts
@@ -241,8 +242,12 @@ class BehaviourCloning:
         pi[np.asarray(product.absorbing, bool)] = 1.0 / pi.shape[1]
         return pi
 
-    def save(self, path: str | Path) -> Path:
-        """Write weights + configuration (network shape, DFA fingerprint, layout), atomically."""
+    def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write weights + configuration (network shape, DFA fingerprint, layout), atomically.
+
+        Raises:
+            FileExistsError: if ``path`` exists and ``overwrite`` is False.
+        """
         if self.model is None or self.layout is None:
             raise RuntimeError("BehaviourCloning is not fitted: nothing to save")
         config = {
@@ -253,7 +258,11 @@ class BehaviourCloning:
             "model": {"class": "BCNet", "feature_shape": list(self.model.feature_shape)},
         }
         return save_checkpoint(
-            path, kind=self.kind, config=config, state_dict=self.model.state_dict()
+            path,
+            kind=self.kind,
+            config=config,
+            state_dict=self.model.state_dict(),
+            overwrite=overwrite,
         )
 
     @classmethod
@@ -269,9 +278,16 @@ class BehaviourCloning:
             engine = cls(seed=config["seed"], **saved)
             layout = FeatureLayout.from_json(config["layout"])
             shape = tuple(int(k) for k in config["model"]["feature_shape"])
-            model = BCNet(shape, layout.num_dfa_states, layout.num_actions)
+            sizes = [*shape, layout.num_dfa_states, layout.num_actions]
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{path}: bad configuration ({err})") from None
+        model = build_model(
+            path,
+            functools.partial(BCNet, shape, layout.num_dfa_states, layout.num_actions),
+            state,
+            args=sizes,
+            where="the BC network",
+        )
         model.to(engine.device, engine._dtype)
         try:
             model.load_state_dict(state)

@@ -23,10 +23,11 @@ that has no DFA state; its policies are lifted back to the task product.
 from __future__ import annotations
 
 import contextlib
-import importlib
+import functools
 import math
 import time
 import warnings
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, ClassVar
@@ -36,14 +37,21 @@ import torch
 from torch import nn
 
 from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
-from irl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from irl.checkpoint import (
+    CheckpointError,
+    build_model,
+    load_checkpoint,
+    model_class,
+    save_checkpoint,
+)
 from irl.models import (
+    MODEL_CLASSES,
     REWARD_MODELS,
     FeatureLayout,
     PairInputs,
-    RewardMLP,
     build_reward_model,
     pair_inputs,
+    rebuild_reward_model,
 )
 from irl.solvers import TorchMDP, hard_bellman, product_to_torch, soft_bellman, threads_for
 
@@ -119,19 +127,27 @@ class IRLOptions:
                 object.__setattr__(self, option, names[value])
             elif value not in _DTYPES:
                 raise ValueError(f"{option} must be 'float64' or 'float32', got {value!r}")
-        if self.device is not None:
-            object.__setattr__(self, "device", str(self.device))
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        set_ = object.__setattr__
+        set_(self, "device", _check_device(self.device))
+        set_(self, "hidden", _check_hidden(self.hidden))
         if self.optimizer not in ("adam", "sgd"):
             raise ValueError(f"optimizer must be 'adam' or 'sgd', got {self.optimizer!r}")
         if self.vi_method not in ("auto", "vi", "newton", "inexact-newton"):
             raise ValueError(f"unknown vi_method {self.vi_method!r}")
         if self.adjoint_method not in ("auto", "iterative", "state", "direct"):
             raise ValueError(f"unknown adjoint_method {self.adjoint_method!r}")
-        if not self.lr > 0:
-            raise ValueError(f"lr must be positive, got {self.lr}")
-        if self.eval_every < 0:
-            raise ValueError(f"eval_every must be >= 0, got {self.eval_every}")
+        for option in ("lr", "vi_tol", "adjoint_tol"):
+            set_(self, option, _check_number(option, getattr(self, option), positive=True))
+        set_(self, "weight_decay", _check_number("weight_decay", self.weight_decay))
+        if self.early_stop_tol is not None:
+            set_(self, "early_stop_tol", _check_number("early_stop_tol", self.early_stop_tol))
+        set_(self, "vi_max_iter", _check_int("vi_max_iter", self.vi_max_iter, low=1))
+        set_(self, "eval_every", _check_int("eval_every", self.eval_every, low=0))
+        if self.threads is not None:
+            set_(self, "threads", _check_int("threads", self.threads, low=1))
+        if not isinstance(self.progress, (bool, np.bool_)):
+            raise ValueError(f"progress must be True or False, got {self.progress!r}")
+        set_(self, "progress", bool(self.progress))
 
     @classmethod
     def from_kwargs(cls, options: dict[str, Any]) -> IRLOptions:
@@ -155,6 +171,65 @@ class IRLOptions:
         data = asdict(self)
         data["hidden"] = list(self.hidden)
         return data
+
+
+def _check_number(option: str, value: Any, *, positive: bool = False) -> float:
+    """A finite real ``> 0`` (``positive``) or ``>= 0``, as float; ValueError naming ``option``."""
+    bound = "> 0" if positive else ">= 0"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{option} must be a finite number {bound}, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number) or number < 0 or (positive and number == 0):
+        raise ValueError(f"{option} must be a finite number {bound}, got {value!r}")
+    return number
+
+
+def _check_int(option: str, value: Any, *, low: int) -> int:
+    """An integer ``>= low``, as int; ValueError naming ``option``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{option} must be an integer >= {low}, got {value!r}")
+    if value < low:
+        raise ValueError(f"{option} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _check_hidden(hidden: Any) -> tuple[int, ...]:
+    """Hidden widths: a sequence of integers >= 1 (empty: no hidden layer)."""
+    if isinstance(hidden, (str, bytes)) or not isinstance(hidden, (tuple, list)):
+        raise ValueError(f"hidden must be a tuple of layer widths, got {hidden!r}")
+    return tuple(_check_int(f"hidden[{i}]", h, low=1) for i, h in enumerate(hidden))
+
+
+def _check_device(device: Any) -> str | None:
+    """The device as a string, after checking torch can use it here (None: the CPU).
+
+    Raises:
+        ValueError: not a device name, a device type the engines do not run on, or a
+            CUDA / MPS device this torch build or machine does not have.
+    """
+    if device is None:
+        return None
+    name = str(device)
+    try:
+        parsed = torch.device(device)
+    except (RuntimeError, TypeError, ValueError) as err:
+        raise ValueError(f"device {name!r} is not a torch device: {err}") from None
+    if parsed.type == "cuda":
+        if not torch.cuda.is_available():
+            why = "this torch is a CPU build" if torch.version.cuda is None else "no GPU found"
+            raise ValueError(
+                f"device {name!r}: CUDA is not available ({why}); use device='cpu' or None"
+            )
+        if parsed.index is not None and parsed.index >= torch.cuda.device_count():
+            raise ValueError(
+                f"device {name!r}: there are {torch.cuda.device_count()} CUDA devices"
+            )
+    elif parsed.type == "mps":
+        if not torch.backends.mps.is_available():
+            raise ValueError(f"device {name!r}: MPS is not available on this machine")
+    elif parsed.type != "cpu":
+        raise ValueError(f"device {name!r}: the engines run on 'cpu', 'cuda' or 'mps'")
+    return str(parsed)
 
 
 @dataclass
@@ -464,11 +539,14 @@ class _MaxEntEngine:
         Raises:
             ValueError: demos that do not fit the product; a product that does not
                 fit an already trained model (:class:`~irl.models.LayoutError`).
-            FloatingPointError: NaN or inf in the reward, L_D or the gradient,
-                naming the step.
+            ValueError: ``iterations`` that is not an integer >= 0.
+            FloatingPointError: NaN or inf in the reward, L_D or the gradient, or
+                values grown beyond what the solvers' dtype resolves (the ascent
+                diverged, e.g. a learning rate far too large), naming the step.
         """
-        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)):
-            raise ValueError(f"iterations must be an int, got {iterations!r}")
+        iterations = _check_int("iterations", iterations, low=0)
+        if progress is not None and not isinstance(progress, (bool, np.bool_)):
+            raise ValueError(f"progress must be True, False or None, got {progress!r}")
         counts = demo_counts(product, demos)
         layout = FeatureLayout.of(product, with_dfa_state=self.with_dfa_state)
         if self.layout is None:
@@ -512,6 +590,7 @@ class _MaxEntEngine:
                     except FloatingPointError as err:
                         raise FloatingPointError(f"step {step}: {err}") from None
                     _check_finite(model, result.log_likelihood, step)
+                    _check_diverged(result.q, step, o.lr)
                     if not result.vi_converged:
                         warnings.warn(
                             f"step {step}: soft value iteration stopped at vi_max_iter="
@@ -667,17 +746,13 @@ class _MaxEntEngine:
 
     def _config(self) -> dict[str, Any]:
         model, layout = self._require_fitted()
-        if isinstance(model, RewardMLP):
-            spec = {
-                "class": "RewardMLP",
-                "input_dim": model.input_dim,
-                "hidden": list(model.hidden),
-            }
+        kind = type(model)
+        if MODEL_CLASSES.get(kind.__name__) is kind:  # the project's: rebuilt by class name
+            spec: dict[str, Any] = {"class": kind.__name__, "args": model.checkpoint_args()}
         else:
-            kind = type(model)
             spec = {"class": "custom", "module": kind.__module__, "qualname": kind.__qualname__}
             rebuild = getattr(model, "checkpoint_args", None)
-            if callable(rebuild):  # the model says how to build it again: load needs no module
+            if callable(rebuild):  # the model says how to build it again
                 spec["args"] = rebuild()
         return {
             "gamma": self.gamma,
@@ -688,29 +763,53 @@ class _MaxEntEngine:
             "model": spec,
         }
 
-    def save(self, path: str | Path) -> Path:
-        """Write weights + configuration (network shape, task, feature layout), atomically."""
+    def save(self, path: str | Path, *, overwrite: bool = False) -> Path:
+        """Write weights + configuration (network shape, task, feature layout), atomically.
+
+        Args:
+            path: the file to write.
+            overwrite: allow replacing an existing file (as ``Demonstrations.save``).
+
+        Raises:
+            FileExistsError: if ``path`` exists and ``overwrite`` is False.
+        """
         model, _ = self._require_fitted()
         return save_checkpoint(
-            path, kind=self.kind, config=self._config(), state_dict=model.state_dict()
+            path,
+            kind=self.kind,
+            config=self._config(),
+            state_dict=model.state_dict(),
+            overwrite=overwrite,
         )
 
     @classmethod
     def load(
-        cls, path: str | Path, *, reward_model: nn.Module | None = None, **options: Any
+        cls,
+        path: str | Path,
+        *,
+        reward_model: nn.Module | None = None,
+        model_classes: Iterable[type[nn.Module]] = (),
+        **options: Any,
     ) -> _MaxEntEngine:
         """Read a checkpoint written by :meth:`save`.
+
+        The file never chooses code to run: the reward model is one of the
+        project's (:data:`irl.models.MODEL_CLASSES`, rebuilt by class name), a
+        class the caller passes in ``model_classes``, or the module ``reward_model``.
 
         Args:
             path: the checkpoint.
             reward_model: the module to load the weights into. Not needed for the
-                default RewardMLP, nor for a custom model whose class defines
-                ``checkpoint_args()`` (both are rebuilt from the checkpoint).
+                project's reward models, nor for a class in ``model_classes`` that
+                defines ``checkpoint_args()`` (both are rebuilt from the checkpoint).
+            model_classes: custom reward-model classes this checkpoint may name.
             **options: options that override the saved ones (e.g. ``device``).
 
         Raises:
-            CheckpointError: unreadable file, another model kind, or weights that
-                do not fit the network.
+            CheckpointError: unreadable or damaged file (see
+                :func:`irl.checkpoint.load_checkpoint`), another model kind, a model
+                class not allowed, sizes that do not fit the file's weights, or a
+                bad configuration (e.g. a device that is not available).
         """
         config, state = load_checkpoint(path, kind=cls.kind)
         try:
@@ -719,61 +818,61 @@ class _MaxEntEngine:
             saved.setdefault("model_dtype", saved.get("dtype", "float64"))  # older checkpoints
             saved.update(options)
             layout = FeatureLayout.from_json(config["layout"])
-            spec = config["model"]
-            if reward_model is None and spec.get("class") != "RewardMLP":
-                reward_model = _rebuild_custom_model(path, spec)
-            elif reward_model is None and int(spec["input_dim"]) != layout.input_dim:
-                raise CheckpointError(
-                    f"{path}: network input {spec['input_dim']} != layout input {layout.input_dim}"
-                )
+            spec = dict(config["model"])
             engine = cls(reward_model, gamma=config["gamma"], seed=config["seed"], **saved)
-        except CheckpointError:
-            raise
-        except (KeyError, TypeError, ValueError) as err:
+            task_name = config["task"].get("name")
+        except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise CheckpointError(f"{path}: bad configuration ({err})") from None
-        model = (
-            reward_model
-            if reward_model is not None
-            else RewardMLP(layout.input_dim, tuple(spec["hidden"]))
-        )
+        if reward_model is None:
+            reward_model = _rebuild_model(path, spec, state, tuple(model_classes))
         # cast before loading, so float64 weights are not rounded through float32
-        model.to(device=engine.device, dtype=engine.options.model_torch_dtype)
+        reward_model.to(device=engine.device, dtype=engine.options.model_torch_dtype)
         try:
-            model.load_state_dict(state)
+            reward_model.load_state_dict(state)
         except RuntimeError as err:
             raise CheckpointError(f"{path}: weights do not fit the reward model: {err}") from None
-        engine.model = model
+        engine.model = reward_model
         engine.layout = layout
-        engine.task_name = config["task"].get("name")
+        engine.task_name = None if task_name is None else str(task_name)
         return engine
 
 
-def _rebuild_custom_model(path: str | Path, spec: dict[str, Any]) -> nn.Module:
-    """A custom reward model rebuilt from its checkpoint entry.
+def _rebuild_model(
+    path: str | Path,
+    spec: dict[str, Any],
+    state: dict[str, torch.Tensor],
+    model_classes: tuple[type[nn.Module], ...],
+) -> nn.Module:
+    """The reward model a checkpoint describes, built no larger than its weights.
 
-    A model class that defines ``checkpoint_args() -> dict`` (JSON-able keyword
-    arguments of its constructor) is saved with them, and rebuilt here as
-    ``cls(**args)``; the weights are loaded afterwards. Others need
-    ``reward_model=`` at load time.
+    The project's models are found by class name in :data:`irl.models.MODEL_CLASSES`;
+    a custom one (``"class": "custom"``) among ``model_classes`` by module and
+    qualified name, and only if it defined ``checkpoint_args()`` (JSON-able
+    constructor keywords, saved with it). No module is ever imported.
     """
-    where = f"{spec.get('module')}.{spec.get('qualname')}"
-    if "args" not in spec:
+    name = spec.get("class")
+    args = spec.get("args")
+    if name == "RewardMLP" and args is None:  # version 1 files
+        args = {"input_dim": spec.get("input_dim"), "hidden": spec.get("hidden")}
+    where = f"{spec.get('module')}.{spec.get('qualname')}" if name == "custom" else str(name)
+    if name == "custom" and args is None:
         raise CheckpointError(
             f"{path}: holds a custom reward model ({where}) that does not define "
             "checkpoint_args(); pass reward_model= to load its weights into"
         )
-    try:
-        cls: Any = importlib.import_module(str(spec["module"]))
-        for part in str(spec["qualname"]).split("."):
-            cls = getattr(cls, part)
-    except (ImportError, AttributeError) as err:
-        raise CheckpointError(f"{path}: cannot import its reward model {where}: {err}") from None
-    if not (isinstance(cls, type) and issubclass(cls, nn.Module)):
-        raise CheckpointError(f"{path}: {where} is not a torch.nn.Module class")
-    try:
-        return cls(**spec["args"])
-    except (TypeError, ValueError) as err:
-        raise CheckpointError(f"{path}: cannot rebuild {where}: {err}") from None
+    if name != "custom" and name not in MODEL_CLASSES:
+        raise CheckpointError(
+            f"{path}: unknown reward model class {name!r}; the project's are "
+            f"{sorted(MODEL_CLASSES)}, custom ones are saved as 'custom'"
+        )
+    if not isinstance(args, dict) or not all(isinstance(k, str) for k in args):
+        raise CheckpointError(f"{path}: the arguments of {where} are not a JSON object")
+    if name == "custom":
+        model_cls = model_class(path, spec.get("module"), spec.get("qualname"), model_classes)
+        build = functools.partial(model_cls, **args)
+    else:
+        build = functools.partial(rebuild_reward_model, where, args)
+    return build_model(path, build, state, args=args, where=where)
 
 
 def _task_name(product: Any) -> str | None:
@@ -788,6 +887,29 @@ def _check_finite(model: nn.Module, value: float, step: int) -> None:
     for name, p in model.named_parameters():
         if p.grad is not None and not _all_finite(p.grad):
             raise FloatingPointError(f"step {step}: the gradient of {name!r} has NaN or inf")
+
+
+#: fit stops when the soft values grow so large that the solvers' dtype resolves log π
+#: only to more than this many nats (machine epsilon × max|Q|): the ascent diverged
+VALUE_RESOLUTION = 1e-3
+
+
+def _check_diverged(q: torch.Tensor, step: int, lr: float) -> None:
+    """Raises when the values of step ``step`` are beyond the dtype's resolution.
+
+    With |Q| = 10^13 in float64 (10^4 in float32) a log-probability log π = Q − V
+    is known only to about 10^-3 nats, and the soft policy, L_D and its gradient
+    become rounding noise: a learning rate far too large drives the network there
+    in a few steps (lr = 10^6: |Q| ≈ 10^21 at the second step).
+    """
+    top = float(q.abs().max()) if q.numel() else 0.0
+    noise = top * torch.finfo(q.dtype).eps
+    if noise > VALUE_RESOLUTION:
+        raise FloatingPointError(
+            f"step {step}: the training diverged: the soft values reached |Q| = {top:.3g}, "
+            f"where {q.dtype} resolves log-probabilities only to {noise:.2g} nats "
+            f"(> {VALUE_RESOLUTION:g}); lower the learning rate (lr={lr:g})"
+        )
 
 
 def _all_finite(tensor: torch.Tensor) -> bool:
