@@ -11,9 +11,10 @@ __all__ += ["hard_value_iteration", "soft_value_iteration"]
 __all__ += ["Demonstrations", "sample_demonstrations", "task_performance"]
 __all__ += ["TODIRL", "MaxEntIRL", "TrainingHistory"]
 __all__ += ["BehaviourCloning"]
-__all__ += ["RewardWrapper", "VectorRewardWrapper"]
+__all__ += ["RewardWrapper", "VectorRewardWrapper", "record"]
 
 _LAZY = {"RewardWrapper": "irl.reward_wrapper", "VectorRewardWrapper": "irl.reward_wrapper"}
+_LAZY["record"] = "irl.recording"
 
 
 def __getattr__(name: str) -> object:

@@ -1,0 +1,167 @@
+"""irl.recording: rollouts in a Gymnasium env become Demonstrations of the enumerated product."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import spec  # noqa: E402
+from automata import product  # noqa: E402
+from automata.envs import enumerate_env, from_gymnasium  # noqa: E402
+from automata.envs import state_index as env_state_index  # noqa: E402
+from automata.wrappers import TaskWrapper  # noqa: E402
+from irl import hard_value_iteration  # noqa: E402
+from irl.demos import DemonstrationsError  # noqa: E402
+from irl.recording import record  # noqa: E402
+
+TASK = """
+exclusive atoms key goal hole
+label "H" -> hole
+label "G" -> goal
+ignore "S", "F"
+task key_then_goal = (!goal U key) & F goal & G !hole
+"""
+LAKE = ["SFF", "FHF", "FFG"]
+
+
+def labels_of(desc: list[str], key: int = 1) -> list[frozenset[str]]:
+    cells = "".join(desc)
+    return [frozenset({c, "key"} if s == key else {c}) for s, c in enumerate(cells)]
+
+
+def task():
+    return spec.loads(TASK)["key_then_goal"]
+
+
+def wrapped(desc: list[str] = LAKE, slippery: bool = True) -> TaskWrapper:
+    labels = labels_of(desc)
+    env = gym.make("FrozenLake-v1", desc=desc, is_slippery=slippery)
+    return TaskWrapper(env, task(), labels=lambda u: labels[u.s])
+
+
+def greedy(prod, state_of_cell=lambda cell: cell):
+    """The task-optimal greedy policy of the product, as a function of the Dict observation
+    (the lake's observation is its cell; ``state_of_cell`` maps it to the MDP state)."""
+    N, A = prod.num_states, prod.num_actions
+    _, _, pi = hard_value_iteration(prod, np.zeros((N, A)), 0.95, terminal=prod.success * 1.0)
+
+    def policy(obs) -> int:
+        x = prod.index_of(state_of_cell(int(obs["observation"])), int(obs["task_state"]))
+        return int(np.argmax(pi[x]))
+
+    return policy
+
+
+def test_recorded_q_is_the_dfa_run_on_the_trace() -> None:
+    labels = labels_of(LAKE)
+    mdp = from_gymnasium(gym.make("FrozenLake-v1", desc=LAKE), labels=lambda s: labels[s])
+    prod = product(mdp, task())
+    demos = record(
+        wrapped(),
+        greedy(prod),
+        state_index=lambda env: int(env.unwrapped.s),
+        episodes=40,
+        seed=0,
+        max_steps=60,
+        product=prod,
+    )
+    assert len(demos) == 40
+    dfa = task().dfa
+    successes = 0
+    for s, q, a in zip(demos.mdp_states, demos.dfa_states, demos.actions, strict=True):
+        trace = [task().letter(labels[k]) for k in s]
+        assert q.tolist() == dfa.run(trace)[1:]  # q_t = delta*(q0, L(s_0) .. L(s_t))
+        assert a.size == s.size - 1
+        successes += int(q[-1]) in dfa.accepting
+    assert successes >= 10  # the greedy task policy mostly succeeds on the slippery lake
+    counts = demos.counts(prod)
+    assert counts.sum() == demos.lengths.sum()
+    assert counts[prod.absorbing].sum() == 0  # no action is recorded in an absorbing state
+
+
+def test_with_enumerate_env_and_its_state_index() -> None:
+    """The deterministic lake enumerated by BFS; states found by the enumerator's own key."""
+    labels = labels_of(LAKE)
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=False)
+
+    def key(u):
+        return int(u.s)
+
+    def restore(u, s):
+        u.s = s
+
+    # the lake draws its (here certain) successor from np_random: one sample is exact
+    mdp = enumerate_env(
+        env, key=key, restore=restore, labels=lambda u: labels[u.s], stochastic="sample"
+    )
+    prod = product(mdp, task())
+    demos = record(
+        wrapped(slippery=False),
+        greedy(prod, {int(name): s for s, name in enumerate(mdp.state_names)}.__getitem__),
+        state_index=lambda e: env_state_index(mdp, e, key=key),
+        episodes=3,
+        seed=1,
+        product=prod,
+    )
+    for q in demos.dfa_states:
+        assert int(q[-1]) in task().dfa.accepting  # deterministic: the optimal policy succeeds
+
+
+@pytest.mark.parametrize(
+    ("desc", "slippery", "error"),
+    [
+        (["SFF", "FFH", "FFG"], False, "is not a state of the product"),  # the hole moved
+        (LAKE, True, "is not a transition of the product"),  # the ice slips, the MDP's not
+    ],
+    ids=["moved-hole", "other-dynamics"],
+)
+def test_another_layout_is_caught_at_the_step(desc, slippery, error) -> None:
+    labels = labels_of(LAKE)
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=False)
+    mdp = from_gymnasium(env, labels=lambda s: labels[s])
+    prod = product(mdp, task())
+    rng = np.random.default_rng(0)
+    with pytest.raises(DemonstrationsError, match=error):
+        record(
+            wrapped(desc, slippery=slippery),
+            lambda obs: int(rng.integers(4)),
+            state_index=lambda env: int(env.unwrapped.s),
+            episodes=30,
+            seed=0,
+            max_steps=30,
+            product=prod,
+        )
+
+
+def test_needs_a_task_wrapper() -> None:
+    with pytest.raises(TypeError, match="TaskWrapper"):
+        record(gym.make("FrozenLake-v1"), lambda obs: 0, state_index=lambda e: 0, episodes=1)
+
+
+def test_minigrid_doorkey_recording() -> None:
+    minigrid = pytest.importorskip("automata.minigrid")
+    pytest.importorskip("minigrid")
+    names = ("carrying_key", "door_open", "at_goal")
+    door_task = spec.compile(
+        "F (carrying_key & F (door_open & F at_goal))", atoms=names, exclusive=False
+    )
+    env = gym.make("MiniGrid-DoorKey-5x5-v0")
+    mdp = minigrid.enumerate_minigrid(env, labels=names, view=None, seed=3)
+    prod = product(mdp, door_task)
+    wrapped_env = TaskWrapper(
+        gym.make("MiniGrid-DoorKey-5x5-v0"), door_task, labels=minigrid.label_function(names)
+    )
+    rng = np.random.default_rng(0)
+    demos = record(
+        wrapped_env,
+        lambda obs: int(rng.integers(mdp.num_actions)),
+        state_index=lambda e: minigrid.state_index(mdp, e),
+        episodes=4,
+        seed=[3] * 4,  # every episode on the enumerated layout
+        max_steps=40,
+        product=prod,
+    )
+    assert demos.lengths.sum() > 0
+    demos.counts(prod)
