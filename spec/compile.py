@@ -392,8 +392,11 @@ def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
         atoms = atoms.replace(",", " ").split()
     names = tuple(atoms)
     for a in names:
-        if not isinstance(a, str) or not a.isidentifier():
-            raise SpecError(f"atom names must be identifiers (letters, digits, _), not {a!r}")
+        if not isinstance(a, str) or not a or '"' in a or "\n" in a:
+            raise SpecError(
+                f"atom names must be non-empty strings without quotes or newlines, not {a!r} "
+                '(a name that is not an identifier is written in quotes: F "door open")'
+            )
     if len(set(names)) != len(names):
         raise SpecError(f"duplicate atoms in {list(names)}")
     return names

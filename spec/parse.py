@@ -426,7 +426,9 @@ def _at_end(text: str, before: tuple[str, int] | None) -> str | None:
 
 def _foreign_character(text: str, pos: int, syntax: str) -> str | None:
     """What a character that the foreign syntax has no use for means there, or None."""
-    char = text[pos] if pos < len(text) else ""
+    if pos >= len(text):
+        return None
+    char = text[pos]
     word = re.match(r"[A-Za-z0-9_.]+", text[pos:])
     if syntax == "spot":
         if char in "{;:":
