@@ -111,10 +111,87 @@ def slippery(quick: bool) -> Family:
     )
 
 
+DOORKEY_ATOMS = ("carrying_key", "door_open", "at_goal")
+DOORKEY_TASK = "F(carrying_key & F(door_open & F at_goal))"
+DOORKEY_ACTIONS = (0, 1, 2, 3, 5)
+"""MiniGrid's turn left, turn right, forward, pick up and toggle: dropping the key is left
+out (with it, a layout of DoorKey-8x8 has 7 540 states instead of 332, all of them
+detours)."""
+
+
+def _minigrid_envs():
+    """MiniGrid's environment classes, or an ImportError that names the fix."""
+    try:
+        import minigrid.envs
+    except ImportError as err:
+        raise ImportError(
+            'the MiniGrid families need MiniGrid: pip install "todirl[minigrid]"'
+        ) from err
+    return minigrid.envs
+
+
+def _doorkey(size: int, seed: int, gamma: float):
+    import automata
+    import spec
+    from automata.minigrid import enumerate_minigrid
+
+    env = _minigrid_envs().DoorKeyEnv(size=size)
+    mdp = enumerate_minigrid(
+        env,
+        labels=DOORKEY_ATOMS,
+        view=7,
+        start="room",
+        seed=seed,
+        gamma=gamma,
+        actions=DOORKEY_ACTIONS,
+    )
+    task = spec.compile(DOORKEY_TASK, atoms=list(DOORKEY_ATOMS))
+    return automata.product(mdp, task)
+
+
+def doorkey(quick: bool) -> Family:
+    """MiniGrid DoorKey: pick up the key, open the door, reach the goal; layouts by seed."""
+    size = 5 if quick else 8
+    gamma = 0.95
+    return Family(
+        name="doorkey",
+        description=f"MiniGrid DoorKey-{size}x{size}, 7×7 egocentric view, layouts by seed",
+        task_text=DOORKEY_TASK,
+        make_train=lambda i: _doorkey(size, TRAIN_SEED + i, gamma),
+        make_test=lambda j: _doorkey(size, TEST_SEED + j, gamma),
+        truth=StageCostReward(beta=5.0),
+        horizon=200,
+        demos=20,
+        gamma=gamma,
+    )
+
+
+def doorkey_size(quick: bool) -> Family:
+    """Size transfer: train on DoorKey-8x8 layouts, test on DoorKey-16x16 ones (scored within
+    MiniGrid's own step limit of 10 · size² steps)."""
+    small, large = (5, 8) if quick else (8, 16)
+    gamma = 0.95
+    return Family(
+        name="doorkey-size",
+        description=f"MiniGrid DoorKey {small}×{small} → {large}×{large} (size transfer)",
+        task_text=DOORKEY_TASK,
+        make_train=lambda i: _doorkey(small, TRAIN_SEED + i, gamma),
+        make_test=lambda j: _doorkey(large, TEST_SEED + j, gamma),
+        truth=StageCostReward(beta=5.0),
+        horizon=200,
+        test_horizon=10 * large * large,
+        demos=20,
+        gamma=gamma,
+        size_transfer=True,
+    )
+
+
 FAMILIES: dict[str, Callable[[bool], Family]] = {
     "gridworld": gridworld,
     "labelled": labelled,
     "slippery": slippery,
+    "doorkey": doorkey,
+    "doorkey-size": doorkey_size,
 }
 """Every family of the suite by name: ``FAMILIES[name](quick)`` builds it."""
 

@@ -33,7 +33,8 @@ def markdown(data: dict[str, Any]) -> str:
             "",
             f"#### {name} — {fam['description']}",
             "",
-            f"Task `{fam['task']}`; horizon {fam['horizon']}, {fam['demos']} demonstrations, "
+            f"Task `{fam['task']}`; demonstrations: {fam['demos']} of at most {fam['horizon']} "
+            f"steps; success scored within {fam['test_horizon']} steps; "
             f"β = {fam['beta']}, γ = {fam['gamma']}; product states: train "
             f"{fam['train_states']}, test {min(fam['test_states'])}–{max(fam['test_states'])}"
             + (" (size transfer: reported, not held to the target)" if fam["size_transfer"] else "")
@@ -83,7 +84,7 @@ def plot(data: dict[str, Any], path: Path) -> Path:
         ax.set_xticks(range(len(learners)), learners, rotation=60, ha="right", fontsize=8)
         ax.set_ylim(0, 1.05)
         ax.set_title(name, fontsize=10)
-        ax.set_ylabel(f"success within {fam['horizon']} steps")
+        ax.set_ylabel(f"success within {fam['test_horizon']} steps")
     axes[0][0].legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     return _save(fig, path)

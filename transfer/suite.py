@@ -141,18 +141,18 @@ def _summary(runs: list[list[dict[str, Any]]], expert_within: float) -> dict[str
 def _run_family(
     family: Family, config: SuiteConfig, learners: list[str], say: Callable[[str], None]
 ) -> dict[str, Any]:
+    trains = [family.train(i) for i in range(config.train_layouts)]  # before the tests
     tests = [family.test(j) for j in range(config.test_layouts)]
-    truth = family.truth
+    truth, horizon = family.truth, family.score_horizon
     expert_scores = [
-        score_policy(p, expert_policy(p, truth, gamma=family.gamma), family.horizon).to_json()
+        score_policy(p, expert_policy(p, truth, gamma=family.gamma), horizon).to_json()
         for p in tests
     ]
     expert_within = float(np.mean([s["within_horizon"] for s in expert_scores]))
     scores: dict[str, list[list[dict[str, Any]]]] = {name: [] for name in learners}
     fit_time: dict[str, list[float]] = {name: [] for name in learners}
     runs = []
-    for i in range(config.train_layouts):
-        train = family.train(i)
+    for i, train in enumerate(trains):
         for r in range(config.repetitions):
             demos = expert_demonstrations(
                 train,
@@ -169,23 +169,24 @@ def _run_family(
                 _fit(model, name, train, demos, config)
                 fit_time[name].append(time.perf_counter() - t0)
                 scores[name].append(
-                    [score_policy(p, model.policy(p), family.horizon).to_json() for p in tests]
+                    [score_policy(p, model.policy(p), horizon).to_json() for p in tests]
                 )
                 run = scores[name][-1]
                 within = np.mean([s["within_horizon"] for s in run])
                 say(
                     f"{family.name}: layout {i}, repetition {r}, {name}: success within "
-                    f"{family.horizon} = {within:.3f} (expert {expert_within:.3f})"
+                    f"{horizon} = {within:.3f} (expert {expert_within:.3f})"
                 )
     return {
         "description": family.description,
         "task": family.task_text,
         "horizon": family.horizon,
+        "test_horizon": horizon,
         "demos": family.demos,
         "gamma": family.gamma,
         "beta": family.truth.beta,
         "size_transfer": family.size_transfer,
-        "train_states": [int(family.train(i).num_states) for i in range(config.train_layouts)],
+        "train_states": [int(p.num_states) for p in trains],
         "test_states": [int(p.num_states) for p in tests],
         "runs": runs,
         "expert": {"per_test": expert_scores, "within_horizon": expert_within},

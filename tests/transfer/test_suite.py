@@ -70,9 +70,41 @@ def test_each_quick_family_is_well_posed(name: str) -> None:
     for p in tests:
         assert p.features.shape[1] == train.features.shape[1]
         assert p.dfa.num_states == train.dfa.num_states
-    layouts = [p.mdp.labels for p in [train, *tests]]
+    layouts = [(p.mdp.labels, p.mdp.features.tobytes()) for p in [train, *tests]]
     assert len(set(layouts)) == len(layouts)  # every layout is a different one
     for p in tests:
         expert = expert_policy(p, family.truth, gamma=family.gamma)
         scores = score_policy(p, expert, family.horizon)
         assert scores.l_phi >= 0.8 and scores.within_horizon >= 0.97 * scores.l_phi, scores
+
+
+def test_held_out_layouts_skip_repeats_and_the_training_layouts() -> None:
+    """Draw k gives layout k // 2 (each twice) and draw 0 is the training layout: the
+    held-out layouts are draws 2, 4, 6 (layouts 1, 2, 3), each once."""
+    import automata
+    import spec
+    from irl.ground_truth import StageCostReward
+    from transfer.family import Family
+    from transfer.grids import random_layout
+
+    task = spec.compile("F a", atoms=["a", "h"], exclusive=True)
+    made: list[int] = []
+
+    def layout(seed: int):
+        grid = random_layout(np.random.default_rng(seed), (4, 4), ("a",), "h", 2)
+        return automata.product(grid.to_mdp(), task)
+
+    def draw(k: int):
+        made.append(k)
+        return layout(k // 2)
+
+    family = Family("toy", "", "F a", layout, draw, StageCostReward(), horizon=10)
+    family.train(0)
+    tests = [family.test(j) for j in range(3)]
+    assert made == [0, 1, 2, 3, 4, 5, 6]
+    for j, p in enumerate(tests):
+        assert p.mdp.labels == layout(j + 1).mdp.labels
+    stuck = Family("stuck", "", "F a", layout, lambda k: layout(0), StageCostReward(), horizon=10)
+    stuck.train(0)
+    with pytest.raises(ValueError, match="20 draws in a row"):
+        stuck.test(0)
