@@ -12,6 +12,8 @@ equivalent, ``diff`` found a difference); 2 a mistake in the input (the
 
 from __future__ import annotations
 
+import sys
+import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,10 +52,28 @@ def _fail(message: str) -> click.ClickException:
     return _UserError(message)
 
 
+def _warning_printer(fallback: Callable[..., None]) -> Callable[..., None]:
+    """A ``warnings.showwarning`` that prints the task language's warnings
+    (``spec.SpecWarning``: an ambiguous form, a trivial task) as ``Warning: ...`` with
+    their caret, and hands the others to ``fallback``."""
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:  # type: ignore[no-untyped-def]
+        diagnostics = sys.modules.get("spec.diagnostics")  # loaded with spec, if it was
+        if diagnostics is not None and issubclass(category, diagnostics.SpecWarning):
+            click.echo(f"Warning: {message}", err=True)
+        else:
+            fallback(message, category, filename, lineno, file, line)
+
+    return show
+
+
 def _run(action: Callable[[], bool]) -> None:
-    """Run a command body: map user errors to exit 2 and negative answers to exit 1."""
+    """Run a command body: map user errors to exit 2 and negative answers to exit 1;
+    the task language's warnings go to stderr as ``Warning: ...``."""
     try:
-        ok = action()
+        with warnings.catch_warnings():
+            warnings.showwarning = _warning_printer(warnings.showwarning)
+            ok = action()
     except (SpecError, MDPError) as err:
         raise _fail(str(err)) from None
     except RenderError as err:
