@@ -94,7 +94,8 @@ class SuiteConfig:
         return cls(**values)
 
 
-def _make_learner(name: str, family: Family, seed: int, config: SuiteConfig) -> Any:
+def _make_learner(name: str, family: Family, seed: int) -> Any:
+    """A fresh learner ``name`` (one of :func:`learner_names`, checked by the caller)."""
     import irl
 
     common = {"gamma": family.gamma, "seed": seed, "progress": False, "eval_every": 0}
@@ -104,9 +105,7 @@ def _make_learner(name: str, family: Family, seed: int, config: SuiteConfig) -> 
         return irl.TODIRL(name[len("todirl[") : -1], **common)
     if name == "maxent":
         return irl.MaxEntIRL(**common)
-    if name == "bc":
-        return irl.BehaviourCloning(seed=seed, eval_every=0, progress=False)
-    raise ValueError(f"unknown learner {name!r}; expected one of {learner_names()}")
+    return irl.BehaviourCloning(seed=seed, eval_every=0, progress=False)  # "bc": names are checked
 
 
 def _fit(model: Any, name: str, product: Any, demos: Any, config: SuiteConfig) -> None:
@@ -165,7 +164,7 @@ def _run_family(
             runs.append({"train_layout": i, "repetition": r})
             for name in learners:
                 t0 = time.perf_counter()
-                model = _make_learner(name, family, r, config)
+                model = _make_learner(name, family, r)
                 _fit(model, name, train, demos, config)
                 fit_time[name].append(time.perf_counter() - t0)
                 scores[name].append(
@@ -234,31 +233,39 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
     from gridworld.experiments import write_text
 
     config = config or SuiteConfig()
+    learners = list(config.learners) if config.learners else learner_names()
+    unknown = [name for name in learners if name not in learner_names()]
+    if unknown:
+        raise ValueError(f"unknown learners {unknown}; expected some of {learner_names()}")
+    fams = build_families(list(config.families) if config.families else None, quick=config.quick)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    learners = list(config.learners) if config.learners else learner_names()
-    fams = build_families(list(config.families) if config.families else None, quick=config.quick)
 
     def say(line: str) -> None:
         if config.progress:
             print(line, file=sys.stderr, flush=True)
 
     start = time.perf_counter()
-    results = {}
-    for family in fams:
-        t0 = time.perf_counter()
-        results[family.name] = _run_family(family, config, learners, say)
-        results[family.name]["wall_time_s"] = time.perf_counter() - t0
-    data = {
+    data: dict[str, Any] = {
         "experiment": "transfer",
         "config": asdict(config),
         "learners": learners,
         "commit": _commit(),
         "command": shlex.join(sys.argv),
-        "families": results,
+        "families": {},
         "targets": {"mean": MEAN_TARGET, "min": MIN_TARGET},
-        "wall_time_s": time.perf_counter() - start,
+        "complete": False,
     }
+    for family in fams:
+        t0 = time.perf_counter()
+        result = _run_family(family, config, learners, say)
+        result["wall_time_s"] = time.perf_counter() - t0
+        data["families"][family.name] = result
+        data["wall_time_s"] = time.perf_counter() - start
+        # after each family, so that a long run that stops keeps what it finished
+        write_text(out / "results.json", json.dumps(data, indent=1) + "\n")
+    data["complete"] = True
+    data["wall_time_s"] = time.perf_counter() - start
     from transfer.report import markdown, plot
 
     text = markdown(data)
