@@ -206,6 +206,8 @@ Restore = Callable[[Any, Any], None]
 Progress = Callable[[int, int], None]
 """``progress(expanded, discovered)``: called as the search goes (states expanded, found)."""
 
+_NO_RESET = object()  # start_in's seed when the env is not to be reset
+
 PROGRESS_EVERY = 1024
 """How many expanded states between two progress reports."""
 
@@ -290,6 +292,7 @@ def enumerate_env(
     state_name: Callable[[Any], str] | None = repr,
     initial: Mapping[Any, float] | None = None,
     seed: int | None = None,
+    reset: bool = True,
     gamma: float = 0.99,
     max_states: int = 1_000_000,
     stochastic: Literal["error", "sample"] = "error",
@@ -313,7 +316,8 @@ def enumerate_env(
       expects) and is not expanded. A key entered once with
       ``terminated=True`` and once with False is an error: the key must tell
       such states apart;
-    * rendering is off (``render_mode = None``) during the search, restored after.
+    * rendering is off (``render_mode = None``) during the search, restored after;
+    * afterwards the env is in whatever state the search ended in: reset it before use.
 
     Deterministic dynamics are assumed. A ``step`` that draws from the env's
     Gymnasium generator (``env.np_random``) is detected: with
@@ -348,6 +352,8 @@ def enumerate_env(
             reset (needs ``restore``); default: the state after the reset, with
             probability 1.
         seed: the search begins with ``env.reset(seed=seed)``.
+        reset: False to begin in the env's current state instead (no reset; for
+            adapters that reset the env themselves, as :mod:`automata.minigrid`).
         gamma: the discount factor.
         max_states: the search stops with an error beyond this many states.
         stochastic: ``"error"`` or ``"sample"`` (see above).
@@ -400,7 +406,7 @@ def enumerate_env(
     try:
         with _quiet(base):
             search = _Search(base, key, restore, labels, features, moves, max_states)
-            search.start_in(initial, seed)
+            search.start_in(initial, seed if reset else _NO_RESET)
             search.run(stochastic, samples, report)
     finally:
         close()
@@ -461,9 +467,10 @@ class _Search:
             self.copies.append(_deepcopy_snapshot(self.env))
         return j
 
-    def start_in(self, initial: Mapping[Any, float] | None, seed: int | None) -> None:
-        """Resets the env, then records the start states (the reset one, or ``initial``)."""
-        self.env.reset(seed=seed)
+    def start_in(self, initial: Mapping[Any, float] | None, seed: Any) -> None:
+        """Resets the env (unless ``seed`` is ``_NO_RESET``), then records the start states."""
+        if seed is not _NO_RESET:
+            self.env.reset(seed=seed)
         if initial is None:
             self.current = self.add(self.key(self.env), False)
             self.start[self.current] = 1.0
