@@ -73,6 +73,9 @@ class DFATable:
         failure: ``(Q,)`` bool, q a trap (failure).
         absorbing: ``(Q,)`` bool, ``accepting | failure``.
         initial: the DFA's initial state q0.
+        rows: ``next_q`` as Python lists, ``rows[q][k]`` (one environment's step reads
+            these: a list lookup is several times cheaper than a numpy scalar index).
+        flags: ``flags[q] = (accepting, failure, absorbing)`` as Python bools.
     """
 
     def __init__(self, task: Any) -> None:
@@ -85,6 +88,15 @@ class DFATable:
         self.failure[sorted(dfa.traps)] = True
         self.absorbing = self.accepting | self.failure
         self.initial = int(dfa.initial)
+        self.flags = list(
+            zip(
+                self.accepting.tolist(),
+                self.failure.tolist(),
+                self.absorbing.tolist(),
+                strict=True,
+            )
+        )
+        self.rows: list[list[int]] = [[] for _ in range(Q)]
         self.letters: list[frozenset[str]] = []
         self._column: dict[frozenset[str], int] = {}
         self.next_q = np.zeros((Q, 0), dtype=np.int64)
@@ -108,6 +120,7 @@ class DFATable:
             self._column[letter] = len(self.letters)
             self.letters.append(letter)
         self.next_q = np.concatenate([self.next_q, cols], axis=1)
+        self.rows = self.next_q.tolist()
 
     def column(self, letter: frozenset[str]) -> int:
         """The column of a letter (a validated letter of the DFA, e.g. from ``task.letter``)."""
@@ -153,13 +166,6 @@ def counterfactual(table: DFATable, columns: np.ndarray) -> tuple[np.ndarray, ..
     q = np.broadcast_to(np.arange(Q, dtype=np.int64), (columns.size, Q))
     next_q = table.next_q[:, columns].T
     return q, next_q, table.accepting[next_q], table.failure[next_q]
-
-
-def _label_key(label: Any) -> Hashable:
-    """A hashable key for a label: None and one name as they are, any iterable as a frozenset."""
-    if label is None or isinstance(label, str):
-        return label
-    return frozenset(label)
 
 
 def _names(key: Hashable) -> frozenset[str]:
@@ -264,12 +270,19 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                     f"environment's observation space is {inner}; use observation='dict' "
                     "(the default), or flatten the observation to a Box first"
                 )
-            self._eye = np.eye(Q, dtype=inner.dtype)
+            size = int(np.prod(inner.shape))
+            self._flat = len(inner.shape) == 1
+            self._size = size
+            # one template per q: zeros where the observation goes, then onehot(q)
+            self._templates = np.zeros((Q, size + Q), dtype=inner.dtype)
+            self._templates[np.arange(Q), size + np.arange(Q)] = 1
             self.observation_space = spaces.Box(
                 low=np.concatenate([inner.low.ravel(), np.zeros(Q, dtype=inner.dtype)]),
                 high=np.concatenate([inner.high.ravel(), np.ones(Q, dtype=inner.dtype)]),
                 dtype=inner.dtype,
             )
+        self._base = env.unwrapped
+        self._q_obs = [np.int64(q) for q in range(Q)]
         self.task_state = self.table.initial
         self.column = 0
         self.episode = -1
@@ -300,7 +313,7 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             LabelError: a name the task does not know (under ``unknown_labels="error"``),
                 or two atoms of an exclusive task, naming the episode and step.
         """
-        key = _label_key(label)
+        key = label if label is None or label.__class__ is str else frozenset(label)
         k = self._columns.get(key)
         if k is None:
             before = len(self._ignored)
@@ -321,17 +334,19 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             return f"the reset state of episode {self.episode}"
         return f"the state entered by step {self.steps} of episode {self.episode}"
 
-    def _observe(self, obs: Any) -> Any:
+    def _observe(self, obs: Any, q: int) -> Any:
         if self.observation_mode == "dict":
-            return {"observation": obs, "task_state": np.int64(self.task_state)}
-        return np.concatenate([np.asarray(obs).ravel(), self._eye[self.task_state]])
+            return {"observation": obs, "task_state": self._q_obs[q]}
+        out = self._templates[q].copy()
+        out[: self._size] = obs if self._flat else np.asarray(obs).reshape(-1)
+        return out
 
-    def _info(self, info: dict[str, Any]) -> dict[str, Any]:
-        q = self.task_state
+    def _info(self, info: dict[str, Any], q: int, k: int) -> dict[str, Any]:
+        accepted, failed, _ = self.table.flags[q]
         info["task_state"] = q
-        info["letter"] = self.table.letters[self.column]
-        info["accepted"] = bool(self.table.accepting[q])
-        info["failed"] = bool(self.table.failure[q])
+        info["letter"] = self.table.letters[k]
+        info["accepted"] = accepted
+        info["failed"] = failed
         return info
 
     # ------------------------------------------------------------ gym API
@@ -343,23 +358,27 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.episode += 1
         self.steps = 0
         self._paid = False
-        self.column = self.column_of(self.labels(self.env.unwrapped))
-        self.task_state = int(self.table.next_q[self.table.initial, self.column])
-        return self._observe(obs), self._info(info)
+        k = self.column = self.column_of(self.labels(self._base))
+        q = self.task_state = self.table.rows[self.table.initial][k]
+        return self._observe(obs, q), self._info(info, q, k)
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, env_reward, terminated, truncated, info = self.env.step(action)
         self.steps += 1
-        self.column = self.column_of(self.labels(self.env.unwrapped))
-        q = int(self.table.next_q[self.task_state, self.column])
-        self.task_state = q
+        label = self.labels(self._base)
+        k = self._columns.get(
+            label if label is None or label.__class__ is str else frozenset(label)
+        )
+        if k is None:
+            k = self.column_of(label)
+        self.column = k
+        q = self.task_state = self.table.rows[self.task_state][k]
+        accepted, _, absorbing = self.table.flags[q]
         task_reward = 0.0
-        if self.table.absorbing[q]:
+        if absorbing:
             if not self._paid:
                 self._paid = True
-                task_reward = (
-                    self.success_reward if self.table.accepting[q] else self.failure_reward
-                )
+                task_reward = self.success_reward if accepted else self.failure_reward
             terminated = terminated or self.terminate
         if self.reward_mode == "task":
             reward: SupportsFloat = task_reward
@@ -367,4 +386,5 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             reward = env_reward
         else:
             reward = float(env_reward) + task_reward
-        return self._observe(obs), reward, bool(terminated), bool(truncated), self._info(info)
+        obs = self._observe(obs, q)
+        return obs, reward, bool(terminated), bool(truncated), self._info(info, q, k)

@@ -336,3 +336,53 @@ def test_import_automata_does_not_load_gymnasium() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.slow
+def test_sb3_ppo_sees_the_dfa_run_of_its_trace() -> None:
+    """A few thousand PPO steps through the wrapper: at every step of every episode the
+    wrapper's q is task.dfa's run on the labels of the states visited so far (read
+    independently from the lake's cell), and episodes end exactly when that run absorbs."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    task = lake_task()
+    dfa = task.dfa
+    labels = lake_labels(LAKE, key=1)
+    n_envs = 2
+    venv = DummyVecEnv([lake_env] * n_envs)
+    traces: list[list[frozenset[str]]] = [[] for _ in range(n_envs)]
+    checked = {"steps": 0, "episodes": 0}
+
+    def start(i: int, cell: int) -> None:
+        traces[i] = [task.letter(labels[cell])]
+
+    class Check(BaseCallback):
+        def _on_training_start(self) -> None:
+            obs = self.model._last_obs
+            for i in range(n_envs):
+                start(i, int(obs["observation"][i]))
+
+        def _on_step(self) -> bool:
+            obs, dones, infos = self.locals["new_obs"], self.locals["dones"], self.locals["infos"]
+            for i in range(n_envs):
+                last = infos[i]["terminal_observation"] if dones[i] else None
+                cell = int(last["observation"] if dones[i] else obs["observation"][i])
+                traces[i].append(task.letter(labels[cell]))
+                run = dfa.run(traces[i])
+                assert infos[i]["task_state"] == run[-1]
+                assert not any(q in dfa.accepting | dfa.traps for q in run[1:-1])
+                absorbed = run[-1] in dfa.accepting | dfa.traps
+                if absorbed or "".join(LAKE)[cell] in "HG" or infos[i].get("TimeLimit.truncated"):
+                    assert dones[i]
+                if dones[i]:
+                    checked["episodes"] += 1
+                    start(i, int(obs["observation"][i]))  # the autoreset's first state
+                    assert obs["task_state"][i] == dfa.run(traces[i])[-1]
+                checked["steps"] += 1
+            return True
+
+    model = sb3.PPO("MultiInputPolicy", venv, n_steps=256, batch_size=64, seed=0, device="cpu")
+    model.learn(total_timesteps=2048, callback=Check())
+    assert checked["steps"] >= 2048 and checked["episodes"] > 50

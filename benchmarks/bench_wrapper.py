@@ -1,0 +1,197 @@
+"""The task at run time: what the wrappers add to an environment's step.
+
+Measured in one run, each the best of ``--repeats`` rounds of ``--steps`` steps
+with a fixed action sequence:
+
+1. ``TaskWrapper`` over a raw env (single env): a trivial counter env whose
+   own step costs little, so the difference is the wrapper's (labels, table
+   lookup, observation, info). Dict and one-hot observations.
+2. A ``SyncVectorEnv`` of 64 such envs, raw and with a TaskWrapper in each
+   sub-env, per sub-env per step; and the batched DFA step alone
+   (``DFATable.step`` on 64 sub-envs).
+3. The learned reward (``irl.RewardWrapper``, one forward of the seed's
+   2 x 80 MLP per step; ``VectorRewardWrapper``, one batched forward for 64)
+   beside the step time of FrozenLake itself and of the task wrapper.
+
+Targets (issue 12): wrapper overhead <= 5 us per step (single env) and
+<= 1 us per sub-env per step on a vector of 64.
+
+Run: ``python -m benchmarks wrapper`` or ``python benchmarks/bench_wrapper.py --steps 20000``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+VECTOR = 64
+
+
+def _counter_env(gym: Any) -> Any:
+    """A trivial env: a counter on a ring of 16 cells, moved by 2 actions; Box observation."""
+    spaces = gym.spaces
+
+    class Counter(gym.Env):
+        def __init__(self) -> None:
+            self.observation_space = spaces.Box(0.0, 15.0, shape=(1,), dtype=np.float32)
+            self.action_space = spaces.Discrete(2)
+            self.pos = 0
+            self._obs = np.zeros(1, dtype=np.float32)
+
+        def reset(self, *, seed: int | None = None, options: Any = None) -> tuple[Any, dict]:
+            super().reset(seed=seed)
+            self.pos = 0
+            return self._obs, {}
+
+        def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+            self.pos = (self.pos + (1 if action else -1)) % 16
+            return self._obs, 0.0, False, False, {}
+
+    return Counter
+
+
+def _labels(u: Any) -> str | None:
+    return "a" if u.pos == 5 else ("b" if u.pos == 11 else None)
+
+
+def _time_steps(env: Any, actions: list[Any], repeats: int) -> float:
+    """Best seconds per step over ``repeats`` rounds (one reset before each round)."""
+    best = float("inf")
+    for _ in range(repeats):
+        env.reset(seed=0)
+        step = env.step
+        t0 = time.perf_counter()
+        for a in actions:
+            step(a)
+        best = min(best, (time.perf_counter() - t0) / len(actions))
+    return best
+
+
+def _row(name: str, seconds: float, base: float | None = None, per: int = 1) -> None:
+    us = seconds * 1e6 / per
+    extra = "" if base is None else f"   overhead {us - base * 1e6 / per:7.2f} us"
+    print(f"  {name:<52s} {us:8.2f} us{extra}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20_000)
+    parser.add_argument("--repeats", type=int, default=5)
+    opts = parser.parse_args(argv if argv is not None else [])
+
+    import gymnasium as gym
+    import torch
+
+    import spec
+    from automata.wrappers import DFATable, TaskWrapper
+
+    torch.set_num_threads(1)
+    task = spec.compile("F (a & F b) & G !c", atoms=("a", "b", "c"))
+    Counter = _counter_env(gym)
+    rng = np.random.default_rng(0)
+    actions = rng.integers(2, size=opts.steps).tolist()
+
+    print(f"1. single env, per step (best of {opts.repeats} x {opts.steps} steps)")
+    raw = _time_steps(Counter(), actions, opts.repeats)
+    _row("raw counter env", raw)
+    for mode in ("dict", "onehot"):
+        env = TaskWrapper(Counter(), task, labels=_labels, observation=mode, terminate=False)
+        _row(f"TaskWrapper(observation={mode!r})", _time_steps(env, actions, opts.repeats), raw)
+
+    print(f"\n2. SyncVectorEnv of {VECTOR}, per sub-env per step")
+    vsteps = max(opts.steps // VECTOR, 50)
+    vactions = [rng.integers(2, size=VECTOR) for _ in range(vsteps)]
+
+    def vector(make: Callable[[], Any]) -> float:
+        venv = gym.vector.SyncVectorEnv([make] * VECTOR)
+        return _time_steps(venv, vactions, opts.repeats)
+
+    vraw = vector(Counter)
+    _row("raw sub-envs", vraw, per=VECTOR)
+    vtask = vector(lambda: TaskWrapper(Counter(), task, labels=_labels, terminate=False))
+    _row("TaskWrapper in each sub-env", vtask, vraw, per=VECTOR)
+    table = DFATable(task)
+    q = np.zeros(VECTOR, dtype=np.int64)
+    cols = rng.integers(len(table.letters), size=VECTOR)
+    best = float("inf")
+    for _ in range(opts.repeats):
+        t0 = time.perf_counter()
+        for _ in range(vsteps):
+            q = table.step(q, cols)
+        best = min(best, (time.perf_counter() - t0) / vsteps)
+    _row("DFATable.step on the batch alone", best, per=VECTOR)
+
+    print("\n3. learned reward (seed MLP 2 x 80) beside the env's step")
+    _learned_reward(gym, opts, rng)
+
+
+def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator) -> None:
+    import spec
+    from automata import product
+    from automata.envs import from_gymnasium
+    from automata.wrappers import TaskWrapper
+    from irl import TODIRL, sample_demonstrations
+    from irl.reward_wrapper import RewardWrapper, VectorRewardWrapper
+
+    desc = ["SFFF", "FHFH", "FFFH", "HFFG"]
+    cells = "".join(desc)
+    eye = np.eye(len(cells))
+    task = spec.compile("F goal & G !hole", atoms=("goal", "hole"), exclusive=True)
+    names = {"G": "goal", "H": "hole"}
+
+    def labels(u: Any) -> str | None:
+        return names.get(cells[u.s])
+
+    mdp = from_gymnasium(
+        gym.make("FrozenLake-v1", desc=desc),
+        labels=lambda s: names.get(cells[s]),
+        features=eye,
+        gamma=0.9,
+    )
+    prod = product(mdp, task)
+    uniform = np.full((prod.num_states, prod.num_actions), 0.25)
+    engine = TODIRL(gamma=0.9, seed=0)
+    engine.fit(prod, sample_demonstrations(prod, uniform, 10, horizon=20), 2, progress=False)
+
+    def lake() -> Any:
+        return gym.make("FrozenLake-v1", desc=desc).unwrapped
+
+    def task_lake() -> Any:
+        return TaskWrapper(lake(), task, labels=labels, terminate=False)
+
+    steps = max(opts.steps // 4, 1000)
+    actions = rng.integers(4, size=steps).tolist()
+    raw = _time_steps(lake(), actions, opts.repeats)
+    _row("FrozenLake 4x4 step", raw)
+    wrapped = _time_steps(task_lake(), actions, opts.repeats)
+    _row("+ TaskWrapper", wrapped, raw)
+
+    def features(u: Any) -> np.ndarray:
+        return eye[u.s]
+
+    learned = _time_steps(RewardWrapper(task_lake(), engine, features=features), actions, 3)
+    _row("+ RewardWrapper (one row per step, CPU)", learned, wrapped)
+    vsteps = max(steps // VECTOR, 30)
+    vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]
+    venv = gym.vector.SyncVectorEnv([task_lake] * VECTOR)
+    vwrapped = _time_steps(venv, vactions, opts.repeats)
+    _row(f"SyncVectorEnv({VECTOR}) of TaskWrapper lakes, per sub-env", vwrapped, per=VECTOR)
+    vreward = VectorRewardWrapper(
+        gym.vector.SyncVectorEnv([task_lake] * VECTOR), engine, features=features
+    )
+    _row(
+        "+ VectorRewardWrapper (one batched forward), per sub-env",
+        _time_steps(vreward, vactions, 3),
+        vwrapped,
+        per=VECTOR,
+    )
+
+
+if __name__ == "__main__":
+    import sys
+
+    main(sys.argv[1:])

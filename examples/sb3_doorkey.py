@@ -1,0 +1,268 @@
+"""PPO (stable-baselines3) on MiniGrid DoorKey with a reward TODIRL learned on another layout.
+
+The loop of docs/runtime.md end to end:
+
+1. one DoorKey layout (``--train_size``, ``--train_seed``) is enumerated into a
+   finite MDP (``automata.minigrid.enumerate_minigrid``; the agent may start
+   anywhere in its room), composed with the task "key, then door open, then
+   goal", and TODIRL learns a reward R_θ(obs(s), q, a) from expert
+   demonstrations on it; obs(s) is the one-hot egocentric 7×7 view, so the
+   reward reads what the agent sees, not where the layout put things;
+2. PPO trains on DoorKey of ``--size`` with layouts drawn afresh at every reset
+   (none of them the enumerated one, except by chance), observing the view
+   and one-hot q (``TaskWrapper(observation="onehot")``), once with the
+   learned reward (``irl.RewardWrapper``) and once with MiniGrid's own sparse
+   reward, for the same number of environment steps and ``--seeds`` seeds;
+3. it prints the success rate (the task accepted) against environment steps,
+   and the greedy policy's success on ``--eval_episodes`` held-out layouts, and
+   writes ``results.json`` and ``success.png`` to ``--out``.
+
+The defaults are a small run (minutes on one core) that shows the plumbing,
+not a converged comparison; for one, e.g. ``--steps 200000 --seeds 5``, and for
+a layout too large to enumerate ``--size 16 --train_size 8``.
+
+Needs ``pip install "todirl[rl]"`` (stable-baselines3, MiniGrid, Gymnasium).
+Run: ``python examples/sb3_doorkey.py [--size 5 --steps 2048 --seeds 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Options:
+    size: int = 5  # DoorKey size PPO trains and is evaluated on (5, 6, 8, 16)
+    train_size: int = 5  # DoorKey size of the enumerated layout TODIRL learns on
+    train_seed: int = 0  # that layout's seed (PPO's layouts are drawn at every reset)
+    demos: int = 60  # expert demonstrations on the enumerated layout
+    irl_iterations: int = 60
+    steps: int = 2048  # PPO environment steps per run
+    seeds: int = 2  # PPO seeds per reward
+    eval_episodes: int = 10  # greedy-policy episodes on held-out layouts after training
+    max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
+    out: str = "out/sb3_doorkey"
+
+
+ATOMS = ("carrying_key", "door_open", "at_goal")
+FORMULA = "F (carrying_key & F (door_open & F at_goal))"
+
+
+def parse_options() -> Options:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(Options):
+        parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
+    return Options(**vars(parser.parse_args()))
+
+
+def import_rl() -> None:
+    try:
+        import gymnasium  # noqa: F401
+        import minigrid  # noqa: F401  (registers the MiniGrid envs)
+        import stable_baselines3  # noqa: F401
+    except ImportError as err:
+        raise SystemExit(
+            f"this example needs the rl extra: pip install 'todirl[rl]' ({err})"
+        ) from None
+
+
+def view_features(env: Any) -> np.ndarray:
+    """obs(s): MiniGrid's egocentric view, one-hot per cell (the enumerated MDP's features)."""
+    from automata.minigrid import onehot
+
+    image = env.unwrapped.gen_obs()["image"]  # (columns, rows, 3), MiniGrid's encoding
+    return np.asarray(onehot(image[None])[0], dtype=np.float32).reshape(-1)
+
+
+def learn_reward(opts: Options, task: Any) -> Any:
+    """TODIRL on one enumerated DoorKey layout, from the ground truth's expert demonstrations."""
+    import gymnasium as gym
+
+    from automata import product
+    from automata.minigrid import enumerate_minigrid, state_index
+    from irl import TODIRL
+    from irl.ground_truth import expert_demonstrations
+
+    env = gym.make(f"MiniGrid-DoorKey-{opts.train_size}x{opts.train_size}-v0")
+    mdp = enumerate_minigrid(env, labels=ATOMS, view=7, start="room", seed=opts.train_seed)
+    env.reset(seed=opts.train_seed)  # run-time features must be the enumerated ones
+    if not np.array_equal(view_features(env), mdp.features[state_index(mdp, env)]):
+        raise SystemExit("view_features(env) differs from the enumerated MDP's features")
+    prod = product(mdp, task)
+    demos = expert_demonstrations(prod, opts.demos, seed=0, horizon=opts.max_steps)
+    engine = TODIRL(gamma=0.95, seed=0, lr=0.01)
+    engine.fit(prod, demos, opts.irl_iterations, progress=False)
+    print(f"TODIRL: {prod.num_states} product states on DoorKey-{opts.train_size} "
+          f"layout {opts.train_seed}, {len(demos)} demonstrations, "
+          f"{opts.irl_iterations} steps")  # fmt: skip
+    return engine
+
+
+def feature_observation(env: Any) -> Any:
+    """The env with obs(s) as its observation (a float Box): the policy reads what R_θ reads."""
+    import gymnasium as gym
+
+    from automata.minigrid import NUM_CHANNELS
+
+    class FeatureObservation(gym.ObservationWrapper):
+        def __init__(self, inner: Any) -> None:
+            super().__init__(inner)
+            d = NUM_CHANNELS * 7 * 7  # MiniGrid's 7 x 7 egocentric view
+            self.observation_space = gym.spaces.Box(0.0, 1.0, (d,), dtype=np.float32)
+
+        def observation(self, observation: Any) -> np.ndarray:
+            return view_features(self.env)
+
+    return FeatureObservation(env)
+
+
+def mdp_actions(env: Any) -> Any:
+    """The env with the enumerated MDP's actions: action i is MiniGrid's DEFAULT_ACTIONS[i]."""
+    import gymnasium as gym
+
+    from automata.minigrid import DEFAULT_ACTIONS
+
+    class MDPActions(gym.ActionWrapper):
+        def __init__(self, inner: Any) -> None:
+            super().__init__(inner)
+            self.action_space = gym.spaces.Discrete(len(DEFAULT_ACTIONS))
+
+        def action(self, action: Any) -> int:
+            return DEFAULT_ACTIONS[int(action)]
+
+    return MDPActions(env)
+
+
+def make_env(opts: Options, task: Any, reward: str, engine: Any) -> Any:
+    """DoorKey of ``opts.size``, task-wrapped, paying the learned or MiniGrid's sparse reward."""
+    import gymnasium as gym
+
+    from automata.minigrid import label_function
+    from automata.wrappers import TaskWrapper
+    from irl.reward_wrapper import RewardWrapper
+
+    env = gym.make(f"MiniGrid-DoorKey-{opts.size}x{opts.size}-v0", max_steps=opts.max_steps)
+    env = feature_observation(mdp_actions(env))
+    env = TaskWrapper(
+        env,
+        task,
+        labels=label_function(ATOMS),
+        observation="onehot",
+        reward="env" if reward == "sparse" else "task",
+    )
+    if reward == "learned":
+        env = RewardWrapper(env, engine, features=view_features)
+    return env
+
+
+def train(opts: Options, task: Any, reward: str, engine: Any, seed: int) -> dict[str, Any]:
+    """One PPO run; returns (step, accepted) per finished episode and the greedy evaluation."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    episodes: list[tuple[int, bool]] = []
+
+    class Successes(BaseCallback):
+        def _on_step(self) -> bool:
+            for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
+                if done:
+                    episodes.append((self.num_timesteps, bool(info["accepted"])))
+            return True
+
+    env = make_env(opts, task, reward, engine)
+    model = PPO("MlpPolicy", env, n_steps=256, batch_size=64, seed=seed, verbose=0, device="cpu")
+    model.learn(total_timesteps=opts.steps, callback=Successes())
+    held_out = make_env(opts, task, "sparse", None)
+    wins = 0
+    for k in range(opts.eval_episodes):
+        obs, info = held_out.reset(seed=10_000 + k)  # layouts PPO is unlikely to have seen
+        done = False
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = held_out.step(int(action))
+            done = terminated or truncated
+        wins += bool(info["accepted"])
+    return {"episodes": episodes, "held_out_success": wins / max(opts.eval_episodes, 1)}
+
+
+def success_curve(episodes: list[tuple[int, bool]], steps: int, bins: int = 8) -> list[float]:
+    """Success rate of the episodes that ended in each of ``bins`` equal step ranges."""
+    edges = np.linspace(0, steps, bins + 1)
+    ends = np.array([e[0] for e in episodes], dtype=float)
+    won = np.array([e[1] for e in episodes], dtype=float)
+    out = []
+    for lo, hi in itertools.pairwise(edges):
+        inside = (ends > lo) & (ends <= hi)
+        out.append(float(won[inside].mean()) if inside.any() else float("nan"))
+    return out
+
+
+def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from automata.atomic import atomic_writer
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    centres = (np.arange(8) + 0.5) * opts.steps / 8
+    for reward, runs in results["runs"].items():
+        curves = np.array([run["curve"] for run in runs])
+        mean = np.nanmean(curves, axis=0)
+        ax.plot(centres, mean, marker="o", label=f"{reward} reward ({len(runs)} seeds)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("success rate of finished episodes")
+    ax.set_title(f"PPO on DoorKey-{opts.size} (reward learned on DoorKey-{opts.train_size})")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend()
+    with atomic_writer(path) as handle:
+        fig.savefig(handle, format="png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def main(opts: Options) -> dict[str, Any]:
+    import_rl()
+    import torch
+
+    import spec
+    from automata.atomic import write_atomic
+
+    torch.set_num_threads(1)
+    task = spec.compile(FORMULA, atoms=ATOMS)
+    t0 = time.perf_counter()
+    engine = learn_reward(opts, task)
+    results: dict[str, Any] = {"options": dataclasses.asdict(opts), "runs": {}}
+    for reward in ("learned", "sparse"):
+        runs = []
+        for seed in range(opts.seeds):
+            run = train(opts, task, reward, engine, seed)
+            run["curve"] = success_curve(run["episodes"], opts.steps)
+            runs.append(run)
+            curve = " ".join("  -  " if np.isnan(v) else f"{v:5.2f}" for v in run["curve"])
+            print(f"{reward:>7s} seed {seed}: success by eighth of {opts.steps} steps: {curve};"
+                  f" greedy on held-out layouts {run['held_out_success']:.2f}")  # fmt: skip
+        results["runs"][reward] = runs
+    out = Path(opts.out)
+    for run in (r for runs in results["runs"].values() for r in runs):
+        run["episodes"] = [[int(s), bool(w)] for s, w in run["episodes"]]
+    write_atomic(out / "results.json", json.dumps(results, indent=1))
+    plot(results, opts, out / "success.png")
+    print(f"wrote {out / 'results.json'} and {out / 'success.png'} "
+          f"({time.perf_counter() - t0:.0f} s)")  # fmt: skip
+    return results
+
+
+if __name__ == "__main__":
+    main(parse_options())
+    sys.exit(0)
