@@ -364,3 +364,81 @@ def test_the_env_is_left_reset_and_observations_are_back() -> None:
     assert base.step_count == 0 and "gen_obs" not in vars(base)
     assert base.render_mode == "rgb_array"
     assert env.step(0)[0]["image"].shape == (7, 7, 3)
+
+
+# --- the memory env --------------------------------------------------------------
+
+
+def test_memory_env_layouts_differ_by_seed_and_repeat_with_it() -> None:
+    from automata.minigrid_memory import VisitColoursEnv
+
+    env = VisitColoursEnv(size=9, distractors=1)
+
+    def tiles(seed: int) -> tuple:
+        env.reset(seed=seed)
+        cells = {o.color: (i % 9, i // 9) for i, o in enumerate(env.grid.grid)
+                 if o is not None and o.type == "floor"}  # fmt: skip
+        return tuple(sorted(cells.items())), tuple(int(v) for v in env.agent_pos)
+
+    layouts = [tiles(seed) for seed in range(20)]
+    assert len(set(layouts)) == 20  # 20 seeds, 20 different layouts
+    assert tiles(7) == layouts[7]  # and the same seed gives the same one
+    assert {c for c, _ in layouts[0][0]} == {"red", "green", "blue", "purple"}
+    assert len({(env.reset(seed=s), layout_of(env).tag)[1] for s in range(5)}) == 5
+
+
+def test_memory_env_needs_memory_and_runs_end_to_end() -> None:
+    from automata.minigrid_memory import ENV_ID, LABELS, TASK, register
+
+    env = gym.make(register())
+    assert env.spec.id == ENV_ID
+    mdp = enumerate_minigrid(env, labels=LABELS, seed=4)
+    task = spec.compile(TASK)
+    prod = automata.product(mdp, task)
+    assert not prod.absorbing[prod.initial > 0].any()
+    # same MiniGrid state, different task states: on the green tile before and after red
+    green = [s for s in range(mdp.num_states) if "green" in mdp.labels[s]]
+    q_of_green = {q for s, q in prod.states.tolist() if s in green}
+    assert len(q_of_green) >= 2
+    non_absorbing = prod.states[~prod.absorbing]
+    shared = np.unique(non_absorbing[:, 0], return_counts=True)[1]
+    assert (shared > 1).sum() > mdp.num_states // 2  # most cells are seen with 2+ task states
+
+    # a shortest successful plan on the product, replayed in the env with the DFA run by hand
+    start = int(np.flatnonzero(prod.initial)[0])
+    parent, todo = {start: None}, deque([start])
+    while todo:
+        x = todo.popleft()
+        if prod.success[x]:
+            break
+        for a in range(prod.num_actions):
+            (y,) = prod.transitions[x * prod.num_actions + a].indices
+            if int(y) not in parent:
+                parent[int(y)] = (x, a)
+                todo.append(int(y))
+    plan = []
+    while parent[x] is not None:
+        x, a = parent[x]
+        plan.append(a)
+    plan.reverse()
+    env.reset(seed=4)
+    label = label_function(LABELS)
+    q = task.dfa.step(task.dfa.initial, task.letter(label(env)))
+    x = product_state(prod, env)
+    assert prod.state_of(x)[1] == q
+    for a in plan:
+        env.step(DEFAULT_ACTIONS[a])
+        q = task.dfa.step(q, task.letter(label(env)))
+        (y,) = prod.transitions[x * prod.num_actions + a].indices
+        x = product_state(prod, env, q)
+        assert x == y
+    assert prod.success[x] and q in task.dfa.accepting
+
+
+def test_memory_env_bad_arguments() -> None:
+    from automata.minigrid_memory import VisitColoursEnv
+
+    with pytest.raises(ValueError, match="room under 2 cells"):
+        VisitColoursEnv(size=7, rooms=3)
+    with pytest.raises(ValueError, match="distractors"):
+        VisitColoursEnv(distractors=4)
