@@ -230,3 +230,16 @@ print(json.dumps({{"rows": rows, "irl": "irl" in loaded, "automata": "automata" 
     assert np.allclose(rows[:A].T, reward, atol=1e-5)
     absorbing = prod.absorbing
     assert np.allclose(rows[A][absorbing], terminal[absorbing], atol=1e-5)
+
+
+def test_docs_runtime_code_blocks_run() -> None:
+    """Every ```python block of docs/runtime.md runs, in order, in one namespace."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).parents[2] / "docs" / "runtime.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL)
+    assert len(blocks) >= 5
+    namespace: dict = {}
+    for k, block in enumerate(blocks):
+        exec(compile(block, f"docs/runtime.md block {k}", "exec"), namespace)
