@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import copy
+import re
 from collections import deque
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -442,3 +444,21 @@ def test_memory_env_bad_arguments() -> None:
         VisitColoursEnv(size=7, rooms=3)
     with pytest.raises(ValueError, match="distractors"):
         VisitColoursEnv(distractors=4)
+
+
+# --- docs/environments.md ----------------------------------------------------------
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "environments.md"
+
+
+def doc_blocks() -> list[str]:
+    return re.findall(r"```python\n(.*?)```", DOC.read_text(encoding="utf-8"), flags=re.S)
+
+
+def test_the_environments_doc_has_code_blocks() -> None:
+    assert len(doc_blocks()) == 4
+
+
+@pytest.mark.parametrize("index", range(4), ids=lambda i: f"block{i}")
+def test_the_environments_doc_code_blocks_run(index: int) -> None:
+    exec(compile(doc_blocks()[index], f"{DOC}:block{index}", "exec"), {})
