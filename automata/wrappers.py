@@ -27,7 +27,8 @@ Gymnasium is imported by this module only (``pip install "todirl[gym]"``);
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable, Hashable, Iterable
+from collections.abc import Callable, Hashable, Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any, Literal, SupportsFloat
 
 import numpy as np
@@ -53,9 +54,11 @@ larger ones (many non-exclusive atoms) get a column the first time a letter is s
 __all__ = [
     "EAGER_LETTERS",
     "DFATable",
+    "LabelColumns",
     "LabelFn",
     "ObservationMode",
     "RewardMode",
+    "TaskVectorEnv",
     "TaskWrapper",
     "counterfactual",
 ]
@@ -176,6 +179,53 @@ def _names(key: Hashable) -> frozenset[str]:
     return key  # type: ignore[return-value]
 
 
+class LabelColumns:
+    """Maps labels to table columns, cached per distinct label (``task.letter`` once each).
+
+    Args:
+        task: the task (its ``letter``).
+        table: the task's :class:`DFATable`.
+        unknown_labels: the policy of ``automata.product`` for names the task rejects.
+
+    Attributes:
+        cache: ``{key: column}``, the key being None, one name, or a frozenset of names.
+    """
+
+    def __init__(self, task: Any, table: DFATable, unknown_labels: UnknownLabels) -> None:
+        if unknown_labels not in ("error", "warn", "ignore"):
+            raise ValueError(
+                f"unknown_labels must be 'error', 'warn' or 'ignore', got {unknown_labels!r}"
+            )
+        self.letter_fn = task.letter
+        self.table = table
+        self.unknown_labels = unknown_labels
+        self.cache: dict[Hashable, int] = {}
+        self.ignored: set[str] = set()
+
+    def column(self, label: Any, where: Callable[[], str]) -> int:
+        """The column of a label; ``where()`` names the state in an error message.
+
+        Raises:
+            LabelError: a name the task does not know (under ``unknown_labels="error"``),
+                or two atoms of an exclusive task.
+        """
+        key = label if label is None or label.__class__ is str else frozenset(label)
+        k = self.cache.get(key)
+        if k is None:
+            before = len(self.ignored)
+            letter = letter_of(
+                self.letter_fn, _names(key), self.unknown_labels, where, self.ignored
+            )
+            if self.unknown_labels == "warn" and len(self.ignored) > before:
+                warnings.warn(
+                    f"labels name events the task does not know, ignored: {sorted(self.ignored)}",
+                    stacklevel=4,
+                )
+            k = self.table.column(letter)
+            self.cache[key] = k
+        return k
+
+
 class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Runs a task's DFA beside a Gymnasium environment (docs/semantics.md, Semantics 1, 5).
 
@@ -239,10 +289,6 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"observation must be 'dict' or 'onehot', got {observation!r}")
         if reward not in ("task", "env", "sum"):
             raise ValueError(f"reward must be 'task', 'env' or 'sum', got {reward!r}")
-        if unknown_labels not in ("error", "warn", "ignore"):
-            raise ValueError(
-                f"unknown_labels must be 'error', 'warn' or 'ignore', got {unknown_labels!r}"
-            )
         if not callable(labels):
             raise TypeError(f"labels must be a function of the unwrapped env, got {labels!r}")
         self.task = task
@@ -253,9 +299,8 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.success_reward = float(success_reward)
         self.failure_reward = float(failure_reward)
         self.unknown_labels = unknown_labels
-        self._letter_fn = task.letter
-        self._columns: dict[Hashable, int] = {}
-        self._ignored: set[str] = set()
+        self._label_columns = LabelColumns(task, self.table, unknown_labels)
+        self._columns = self._label_columns.cache
         Q = self.table.num_states
         self.observation_mode = observation
         if observation == "dict":
@@ -313,21 +358,7 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             LabelError: a name the task does not know (under ``unknown_labels="error"``),
                 or two atoms of an exclusive task, naming the episode and step.
         """
-        key = label if label is None or label.__class__ is str else frozenset(label)
-        k = self._columns.get(key)
-        if k is None:
-            before = len(self._ignored)
-            letter = letter_of(
-                self._letter_fn, _names(key), self.unknown_labels, self._where, self._ignored
-            )
-            if self.unknown_labels == "warn" and len(self._ignored) > before:
-                warnings.warn(
-                    f"labels name events the task does not know, ignored: {sorted(self._ignored)}",
-                    stacklevel=3,
-                )
-            k = self.table.column(letter)
-            self._columns[key] = k
-        return k
+        return self._label_columns.column(label, self._where)
 
     def _where(self) -> str:
         if self.steps == 0:
@@ -388,3 +419,180 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             reward = float(env_reward) + task_reward
         obs = self._observe(obs, q)
         return obs, reward, bool(terminated), bool(truncated), self._info(info, q, k)
+
+
+class TaskVectorEnv(gym.vector.SyncVectorEnv):
+    """A ``SyncVectorEnv`` that runs one task DFA per sub-environment, stepped as a batch.
+
+    The same semantics, options, observations, rewards and ``info`` keys as a
+    :class:`TaskWrapper` around each sub-environment (a test checks they agree
+    step by step), but the per-sub-environment work is only the label and its
+    cached column: the DFA step, the task reward, the end of episodes and the
+    observations are numpy operations on the whole batch (:meth:`DFATable.step`).
+    An episode that the task ends is autoreset like one the environment ends
+    (the next-step mode of Gymnasium's vector envs).
+
+    Args:
+        env_fns: functions that make the sub-environments.
+        task, labels, observation, terminate, reward, success_reward,
+            failure_reward, unknown_labels: as :class:`TaskWrapper`; ``labels``
+            is called with each sub-environment's ``unwrapped`` env.
+        **kwargs: passed to ``SyncVectorEnv`` (``copy``, ...; the autoreset mode
+            must stay next-step).
+
+    Raises:
+        ValueError: as :class:`TaskWrapper`, or another autoreset mode.
+    """
+
+    def __init__(
+        self,
+        env_fns: Iterable[Callable[[], gym.Env]],
+        task: Any,
+        *,
+        labels: LabelFn,
+        observation: ObservationMode = "dict",
+        terminate: bool = True,
+        reward: RewardMode = "task",
+        success_reward: float = 1.0,
+        failure_reward: float = 0.0,
+        unknown_labels: UnknownLabels = "error",
+        **kwargs: Any,
+    ) -> None:
+        mode = kwargs.get("autoreset_mode", gym.vector.AutoresetMode.NEXT_STEP)
+        if mode != gym.vector.AutoresetMode.NEXT_STEP:
+            raise ValueError(f"TaskVectorEnv autoresets in the next-step mode, got {mode}")
+        super().__init__(env_fns, **kwargs)
+        if observation not in ("dict", "onehot"):
+            raise ValueError(f"observation must be 'dict' or 'onehot', got {observation!r}")
+        if reward not in ("task", "env", "sum"):
+            raise ValueError(f"reward must be 'task', 'env' or 'sum', got {reward!r}")
+        self.table = DFATable(task)
+        self._label_columns = LabelColumns(task, self.table, unknown_labels)
+        self.labels = labels
+        self.terminate = bool(terminate)
+        self.reward_mode = reward
+        table = self.table
+        self._task_reward = np.where(
+            table.accepting, float(success_reward), np.where(table.failure, failure_reward, 0.0)
+        )
+        self._bases = [e.unwrapped for e in self.envs]
+        Q, n = table.num_states, self.num_envs
+        self.observation_mode = observation
+        inner = self._inner_space = self.single_observation_space
+        if observation == "dict":
+            self.single_observation_space = spaces.Dict(
+                {"observation": inner, "task_state": spaces.Discrete(Q)}
+            )
+        else:
+            if not isinstance(inner, spaces.Box):
+                raise ValueError(
+                    f"observation='onehot' appends onehot(q) to a Box observation, but the "
+                    f"sub-environments' observation space is {inner}; use observation='dict'"
+                )
+            self._eye = np.eye(Q, dtype=inner.dtype)
+            self.single_observation_space = spaces.Box(
+                low=np.concatenate([inner.low.ravel(), np.zeros(Q, dtype=inner.dtype)]),
+                high=np.concatenate([inner.high.ravel(), np.ones(Q, dtype=inner.dtype)]),
+                dtype=inner.dtype,
+            )
+        self._task_space = self.single_observation_space
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
+        self.task_state = np.full(n, table.initial, dtype=np.int64)
+        self.columns = np.zeros(n, dtype=np.int64)
+        self._paid = np.zeros(n, dtype=bool)
+        self._episodes = np.full(n, -1, dtype=np.int64)
+        self._steps = np.zeros(n, dtype=np.int64)
+
+    @contextmanager
+    def _sub_env_space(self) -> Iterator[None]:
+        """SyncVectorEnv batches the sub-environments' observations by this attribute."""
+        self.single_observation_space = self._inner_space
+        try:
+            yield
+        finally:
+            self.single_observation_space = self._task_space
+
+    def _read_columns(self, which: Iterable[int]) -> None:
+        cache, columns, bases, labels = (
+            self._label_columns.cache,
+            self.columns,
+            self._bases,
+            self.labels,
+        )
+        for i in which:
+            label = labels(bases[i])
+            k = cache.get(label if label is None or label.__class__ is str else frozenset(label))
+            if k is None:
+                k = self._label_columns.column(label, lambda i=i: self._where(i))
+            columns[i] = k
+
+    def _where(self, i: int) -> str:
+        episode, steps = int(self._episodes[i]), int(self._steps[i])
+        if steps == 0:
+            return f"the reset state of episode {episode} of sub-environment {i}"
+        return f"the state entered by step {steps} of episode {episode} of sub-environment {i}"
+
+    def _observe(self, obs: Any) -> Any:
+        if self.observation_mode == "dict":
+            return {"observation": obs, "task_state": self.task_state.copy()}
+        flat = np.asarray(obs).reshape(self.num_envs, -1)
+        return np.concatenate([flat, self._eye[self.task_state]], axis=1)
+
+    def _info(self, infos: dict[str, Any]) -> dict[str, Any]:
+        q, table = self.task_state, self.table
+        everyone = np.ones(self.num_envs, dtype=bool)
+        letters = np.empty(self.num_envs, dtype=object)
+        letters[:] = [table.letters[k] for k in self.columns.tolist()]
+        for key, value in (
+            ("task_state", q.copy()),
+            ("letter", letters),
+            ("accepted", table.accepting[q]),
+            ("failed", table.failure[q]),
+        ):
+            infos[key] = value
+            infos["_" + key] = everyone
+        return infos
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[Any, dict[str, Any]]:
+        mask = None if options is None else options.get("reset_mask")
+        with self._sub_env_space():
+            obs, infos = super().reset(seed=seed, options=options)
+        which = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
+        self._episodes[which] += 1
+        self._steps[which] = 0
+        self._paid[which] = False
+        self._read_columns(which.tolist())
+        self.task_state[which] = self.table.step(self.table.initial, self.columns[which])
+        return self._observe(obs), self._info(infos)
+
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        resets = self._autoreset_envs.copy()  # these sub-envs are reset by this step
+        with self._sub_env_space():
+            obs, env_rewards, terminated, truncated, infos = super().step(actions)
+        table = self.table
+        self._episodes[resets] += 1
+        self._steps[resets] = 0
+        self._steps[~resets] += 1
+        self._paid[resets] = False
+        self._read_columns(range(self.num_envs))
+        q_from = np.where(resets, table.initial, self.task_state)
+        q = self.task_state = table.step(q_from, self.columns)
+        absorbing = table.absorbing[q] & ~resets
+        pays = absorbing & ~self._paid
+        self._paid |= pays
+        task_rewards = np.where(pays, self._task_reward[q], 0.0)
+        if self.terminate:
+            terminated = terminated | absorbing
+            self._autoreset_envs = terminated | truncated
+        if self.reward_mode == "task":
+            rewards = task_rewards
+        elif self.reward_mode == "env":
+            rewards = env_rewards
+        else:
+            rewards = env_rewards + task_rewards
+        return self._observe(obs), rewards, terminated, truncated, self._info(infos)

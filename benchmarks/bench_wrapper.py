@@ -6,9 +6,9 @@ with a fixed action sequence:
 1. ``TaskWrapper`` over a raw env (single env): a trivial counter env whose
    own step costs little, so the difference is the wrapper's (labels, table
    lookup, observation, info). Dict and one-hot observations.
-2. A ``SyncVectorEnv`` of 64 such envs, raw and with a TaskWrapper in each
-   sub-env, per sub-env per step; and the batched DFA step alone
-   (``DFATable.step`` on 64 sub-envs).
+2. A ``SyncVectorEnv`` of 64 such envs, raw, with a TaskWrapper in each
+   sub-env, and as a ``TaskVectorEnv`` (labels per sub-env, the rest batched),
+   per sub-env per step; and the batched DFA step alone (``DFATable.step``).
 3. The learned reward (``irl.RewardWrapper``, one forward of the seed's
    2 x 80 MLP per step; ``VectorRewardWrapper``, one batched forward for 64)
    beside the step time of FrozenLake itself and of the task wrapper.
@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> None:
     import torch
 
     import spec
-    from automata.wrappers import DFATable, TaskWrapper
+    from automata.wrappers import DFATable, TaskVectorEnv, TaskWrapper
 
     torch.set_num_threads(1)
     task = spec.compile("F (a & F b) & G !c", atoms=("a", "b", "c"))
@@ -114,6 +114,9 @@ def main(argv: list[str] | None = None) -> None:
     _row("raw sub-envs", vraw, per=VECTOR)
     vtask = vector(lambda: TaskWrapper(Counter(), task, labels=_labels, terminate=False))
     _row("TaskWrapper in each sub-env", vtask, vraw, per=VECTOR)
+    batched = TaskVectorEnv([Counter] * VECTOR, task, labels=_labels, terminate=False)
+    _row("TaskVectorEnv (one batched DFA step)", _time_steps(batched, vactions, opts.repeats),
+         vraw, per=VECTOR)  # fmt: skip
     table = DFATable(task)
     q = np.zeros(VECTOR, dtype=np.int64)
     cols = rng.integers(len(table.letters), size=VECTOR)

@@ -386,3 +386,82 @@ def test_sb3_ppo_sees_the_dfa_run_of_its_trace() -> None:
     model = sb3.PPO("MultiInputPolicy", venv, n_steps=256, batch_size=64, seed=0, device="cpu")
     model.learn(total_timesteps=2048, callback=Check())
     assert checked["steps"] >= 2048 and checked["episodes"] > 50
+
+
+@pytest.mark.parametrize(
+    ("make", "options"),
+    [
+        ("lake", {}),
+        ("lake", {"reward": "sum", "failure_reward": -1.0}),
+        ("lake", {"terminate": False, "reward": "env"}),
+        ("cart", {"observation": "onehot"}),
+    ],
+    ids=["lake", "lake-sum", "lake-continue", "cart-onehot"],
+)
+def test_task_vector_env_agrees_with_wrapped_sub_envs(make: str, options: dict) -> None:
+    """TaskVectorEnv (batched DFA step) and SyncVectorEnv of TaskWrappers: the same
+    observations, rewards, ends and infos, step by step, across autoresets."""
+    from automata.wrappers import TaskVectorEnv
+
+    n = 6
+    if make == "lake":
+        task = lake_task()
+        labels = lake_labels(LAKE, key=1)
+
+        def base():
+            return gym.make("FrozenLake-v1", desc=LAKE)
+
+        def label_fn(u):
+            return labels[u.s]
+
+        A = 4
+    else:
+        task = spec.compile("F right & F (!right)")
+
+        def base():
+            return gym.make("CartPole-v1")
+
+        label_fn, A = cart_labels, 2
+    batched = TaskVectorEnv([base] * n, task, labels=label_fn, **options)
+    reference = gym.vector.SyncVectorEnv(
+        [lambda: TaskWrapper(base(), task, labels=label_fn, **options)] * n
+    )
+    assert batched.single_observation_space == reference.single_observation_space
+    obs_b, info_b = batched.reset(seed=5)
+    obs_r, info_r = reference.reset(seed=5)
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(300):
+        for key in ("task_state", "accepted", "failed"):
+            assert np.array_equal(info_b[key], info_r[key]), key
+        assert list(info_b["letter"]) == list(info_r["letter"])
+        if isinstance(obs_b, dict):
+            for key in obs_b:
+                assert np.array_equal(obs_b[key], obs_r[key]), key
+        else:
+            assert np.array_equal(obs_b, obs_r)
+        a = rng.integers(A, size=n)
+        obs_b, rew_b, term_b, trunc_b, info_b = batched.step(a)
+        obs_r, rew_r, term_r, trunc_r, info_r = reference.step(a)
+        assert np.array_equal(rew_b, rew_r)
+        assert np.array_equal(term_b, term_r) and np.array_equal(trunc_b, trunc_r)
+        ends += int((term_b | trunc_b).sum())
+    assert ends > 10
+    assert obs_b in batched.observation_space
+
+
+def test_task_vector_env_errors_name_the_sub_env() -> None:
+    from automata.wrappers import TaskVectorEnv
+
+    cells = "".join(LAKE)
+    venv = TaskVectorEnv(
+        [lambda: gym.make("FrozenLake-v1", desc=LAKE, is_slippery=False)] * 2,
+        lake_task(),
+        labels=lambda u: "lava" if u.s == 1 else cells[u.s],
+    )
+    venv.reset(seed=0)
+    with pytest.raises(LabelError, match="step 1 of episode 0 of sub-environment 0"):
+        venv.step(np.array([2, 2]))
+    with pytest.raises(ValueError, match="observation='dict'"):
+        TaskVectorEnv([lambda: gym.make("FrozenLake-v1")], lake_task(), labels=lambda u: None,
+                      observation="onehot")  # fmt: skip
