@@ -186,11 +186,50 @@ def doorkey_size(quick: bool) -> Family:
     )
 
 
+def _colours(size: int, seed: int, gamma: float):
+    import automata
+    import spec
+    from automata.minigrid import enumerate_minigrid
+
+    _minigrid_envs()  # the error that names the fix, before minigrid_memory's own
+    from automata.minigrid_memory import LABELS, TASK, VisitColoursEnv
+
+    env = VisitColoursEnv(size=size, rooms=2, distractors=2)
+    mdp = enumerate_minigrid(
+        env, labels=LABELS, view=7, start="room", seed=seed, gamma=gamma, actions=(0, 1, 2)
+    )
+    # one tile at a time: exclusive atoms, so the stage cost counts the tiles still to visit
+    return automata.product(mdp, spec.compile(TASK, atoms=list(LABELS), exclusive=True))
+
+
+def colours(quick: bool) -> Family:
+    """A MiniGrid family whose task needs memory: visit the red, green and blue tiles in
+    order, in two rooms where every tile stays visible (the DFA state is not a function
+    of the MiniGrid state); tiles, openings and start moved between layouts."""
+    from automata.minigrid_memory import TASK
+
+    size = 7 if quick else 9
+    gamma = 0.95
+    return Family(
+        name="colours",
+        description=f"MiniGrid {size}×{size}, two rooms: visit red, green, blue in order "
+        "(needs memory), tiles moved",
+        task_text=TASK,
+        make_train=lambda i: _colours(size, TRAIN_SEED + i, gamma),
+        make_test=lambda j: _colours(size, TEST_SEED + j, gamma),
+        truth=StageCostReward(beta=3.0),
+        horizon=200,
+        demos=20,
+        gamma=gamma,
+    )
+
+
 FAMILIES: dict[str, Callable[[bool], Family]] = {
     "gridworld": gridworld,
     "labelled": labelled,
     "slippery": slippery,
     "doorkey": doorkey,
+    "colours": colours,
     "doorkey-size": doorkey_size,
 }
 """Every family of the suite by name: ``FAMILIES[name](quick)`` builds it."""

@@ -108,3 +108,20 @@ def test_held_out_layouts_skip_repeats_and_the_training_layouts() -> None:
     stuck.train(0)
     with pytest.raises(ValueError, match="20 draws in a row"):
         stuck.test(0)
+
+
+def test_the_colours_family_needs_memory() -> None:
+    """Some MiniGrid state is met in several stages of the task with different best actions:
+    a policy of the MiniGrid state alone cannot be the expert."""
+    (family,) = families(["colours"], quick=True)
+    product = family.train(0)
+    expert = expert_policy(product, family.truth, gamma=family.gamma)
+    live = ~np.asarray(product.absorbing)
+    s, q = product.states[live, 0], product.states[live, 1]
+    best = expert[live].argmax(axis=1)
+    disagree = 0
+    for state in np.unique(s):
+        rows = np.flatnonzero(s == state)
+        if len(set(q[rows].tolist())) > 1 and len(set(best[rows].tolist())) > 1:
+            disagree += 1
+    assert disagree > 10
