@@ -39,7 +39,7 @@ except ImportError as err:  # pragma: no cover - the gym extra is part of the de
     raise ImportError('irl.reward_wrapper needs Gymnasium: pip install "todirl[gym]"') from err
 
 from automata.atomic import write_atomic
-from automata.wrappers import DFATable, TaskWrapper
+from automata.wrappers import DFATable, TaskVectorEnv, TaskWrapper
 from irl.models import FeatureLayout, LayoutError, state_inputs
 
 FeatureFn = Callable[[Any], np.ndarray]
@@ -370,7 +370,7 @@ class RewardWrapper(gym.Wrapper):
 
 
 class VectorRewardWrapper(gym.vector.VectorWrapper):
-    """The learned reward on a ``SyncVectorEnv`` of task-wrapped environments, batched.
+    """The learned reward on a ``TaskVectorEnv`` or a ``SyncVectorEnv`` of task-wrapped envs.
 
     One forward pass per step over the sub-environments (on ``device``); obs(s) is
     read from each sub-environment in this process, so the vector env must be a
@@ -379,7 +379,8 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
     :class:`RewardWrapper`; ``infos["learned_reward"]`` is ``(n,)``.
 
     Raises:
-        TypeError: not a SyncVectorEnv, or sub-environments without a TaskWrapper.
+        TypeError: not a SyncVectorEnv, or (other than a TaskVectorEnv) sub-environments
+            without a TaskWrapper.
         ValueError: another autoreset mode.
         LayoutError: the model does not fit the environments.
     """
@@ -407,8 +408,13 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
         if mode != gym.vector.AutoresetMode.NEXT_STEP:
             raise ValueError(f"VectorRewardWrapper needs the next-step autoreset mode, got {mode}")
         self.sub_envs = list(base.envs)
-        self.task_wrappers = [_task_wrapper(e) for e in self.sub_envs]
-        self.table = self.task_wrappers[0].table
+        if isinstance(base, TaskVectorEnv):  # the DFAs are the vector env's own
+            self.table = base.table
+        else:
+            tables = [_task_wrapper(e).table for e in self.sub_envs]
+            if any(t.dfa != tables[0].dfa for t in tables):
+                raise ValueError("the sub-environments' task wrappers run different DFAs")
+            self.table = tables[0]
         self.learned = LearnedReward(model, device=device)
         self.features = features
         self.combine = reward

@@ -142,6 +142,34 @@ def test_vector_env_batched(fitted, device: str) -> None:
     venv.close()
 
 
+def test_vector_reward_on_task_vector_env_is_the_same(fitted) -> None:
+    from automata.wrappers import TaskVectorEnv
+
+    engine = fitted[0]
+    n = 4
+
+    def lake():
+        return gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+
+    batched = VectorRewardWrapper(
+        TaskVectorEnv([lake] * n, task(), labels=lambda u: LABELS[u.s]),
+        engine,
+        features=lake_features,
+    )
+    reference = VectorRewardWrapper(
+        gym.vector.SyncVectorEnv([lake_env] * n), engine, features=lake_features
+    )
+    batched.reset(seed=2)
+    reference.reset(seed=2)
+    rng = np.random.default_rng(3)
+    for _ in range(80):
+        a = rng.integers(4, size=n)
+        _, r_b, t_b, _, _ = batched.step(a)
+        _, r_r, t_r, _, _ = reference.step(a)
+        assert np.array_equal(t_b, t_r)
+        assert np.allclose(r_b, r_r, atol=1e-6)
+
+
 def test_vector_wrapper_needs_sync_and_task_wrappers(fitted) -> None:
     engine, _, _ = fitted
     venv = gym.vector.AsyncVectorEnv([lake_env, lake_env])
