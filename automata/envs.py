@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from automata.errors import MDPError
-from automata.mdp import FiniteMDP, LabelLike
+from automata.mdp import FiniteMDP, LabelLike, normalize_label
 
 ToyTextP = Mapping[int, Mapping[int, Sequence[tuple[float, int, float, bool]]]]
 """A toy-text table: ``P[s][a]`` lists ``(probability, next_state, reward, terminated)``."""
@@ -192,7 +192,8 @@ def from_gymnasium(
         label_list = [labels(s) for s in range(S)]
     else:
         label_list = list(labels)
-    return FiniteMDP(S, A, matrix, initial, tuple(label_list), gamma, features, **kwargs)
+    normalized = tuple(normalize_label(lab, state=s) for s, lab in enumerate(label_list))
+    return FiniteMDP(S, A, matrix, initial, normalized, gamma, features, **kwargs)
 
 
 # ------------------------------------------------------------- enumeration
@@ -601,12 +602,12 @@ class _Search:
             A,
             matrix,
             rho,
-            tuple(self.labels),
+            tuple(normalize_label(lab, state=s) for s, lab in enumerate(self.labels)),
             gamma,
             feats,
-            feature_shape=None if feats is None else feature_shape,
-            state_names=names,
-            action_names=action_names,
+            feature_shape=None if feats is None or feature_shape is None else tuple(feature_shape),
+            state_names=None if names is None else tuple(names),
+            action_names=None if action_names is None else tuple(action_names),
         )
 
 

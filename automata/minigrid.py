@@ -19,6 +19,11 @@ fields back in place, which is much faster than deep-copying the env
 own). During the search MiniGrid's observation (``gen_obs``, most of the cost
 of a step) is not computed; the env is reset with ``seed`` afterwards.
 
+The in-place snapshot follows MiniGrid's own ``step``, in which an action changes
+the grid only in the cell in front of the agent (pickup, drop, toggle). A
+subclass whose ``step`` changes other cells, or keeps state outside the grid,
+the agent and what it carries, needs ``snapshot="deepcopy"``.
+
 **Predicates** (the names a task file uses as atoms; docs/environments.md):
 
 ==========================  =================================================
@@ -91,7 +96,9 @@ MOVABLE = frozenset({"door", "key", "ball", "box"})
 """Object types whose place or state can change (doors for their state)."""
 
 DEFAULT_ACTIONS = (0, 1, 2, 3, 5)
-"""MiniGrid's left, right, forward, pickup, drop, toggle; ``done`` (6) does nothing."""
+"""MiniGrid's left, right, forward, pickup and toggle. Left out: ``drop`` (4), with
+which a key can lie on any cell (a DoorKey-16x16 layout grows from about 2 700 to
+over 350 000 states), and ``done`` (6), which does nothing."""
 
 DIRECTIONS = ("right", "down", "left", "up")
 
@@ -200,9 +207,12 @@ class Layout:
     def key(self, env: Any) -> Snapshot:
         """The snapshot of the env's current state (it must hold this layout's grid).
 
-        After :meth:`restore` or :meth:`key`, one ``step`` later only the cell that
-        was in front of the agent is looked at; otherwise every cell is compared
+        The fast path of the enumeration: it assumes at most one ``step`` since the
+        last :meth:`restore` or :meth:`key` on this grid, and looks only at the cell
+        that was in front of the agent; on another grid it compares every cell
         with the background (by identity: the layout's own object instances).
+        Anywhere else — after several steps, on a freshly reset env — use
+        :meth:`scan_key`, which gives the same snapshot.
 
         Raises:
             MDPError: if a static object is gone or an object appeared that is
@@ -386,17 +396,14 @@ def predicate(name: str, layout: Layout) -> Predicate:
     if name == "at_goal":
         name = "on_goal"
     if name.startswith("carrying_"):
-        match = _matcher(name.removeprefix("carrying_"), layout)
-        if match is not None:
-            return lambda lay, snap: match(snap[3])
-    for state, code in zip(DOOR_STATES, range(3), strict=True):
+        carried = _matcher(name.removeprefix("carrying_"), layout)
+        if carried is not None:
+            return lambda lay, snap: carried(snap[3])
+    for code, state in enumerate(DOOR_STATES):
         door = name.removesuffix(f"_{state}")
-        if door != name:
-            match = _matcher(door, layout)
-            if match is not None and door.rpartition("_")[2] == "door":
-                return lambda lay, snap, m=match, k=code: any(
-                    m(desc) and st == k for _, desc, st in snap[4]
-                )
+        doors = _matcher(door, layout) if door != name else None
+        if doors is not None and door.rpartition("_")[2] == "door":
+            return _door_predicate(doors, code)
     for place in _PLACES:
         if name.startswith(place + "_"):
             match = _matcher(name.removeprefix(place + "_"), layout)
@@ -408,6 +415,13 @@ def predicate(name: str, layout: Layout) -> Predicate:
         "with <obj> a type (key, ball, box, door, goal, lava, floor, wall) or "
         "<colour>_<type> (colours: red, green, blue, purple, yellow, grey)"
     )
+
+
+def _door_predicate(match: Callable[[Any], bool], code: int) -> Predicate:
+    def holds(layout: Layout, snap: Snapshot) -> bool:
+        return any(match(desc) and state == code for _, desc, state in snap[4])
+
+    return holds
 
 
 def _place_predicate(place: str, match: Callable[[Any], bool]) -> Predicate:
@@ -546,7 +560,9 @@ def enumerate_minigrid(
 
     The env is reset with ``seed`` (its layout is the MDP's), searched
     breadth-first by :func:`automata.envs.enumerate_env`, and reset with
-    ``seed`` again at the end. State names start with the layout's tag.
+    ``seed`` again at the end (with ``seed=None``, put back into MDP state 0
+    without a reset, which would draw another layout). State names start with
+    the layout's tag.
 
     Args:
         env: a MiniGrid env (wrapped or not).
@@ -614,8 +630,11 @@ def enumerate_minigrid(
             max_states=max_states,
             progress=progress,
         )
-    env.reset(seed=seed)  # through the wrappers, so that they know of it
-    _remember(base.grid, layout)
+    if seed is None:  # a reset would draw another layout: back to state 0 in place
+        layout.restore(base, found[0])
+        base.step_count = 0
+    else:
+        env.reset(seed=seed)  # through the wrappers, so that they know of it
     if view is None:
         return mdp
     feats, shape = features(layout, found, view, bool(base.see_through_walls))
@@ -639,6 +658,8 @@ def features(layout: Layout, snapshots: Sequence[Snapshot], view: View, see_thro
     grids = layout.encodings(snapshots)
     poses = np.array([snap[:3] for snap in snapshots], dtype=np.int64).reshape(-1, 3)
     x, y, direction = poses.T
+    if view is None:
+        raise MDPError("features need a view: an odd width or 'full'")
     if view == "full":
         images = full_view(grids, x, y, direction)
     else:

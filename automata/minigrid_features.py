@@ -144,13 +144,15 @@ def onehot(images: np.ndarray) -> np.ndarray:
     """
     images = np.asarray(images).transpose(0, 2, 1, 3).astype(np.int64)  # [s, row, column]
     kinds, colours, states = images[..., 0], images[..., 1], images[..., 2]
-    out = np.zeros((images.shape[0], NUM_CHANNELS, *images.shape[1:3]))
-    s, r, c = np.indices(kinds.shape)
+    num, rows, columns = images.shape[:3]
+    out = np.zeros((num, NUM_CHANNELS, rows, columns))
+    where = np.indices(kinds.shape)  # (3, S, rows, columns)
+    s, r, c = where[0], where[1], where[2]
     out[s, kinds, r, c] = 1.0
     thing = kinds > 1
-    s, r, c = s[thing], r[thing], c[thing]
-    out[s, NUM_TYPES + colours[thing], r, c] = 1.0
-    out[s, NUM_TYPES + NUM_COLOURS + states[thing], r, c] = 1.0
+    ts, tr, tc = s[thing], r[thing], c[thing]
+    out[ts, NUM_TYPES + colours[thing], tr, tc] = 1.0
+    out[ts, NUM_TYPES + NUM_COLOURS + states[thing], tr, tc] = 1.0
     return out
 
 

@@ -29,6 +29,7 @@ from typing import Any, Literal
 import lark
 from lark import Token, Tree
 
+from automata._deep import deep
 from spec import ast
 from spec.diagnostics import AmbiguousSyntaxWarning
 from spec.errors import (
@@ -41,6 +42,7 @@ from spec.errors import (
     TaskSyntaxError,
     UnknownNameError,
 )
+from spec.limits import check_nesting, check_text_size
 
 __all__ = ["SYNTAXES", "SYNTAX_ERRORS", "Syntax", "file_syntax", "parse", "parse_file", "read_text"]
 
@@ -471,14 +473,17 @@ def _foreign_character(text: str, pos: int, syntax: str) -> str | None:
 def _lark_parse(
     text: str, file: str | None, start: str, positions: bool = True, syntax: str = "todirl"
 ) -> Tree:
+    check_text_size(text, file, whole_file=start == "start")
     try:
-        return _parser(positions, syntax).parse(text, start=start)
+        tree = _parser(positions, syntax).parse(text, start=start)
     except lark.exceptions.UnexpectedInput as err:
         raise _syntax_error(err, text, file, start, syntax) from None
     except lark.exceptions.LarkError as err:  # pragma: no cover - any other Lark failure
         raise TaskSyntaxError(f"cannot parse: {err}", file=file) from None
     except RecursionError:
         raise TaskSyntaxError("the input is nested too deeply", file=file) from None
+    check_nesting(tree, text, file)
+    return tree
 
 
 # ----------------------------------------------------------------------------- tree -> AST
@@ -923,12 +928,16 @@ def parse(
     declared = None if atoms is None else tuple(atoms)
     if syntax == "todirl":
         _warn_arrow_chains(builder, 0, len(formula))
-    try:
+
+    def build() -> ast.Formula:
         try:
             raw = builder.formula(tree)
         except _NoPositions:  # raises the error again, now with its line and column
             raw = builder.formula(_lark_parse(formula, None, "formula", syntax=syntax))
         return _Resolver(builder, declared, False, {}).resolve(raw)
+
+    try:
+        return deep(build)  # nesting up to spec.limits.MAX_NESTING
     except RecursionError:
         raise TaskSyntaxError("the formula is nested too deeply") from None
 
@@ -941,7 +950,7 @@ def _warn_arrow_chains(builder: _Builder, start: int, end: int) -> None:
     formula of todirl's syntax). These are the loosest operators, so two of them in
     the same parentheses are always one chain, which the tools group differently."""
     text = builder.text
-    if "->" not in text and "=>" not in text:  # the usual case: nothing to scan
+    if text.find("->", start, end) < 0 and text.find("=>", start, end) < 0:  # the usual case
         return
     counts = [0]  # arrows seen at each open parenthesis depth
     for match in _TOKEN_RE.finditer(text, start, end):
@@ -1028,7 +1037,7 @@ def parse_file(text: str, file: str | None = None, *, syntax: Syntax = "todirl")
     tree = _lark_parse(text, file, "start", syntax=syntax)
     builder = _Builder(text, file, syntax)
     try:
-        return _file(tree, text, builder)
+        return deep(_file, tree, text, builder)  # nesting up to spec.limits.MAX_NESTING
     except RecursionError:
         raise TaskSyntaxError("the file is nested too deeply", file=file) from None
 
@@ -1038,6 +1047,7 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
     exclusive = False
     definitions: dict[str, tuple[ast.Formula, Token]] = {}
     tasks: list[tuple[Token, ast.Formula, str]] = []
+    task_names: set[str] = set()
     bindings: dict[str, tuple[tuple[str, ...], Token]] = {}
     ignored: dict[str, Token] = {}
     ignore_unknown = False
@@ -1092,11 +1102,12 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
                 )
                 raw = text[name_token.end_pos : end].lstrip()
                 source = _clean_source(raw[1:] if raw.startswith("=") else raw)
-                if any(str(t) == str(name_token) for t, _, _ in tasks):
+                if str(name_token) in task_names:
                     raise builder.at(
                         name_token, DuplicateNameError, f"task '{name_token}' is defined twice"
                     )
                 tasks.append((name_token, formula, source))
+                task_names.add(str(name_token))
         elif kind == "label_decl":
             labels = stmt.children[1].children
             targets = tuple(_label_name(t) for t in stmt.children[3].children)

@@ -462,3 +462,11 @@ def test_the_environments_doc_has_code_blocks() -> None:
 @pytest.mark.parametrize("index", range(4), ids=lambda i: f"block{i}")
 def test_the_environments_doc_code_blocks_run(index: int) -> None:
     exec(compile(doc_blocks()[index], f"{DOC}:block{index}", "exec"), {})
+
+
+def test_without_a_seed_the_env_stays_in_the_enumerated_layout() -> None:
+    env = doorkey(6)
+    mdp = enumerate_minigrid(env, labels=[], view=None)  # the layout of an unseeded reset
+    assert state_index(mdp, env) == 0 and env.step_count == 0
+    env.step(2)
+    assert state_index(mdp, env) == mdp.successors(0, 2)[0][0]
