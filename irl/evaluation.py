@@ -417,8 +417,14 @@ def expected_steps_to_success(product: Any, policy: Any) -> float:
     Returns:
         ``Σ_s ρ m / Σ_s ρ y`` at the initial product states; ``inf`` when L_φ = 0.
     """
-    pi = check_policy(product, policy)
-    y, chain, unknown = _reach(product, pi)
+    y, chain, unknown = _reach(product, check_policy(product, policy))
+    return _expected_steps(product, y, chain, unknown)
+
+
+def _expected_steps(
+    product: Any, y: np.ndarray, chain: sp.csr_matrix, unknown: np.ndarray
+) -> float:
+    """:func:`expected_steps_to_success` from what :func:`_reach` found."""
     initial = np.asarray(product.initial)
     l_phi = float(initial @ y)
     if l_phi <= 0.0:
@@ -448,7 +454,11 @@ def success_within(product: Any, policy: Any, steps: int) -> float:
     """
     if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
         raise ValueError(f"steps must be a nonnegative integer, not {steps!r}")
-    chain = policy_chain(product, check_policy(product, policy))
+    return _within(product, policy_chain(product, check_policy(product, policy)), steps)
+
+
+def _within(product: Any, chain: sp.csr_matrix, steps: int) -> float:
+    """:func:`success_within` on the policy's chain."""
     y = np.asarray(product.success, dtype=np.float64)
     for _ in range(int(steps)):
         y = chain @ y  # absorbing rows are self-loops: their value stays
@@ -512,12 +522,15 @@ def score_policy(product: Any, policy: Any, horizon: int) -> PolicyScores:
     Where a task has no failure state, L_φ alone cannot tell a policy that finishes
     from one that dawdles; the horizon, greedy and expected-time scores can.
     """
+    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 0:
+        raise ValueError(f"horizon must be a nonnegative integer, not {horizon!r}")
     pi = check_policy(product, policy)
+    y, chain, unknown = _reach(product, pi)
     return PolicyScores(
-        l_phi=task_performance(product, pi)[1],
-        within_horizon=success_within(product, pi, horizon),
+        l_phi=float(np.asarray(product.initial) @ y),
+        within_horizon=_within(product, chain, horizon),
         greedy_l_phi=task_performance(product, greedy_policy(pi))[1],
-        expected_steps=expected_steps_to_success(product, pi),
+        expected_steps=_expected_steps(product, y, chain, unknown),
         horizon=int(horizon),
     )
 
