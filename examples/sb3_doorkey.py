@@ -51,6 +51,7 @@ class Options:
     seeds: int = 2  # PPO seeds per reward
     eval_episodes: int = 10  # greedy-policy episodes on held-out layouts after training
     max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
+    rewards: str = "learned,sparse"  # which rewards to train PPO with, comma-separated
     out: str = "out/sb3_doorkey"
 
 
@@ -241,9 +242,13 @@ def main(opts: Options) -> dict[str, Any]:
     torch.set_num_threads(1)
     task = spec.compile(FORMULA, atoms=ATOMS)
     t0 = time.perf_counter()
-    engine = learn_reward(opts, task)
+    chosen = [r.strip() for r in opts.rewards.split(",")]
+    unknown = sorted(set(chosen) - {"learned", "sparse"})
+    if unknown:
+        raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse")
+    engine = learn_reward(opts, task) if "learned" in chosen else None
     results: dict[str, Any] = {"options": dataclasses.asdict(opts), "runs": {}}
-    for reward in ("learned", "sparse"):
+    for reward in chosen:
         runs = []
         for seed in range(opts.seeds):
             run = train(opts, task, reward, engine, seed)
