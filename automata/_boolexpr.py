@@ -17,14 +17,17 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from automata._deep import deep
 from automata.guards import Guard
 
-__all__ = ["ExprError", "Token", "parse", "tokenize"]
+__all__ = ["MAX_NESTING", "ExprError", "Token", "parse", "tokenize"]
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<op>&&|\|\||[&|!~()])|(?P<alias>@[0-9A-Za-z_\-]+)"
-    r"|(?P<int>\d+)|(?P<name>[A-Za-z_][A-Za-z0-9_.']*))"
+    r"|(?P<int>\d+)|(?P<name>[A-Za-z_][A-Za-z0-9_.']*)|(?P<bad>\S)|$)"
 )
+MAX_NESTING = 2_000
+"""The deepest nesting of ``!`` and parentheses a formula may have."""
 
 
 class ExprError(ValueError):
@@ -52,18 +55,13 @@ def tokenize(text: str) -> list[Token]:
         ExprError: on a character that starts no token.
     """
     tokens: list[Token] = []
-    pos = 0
-    while pos < len(text):
-        if text[pos:].strip() == "":
-            break
-        m = _TOKEN.match(text, pos)
-        if m is None or m.end() == pos:
-            col = pos + len(text[pos:]) - len(text[pos:].lstrip()) + 1
-            raise ExprError(f"unexpected character {text[col - 1]!r}", col)
-        kind = m.lastgroup or "op"
-        start = m.start(kind)
-        tokens.append(Token(kind, m.group(kind), start + 1))
-        pos = m.end()
+    append = tokens.append
+    for m in _TOKEN.finditer(text):  # one pass: linear in the text
+        kind = m.lastgroup
+        if kind == "bad":
+            raise ExprError(f"unexpected character {m.group(kind)!r}", m.start(kind) + 1)
+        if kind is not None:
+            append(Token(kind, m.group(kind), m.start(kind) + 1))
     tokens.append(Token("end", "", len(text) + 1))
     return tokens
 
@@ -83,8 +81,14 @@ def parse(text: str, resolve: Resolver) -> Guard:
         The guard the formula denotes.
 
     Raises:
-        ExprError: the formula is malformed or names something unknown.
+        ExprError: the formula is malformed, nested deeper than ``MAX_NESTING``, or
+            names something unknown.
     """
+    # as deep as the nesting (4 frames a level) and the guards' BDDs (a frame per atom)
+    return deep(_parse, text, resolve)
+
+
+def _parse(text: str, resolve: Resolver) -> Guard:
     tokens = tokenize(text)
     pos = 0
 
@@ -111,23 +115,33 @@ def parse(text: str, resolve: Resolver) -> Guard:
             g = g & unary()
         return g
 
+    depth = 0
+
     def unary() -> Guard:
+        nonlocal depth
         tok = advance()
-        if tok.text in ("!", "~"):
-            return ~unary()
-        if tok.text == "(":
-            g = expr()
-            close = advance()
-            if close.text != ")":
+        if tok.text in ("!", "~", "("):
+            depth += 1
+            if depth > MAX_NESTING:
                 raise ExprError(
-                    f"expected ')' to close the '(' at column {tok.column}", close.column
+                    f"nested too deeply: more than {MAX_NESTING} '!' and '(' inside one another",
+                    tok.column,
                 )
+            g = ~unary() if tok.text != "(" else _group(tok)
+            depth -= 1
             return g
         if tok.kind in ("name", "int", "alias"):
             return resolve(tok)
         if tok.kind == "end":
             raise ExprError("expected a formula, found the end", tok.column)
         raise ExprError(f"expected a formula, found {tok.text!r}", tok.column)
+
+    def _group(tok: Token) -> Guard:
+        g = expr()
+        close = advance()
+        if close.text != ")":
+            raise ExprError(f"expected ')' to close the '(' at column {tok.column}", close.column)
+        return g
 
     g = expr()
     rest = peek()

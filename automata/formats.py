@@ -68,6 +68,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from automata._boolexpr import ExprError, Token, parse
+from automata._deep import deep
+from automata._reading import read_input_file
 from automata.atomic import write_atomic
 from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError
@@ -90,6 +92,9 @@ __all__ = [
 FORMAT_NAME = "todirl-dfa"
 FORMAT_VERSION = 1
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.']*$")
+_HOA_MAX_DIGITS = 18  # every integer of a HOA file fits in 64 bits
+_HOA_SPARE_STATES = 1_000  # declared states beyond those the body defines or names
+MAX_FILE_BYTES = 256 << 20  # the largest DFA file read
 _CONSTANTS = {"true": TRUE, "false": FALSE}
 
 
@@ -142,6 +147,11 @@ def to_json(dfa: DFA, *, guards: Literal["formula", "cubes"] = "formula", indent
     return json.dumps(doc, indent=indent, ensure_ascii=False) + "\n"
 
 
+def _clip(text: str, width: int = 60) -> str:
+    """``text`` shortened for a one-line message."""
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 def _fail(message: str, file: str | None = None, line: int | None = None) -> FormatError:
     return FormatError(message, file=file, line=line)
 
@@ -168,7 +178,7 @@ def _json_guard(
             return parse(text, resolve)
         except ExprError as err:
             raise _fail(
-                f"{where}: guard {text!r}, column {err.column}: {err.message}", file
+                f"{where}: guard {_clip(text)!r}, column {err.column}: {err.message}", file
             ) from None
     cubes = edge["cubes"]
     if not isinstance(cubes, list):
@@ -212,11 +222,23 @@ def from_json(text: str, *, file: str | None = None) -> DFA:
         FormatError: the text is not JSON, or not a valid DFA; the message
             names the field (and the JSON line for syntax errors).
     """
+    return deep(_from_json, text, file)  # BDD operations recurse once per atom
+
+
+def _from_json(text: str, file: str | None) -> DFA:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as err:
         raise FormatError(
             f"not valid JSON: {err.msg}", file=file, line=err.lineno, column=err.colno
+        ) from None
+    except RecursionError:
+        raise FormatError(
+            "not a DFA document: arrays or objects nested too deeply", file=file
+        ) from None
+    except ValueError:  # a number beyond Python's integer digit limit
+        raise FormatError(
+            "not a DFA document: a number has more digits than any state index", file=file
         ) from None
     if not isinstance(doc, dict):
         raise _fail("a DFA document must be a JSON object", file)
@@ -670,7 +692,14 @@ class _HoaReader:
         tok = self.next()
         if tok.kind != "int":
             raise self.error(f"expected {what} (an integer), found {tok.text or 'the end'!r}", tok)
-        return int(tok.text), tok
+        return self.integer(tok, what), tok
+
+    def integer(self, tok: _Tok, what: str) -> int:
+        """An integer token's value; more than ``_HOA_MAX_DIGITS`` digits is refused
+        (no HOA count or number is that large, and Python refuses 4 300 digits)."""
+        if len(tok.text) > _HOA_MAX_DIGITS:
+            raise self.error(f"{what} {tok.text[:12]}... has {len(tok.text)} digits", tok)
+        return int(tok.text)
 
     # ---- labels
     def label(self) -> Guard:
@@ -691,7 +720,7 @@ class _HoaReader:
             if tok.kind == "name" and tok.text == "f":
                 return FALSE
             if tok.kind == "int":
-                i = int(tok.text)
+                i = int(tok.text) if len(tok.text) <= _HOA_MAX_DIGITS else len(self.aps)
                 if i >= len(self.aps):
                     raise ExprError(
                         f"AP index {i} out of range (AP: {len(self.aps)} propositions)", tok.column
@@ -706,7 +735,7 @@ class _HoaReader:
         try:
             return parse(text, resolve)
         except ExprError as err:
-            raise self.error(f"bad label [{text}]: {err.message}", start) from None
+            raise self.error(f"bad label [{_clip(text)}]: {err.message}", start) from None
 
     def acc_sig(self) -> bool:
         """Parse ``{ ... }`` (the '{' already consumed); True iff set 0 is listed."""
@@ -748,7 +777,7 @@ class _HoaReader:
             if name == "States":
                 if len(values) != 1 or values[0].kind != "int":
                     raise self.error("'States:' takes one integer", tok)
-                info["states"] = int(values[0].text)
+                info["states"] = self.integer(values[0], "the number of states")
             elif name == "Start":
                 if len(values) != 1 or values[0].kind != "int":
                     raise self.error(
@@ -756,11 +785,11 @@ class _HoaReader:
                         "state, no conjunctions)",
                         tok,
                     )
-                info["start"].append((int(values[0].text), tok))
+                info["start"].append((self.integer(values[0], "the start state"), tok))
             elif name == "AP":
                 if not values or values[0].kind != "int":
                     raise self.error("'AP:' takes a count and that many quoted names", tok)
-                count = int(values[0].text)
+                count = self.integer(values[0], "the number of propositions")
                 names = values[1:]
                 if any(v.kind != "string" for v in names):
                     raise self.error("'AP:' names must be quoted strings", tok)
@@ -900,6 +929,10 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
     Raises:
         FormatError: anything not a valid HOA DFA, with the line.
     """
+    return deep(_from_hoa, text, file, alive)  # BDD operations recurse once per atom
+
+
+def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
     reader = _HoaReader(text, file)
     info = reader.header()
     hoa_states = reader.body()
@@ -910,6 +943,15 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
     n = info["states"]
     if n is None:
         n = max([*hoa_states, info["start"][0][0]], default=-1) + 1
+    # the declared count (or the largest number) is trusted only as far as the body
+    # goes: every state is built, so States: 10^8 in a short file would take minutes
+    named = len(hoa_states) + sum(len(st.edges) for st in hoa_states.values()) + 1
+    if n > named + _HOA_SPARE_STATES:
+        raise reader.error(
+            f"{n} states (States:, or the largest state number + 1), but the body defines "
+            f"and names at most {named}; number the states from 0 without large gaps",
+            reader.tokens[0],
+        )
     if alive is None:
         alive = info["alive"]
     if alive is None and info.get("alive_last") and reader.aps:
@@ -1049,8 +1091,8 @@ def load(path: str | os.PathLike[str]) -> DFA:
     """Read a DFA from a ``.json`` or ``.hoa`` file (by suffix).
 
     Raises:
-        FormatError: the file is not valid, or has another suffix, or is not UTF-8.
-        OSError: the file cannot be read.
+        FormatError: the file is not valid, or has another suffix, or is not UTF-8, or
+            cannot be read, or is not a regular file, or is larger than ``MAX_FILE_BYTES``.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -1059,8 +1101,9 @@ def load(path: str | os.PathLike[str]) -> DFA:
             f"cannot read a DFA from {suffix or 'a file without suffix'!r}; use .json or .hoa",
             file=str(path),
         )
+    data = read_input_file(path, limit=MAX_FILE_BYTES, what="DFA file", error=FormatError)
     try:
-        text = path.read_bytes().decode("utf-8")
+        text = data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise FormatError(
             f"not UTF-8 text ({err.reason} at byte {err.start})", file=str(path)

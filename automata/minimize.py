@@ -1,6 +1,7 @@
 """Minimization: the reachable, minimal DFA of a language, states numbered from 0.
 
-Moore's partition refinement. On alphabets small enough to tabulate (an
+Partition refinement: Hopcroft's on a small table (a few thousand cells), Moore's
+elsewhere. On alphabets small enough to tabulate (an
 exclusive alphabet's n + 1 letters, or 2^n letters for n ≤ 12 atoms), where
 the table is not much larger than the list of edges, each round groups the
 rows ``(block, block[δ(q, σ)] for σ)`` in numpy, by a hash of each row that is
@@ -91,28 +92,54 @@ def minimize_with_origins(dfa: DFA) -> tuple[DFA, tuple[int, ...]]:
 def _refine_small(
     dfa: DFA, states: list[int], rows: dict[Guard, tuple[bool, ...]]
 ) -> dict[int, int]:
-    """Moore's refinement in plain Python, for a few thousand table cells."""
+    """Hopcroft's refinement in plain Python, for a few thousand table cells.
+
+    Moore's rounds cost a pass over the table each and a chain of n states needs n of
+    them (``{a{1000}}``: a million cells visited); Hopcroft splits each block by the
+    predecessors of a smaller half only, O(cells · log n) in all.
+    """
     index = {q: i for i, q in enumerate(states)}
     width = len(next(iter(rows.values())))
-    table = []
-    for q in states:
-        row = [0] * width
+    n = len(states)
+    # preds[letter][j]: the states reading that letter into state j (indexed as states)
+    preds: list[list[list[int]]] = [[[] for _ in range(n)] for _ in range(width)]
+    for i, q in enumerate(states):
         for g, t in dfa.edges[q]:
+            j = index[t]
             for letter, holds in enumerate(rows[g]):
                 if holds:
-                    row[letter] = index[t]
-        table.append(row)
-    block = [int(q in dfa.accepting) for q in states]
-    count = len(set(block))
-    while True:
-        signatures: dict[tuple[int, ...], int] = {}
-        block = [
-            signatures.setdefault((block[i], *(block[t] for t in table[i])), len(signatures))
-            for i in range(len(states))
-        ]
-        if len(signatures) == count:
-            return {q: block[i] for i, q in enumerate(states)}
-        count = len(signatures)
+                    preds[letter][j].append(i)
+    accepting = [i for i, q in enumerate(states) if q in dfa.accepting]
+    rejecting = [i for i, q in enumerate(states) if q not in dfa.accepting]
+    members: list[set[int]] = [set(b) for b in (accepting, rejecting) if b]
+    block = [0] * n
+    for b, part in enumerate(members):
+        for i in part:
+            block[i] = b
+    waiting = set(range(len(members)))
+    while waiting:
+        splitter = tuple(members[waiting.pop()])
+        for letter in range(width):
+            pred = preds[letter]
+            touched: dict[int, set[int]] = {}
+            for j in splitter:
+                for i in pred[j]:
+                    touched.setdefault(block[i], set()).add(i)
+            for b, inside in touched.items():
+                if len(inside) == len(members[b]):
+                    continue
+                outside = members[b] - inside
+                small, large = (
+                    (inside, outside) if len(inside) <= len(outside) else (outside, inside)
+                )
+                members[b] = large
+                new = len(members)
+                members.append(small)
+                for i in small:
+                    block[i] = new
+                # b waiting: both halves must be; otherwise the smaller half suffices
+                waiting.add(new)
+    return {q: block[i] for i, q in enumerate(states)}
 
 
 def _tabulate(

@@ -14,6 +14,8 @@ import re
 from dataclasses import dataclass, field
 from functools import singledispatch
 
+from automata._deep import deep
+
 # ----------------------------------------------------------------------------- formulas
 
 
@@ -211,6 +213,7 @@ Formula = (
 Regex = Letter | Concat | Union | Star | Repeat
 
 TEMPORAL = (Last, Next, WeakNext, Eventually, Always, Until, Release, WeakUntil, Match)
+_NODE_TYPES = Formula.__args__ + Regex.__args__  # type: ignore[attr-defined]
 
 
 # ----------------------------------------------------------------------------- task files
@@ -268,32 +271,70 @@ class TaskFile:
 # ----------------------------------------------------------------------------- helpers
 
 
-def atoms_of(formula: Formula) -> tuple[str, ...]:
-    """The atom names of ``formula`` in order of first appearance (left to right)."""
-    seen: dict[str, None] = {}
+def children(node: Formula | Regex) -> tuple[Formula | Regex, ...]:
+    """The formula and regex nodes directly under ``node``, left to right."""
+    kids = (getattr(node, name) for name in node.__slots__)
+    return tuple(k for k in kids if isinstance(k, _NODE_TYPES))
 
-    def walk(node: Formula | Regex) -> None:
+
+def atoms_of(formula: Formula) -> tuple[str, ...]:
+    """The atom names of ``formula`` in order of first appearance (left to right).
+
+    Iterative, and each shared subtree (a ``let`` definition used twice is one object)
+    is walked once: linear in the number of distinct nodes, at any depth."""
+    seen: dict[str, None] = {}
+    visited: set[int] = set()
+    stack: list[Formula | Regex] = [formula]
+    while stack:
+        node = stack.pop()
+        if id(node) in visited:
+            continue
+        visited.add(id(node))
         if isinstance(node, Atom):
             seen.setdefault(node.name, None)
-            return
-        for name in node.__slots__:
-            child = getattr(node, name)
-            if isinstance(child, (Formula.__args__ + Regex.__args__)):  # type: ignore[attr-defined]
-                walk(child)
-
-    walk(formula)
+        else:
+            stack.extend(reversed(children(node)))
     return tuple(seen)
 
 
+def tree_size(node: Formula | Regex, memo: dict[int, tuple[object, int]] | None = None) -> int:
+    """The number of nodes of ``node`` as a tree (a shared subtree counts each time it
+    is used, as printing writes it), computed once per distinct node, iteratively.
+
+    Args:
+        node: the formula or regex.
+        memo: kept between calls on trees that share subtrees (id -> (node, size)).
+    """
+    sizes = {} if memo is None else memo
+    stack: list[tuple[Formula | Regex, bool]] = [(node, False)]
+    while stack:
+        item, expanded = stack.pop()
+        if id(item) in sizes:
+            continue
+        kids = children(item)
+        if expanded:
+            sizes[id(item)] = (item, 1 + sum(sizes[id(k)][1] for k in kids))
+        else:
+            stack.append((item, True))
+            stack.extend((k, False) for k in kids)
+    return sizes[id(node)][1]
+
+
 def is_propositional(formula: Formula) -> bool:
-    """True iff ``formula`` uses no temporal operator, ``last`` or regex."""
-    if isinstance(formula, (Atom, Const, Name)):
-        return True
-    if isinstance(formula, TEMPORAL):
-        return False
-    if isinstance(formula, Not):
-        return is_propositional(formula.arg)
-    return is_propositional(formula.left) and is_propositional(formula.right)  # type: ignore[union-attr]
+    """True iff ``formula`` uses no temporal operator, ``last`` or regex.
+
+    Iterative, each shared subtree checked once (as :func:`atoms_of`)."""
+    visited: set[int] = set()
+    stack: list[Formula] = [formula]
+    while stack:
+        node = stack.pop()
+        if id(node) in visited or isinstance(node, (Atom, Const, Name)):
+            continue
+        if isinstance(node, TEMPORAL):
+            return False
+        visited.add(id(node))
+        stack.extend(children(node))  # type: ignore[arg-type]
+    return True
 
 
 # ----------------------------------------------------------------------------- printing
@@ -340,7 +381,7 @@ def _name_text(name: str) -> str:
     return name if _BARE_NAME.fullmatch(name) and name not in RESERVED_WORDS else f'"{name}"'
 
 
-Printed = dict[int, tuple[Formula, tuple[str, int]]]
+Printed = dict[int, tuple[Formula | Regex, tuple[str, int]]]
 """What :func:`to_string` printed, by node identity (each node kept alive with its text)."""
 
 
@@ -356,8 +397,8 @@ def to_string(node: Formula | Regex, *, memo: Printed | None = None) -> str:
     '!a U (b & F c)'
     """
     if isinstance(node, Regex.__args__):  # type: ignore[attr-defined]
-        return _rx(node)[0]
-    return _sub(node, memo)[0]
+        return deep(lambda: _rx(node, memo)[0])  # as deep as the tree: spec.limits.MAX_NESTING
+    return deep(lambda: _sub(node, memo)[0])
 
 
 def _sub(node: Formula, memo: Printed | None) -> tuple[str, int]:
@@ -455,7 +496,7 @@ def _(node: Iff, memo: Printed | None) -> tuple[str, int]:
 
 @_fm.register
 def _(node: Match, memo: Printed | None) -> tuple[str, int]:
-    return "{" + _rx(node.regex)[0] + "}", _ATOMIC
+    return "{" + _rx(node.regex, memo)[0] + "}", _ATOMIC
 
 
 def _letter(node: Formula) -> tuple[str, int]:
@@ -478,14 +519,27 @@ def _letter(node: Formula) -> tuple[str, int]:
     raise TypeError(f"not a propositional letter: {node!r}")
 
 
-def _rx(node: Regex) -> tuple[str, int]:
+def _rx(node: Regex, memo: Printed | None = None) -> tuple[str, int]:
+    """A regex's text and binding strength, through ``memo`` where there is one (the
+    residuals of ``{r{1000}}`` share their suffixes: each is printed once)."""
+    if memo is None:
+        return _rx_node(node, None)
+    done = memo.get(id(node))
+    if done is None:
+        done = memo[id(node)] = (node, _rx_node(node, memo))  # type: ignore[assignment]
+    return done[1]
+
+
+def _rx_node(node: Regex, memo: Printed | None) -> tuple[str, int]:
     if isinstance(node, Letter):
         return _letter(node.formula)
     if isinstance(node, Union):
-        return f"{_wrap(_rx(node.left), _R_UNION)} | {_wrap(_rx(node.right), _R_CAT)}", _R_UNION
+        left, right = _wrap(_rx(node.left, memo), _R_UNION), _wrap(_rx(node.right, memo), _R_CAT)
+        return f"{left} | {right}", _R_UNION
     if isinstance(node, Concat):
-        return f"{_wrap(_rx(node.left), _R_CAT)} ; {_wrap(_rx(node.right), _R_AND)}", _R_CAT
-    inner = _wrap(_rx(node.arg), _R_POST)
+        left, right = _wrap(_rx(node.left, memo), _R_CAT), _wrap(_rx(node.right, memo), _R_AND)
+        return f"{left} ; {right}", _R_CAT
+    inner = _wrap(_rx(node.arg, memo), _R_POST)
     if isinstance(node, Star):
         return inner + "*", _R_POST
     if isinstance(node, Repeat):

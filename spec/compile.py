@@ -16,17 +16,19 @@ from __future__ import annotations
 
 import gc
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import contextmanager
-from pathlib import Path
 from typing import Any
 
+from automata._deep import deep, run_deep
 from automata.dfa import DFA
 from automata.guards import FALSE, TRUE, Guard, disjunction
 from automata.minimize import minimize_with_origins
 from spec import ast
 from spec.diagnostics import warn_if_trivial
 from spec.errors import EmptySpecError, SpecError, StateLimitError
+from spec.limits import read_task_file
 from spec.parse import Syntax, file_syntax, parse, parse_file, read_text
 from spec.progression import RELEASE, UNTIL, WUNTIL, Engine
 from spec.task import Task
@@ -35,6 +37,7 @@ __all__ = ["DEFAULT_MAX_STATES", "compile", "compile_formula", "load", "loads"]
 
 DEFAULT_MAX_STATES = 100_000
 DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (text costs ~0.3 ms)
+DESCRIPTION_SIZE_LIMIT = 5_000  # describe a state only by a residual of this many nodes
 SIMPLIFY_LIMIT = 32  # simplify descriptions of DFAs up to this size (when asked)
 
 
@@ -43,7 +46,7 @@ def compile_formula(
     atoms: tuple[str, ...],
     exclusive: bool = False,
     *,
-    max_states: int = DEFAULT_MAX_STATES,
+    max_states: int | None = DEFAULT_MAX_STATES,
     describe: bool = True,
     simplify_descriptions: bool = False,
 ) -> DFA:
@@ -53,7 +56,8 @@ def compile_formula(
         formula: an AST whose atoms are all in ``atoms``.
         atoms: the alphabet's atoms (letters are subsets, or at most one if ``exclusive``).
         exclusive: at most one atom per step.
-        max_states: stop with ``StateLimitError`` once exploration exceeds this many states.
+        max_states: stop with ``StateLimitError`` once exploration exceeds this many states
+            (``None``: no limit).
         describe: attach each state's residual formula as its description (DFAs of at
             most ``DESCRIBE_LIMIT`` states; larger ones get none).
         simplify_descriptions: drop the disjuncts of a description that the others imply
@@ -66,15 +70,44 @@ def compile_formula(
     Raises:
         StateLimitError: more than ``max_states`` states before minimization.
     """
+    limit = _state_limit(max_states)
+    options = {"describe": describe, "simplify_descriptions": simplify_descriptions}
+    # the engine recurses as deep as the formula nests, its regexes unroll and its BDDs
+    # have variables: on a deep stack at once when that is clearly over Python's limit
+    run = run_deep if _depth_hint(formula, atoms) > _SHALLOW else deep
     with _collector_paused():
-        return _compile(
-            formula,
-            atoms,
-            exclusive,
-            max_states=max_states,
-            describe=describe,
-            simplify_descriptions=simplify_descriptions,
-        )
+        return run(_compile, formula, atoms, exclusive, max_states=limit, **options)
+
+
+_SHALLOW = 200  # a depth hint under this compiles on the caller's stack
+
+
+def _depth_hint(formula: ast.Formula, atoms: tuple[str, ...]) -> int:
+    """A rough bound on the engine's recursion depth: the number of atoms, or the
+    formula's nesting plus its regexes' repetition bounds along one path."""
+    deepest = len(atoms)
+    visited: set[int] = set()
+    stack: list[tuple[ast.Formula | ast.Regex, int]] = [(formula, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if id(node) in visited:
+            continue
+        visited.add(id(node))
+        if isinstance(node, ast.Repeat):
+            depth += node.high if node.high is not None else node.low
+        deepest = max(deepest, depth)
+        stack.extend((child, depth + 1) for child in ast.children(node))
+    return deepest
+
+
+def _state_limit(max_states: object) -> int:
+    """``max_states`` as a number of states: ``None`` is no limit (as in
+    ``automata.product``); anything but a positive whole number is refused."""
+    if max_states is None:
+        return sys.maxsize
+    if isinstance(max_states, bool) or not isinstance(max_states, int) or max_states < 1:
+        raise SpecError(f"max_states must be a positive whole number or None, not {max_states!r}")
+    return max_states
 
 
 @contextmanager
@@ -219,6 +252,7 @@ class _Texts:
         self.covers: dict[int, list[Cube] | None] = {}
         self.leaves: dict[tuple[int, bool], str] = {}
         self.printed: ast.Printed = {}  # the leaves' ASTs share subtrees (Engine.to_ast)
+        self.sizes: dict[int, tuple[object, int]] = {}  # their tree sizes (ast.tree_size)
 
     def state(self, res: int, alphabet: tuple[tuple[str, ...], bool] | None = None) -> str:
         """A state's residual: its BDD written as a short sum of products of leaves
@@ -231,6 +265,11 @@ class _Texts:
         cubes = _monotone_cover(self.engine, node, self.covers)
         if cubes is None or len(cubes) > 64:
             cubes = _isop_cover(self.engine, node)
+        size = sum(
+            ast.tree_size(self.engine.to_ast(leaf), self.sizes) for c in cubes for leaf, _ in c
+        )
+        if size > DESCRIPTION_SIZE_LIMIT:  # (a?){1000}: a union of 1000 suffixes per state
+            return f"(a residual of {size} operators and atoms, too long to show)"
         if alphabet is not None and 1 < len(cubes) <= 6:
             cubes = _drop_implied(cubes, self, alphabet)
         return " | ".join(self.cube(c) for c in cubes)
@@ -337,7 +376,7 @@ def compile(
     atoms: Iterable[str] | None = None,
     exclusive: bool = False,
     *,
-    max_states: int = DEFAULT_MAX_STATES,
+    max_states: int | None = DEFAULT_MAX_STATES,
     name: str = "task",
     syntax: Syntax = "todirl",
 ) -> Task:
@@ -348,7 +387,7 @@ def compile(
         atoms: the alphabet's atoms; default: the formula's, in order of appearance.
             Names in the formula must be among them.
         exclusive: at most one atom holds per step (n + 1 letters).
-        max_states: the most states the construction may explore.
+        max_states: the most states the construction may explore (``None``: no limit).
         name: the task's name.
         syntax: whose conventions the formula follows: ``"todirl"``, ``"spot"`` or
             ``"ltlf2dfa"`` (docs/syntax-compatibility.md).
@@ -390,7 +429,12 @@ def compile(
 def _atom_names(atoms: Iterable[str]) -> tuple[str, ...]:
     if isinstance(atoms, str):
         atoms = atoms.replace(",", " ").split()
-    names = tuple(atoms)
+    try:
+        names = tuple(atoms)
+    except TypeError:
+        raise SpecError(
+            f"atoms must be a list of names or a string of names, not {atoms!r}"
+        ) from None
     for a in names:
         if not isinstance(a, str) or not a or '"' in a or "\n" in a:
             raise SpecError(
@@ -406,7 +450,7 @@ def loads(
     text: str,
     *,
     file: str | None = None,
-    max_states: int = DEFAULT_MAX_STATES,
+    max_states: int | None = DEFAULT_MAX_STATES,
     syntax: Syntax = "todirl",
 ) -> dict[str, Task]:
     """Compile every task of a ``.task`` file's text.
@@ -467,20 +511,17 @@ def _task_atoms(formula: ast.Formula, labeling: Mapping[str, frozenset[str]]) ->
 def load(
     path: str | os.PathLike[str],
     *,
-    max_states: int = DEFAULT_MAX_STATES,
+    max_states: int | None = DEFAULT_MAX_STATES,
     syntax: Syntax = "todirl",
 ) -> dict[str, Task]:
     """Compile every task of a ``.task`` file. Errors name the file.
 
     Raises:
-        SpecError: the file cannot be read, is not UTF-8, or has a mistake in it.
+        SpecError: the file cannot be read, is not a regular file, is larger than
+            ``spec.limits.MAX_FILE_BYTES``, is not UTF-8, or has a mistake in it.
     """
     name = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as err:
-        raise SpecError(f"cannot read the task file: {err.strerror or err}", file=name) from None
-    text = read_text(data, name)
+    text = read_text(read_task_file(path), name)
     if not text.strip():
         raise EmptySpecError("empty file: no atoms, definitions or tasks", file=name)
     return loads(text, file=name, max_states=max_states, syntax=syntax)

@@ -106,6 +106,7 @@ class Engine:
         self._rfirst: dict[int, int] = {}
         self._nnf: dict[tuple[int, bool], tuple[ast.Formula, int]] = {}
         self._ast: dict[int, ast.Formula] = {}
+        self._rast: dict[int, ast.Regex] = {}
         # State BDDs: node 0 false, 1 true; variables are leaf formulas in var_leaf.
         self.bvar: list[int] = [1 << 30, 1 << 30]
         self.blo: list[int] = [0, 1]
@@ -521,14 +522,14 @@ class Engine:
             done = 1
         elif kind == FALSE:
             done = 0
-        elif kind == AND:
-            done = 1
-            for c in args:
-                done = self.band(done, self.bdd(c))
-        elif kind == OR:
-            done = 0
-            for c in args:
-                done = self.bor(done, self.bdd(c))
+        elif kind in (AND, OR):
+            # bottom variables first: each step then adds a node above the others (a
+            # conjunction of n atoms is n steps, not n^2 down the chain built so far)
+            parts = sorted((self.bdd(c) for c in args), key=self.bvar.__getitem__, reverse=True)
+            op = self.band if kind == AND else self.bor
+            done = parts[0]
+            for part in parts[1:]:
+                done = op(done, part)
         elif kind == LIT and not args[1]:
             done = self.bnot(self.bdd(self._neg_lit[t]))
         else:
@@ -1032,6 +1033,14 @@ class Engine:
         return match if kind == MATCH else ast.Not(match)
 
     def regex_ast(self, r: int) -> ast.Regex:
+        """An AST of regex node ``r`` (one object per node, as :meth:`to_ast`: the
+        derivatives of a long concatenation share its suffixes)."""
+        done = self._rast.get(r)
+        if done is None:
+            done = self._rast[r] = self._regex_ast(r)
+        return done
+
+    def _regex_ast(self, r: int) -> ast.Regex:
         kind, args = self.rkind[r], self.rargs[r]
         if kind == R_EMPTY:
             return ast.Letter(ast.Const(False))

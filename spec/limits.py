@@ -1,0 +1,111 @@
+"""The task language's size limits, checked where the input is read.
+
+Inside these limits every input compiles (or fails on its own merits, such as
+``max_states``); beyond them it is refused at once with a located ``SpecError``
+instead of a ``RecursionError``, a hang or a read without end. README's task
+language section states them:
+
+- a formula nests at most ``MAX_NESTING`` operators deep (``a & b & … & z`` is one
+  level per ``&``; parentheses alone add none);
+- a formula given as a string (``spec.compile``, ``spec.parse``) has at most
+  ``MAX_FORMULA_CHARS`` characters, and a task file at most ``MAX_FILE_BYTES`` bytes;
+- a task file is a regular file (a FIFO or a device would block or never end);
+- repetition bounds ``r{m,n}`` are at most ``spec.parse.MAX_REPEAT``.
+"""
+
+from __future__ import annotations
+
+import os
+
+from lark import Token, Tree
+
+from automata._reading import read_input_file
+from spec.errors import SpecError, TaskSyntaxError
+
+__all__ = [
+    "MAX_FILE_BYTES",
+    "MAX_FORMULA_CHARS",
+    "MAX_NESTING",
+    "check_nesting",
+    "check_text_size",
+    "read_task_file",
+]
+
+MAX_NESTING = 2_000
+MAX_FORMULA_CHARS = 100_000
+MAX_FILE_BYTES = 4 << 20
+
+
+def check_text_size(text: str, file: str | None, whole_file: bool) -> None:
+    """Refuse a formula over ``MAX_FORMULA_CHARS`` characters or a file's text over
+    ``MAX_FILE_BYTES`` (before parsing: Lark reads about 100 000 tokens a second).
+
+    Raises:
+        SpecError: the text is too long, with both sizes.
+    """
+    if whole_file:
+        if len(text) > MAX_FILE_BYTES:  # characters: at least one byte each
+            raise SpecError(
+                f"the task file is too large: {len(text)} characters, at most "
+                f"{MAX_FILE_BYTES} bytes",
+                file=file,
+            )
+    elif len(text) > MAX_FORMULA_CHARS:
+        raise SpecError(
+            f"the formula is too long: {len(text)} characters, at most {MAX_FORMULA_CHARS}",
+            file=file,
+        )
+
+
+def check_nesting(tree: Tree, text: str, file: str | None) -> None:
+    """Refuse a parse tree nested deeper than ``MAX_NESTING`` levels, at the first token
+    of the subtree that goes too deep (an iterative walk: no recursion on the tree).
+
+    Raises:
+        TaskSyntaxError: with the line and column of that token.
+    """
+    stack: list[tuple[Tree | Token, int]] = [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if not isinstance(node, Tree):
+            continue
+        if depth > MAX_NESTING:
+            token = _first_token(node)
+            line = token.line if token is not None and token.line else None
+            column = token.column if token is not None and token.column else None
+            lines = text.splitlines()
+            source = lines[line - 1] if line is not None and line <= len(lines) else None
+            raise TaskSyntaxError(
+                f"the formula is nested too deeply: more than {MAX_NESTING} operators "
+                "inside one another (split it with 'let' definitions or parentheses "
+                "that balance a long chain)",
+                file=file,
+                line=line,
+                column=column,
+                source_line=source,
+            )
+        # a chain of unary operators written as one word (GFX a) nests once per letter
+        chain = node.data == "chain" and isinstance(node.children[0], Token)
+        step = len(node.children[0]) if chain else 1
+        stack.extend((child, depth + step) for child in node.children)
+
+
+def _first_token(tree: Tree) -> Token | None:
+    """The leftmost token under ``tree`` (tokens carry positions even when trees don't)."""
+    stack: list[Tree | Token] = [tree]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Token):
+            return node
+        stack.extend(reversed(node.children))
+    return None
+
+
+def read_task_file(path: str | os.PathLike[str]) -> bytes:
+    """The bytes of a task file: a regular file of at most ``MAX_FILE_BYTES`` bytes
+    (FIFOs, devices and directories refused before they are read).
+
+    Raises:
+        SpecError: the file cannot be read, is not a regular file, or is too large.
+    """
+    return read_input_file(path, limit=MAX_FILE_BYTES, what="task file")

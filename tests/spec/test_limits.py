@@ -1,0 +1,194 @@
+"""Every size the task language documents compiles; beyond the limits, a located error.
+
+The reproducers of issue 14's first two families: inputs inside the documented
+limits that used to end in "nested too deeply" (a RecursionError caught without
+a position), and inputs whose cost grew quadratically or exponentially.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+
+import spec
+from spec import ast
+from spec.errors import SpecError, TaskSyntaxError
+from spec.limits import MAX_FILE_BYTES, MAX_FORMULA_CHARS, MAX_NESTING
+from spec.parse import parse_file
+
+# ----------------------------------------------------------------------------- documented sizes
+
+
+def test_a_thousand_repetitions_compile_and_count_exactly():
+    task = spec.compile("{a{1000}}")
+    dfa = task.dfa
+    assert dfa.num_states == 1002  # a count of 0..1000 a's, plus the trap
+    assert dfa.accepts([{"a"}] * 1000)
+    assert not dfa.accepts([{"a"}] * 999)
+    assert not dfa.accepts([{"a"}] * 1001)
+    assert all(isinstance(d, str) and d for d in dfa.descriptions)
+
+
+def test_bounded_repetition_up_to_the_bound():
+    dfa = spec.compile("{a{0,328}}").dfa
+    assert dfa.accepts([{"a"}] * 328) and dfa.accepts([{"a"}])
+    assert not dfa.accepts([{"a"}] * 329)
+    assert not dfa.accepts([set()])
+
+
+def test_a_flat_conjunction_of_497_atoms():
+    names = [f"p{i}" for i in range(497)]
+    dfa = spec.compile(" & ".join(names)).dfa
+    assert dfa.num_states == 3
+    assert dfa.accepts([set(names)])
+    assert not dfa.accepts([set(names[1:])])  # one atom missing
+
+
+def test_next_nested_327_times():
+    dfa = spec.compile("X " * 327 + "a").dfa
+    assert dfa.accepts([set()] * 327 + [{"a"}])
+    assert not dfa.accepts([set()] * 328)
+    assert not dfa.accepts([set()] * 326 + [{"a"}])
+
+
+def test_a_thousand_exclusive_atoms():
+    names = " ".join(f"p{i}" for i in range(1000))
+    tasks = spec.loads(f"exclusive atoms {names}\ntask t = F p0 & F p999")
+    dfa = tasks["t"].dfa
+    assert dfa.num_states == 4  # neither seen (initial), p0 seen, p999 seen, both
+    assert dfa.accepts([{"p999"}, {"p5"}, {"p0"}])
+    assert not dfa.accepts([{"p999"}, {"p5"}])
+
+
+def test_the_deepest_allowed_nesting_compiles():
+    # MAX_NESTING levels of the parse tree: X operators inside one another
+    formula = "X " * (MAX_NESTING - 1) + "a"
+    dfa = spec.compile(formula).dfa
+    assert dfa.accepts([set()] * (MAX_NESTING - 1) + [{"a"}])
+
+
+def test_printing_a_deep_tree_does_not_recurse_out():
+    node: ast.Formula = ast.Atom("a")
+    for _ in range(5_000):
+        node = ast.Next(node)
+    text = ast.to_string(node)
+    assert text == "X " * 5_000 + "a"
+    assert ast.atoms_of(node) == ("a",)
+    assert not ast.is_propositional(node)
+
+
+# ----------------------------------------------------------------------------- beyond the limits
+
+
+def test_nesting_beyond_the_limit_is_a_located_error():
+    text = "atoms a\ntask t = " + "X " * (MAX_NESTING + 5) + "a\n"
+    with pytest.raises(TaskSyntaxError) as info:
+        spec.loads(text, file="deep.task")
+    err = info.value
+    assert "nested too deeply" in err.message and str(MAX_NESTING) in err.message
+    assert (err.file, err.line) == ("deep.task", 2)
+    assert err.column is not None and err.column > 1
+
+
+def test_a_chain_word_counts_one_level_per_letter():
+    with pytest.raises(TaskSyntaxError, match="nested too deeply"):
+        spec.parse("X" * (MAX_NESTING + 10) + " a")
+
+
+def test_a_long_chain_of_or_is_refused_fast():
+    formula = " | ".join(["a"] * 250_000)  # about 1 MB
+    start = time.perf_counter()
+    with pytest.raises(SpecError, match="too long") as info:
+        spec.compile(formula)
+    assert time.perf_counter() - start < 1.0
+    assert str(MAX_FORMULA_CHARS) in info.value.message
+
+
+def test_a_chain_of_or_in_a_file_is_nested_too_deeply_with_its_line():
+    text = "task t = " + " | ".join(["a"] * (MAX_NESTING + 100))
+    with pytest.raises(TaskSyntaxError, match="nested too deeply") as info:
+        spec.loads(text)
+    assert info.value.line == 1
+
+
+def test_a_file_too_large_is_refused_before_parsing():
+    text = "task t = a\n" + "#" * MAX_FILE_BYTES
+    with pytest.raises(SpecError, match="too large"):
+        spec.loads(text)
+
+
+# ----------------------------------------------------------------------------- linear time
+
+
+def test_shared_definitions_cost_their_size_not_their_unfolding():
+    # d0 unfolds to 2^24 atoms; walked as a tree this took minutes
+    lines = "".join(f"let d{i} = d{i + 1} & d{i + 1}\n" for i in range(24))
+    for body in ("F d0", "{d0}"):
+        start = time.perf_counter()
+        tasks = spec.loads(f"{lines}let d24 = a\ntask t = {body}\n")
+        assert time.perf_counter() - start < 10
+        assert tasks["t"].atoms == ("a",)
+        assert tasks["t"].dfa.accepts([{"a"}])
+        assert not tasks["t"].dfa.accepts([set()])
+    tree = spec.parse_file(f"{lines}let d24 = a\ntask t = d0\n").tasks[0].formula
+    assert ast.atoms_of(tree) == ("a",)
+    assert ast.is_propositional(tree)
+    assert ast.tree_size(tree) == 2**25 - 1
+
+
+@pytest.mark.slow
+def test_ten_thousand_tasks_parse_in_linear_time():
+    text = "atoms a\n" + "".join(f"task t{i} = a\n" for i in range(10_000))
+    start = time.perf_counter()
+    tree = parse_file(text)
+    assert time.perf_counter() - start < 15  # quadratic scans took 17-27 s
+    assert len(tree.tasks) == 10_000
+    with pytest.raises(spec.SpecError, match="task 't3' is defined twice") as info:
+        parse_file(text + "task t3 = a\n")
+    assert info.value.line == 10_002
+
+
+# ----------------------------------------------------------------------------- options
+
+
+def test_max_states_none_means_no_limit():
+    task = spec.compile("F a", max_states=None)
+    assert task.dfa.num_states == 2
+    with pytest.raises(spec.SpecError, match="max_states"):
+        spec.compile("F a", max_states=0)
+    with pytest.raises(spec.SpecError, match="max_states"):
+        spec.compile("F a", max_states=2.5)  # type: ignore[arg-type]
+    with pytest.raises(spec.SpecError, match="more than 2 states"):
+        spec.compile("F a & F b", max_states=2)
+
+
+def test_atoms_of_the_wrong_type_is_a_spec_error():
+    with pytest.raises(spec.SpecError, match="atoms must be"):
+        spec.compile("F a", atoms=5)  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------------- files
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pipe.task"
+    os.mkfifo(fifo)
+    with pytest.raises(SpecError, match=r"not a regular file \(a FIFO\)") as info:
+        spec.load(fifo)
+    assert info.value.file == str(fifo)
+
+
+def test_a_device_and_a_directory_are_refused(tmp_path):
+    with pytest.raises(SpecError, match="a device"):
+        spec.load("/dev/zero")
+    with pytest.raises(SpecError, match="a directory"):
+        spec.load(tmp_path)
+
+
+def test_a_file_over_the_size_limit_is_refused(tmp_path):
+    big = tmp_path / "big.task"
+    big.write_bytes(b"task t = a\n" + b" " * MAX_FILE_BYTES)
+    with pytest.raises(SpecError, match="too large"):
+        spec.load(big)
