@@ -709,8 +709,8 @@ def _all_equal(operands: list[ast.Formula]) -> ast.Formula:
     return _fold_left(ast.And)(pairs)
 
 
-# ltlf2dfa's n-ary rules: ltlf2dfa/ltlf.py folds -> to the left (LTLfImplies.to_nnf),
-# U and R to the right (to_mona recurses on formulas[1:]); & and | are associative.
+# ltlf2dfa's n-ary rules, as ltlf2dfa translates its n-ary nodes: -> folds to the left,
+# U and R to the right, <-> means "all equal"; & and | are associative.
 _CHAINS: dict[str, Callable[[list[ast.Formula]], ast.Formula]] = {
     "all_equal": _all_equal,
     "implies_left": _fold_left(ast.Implies),
@@ -735,7 +735,7 @@ class _Resolver:
         definitions: dict[str, tuple[ast.Formula, Token]],
     ) -> None:
         self.builder = builder
-        self.warned: set[str] = set()
+        self.checked: set[str] = set()  # undeclared names looked at for a warning
         self.atoms = atoms
         self.atom_set = frozenset(atoms) if atoms is not None else None
         self.exclusive = exclusive
@@ -778,7 +778,7 @@ class _Resolver:
                 )
             return resolved
         if self.atom_set is None:
-            if self.builder.syntax == "todirl" and node.name not in self.warned:
+            if self.builder.syntax == "todirl" and node.name not in self.checked:
                 self.warn_name(node)
             return ast.Atom(node.name)
         if node.name in self.atom_set:
@@ -790,13 +790,13 @@ class _Resolver:
         an operator chain (``GFa``: Spot reads G F a) or a constant in another case
         (``True``: true in both)."""
         name = node.name
+        self.checked.add(name)
         if name.lower() in ("true", "false", "last"):
+            readers = "ltlf2dfa reads" if name.lower() == "last" else "Spot and ltlf2dfa read"
             message = (
-                f"'{name}' is read as an atom named {name}; Spot and ltlf2dfa read it as "
-                f"the constant '{name.lower()}'"
-                + (" (Spot: an atom)" if name.lower() == "last" else "")
-                + f": write '{name.lower()}' for the constant, or declare the atoms "
-                f"(atoms {name} ...) to keep the atom"
+                f"'{name}' is read as an atom named {name}; {readers} it as the constant "
+                f"'{name.lower()}': write '{name.lower()}' for the constant, or declare the "
+                f"atoms (atoms {name} ...) to keep the atom"
             )
         elif name[0] in "FGX" and not (len(name) > 1 and name[1].isdigit()):
             ops = re.match(r"[FGX]*", name).group()  # type: ignore[union-attr]
@@ -809,7 +809,6 @@ class _Resolver:
             )
         else:
             return
-        self.warned.add(name)
         builder = self.builder
         warnings.warn(
             AmbiguousSyntaxWarning(

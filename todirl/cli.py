@@ -73,6 +73,8 @@ def _run(action: Callable[[], bool]) -> None:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _warning_printer(warnings.showwarning)
+            # shown whatever -W says (SpecWarning is a UserWarning; spec loads lazily)
+            warnings.simplefilter("default", UserWarning)
             ok = action()
     except (SpecError, MDPError) as err:
         raise _fail(str(err)) from None

@@ -4,7 +4,7 @@ The reference is independent of the parser: formulas are written here as fully
 parenthesised trees (tuples), evaluated on traces by ``evaluate`` straight from
 the LTLf semantics (docs/semantics.md), and printed in each tool's
 minimal-parenthesis style by ``Printer`` from that tool's precedence table (Spot's
-parsetl.yy, ltlf2dfa's ltlf.lark, our spec/task.lark). A reading that grouped,
+Bison precedence declarations, ltlf2dfa's Lark grammar, our spec/task.lark). A reading that grouped,
 nested or spelled one operator differently would fail the table or the property.
 """
 
@@ -277,7 +277,7 @@ TODIRL = Printer(
     false="false",
     last="last",
 )
-# Spot's parsetl.yy: %right -> <->; %left |; %left xor; %left &; %right U R W M; unary
+# Spot's Bison grammar: %right -> <->; %left |; %left xor; %left &; %right U R W M; unary
 SPOT = Printer(
     levels={
         "<->": (1, "right"),
@@ -293,7 +293,7 @@ SPOT = Printer(
     false="0",
     last=None,
 )
-# ltlf2dfa's ltlf.lark: <-> (n-ary "all equal": never chained here) < -> (folded left)
+# ltlf2dfa's Lark grammar: <-> (n-ary "all equal": never chained here) < -> (folded left)
 # < | < & < U (right) < R (right) < unary; no xor, W, M
 LTLF2DFA = Printer(
     levels={
