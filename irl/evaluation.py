@@ -452,9 +452,13 @@ def success_within(product: Any, policy: Any, steps: int) -> float:
     Raises:
         MDPError: on a bad policy; ValueError on a negative or non-integer horizon.
     """
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
-        raise ValueError(f"steps must be a nonnegative integer, not {steps!r}")
+    _check_steps("steps", steps)
     return _within(product, policy_chain(product, check_policy(product, policy)), steps)
+
+
+def _check_steps(name: str, value: Any) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+        raise ValueError(f"{name} must be a nonnegative integer, not {value!r}")
 
 
 def _within(product: Any, chain: sp.csr_matrix, steps: int) -> float:
@@ -522,8 +526,7 @@ def score_policy(product: Any, policy: Any, horizon: int) -> PolicyScores:
     Where a task has no failure state, L_φ alone cannot tell a policy that finishes
     from one that dawdles; the horizon, greedy and expected-time scores can.
     """
-    if isinstance(horizon, bool) or not isinstance(horizon, int | np.integer) or horizon < 0:
-        raise ValueError(f"horizon must be a nonnegative integer, not {horizon!r}")
+    _check_steps("horizon", horizon)
     pi = check_policy(product, policy)
     y, chain, unknown = _reach(product, pi)
     return PolicyScores(
