@@ -530,9 +530,14 @@ class _Search:
                 self.probs.extend([1.0] * A)
             else:
                 rng_before = _rng_state(self.env)
-                for i, action in enumerate(self.moves):
-                    outcomes = [self.take(s, action) for _ in range(samples)]
-                    self.record(s * A + i, outcomes, s, action, stochastic)
+                try:
+                    for i, action in enumerate(self.moves):
+                        outcomes = [self.take(s, action) for _ in range(samples)]
+                        self.record(s * A + i, outcomes, s, action, stochastic)
+                except MDPError:  # randomness explains it better, when there was some
+                    if stochastic == "error" and _rng_state(self.env) != rng_before:
+                        self.blame_randomness(s)
+                    raise
                 if stochastic == "error" and _rng_state(self.env) != rng_before:
                     self.blame_randomness(s)
             s += 1
@@ -568,7 +573,8 @@ class _Search:
         for action in self.moves:
             self.go_to(s)
             before = _rng_state(self.env)
-            self.take(s, action)
+            self.env.step(action)
+            self.current = None  # wherever the step went
             if _rng_state(self.env) != before:
                 raise MDPError(
                     f"the env is stochastic: step({action}) in state {s} "
