@@ -61,6 +61,7 @@ __all__ = [
     "TaskVectorEnv",
     "TaskWrapper",
     "counterfactual",
+    "task_observation_space",
 ]
 
 
@@ -179,6 +180,31 @@ def _names(key: Hashable) -> frozenset[str]:
     return key  # type: ignore[return-value]
 
 
+def task_observation_space(inner: Any, num_states: int, mode: ObservationMode) -> Any:
+    """The observation space with q added: ``Dict`` (``"dict"``) or a longer ``Box`` (``"onehot"``).
+
+    Raises:
+        ValueError: an unknown mode, or ``"onehot"`` on a space that is not a ``Box``
+            (naming ``observation='dict'``).
+    """
+    if mode == "dict":
+        return spaces.Dict({"observation": inner, "task_state": spaces.Discrete(num_states)})
+    if mode != "onehot":
+        raise ValueError(f"observation must be 'dict' or 'onehot', got {mode!r}")
+    if not isinstance(inner, spaces.Box):
+        raise ValueError(
+            f"observation='onehot' appends onehot(q) to a Box observation, but the "
+            f"environment's observation space is {inner}; use observation='dict' "
+            "(the default), or flatten the observation to a Box first"
+        )
+    Q, dtype = num_states, inner.dtype
+    return spaces.Box(
+        low=np.concatenate([inner.low.ravel(), np.zeros(Q, dtype=dtype)]),
+        high=np.concatenate([inner.high.ravel(), np.ones(Q, dtype=dtype)]),
+        dtype=dtype,
+    )
+
+
 class LabelColumns:
     """Maps labels to table columns, cached per distinct label (``task.letter`` once each).
 
@@ -285,8 +311,6 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             unknown_labels=unknown_labels,
         )
         gym.Wrapper.__init__(self, env)
-        if observation not in ("dict", "onehot"):
-            raise ValueError(f"observation must be 'dict' or 'onehot', got {observation!r}")
         if reward not in ("task", "env", "sum"):
             raise ValueError(f"reward must be 'task', 'env' or 'sum', got {reward!r}")
         if not callable(labels):
@@ -303,29 +327,15 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._columns = self._label_columns.cache
         Q = self.table.num_states
         self.observation_mode = observation
-        if observation == "dict":
-            self.observation_space = spaces.Dict(
-                {"observation": env.observation_space, "task_state": spaces.Discrete(Q)}
-            )
-        else:
+        self.observation_space = task_observation_space(env.observation_space, Q, observation)
+        if observation == "onehot":
             inner = env.observation_space
-            if not isinstance(inner, spaces.Box):
-                raise ValueError(
-                    f"observation='onehot' appends onehot(q) to a Box observation, but this "
-                    f"environment's observation space is {inner}; use observation='dict' "
-                    "(the default), or flatten the observation to a Box first"
-                )
             size = int(np.prod(inner.shape))
             self._flat = len(inner.shape) == 1
             self._size = size
             # one template per q: zeros where the observation goes, then onehot(q)
             self._templates = np.zeros((Q, size + Q), dtype=inner.dtype)
             self._templates[np.arange(Q), size + np.arange(Q)] = 1
-            self.observation_space = spaces.Box(
-                low=np.concatenate([inner.low.ravel(), np.zeros(Q, dtype=inner.dtype)]),
-                high=np.concatenate([inner.high.ravel(), np.ones(Q, dtype=inner.dtype)]),
-                dtype=inner.dtype,
-            )
         self._base = env.unwrapped
         self._q_obs = [np.int64(q) for q in range(Q)]
         self.task_state = self.table.initial
@@ -462,8 +472,6 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         if mode != gym.vector.AutoresetMode.NEXT_STEP:
             raise ValueError(f"TaskVectorEnv autoresets in the next-step mode, got {mode}")
         super().__init__(env_fns, **kwargs)
-        if observation not in ("dict", "onehot"):
-            raise ValueError(f"observation must be 'dict' or 'onehot', got {observation!r}")
         if reward not in ("task", "env", "sum"):
             raise ValueError(f"reward must be 'task', 'env' or 'sum', got {reward!r}")
         self.table = DFATable(task)
@@ -479,22 +487,9 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         Q, n = table.num_states, self.num_envs
         self.observation_mode = observation
         inner = self._inner_space = self.single_observation_space
-        if observation == "dict":
-            self.single_observation_space = spaces.Dict(
-                {"observation": inner, "task_state": spaces.Discrete(Q)}
-            )
-        else:
-            if not isinstance(inner, spaces.Box):
-                raise ValueError(
-                    f"observation='onehot' appends onehot(q) to a Box observation, but the "
-                    f"sub-environments' observation space is {inner}; use observation='dict'"
-                )
+        self.single_observation_space = task_observation_space(inner, Q, observation)
+        if observation == "onehot":
             self._eye = np.eye(Q, dtype=inner.dtype)
-            self.single_observation_space = spaces.Box(
-                low=np.concatenate([inner.low.ravel(), np.zeros(Q, dtype=inner.dtype)]),
-                high=np.concatenate([inner.high.ravel(), np.ones(Q, dtype=inner.dtype)]),
-                dtype=inner.dtype,
-            )
         self._task_space = self.single_observation_space
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
         self.task_state = np.full(n, table.initial, dtype=np.int64)

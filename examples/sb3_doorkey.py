@@ -22,7 +22,7 @@ not a converged comparison; for one, e.g. ``--steps 200000 --seeds 5``, and for
 a layout too large to enumerate ``--size 16 --train_size 8``.
 
 Needs ``pip install "todirl[rl]"`` (stable-baselines3, MiniGrid, Gymnasium).
-Run: ``python examples/sb3_doorkey.py [--size 5 --steps 2048 --seeds 2]``.
+Run: ``python examples/sb3_doorkey.py [--size 5 --steps 1024 --seeds 2]``.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class Options:
     train_seed: int = 0  # that layout's seed (PPO's layouts are drawn at every reset)
     demos: int = 60  # expert demonstrations on the enumerated layout
     irl_iterations: int = 60
-    steps: int = 2048  # PPO environment steps per run
+    steps: int = 1024  # PPO environment steps per run
     seeds: int = 2  # PPO seeds per reward
     eval_episodes: int = 10  # greedy-policy episodes on held-out layouts after training
     max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
