@@ -475,5 +475,6 @@ def test_without_a_seed_the_env_stays_in_the_enumerated_layout() -> None:
 def test_moving_obstacles_are_refused_as_stochastic() -> None:
     # Dynamic-Obstacles moves its balls with env.np_random: the error says so, not something else
     env = gym.make("MiniGrid-Dynamic-Obstacles-5x5-v0")
-    with pytest.raises(MDPError, match=r"the env is stochastic: step\(0\) in state 0 .* np_random"):
+    message = r"the env is stochastic: step\(0\) in state 0 .* draws from env\.np_random"
+    with pytest.raises(MDPError, match=message):
         enumerate_minigrid(env, labels=[], seed=0, view=None)
