@@ -340,7 +340,8 @@ def enumerate_env(
         key: ``key(env) -> Hashable``, called on the unwrapped env.
         restore: ``restore(env, snapshot)`` for snapshots made by ``key``, or None
             for the deep-copy path.
-        labels: ``labels(env) -> label``, called once per state, with the env in it.
+        labels: ``labels(env) -> label``, called once per state, with the env in it,
+            in the order of the MDP's states (so a caller can collect per-state data).
         features: optional ``features(env) -> array``, called once per state; the
             arrays are flattened into the rows of ``features`` (all of one size).
         feature_shape: how one feature row reshapes (e.g. ``(channels, k, k)``).

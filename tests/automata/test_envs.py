@@ -418,3 +418,23 @@ def test_state_index_follows_a_rollout() -> None:
     env.cell = 7
     with pytest.raises(MDPError, match=r"the env's state '\(7, True\)' is not a state"):
         state_index(mdp, env, key=corridor_key)
+
+
+def test_enumerate_env_reads_labels_once_per_state_in_state_order() -> None:
+    seen: list[tuple[int, bool]] = []
+
+    def label(env: KeyCorridor) -> set[str]:
+        seen.append(corridor_key(env))
+        return corridor_label(env)
+
+    enumerate_corridor(KeyCorridor(), labels=label)
+    assert seen == CORRIDOR_STATES
+
+
+def test_enumerate_env_can_start_where_the_env_is() -> None:
+    env = KeyCorridor()
+    env.reset()
+    env.cell, env.key = 2, True
+    mdp = enumerate_corridor(env, reset=False)
+    # from (2, T): left (1, T), right (3, T) (the end); from (1, T): left (0, T)
+    assert mdp.state_names == ("(2, True)", "(1, True)", "(3, True)", "(0, True)")
