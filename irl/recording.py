@@ -17,7 +17,7 @@ the enumerated MDP's is caught at the step where they part.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,43 @@ from irl.demos import Demonstrations, DemonstrationsError
 Policy = Callable[[Any], Any]
 """Maps an observation (the wrapped env's) to an action."""
 
-__all__ = ["Policy", "record"]
+__all__ = ["MINIGRID_KEYS", "Policy", "keyboard_policy", "record"]
+
+MINIGRID_KEYS = {"a": 0, "d": 1, "w": 2, "p": 3, "o": 4, "t": 5}
+"""Keys for MiniGrid's actions (env numbers): turn left, turn right, forward, pick up,
+drop (``o``), toggle; :func:`keyboard_policy` maps them onto the MDP's actions."""
+
+
+def keyboard_policy(
+    keys: Mapping[str, int] = MINIGRID_KEYS,
+    *,
+    actions: Sequence[int] | None = None,
+    read: Callable[[str], str] = input,
+) -> Policy:
+    """A person as a policy: each step reads a key (a line) and returns its action.
+
+    Args:
+        keys: key -> environment action (default: :data:`MINIGRID_KEYS`).
+        actions: the MDP's actions as environment actions (MDP action i is
+            ``actions[i]``, e.g. ``automata.minigrid.DEFAULT_ACTIONS``); None when
+            they are the same numbers. Keys whose action the MDP lacks are refused.
+        read: reads one line given a prompt (``input`` by default; tests pass their own).
+
+    Returns:
+        ``policy(obs) -> action``; an unknown key asks again.
+    """
+    to_mdp = {a: i for i, a in enumerate(actions)} if actions is not None else None
+    usable = {k: (a if to_mdp is None else to_mdp[a]) for k, a in keys.items()
+              if to_mdp is None or a in to_mdp}  # fmt: skip
+    prompt = "action [" + " ".join(sorted(usable)) + "]> "
+
+    def policy(obs: Any) -> int:
+        while True:
+            key = read(prompt).strip()
+            if key in usable:
+                return usable[key]
+
+    return policy
 
 
 def _task_state(env: Any) -> int:

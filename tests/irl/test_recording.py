@@ -165,3 +165,28 @@ def test_minigrid_doorkey_recording() -> None:
     )
     assert demos.lengths.sum() > 0
     demos.counts(prod)
+
+
+def test_keyboard_policy_records_a_person() -> None:
+    """Scripted key presses stand for a person: unknown keys are asked again."""
+    from irl.recording import keyboard_policy
+
+    presses = iter(["x", "d", "s", "s", "d", "d"])  # s: unknown here; d: right, s below
+    keys = {"w": 3, "s": 1, "a": 0, "d": 2}  # FrozenLake: up, down, left, right
+    prompts: list[str] = []
+
+    def read(prompt: str) -> str:
+        prompts.append(prompt)
+        return next(presses)
+
+    policy = keyboard_policy(keys, actions=(0, 2, 3), read=read)  # the MDP lacks "down"
+    assert prompts == [] and policy(None) == 1  # "x" asked again, then "d": right = 1
+    assert prompts[0] == "action [a d w]> "
+    labels = labels_of(LAKE)
+    mdp = from_gymnasium(gym.make("FrozenLake-v1", desc=LAKE), labels=lambda s: labels[s])
+    person = keyboard_policy({"d": 2, "s": 1}, read=lambda prompt: next(moves))
+    moves = iter(["d", "d", "s", "s"])  # right, right, down, down: key, then the goal
+    demos = record(wrapped(slippery=False), person, state_index=lambda e: int(e.unwrapped.s),
+                   episodes=1, seed=0, product=product(mdp, task()))  # fmt: skip
+    assert demos.actions[0].tolist() == [2, 2, 1, 1]
+    assert int(demos.dfa_states[0][-1]) in task().dfa.accepting
