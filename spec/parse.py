@@ -320,9 +320,10 @@ def _syntax_error(
     token = getattr(err, "token", None)
     if isinstance(token, Token) and token.start_pos is not None:
         pos = token.start_pos
-    at_end = pos is None or (token is not None and token.type == "$END")
-    if at_end:
+    at_end = token is not None and token.type == "$END"
+    if pos is None or at_end:
         pos = len(text.rstrip())
+        at_end = True
     if isinstance(err, lark.exceptions.UnexpectedCharacters):
         char = text[pos] if pos < len(text) else ""
         if char == '"':
