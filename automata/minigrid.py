@@ -335,7 +335,10 @@ class Layout:
         return grids
 
     def room(self, x: int, y: int) -> list[tuple[int, int]]:
-        """The empty cells reachable from ``(x, y)`` without crossing a wall or a door."""
+        """The cells reachable from ``(x, y)`` (itself included) without crossing a wall or a door.
+
+        Cells holding objects are included: the caller keeps the empty ones.
+        """
         blocked = (self.static[:, :, 0] == self.types["wall"]).tolist()  # [x][y]
         for i in self.door_cells:
             blocked[i % self.width][i // self.width] = True
