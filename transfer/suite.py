@@ -67,6 +67,8 @@ class SuiteConfig:
         bc_epochs: behaviour-cloning epochs.
         quick: the families' small versions (for the tests).
         progress: progress lines on stderr.
+        jobs: families run side by side in this many worker processes (each on one
+            thread); 1 runs them in this process.
     """
 
     families: tuple[str, ...] | None = None
@@ -78,6 +80,7 @@ class SuiteConfig:
     bc_epochs: int = 100
     quick: bool = False
     progress: bool = True
+    jobs: int = 1
 
     @classmethod
     def quick_run(cls, **overrides: Any) -> SuiteConfig:
@@ -200,6 +203,35 @@ def _run_family(
     }
 
 
+def _timed_family(family: Family, config: SuiteConfig, learners: list[str]) -> dict[str, Any]:
+    def say(line: str) -> None:
+        if config.progress:
+            print(line, file=sys.stderr, flush=True)
+
+    t0 = time.perf_counter()
+    result = _run_family(family, config, learners, say)
+    result["wall_time_s"] = time.perf_counter() - t0
+    return result
+
+
+def _family_job(name: str, config: SuiteConfig, learners: list[str]) -> dict[str, Any]:
+    """One family in a worker process (``jobs > 1``), on one thread."""
+    import torch
+
+    torch.set_num_threads(1)
+    (family,) = build_families([name], quick=config.quick)
+    return _timed_family(family, config, learners)
+
+
+def _write_partial(out: Path, data: dict[str, Any], names: list[str], start: float) -> None:
+    """results.json after each family, so that a long run that stops keeps what it finished."""
+    from gridworld.experiments import write_text
+
+    data["wall_time_s"] = time.perf_counter() - start
+    ordered = {**data, "families": {n: data["families"][n] for n in names if n in data["families"]}}
+    write_text(out / "results.json", json.dumps(ordered, indent=1) + "\n")
+
+
 def _commit() -> str | None:
     try:
         out = subprocess.run(
@@ -240,11 +272,6 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
     fams = build_families(list(config.families) if config.families else None, quick=config.quick)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-
-    def say(line: str) -> None:
-        if config.progress:
-            print(line, file=sys.stderr, flush=True)
-
     start = time.perf_counter()
     data: dict[str, Any] = {
         "experiment": "transfer",
@@ -256,14 +283,22 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
         "targets": {"mean": MEAN_TARGET, "min": MIN_TARGET},
         "complete": False,
     }
-    for family in fams:
-        t0 = time.perf_counter()
-        result = _run_family(family, config, learners, say)
-        result["wall_time_s"] = time.perf_counter() - t0
-        data["families"][family.name] = result
-        data["wall_time_s"] = time.perf_counter() - start
-        # after each family, so that a long run that stops keeps what it finished
-        write_text(out / "results.json", json.dumps(data, indent=1) + "\n")
+    names = [family.name for family in fams]
+    if config.jobs > 1 and len(fams) > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        context = multiprocessing.get_context("spawn")  # no forked torch or BLAS state
+        with ProcessPoolExecutor(min(config.jobs, len(fams)), mp_context=context) as pool:
+            futures = {pool.submit(_family_job, n, config, learners): n for n in names}
+            for future in as_completed(futures):
+                data["families"][futures[future]] = future.result()
+                _write_partial(out, data, names, start)
+    else:
+        for family in fams:
+            data["families"][family.name] = _timed_family(family, config, learners)
+            _write_partial(out, data, names, start)
+    data["families"] = {n: data["families"][n] for n in names}
     data["complete"] = True
     data["wall_time_s"] = time.perf_counter() - start
     from transfer.report import markdown, plot

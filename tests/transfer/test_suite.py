@@ -20,12 +20,14 @@ def test_quick_suite_from_the_cli(tmp_path) -> None:
     runner = CliRunner()
     out = tmp_path / "suite"
     args = ["experiment", "transfer", "--out", str(out), "--quick"]
-    args += ["--family", "labelled", "--learner", "todirl", "--learner", "maxent"]
+    args += ["--family", "labelled", "--family", "slippery", "--jobs", "2"]
+    args += ["--learner", "todirl", "--learner", "maxent"]
     result = runner.invoke(main, args)
     assert result.exit_code == 0, result.output
     data = json.loads((out / "results.json").read_text())
     assert (out / "results.md").read_text().startswith("### Transfer suite")
     assert (out / "transfer.png").stat().st_size > 0
+    assert list(data["families"]) == ["labelled", "slippery"] and data["complete"]
     fam = data["families"]["labelled"]
     assert set(fam["learners"]) == {"todirl", "maxent"}
     # the bookkeeping: summaries are the means of the per-layout scores

@@ -172,6 +172,13 @@ def fig7(
     default=None,
     help="IRL iterations (default: the learners' own; quick: 20).",
 )
+@click.option(
+    "--jobs",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Families run side by side in this many processes (one thread each).",
+)
 @click.option("--quick", is_flag=True, help="Small families and one short run each (smoke test).")
 def transfer(
     out: Path,
@@ -181,6 +188,7 @@ def transfer(
     repetitions: int | None,
     test_layouts: int | None,
     iterations: int | None,
+    jobs: int,
     quick: bool,
 ) -> None:
     """The transfer suite: train on one layout, score on held-out layouts, every learner."""
@@ -208,6 +216,7 @@ def transfer(
     options = {k: v for k, v in given.items() if v is not None}
     options["families"] = family_names or None
     options["learners"] = learner_names or None
+    options["jobs"] = jobs
     config = SuiteConfig.quick_run(**options) if quick else SuiteConfig(**options)
     result = run_transfer(out, config)
     click.echo(result.markdown)
