@@ -45,10 +45,27 @@ class SpecError(ValueError):
                 where.append(f"column {self.column}")
         text = f"{', '.join(where)}: {self.message}" if where else self.message
         if self.source_line is not None:
-            text += f"\n    {self.source_line.rstrip()}"
-            if self.column is not None:
-                text += "\n    " + " " * (self.column - 1) + "^"
+            source, column = _window(self.source_line.rstrip(), self.column)
+            text += f"\n    {source}"
+            if column is not None:
+                text += "\n    " + " " * (column - 1) + "^"
         return text
+
+
+_WIDTH = 100  # the most characters of a source line drawn under a message
+
+
+def _window(line: str, column: int | None) -> tuple[str, int | None]:
+    """A long source line cut to ``_WIDTH`` characters around ``column`` (marked with
+    ``...``), and the caret's column in what is drawn."""
+    if len(line) <= _WIDTH:
+        return line, column
+    at = min(max(column or 1, 1), len(line) + 1)
+    start = max(0, min(at - 1 - _WIDTH // 2, len(line) - _WIDTH))
+    piece = line[start : start + _WIDTH]
+    prefix = "..." if start > 0 else ""
+    suffix = "..." if start + _WIDTH < len(line) else ""
+    return prefix + piece + suffix, None if column is None else at - start + len(prefix)
 
 
 class LabelError(SpecError):

@@ -12,6 +12,7 @@ equivalent, ``diff`` found a difference); 2 a mistake in the input (the
 
 from __future__ import annotations
 
+import os
 import sys
 import warnings
 from collections.abc import Callable, Iterable
@@ -26,6 +27,7 @@ from automata.dfa import DFA
 from automata.errors import MDPError, SpecError
 from automata.render import FORMATS as PICTURE_FORMATS
 from automata.render import RenderError, render
+from todirl.commands import UserError
 from todirl.commands.demo import demo
 from todirl.commands.experiment import experiment
 from todirl.traces import format_trace, parse_trace
@@ -42,14 +44,20 @@ Letter = frozenset[str]
 # --------------------------------------------------------------------------- errors
 
 
-class _UserError(click.ClickException):
-    """A mistake in the input: printed as ``Error: ...``, exit code 2."""
-
-    exit_code = 2
-
-
 def _fail(message: str) -> click.ClickException:
-    return _UserError(message)
+    return UserError(message)
+
+
+def _quiet_broken_pipe() -> None:
+    """Stop quietly when the reader of our output has gone (``todirl check … | head``),
+    as Unix tools do: no message, the exit status of a SIGPIPE death (128 + 13), and
+    stdout pointed at /dev/null so that the final flush cannot fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no real stdout (a test runner's): nothing to flush
+        pass
+    sys.exit(128 + 13)
 
 
 def _warning_printer(fallback: Callable[..., None]) -> Callable[..., None]:
@@ -80,6 +88,8 @@ def _run(action: Callable[[], bool]) -> None:
         raise _fail(str(err)) from None
     except RenderError as err:
         raise _fail(str(err)) from None
+    except BrokenPipeError:
+        _quiet_broken_pipe()
     except OSError as err:
         raise _fail(f"{err.filename or ''}: {err.strerror or err}".lstrip(": ")) from None
     if not ok:
