@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from collections import deque
 from typing import ClassVar
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from automata.envs import enumerate_env, from_gymnasium, state_index
 from automata.errors import MDPError
@@ -438,3 +441,83 @@ def test_enumerate_env_can_start_where_the_env_is() -> None:
     mdp = enumerate_corridor(env, reset=False)
     # from (2, T): left (1, T), right (3, T) (the end); from (1, T): left (0, T)
     assert mdp.state_names == ("(2, True)", "(1, True)", "(3, True)", "(0, True)")
+
+
+# --- two methods agreeing ----------------------------------------------------------
+
+
+class TableEnv(gym.Env):
+    """A deterministic env from a table: ``step`` goes to ``table[s][a]``; ``ends`` terminate."""
+
+    def __init__(self, table: list[list[int]], ends: set[int]) -> None:
+        self.table, self.ends = table, ends
+        self.action_space = gym.spaces.Discrete(len(table[0]))
+        self.observation_space = gym.spaces.Discrete(len(table))
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.s = 0
+        return 0, {}
+
+    def step(self, action):
+        self.s = self.table[self.s][action]
+        return self.s, 0.0, self.s in self.ends, False, {}
+
+
+@st.composite
+def tables(draw):
+    n = draw(st.integers(1, 12))
+    a = draw(st.integers(1, 3))
+    table = [[draw(st.integers(0, n - 1)) for _ in range(a)] for _ in range(n)]
+    ends = draw(st.sets(st.integers(1, n - 1), max_size=n - 1)) if n > 1 else set()
+    return table, ends
+
+
+@settings(max_examples=60, deadline=None)
+@given(tables())
+def test_enumerate_env_finds_the_reachable_part_of_any_table(case) -> None:
+    table, ends = case
+    # reference: breadth-first from 0 by hand, in the same action order
+    order, todo = [0], deque([0])
+    while todo:
+        s = todo.popleft()
+        if s in ends:
+            continue
+        for nxt in table[s]:
+            if nxt not in order:
+                order.append(nxt)
+                todo.append(nxt)
+    mdp = enumerate_env(
+        TableEnv(table, ends), key=lambda e: e.s, restore=lambda e, s: setattr(e, "s", s),
+        labels=lambda e: f"s{e.s}",
+    )  # fmt: skip
+    assert mdp.state_names == tuple(repr(s) for s in order)
+    assert mdp.labels == tuple(frozenset({f"s{s}"}) for s in order)
+    P = mdp.to_dense()
+    for i, s in enumerate(order):
+        for a, nxt in enumerate(table[s]):
+            want = i if s in ends else order.index(nxt)
+            assert P[i, a, want] == 1.0
+
+
+def test_enumerate_env_agrees_with_the_p_table_on_frozenlake() -> None:
+    # FrozenLake's step samples from P with env.np_random even when P is deterministic:
+    # refused by default, exact with one sample per (s, a) when it is deterministic
+    lake = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=False)
+    options = dict(key=lambda e: int(e.s), restore=lambda e, s: setattr(e, "s", s),
+                   labels=lambda e: None, seed=0)  # fmt: skip
+    with pytest.raises(MDPError, match=r"draws from env\.np_random"):
+        enumerate_env(lake, **options)
+    walked = enumerate_env(lake, **options, stochastic="sample")
+    table = from_gymnasium(lake)
+    order = [int(name) for name in walked.state_names]
+    want = table.to_dense()[np.ix_(order, range(4), order)]
+    np.testing.assert_array_equal(walked.to_dense(), want)
+    # slippery: 1500 samples per (s, a) (seeded) estimate P within 0.05 (4 standard deviations)
+    slippery = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
+    estimate = enumerate_env(slippery, **options, stochastic="sample", samples=1500)
+    exact = from_gymnasium(slippery).to_dense()
+    order = [int(name) for name in estimate.state_names]
+    np.testing.assert_allclose(
+        estimate.to_dense(), exact[np.ix_(order, range(4), order)], atol=0.04
+    )
