@@ -51,6 +51,7 @@ class Options:
     seeds: int = 2  # PPO seeds per reward
     eval_episodes: int = 10  # greedy-policy episodes on held-out layouts after training
     max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
+    gamma: float = 0.95  # discount of TODIRL and of PPO (the return R_θ was learned for)
     rewards: str = "learned,sparse"  # which rewards to train PPO with, comma-separated
     out: str = "out/sb3_doorkey"
 
@@ -101,7 +102,7 @@ def learn_reward(opts: Options, task: Any) -> Any:
         raise SystemExit("view_features(env) differs from the enumerated MDP's features")
     prod = product(mdp, task)
     demos = expert_demonstrations(prod, opts.demos, seed=0, horizon=opts.max_steps)
-    engine = TODIRL(gamma=0.95, seed=0, lr=0.01)
+    engine = TODIRL(gamma=opts.gamma, seed=0, lr=0.01)
     engine.fit(prod, demos, opts.irl_iterations, progress=False)
     print(f"TODIRL: {prod.num_states} product states on DoorKey-{opts.train_size} "
           f"layout {opts.train_seed}, {len(demos)} demonstrations, "
@@ -181,7 +182,16 @@ def train(opts: Options, task: Any, reward: str, engine: Any, seed: int) -> dict
             return True
 
     env = make_env(opts, task, reward, engine)
-    model = PPO("MlpPolicy", env, n_steps=256, batch_size=64, seed=seed, verbose=0, device="cpu")
+    model = PPO(
+        "MlpPolicy",
+        env,
+        gamma=opts.gamma,
+        n_steps=256,
+        batch_size=64,
+        seed=seed,
+        verbose=0,
+        device="cpu",
+    )
     model.learn(total_timesteps=opts.steps, callback=Successes())
     held_out = make_env(opts, task, "sparse", None)
     wins = 0
