@@ -581,7 +581,8 @@ def enumerate_minigrid(
         gamma: the discount factor.
         max_states: passed to :func:`~automata.envs.enumerate_env`.
         snapshot: ``"fields"`` (set the state back in place) or ``"deepcopy"``
-            (deep-copy the env; slow, for subclasses with state of their own).
+            (deep-copy the env; slow, for subclasses with state of their own;
+            with ``start="reset"`` only).
         progress: True for a tqdm bar, or a callback ``(expanded, found)``.
 
     Returns:
@@ -602,6 +603,8 @@ def enumerate_minigrid(
         raise MDPError(f"view must be an odd number of cells, 'full' or None, got {view!r}")
     if snapshot not in ("fields", "deepcopy"):
         raise MDPError(f"snapshot must be 'fields' or 'deepcopy', got {snapshot!r}")
+    if snapshot == "deepcopy" and start != "reset":
+        raise MDPError("snapshot='deepcopy' starts from the reset state only (start='reset')")
     base.reset(seed=seed)
     layout = Layout(base)
     _remember(base.grid, layout)

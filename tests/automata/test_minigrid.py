@@ -339,6 +339,8 @@ def test_start_in_the_agents_room_spreads_rho_over_cells_and_directions() -> Non
         enumerate_minigrid(env, labels=[], seed=0, view=None, start={(0, 0, 0): 1.0})
     with pytest.raises(MDPError, match="start must be"):
         enumerate_minigrid(env, labels=[], seed=0, view=None, start="everywhere")
+    with pytest.raises(MDPError, match="deepcopy' starts from the reset state only"):
+        enumerate_minigrid(env, labels=[], seed=0, start="room", snapshot="deepcopy")
 
 
 def test_bad_views_and_envs() -> None:
