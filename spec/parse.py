@@ -629,14 +629,15 @@ class _Builder:
         return ast.Repeat(self.regex(kids[0]), low, high)
 
     def count(self, token: Token) -> int:
-        value = int(str(token))
-        if value > MAX_REPEAT:
+        text = str(token).lstrip("0") or "0"
+        if len(text) > len(str(MAX_REPEAT)) or int(text) > MAX_REPEAT:  # int() has a digit limit
+            shown = text if len(text) <= 12 else f"{text[:12]}... ({len(text)} digits)"
             raise self.at(
                 token,
                 TaskSyntaxError,
-                f"repetition count {value} is too large (at most {MAX_REPEAT})",
+                f"repetition count {shown} is too large (at most {MAX_REPEAT})",
             )
-        return value
+        return int(text)
 
 
 def _strong_release(left: ast.Formula, right: ast.Formula) -> ast.Formula:
