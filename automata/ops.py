@@ -39,6 +39,10 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from automata.mdp import FiniteMDP
 
 from automata.dfa import DFA
 from automata.guards import TRUE, Guard, exclusive_care
@@ -51,6 +55,7 @@ __all__ = [
     "diff",
     "difference",
     "equivalent",
+    "equivalent_on",
     "includes",
     "intersection",
     "is_empty",
@@ -313,6 +318,132 @@ def equivalent(a: DFA, b: DFA) -> Trace | None:
         so no shorter distinguishing trace exists).
     """
     return shortest_accepted(product(a, b, lambda x, y: x != y, minimal=False))
+
+
+def equivalent_on(
+    mdp: FiniteMDP,
+    a: Any,
+    b: Any,
+    *,
+    absorbing: bool = True,
+    unknown_labels: str = "error",
+) -> list[frozenset[str]] | None:
+    """Whether two tasks are the same task *for this MDP*: they agree on every trace it makes.
+
+    A trace the MDP can produce is the list of labels of the states of a run
+    (docs/semantics.md, Semantics 1): it starts in a state with ``ρ(s) > 0`` and
+    follows transitions of positive probability under some action. Two tasks
+    that differ only on traces no policy can generate are the same task here,
+    even when :func:`equivalent` tells them apart.
+
+    With ``absorbing`` (the default) a trace ends where the product would end it
+    (Semantics 5): nothing after the first position one of the tasks accepts is
+    compared, so ``F a & G !b`` and ``!b U a`` are the same task. With
+    ``absorbing=False`` every trace of the MDP is compared, including what
+    follows acceptance.
+
+    It is decided exactly by one breadth-first search over the reachable triples
+    ``(s, q_a, q_b)`` of the MDP with both DFAs: a reachable triple where exactly
+    one DFA accepts is a witness; a triple where both DFAs are in traps is not
+    expanded (no continuation is accepted by either), nor, with ``absorbing``,
+    one where either accepts.
+
+    Args:
+        mdp: an ``automata.FiniteMDP``.
+        a: a task (``.dfa`` and ``.letter``, e.g. a ``spec.Task``) or a bare DFA.
+        b: the same for the second task; each reads the MDP's labels through its
+            own labeling map.
+        absorbing: stop comparing a trace at its first accepted position.
+        unknown_labels: ``"error"``, ``"warn"`` or ``"ignore"``, for MDP label names
+            a task rejects, as :func:`automata.product`.
+
+    Returns:
+        ``None`` if the tasks agree on every such trace, otherwise a shortest
+        trace (the MDP labels of the visited states) on which they disagree.
+
+    Raises:
+        LabelError: an MDP label a task rejects (see ``unknown_labels``).
+        TypeError: ``a`` or ``b`` is neither a task nor a DFA.
+
+    Example:
+        >>> from automata.mdp import FiniteMDP
+        >>> from automata.guards import Guard
+        >>> g, x = Guard.atom("g"), Guard.atom("x")
+        >>> # "F g" against "F g & G !x" on a chain s0 -> s1 (g) where x never holds
+        >>> fg = DFA.from_table([{g: 1, "else": 0}, {"else": 1}], [1], ["g", "x"])
+        >>> safe = intersection(fg, DFA.from_table([{x: 1, "else": 0}, {"else": 1}], [0], ["x"]))
+        >>> mdp = FiniteMDP.from_dense([[[0, 1]], [[0, 1]]], [1, 0], [None, "g"])
+        >>> equivalent_on(mdp, fg, safe) is None, equivalent(fg, safe) is None
+        (True, False)
+    """
+    import numpy as np
+
+    from automata.product_mdp import _dfa_of, letter_of
+
+    if unknown_labels not in ("error", "warn", "ignore"):
+        raise ValueError(
+            f"unknown_labels must be 'error', 'warn' or 'ignore', got {unknown_labels!r}"
+        )
+    dfas = (_dfa_of(a), _dfa_of(b))
+    ignored: set[str] = set()
+
+    def letters(task: Any, dfa: DFA) -> list[Letter]:
+        fn = getattr(task, "letter", dfa.letter)
+        return [
+            letter_of(fn, label, unknown_labels, lambda s=s: f"MDP state {s}", ignored)  # type: ignore[arg-type]
+            for s, label in enumerate(mdp.labels)
+        ]
+
+    letter_a, letter_b = letters(a, dfas[0]), letters(b, dfas[1])
+    if ignored and unknown_labels == "warn":
+        import warnings
+
+        warnings.warn(
+            f"MDP labels name events a task does not know, ignored: {sorted(ignored)}",
+            stacklevel=2,
+        )
+    traps_a, traps_b = dfas[0].traps, dfas[1].traps
+    acc_a, acc_b = dfas[0].accepting, dfas[1].accepting
+    matrix = mdp.transitions
+    A = mdp.num_actions
+
+    def successors(s: int) -> np.ndarray:
+        lo, hi = matrix.indptr[s * A], matrix.indptr[(s + 1) * A]
+        return np.unique(matrix.indices[lo:hi][matrix.data[lo:hi] > 0])
+
+    Triple = tuple[int, int, int]
+    parent: dict[Triple, Triple | None] = {}
+    queue: deque[Triple] = deque()
+    for s in np.flatnonzero(mdp.initial > 0).tolist():
+        start = (s, dfas[0].step(dfas[0].initial, letter_a[s]),
+                 dfas[1].step(dfas[1].initial, letter_b[s]))  # fmt: skip
+        if start not in parent:
+            parent[start] = None
+            queue.append(start)
+    witness = None
+    while queue:
+        triple = queue.popleft()
+        s, p, q = triple
+        in_a, in_b = p in acc_a, q in acc_b
+        if in_a != in_b:
+            witness = triple
+            break
+        if (p in traps_a and q in traps_b) or (absorbing and in_a):
+            continue
+        for t in successors(s).tolist():
+            nxt = (t, dfas[0].step(p, letter_a[t]), dfas[1].step(q, letter_b[t]))
+            if nxt not in parent:
+                parent[nxt] = triple
+                queue.append(nxt)
+    if witness is None:
+        return None
+    trace: list[frozenset[str]] = []
+    node: Triple | None = witness
+    while node is not None:
+        trace.append(mdp.labels[node[0]])
+        node = parent[node]
+    trace.reverse()
+    return trace
 
 
 def includes(a: DFA, b: DFA) -> bool:
