@@ -11,6 +11,9 @@ freezes: arrays are copied, made read-only, and the object cannot be mutated.
 Mistakes raise :class:`automata.errors.MDPError` naming what is wrong — the
 ``(s, a)`` of a bad row and its sum, both sides of a shape mismatch.
 
+:meth:`FiniteMDP.save` / :meth:`FiniteMDP.load` keep an MDP in an ``.npz`` file
+(:mod:`automata.mdp_io`: plain arrays, no pickle, validated on the way back in).
+
 Labels are sets of *event names* (``frozenset[str]``), one per state. Whether a
 name is known is decided by the task when the product is built
 (``task.letter``); see :func:`automata.product` for the policy on unknown names.
@@ -18,9 +21,12 @@ name is known is decided by the task when the product is built
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -71,11 +77,86 @@ def normalize_label(label: LabelLike, *, state: int | None = None) -> Label:
     return names
 
 
-def _normalize_labels(labels: Any) -> tuple[Label, ...]:
-    """One frozenset per state; the length is checked by :class:`FiniteMDP`."""
-    if isinstance(labels, str):
-        raise MDPError("labels must give one label per state, got a string")
-    return tuple(normalize_label(lab, state=s) for s, lab in enumerate(labels))
+def _normalize_labels(labels: Any, num_states: int) -> tuple[Label, ...]:
+    """One frozenset per state, ``num_states`` of them."""
+    if labels is None or isinstance(labels, str):
+        got = "None" if labels is None else "a string"
+        raise MDPError(f"labels must give one label per state: got {got}, expected {num_states}")
+    try:
+        labels = tuple(labels)
+    except TypeError:
+        raise MDPError(
+            f"labels must give one label per state: got {type(labels).__name__} {labels!r}"
+        ) from None
+    if len(labels) != num_states:
+        raise MDPError(
+            f"labels must give one label per state: got {len(labels)} labels, expected {num_states}"
+        )
+    out: list[Label] = []
+    seen: dict[Any, Label] = {}  # most MDPs repeat a few label objects many times
+    for s, label in enumerate(labels):
+        try:
+            out.append(seen[label])
+            continue
+        except (KeyError, TypeError):  # new, or unhashable (a list, a set)
+            pass
+        normal = normalize_label(label, state=s)
+        with contextlib.suppress(TypeError):
+            seen[label] = normal
+        out.append(normal)
+    return tuple(out)
+
+
+def _is_int(value: Any) -> bool:
+    """An int or numpy integer, not a bool (``True`` is no state number)."""
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def _is_real(value: Any) -> bool:
+    """A real number (int, float or numpy's), not a bool, string or complex."""
+    return _is_int(value) or isinstance(value, float | np.floating)
+
+
+def _count(name: str, value: Any) -> int:
+    """A positive integer (a number of states or actions); not a bool, float or string."""
+    if not _is_int(value) or value < 1:
+        raise MDPError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _numbers(value: Any, what: str) -> np.ndarray:
+    """``value`` as a float64 array, refusing what numpy would silently convert or lose.
+
+    Raises:
+        MDPError: for ragged nesting, strings, objects or None entries, and complex
+            numbers with a nonzero imaginary part (naming the first such entry).
+    """
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError) as err:  # ragged nesting, for one
+        raise MDPError(f"{what} is not a rectangular array of numbers ({err})") from None
+    if array.dtype.kind == "c":
+        bad = np.flatnonzero(array.imag.ravel() != 0)
+        if bad.size:
+            at = np.unravel_index(bad[0], array.shape)
+            raise MDPError(f"{what} must be real: entry {tuple(int(k) for k in at)} is {array[at]}")
+        array = array.real
+    if array.dtype.kind not in "biuf":
+        raise MDPError(f"{what} must hold numbers, got dtype {array.dtype}")
+    return np.array(array, dtype=np.float64)
+
+
+def _indices(value: Any, what: str) -> np.ndarray:
+    """A 1-D int64 array of indices (an empty sequence of any dtype is accepted)."""
+    try:
+        array = np.asarray(value)
+    except (TypeError, ValueError) as err:
+        raise MDPError(f"{what} is not a 1-D array of integers ({err})") from None
+    if array.ndim != 1:
+        raise MDPError(f"{what} must be 1-D, got shape {array.shape}")
+    if array.size and array.dtype.kind not in "iu":
+        raise MDPError(f"{what} must be integers, got dtype {array.dtype}")
+    return array.astype(np.int64)
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -89,35 +170,17 @@ def _freeze_csr(matrix: sp.csr_matrix) -> sp.csr_matrix:
     return matrix
 
 
-def _as_csr(transitions: Any) -> sp.csr_matrix:
-    """Copies any sparse matrix or 2-D array into a canonical float64 CSR matrix."""
-    if sp.issparse(transitions):
-        matrix = sp.csr_matrix(transitions, dtype=np.float64, copy=True)
-    else:
-        array = np.asarray(transitions, dtype=np.float64)
-        if array.ndim != 2:
-            raise MDPError(
-                f"transitions must be a sparse or 2-D array of shape (S*A, S), "
-                f"got {array.ndim} dimensions with shape {array.shape}"
-            )
-        matrix = sp.csr_matrix(array)
-    matrix.sum_duplicates()  # also sorts the indices
-    return matrix
-
-
-def _check_transitions(matrix: sp.csr_matrix, num_states: int, num_actions: int) -> None:
-    expected = (num_states * num_actions, num_states)
-    if matrix.shape != expected:
-        raise MDPError(
-            f"transitions have shape {matrix.shape}, expected (S*A, S) = {expected} "
-            f"for S={num_states} states and A={num_actions} actions"
-        )
-    data = matrix.data
-    rows = np.repeat(np.arange(matrix.shape[0]), np.diff(matrix.indptr))
+def _check_entries(
+    data: np.ndarray, locate: Callable[[int], tuple[int, int]], num_actions: int
+) -> None:
+    """Every entry finite and non-negative, checked one by one *before* duplicates are
+    summed (a -1 beside a 2 for the same (s, a, s') sums to a valid-looking 1).
+    ``locate(k)`` gives the (row, column) of entry k, for the message."""
 
     def where(k: int) -> str:
-        s, a = divmod(int(rows[k]), num_actions)
-        return f"(s={s}, a={a}) -> s'={int(matrix.indices[k])}"
+        row, col = locate(k)
+        s, a = divmod(int(row), num_actions)
+        return f"(s={s}, a={a}) -> s'={int(col)}"
 
     bad = np.flatnonzero(~np.isfinite(data))
     if bad.size:
@@ -125,6 +188,44 @@ def _check_transitions(matrix: sp.csr_matrix, num_states: int, num_actions: int)
     bad = np.flatnonzero(data < 0)
     if bad.size:
         raise MDPError(f"transition probability P{where(bad[0])} is {data[bad[0]]} (negative)")
+
+
+def _as_csr(transitions: Any, num_states: int, num_actions: int) -> sp.csr_matrix:
+    """Checks a sparse matrix or 2-D array of shape ``(S*A, S)`` entry by entry and copies
+    it into a canonical float64 CSR matrix (duplicates summed, indices sorted)."""
+    expected = (num_states * num_actions, num_states)
+    if not sp.issparse(transitions):
+        array = _numbers(transitions, "transitions")
+        if array.ndim != 2:
+            raise MDPError(
+                f"transitions must be a sparse or 2-D array of shape (S*A, S), "
+                f"got {array.ndim} dimensions with shape {array.shape}"
+            )
+        transitions = sp.csr_matrix(array) if array.shape == expected else array
+    if tuple(transitions.shape) != expected:
+        raise MDPError(
+            f"transitions have shape {tuple(transitions.shape)}, expected (S*A, S) = "
+            f"{expected} for S={num_states} states and A={num_actions} actions"
+        )
+    if transitions.format == "csr":  # its data holds every stored entry, duplicates too
+        indptr, indices = transitions.indptr, transitions.indices
+        data = _numbers(transitions.data, "transition probabilities")
+
+        def locate(k: int) -> tuple[int, int]:
+            return int(np.searchsorted(indptr, k, side="right")) - 1, int(indices[k])
+
+        _check_entries(data, locate, num_actions)
+        matrix = sp.csr_matrix((data, indices.copy(), indptr.copy()), shape=expected)
+    else:
+        coo = transitions.tocoo()
+        data = _numbers(coo.data, "transition probabilities")
+        _check_entries(data, lambda k: (int(coo.row[k]), int(coo.col[k])), num_actions)
+        matrix = sp.csr_matrix((data, (coo.row, coo.col)), shape=expected)
+    matrix.sum_duplicates()  # also sorts the indices
+    return matrix
+
+
+def _check_row_sums(matrix: sp.csr_matrix, num_actions: int) -> None:
     sums = np.asarray(matrix.sum(axis=1)).ravel()
     bad = np.flatnonzero(np.abs(sums - 1.0) > PROB_TOL)
     if bad.size:
@@ -140,7 +241,7 @@ def _check_transitions(matrix: sp.csr_matrix, num_states: int, num_actions: int)
 
 
 def _check_initial(initial: Any, num_states: int) -> np.ndarray:
-    rho = np.array(initial, dtype=np.float64)
+    rho = _numbers(initial, "initial distribution")
     if rho.shape != (num_states,):
         raise MDPError(
             f"initial distribution has shape {rho.shape}, expected ({num_states},) "
@@ -159,10 +260,15 @@ def _check_initial(initial: Any, num_states: int) -> np.ndarray:
     return _readonly(rho)
 
 
-def _check_names(names: Sequence[str] | None, count: int, what: str) -> tuple[str, ...] | None:
+def _check_names(names: Any, count: int, what: str) -> tuple[str, ...] | None:
     if names is None:
         return None
-    out = tuple(names)
+    if isinstance(names, str):
+        raise MDPError(f"{what} must be a sequence of {count} names, got the string {names!r}")
+    try:
+        out = tuple(names)
+    except TypeError:
+        raise MDPError(f"{what} must be a sequence of {count} names, got {names!r}") from None
     if len(out) != count:
         raise MDPError(f"{what} has {len(out)} names, expected {count}")
     for name in out:
@@ -173,6 +279,21 @@ def _check_names(names: Sequence[str] | None, count: int, what: str) -> tuple[st
         if name in seen:
             raise MDPError(f"{what} must be unique, {name!r} appears twice")
         seen.add(name)
+    return out
+
+
+def _check_feature_shape(shape: Any, d: int) -> tuple[int, ...]:
+    """A tuple of positive integers whose product is ``d``."""
+    if isinstance(shape, str) or not isinstance(shape, tuple | list):
+        raise MDPError(f"feature_shape must be a tuple of positive integers, got {shape!r}")
+    for n in shape:
+        if not _is_int(n) or n < 1:
+            raise MDPError(f"feature_shape must be a tuple of positive integers, got {shape!r}")
+    out = tuple(int(n) for n in shape)
+    if math.prod(out) != d:
+        raise MDPError(
+            f"feature_shape {out} has {math.prod(out)} entries, but features have d={d} columns"
+        )
     return out
 
 
@@ -201,10 +322,15 @@ class FiniteMDP:
         action_names: optional unique names of the actions, length A.
 
     Raises:
-        MDPError: on any inconsistency — shapes, probabilities that are negative,
-            NaN or do not sum to 1 (naming the ``(s, a)`` and the sum), a bad
-            initial distribution, labels or names of the wrong length, features
-            of the wrong shape.
+        MDPError: on any inconsistency — counts that are not positive integers,
+            arrays that are ragged or hold strings, objects or complex numbers
+            (a zero imaginary part is accepted), shapes, probabilities that are
+            negative (entry by entry, before duplicates are summed), NaN or do not
+            sum to 1 (naming the ``(s, a)`` and the sum), a bad initial
+            distribution, labels or names of the wrong length (a string is not a
+            sequence of names), features of the wrong shape, a ``feature_shape``
+            that is not a tuple of positive integers. The O(S) checks (initial
+            distribution, labels) come before anything of size S*A is built.
     """
 
     num_states: int
@@ -220,32 +346,24 @@ class FiniteMDP:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        for name in ("num_states", "num_actions"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise MDPError(f"{name} must be a positive integer, got {value!r}")
-            set_(self, name, int(value))
-        S, A = self.num_states, self.num_actions
+        S = _count("num_states", self.num_states)
+        A = _count("num_actions", self.num_actions)
+        set_(self, "num_states", S)
+        set_(self, "num_actions", A)
+        # the O(S) checks first, so that a wrong S is named before anything of size S*A
+        set_(self, "initial", _check_initial(self.initial, S))
+        set_(self, "labels", _normalize_labels(self.labels, S))
+        gamma = self.gamma
+        if not _is_real(gamma):
+            raise MDPError(f"gamma must be a number in (0, 1], got {gamma!r}")
+        if not 0.0 < float(gamma) <= 1.0:
+            raise MDPError(f"gamma must be in (0, 1], got {gamma}")
+        set_(self, "gamma", float(gamma))
 
-        matrix = _as_csr(self.transitions)
-        _check_transitions(matrix, S, A)
+        matrix = _as_csr(self.transitions, S, A)
+        _check_row_sums(matrix, A)
         matrix.eliminate_zeros()
         set_(self, "transitions", _freeze_csr(matrix))
-        set_(self, "initial", _check_initial(self.initial, S))
-
-        labels = tuple(self.labels) if not isinstance(self.labels, str) else None
-        if labels is None or len(labels) != S:
-            got = "a string" if labels is None else f"{len(labels)} labels"
-            raise MDPError(f"labels must give one label per state: got {got}, expected {S}")
-        set_(self, "labels", tuple(normalize_label(lab, state=s) for s, lab in enumerate(labels)))
-
-        try:
-            gamma = float(self.gamma)
-        except (TypeError, ValueError):
-            raise MDPError(f"gamma must be a number in (0, 1], got {self.gamma!r}") from None
-        if not (0.0 < gamma <= 1.0) or math.isnan(gamma):
-            raise MDPError(f"gamma must be in (0, 1], got {gamma}")
-        set_(self, "gamma", gamma)
 
         self._freeze_features()
         set_(self, "state_names", _check_names(self.state_names, S, "state_names"))
@@ -257,7 +375,7 @@ class FiniteMDP:
             if self.feature_shape is not None:
                 raise MDPError("feature_shape is given but features is None")
             return
-        feats = np.array(self.features, dtype=np.float64)
+        feats = _numbers(self.features, "features")
         if feats.ndim == 1:
             feats = feats[:, None]
         if feats.ndim != 2 or feats.shape[0] != self.num_states:
@@ -269,13 +387,7 @@ class FiniteMDP:
             raise MDPError(f"features of state {row} are not finite")
         set_(self, "features", _readonly(feats))
         if self.feature_shape is not None:
-            shape = tuple(int(n) for n in self.feature_shape)
-            if math.prod(shape) != feats.shape[1]:
-                raise MDPError(
-                    f"feature_shape {shape} has {math.prod(shape)} entries, "
-                    f"but features have d={feats.shape[1]} columns"
-                )
-            set_(self, "feature_shape", shape)
+            set_(self, "feature_shape", _check_feature_shape(self.feature_shape, feats.shape[1]))
 
     # ------------------------------------------------------------------ queries
 
@@ -317,6 +429,44 @@ class FiniteMDP:
         if not 0 <= a < self.num_actions:
             raise MDPError(f"action {a} out of range [0, {self.num_actions})")
 
+    # ------------------------------------------------------------------ files
+
+    def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
+        """Writes the MDP to an ``.npz`` file, atomically (:mod:`automata.mdp_io`).
+
+        Every field is stored as plain numeric arrays (no pickle); the file is
+        written beside ``path`` and moved into place, and an existing file is
+        never replaced silently (as ``Demonstrations.save``).
+
+        Args:
+            path: the file to write (exactly there; no suffix is added).
+            overwrite: allow replacing an existing file.
+
+        Returns:
+            The path written.
+
+        Raises:
+            FileExistsError: if ``path`` exists and ``overwrite`` is False.
+        """
+        from automata.mdp_io import save_mdp
+
+        return save_mdp(self, path, overwrite=overwrite)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> FiniteMDP:
+        """Reads an MDP written by :meth:`save`, validating the file.
+
+        Raises:
+            FileNotFoundError: if there is no such file.
+            MDPError: naming the file and what is wrong: not an npz, damaged or
+                truncated, a missing or unknown array, an array of the wrong type
+                or shape (named, with what was expected), an inconsistent CSR
+                structure, or any check of :class:`FiniteMDP`.
+        """
+        from automata.mdp_io import load_mdp
+
+        return load_mdp(path)
+
     # ------------------------------------------------------------ constructors
 
     @classmethod
@@ -352,14 +502,13 @@ class FiniteMDP:
             >>> mdp.num_states, mdp.num_actions, mdp.labels[1]
             (2, 2, frozenset({'goal'}))
         """
-        array = np.asarray(transitions, dtype=np.float64)
+        array = _numbers(transitions, "dense transitions")
         if array.ndim != 3 or array.shape[0] != array.shape[2]:
             raise MDPError(f"dense transitions must have shape (S, A, S), got {array.shape}")
         S, A, _ = array.shape
         if S == 0 or A == 0:
             raise MDPError(f"dense transitions must have S >= 1 and A >= 1, got {array.shape}")
-        matrix = sp.csr_matrix(array.reshape(S * A, S))
-        return cls(S, A, matrix, initial, _normalize_labels(labels), gamma, features, **kwargs)
+        return cls(S, A, array.reshape(S * A, S), initial, labels, gamma, features, **kwargs)
 
     @classmethod
     def from_sparse(
@@ -392,41 +541,40 @@ class FiniteMDP:
             **kwargs: ``feature_shape``, ``state_names``, ``action_names``.
 
         Raises:
-            MDPError: on arrays of different lengths, indices out of range, or any
-                check of :class:`FiniteMDP`.
+            MDPError: on arrays of different lengths, indices that are not integers
+                or out of range, an entry that is negative or not finite (checked
+                before duplicates are summed), fewer than ``S*A`` entries (checked
+                before anything of that size is allocated), or any check of
+                :class:`FiniteMDP`.
         """
+        S = _count("num_states", num_states)
+        A = _count("num_actions", num_actions)
+        rho = _check_initial(initial, S)  # before anything of size S*A is allocated
+        names = _normalize_labels(labels, S)
         arrays = {
-            "state": np.asarray(state),
-            "action": np.asarray(action),
-            "next_state": np.asarray(next_state),
-            "probability": np.asarray(probability, dtype=np.float64),
+            "state": _indices(state, "state"),
+            "action": _indices(action, "action"),
+            "next_state": _indices(next_state, "next_state"),
         }
-        lengths = {name: arr.shape for name, arr in arrays.items()}
-        if any(arr.ndim != 1 for arr in arrays.values()) or len(set(lengths.values())) != 1:
+        prob = _numbers(probability, "probability")
+        lengths = {name: arr.shape for name, arr in arrays.items()} | {"probability": prob.shape}
+        if prob.ndim != 1 or len(set(lengths.values())) != 1:
             raise MDPError(f"COO arrays must be 1-D of one length, got shapes {lengths}")
-        bounds = {"state": num_states, "action": num_actions, "next_state": num_states}
+        bounds = {"state": S, "action": A, "next_state": S}
         for name, bound in bounds.items():
             arr = arrays[name]
-            if arr.size and not np.issubdtype(arr.dtype, np.integer):
-                raise MDPError(f"{name} must be integers, got dtype {arr.dtype}")
             bad = np.flatnonzero((arr < 0) | (arr >= bound))
             if bad.size:
                 raise MDPError(f"{name}[{bad[0]}] = {arr[bad[0]]} is out of range [0, {bound})")
-        rows = arrays["state"].astype(np.int64) * num_actions + arrays["action"]
-        matrix = sp.coo_matrix(
-            (arrays["probability"], (rows, arrays["next_state"].astype(np.int64))),
-            shape=(num_states * num_actions, num_states),
-        ).tocsr()
-        return cls(
-            num_states,
-            num_actions,
-            matrix,
-            initial,
-            _normalize_labels(labels),
-            gamma,
-            features,
-            **kwargs,
-        )
+        rows = arrays["state"] * A + arrays["action"]
+        _check_entries(prob, lambda k: (int(rows[k]), int(arrays["next_state"][k])), A)
+        if prob.size < S * A:  # every row sums to 1, so it holds an entry
+            raise MDPError(
+                f"S*A = {S}*{A} rows need at least one entry each, "
+                f"but {prob.size} entries are given"
+            )
+        matrix = sp.csr_matrix((prob, (rows, arrays["next_state"])), shape=(S * A, S))
+        return cls(S, A, matrix, rho, names, gamma, features, **kwargs)
 
     @classmethod
     def from_successors(
@@ -445,46 +593,65 @@ class FiniteMDP:
         It is called once per ``(s, a)``; repeated ``s'`` are summed.
 
         Raises:
-            MDPError: if ``successors`` returns something other than pairs
-                ``(probability, next_state)``, or any check of :class:`FiniteMDP`.
+            MDPError: if ``successors`` is not callable or returns something other
+                than an iterable of pairs ``(probability, next_state)`` with a real
+                probability and an integer state in range (``True`` is no state), or
+                any check of :class:`FiniteMDP`.
         """
+        S = _count("num_states", num_states)
+        A = _count("num_actions", num_actions)
+        if not callable(successors):
+            raise MDPError(f"successors must be a function (s, a) -> pairs, got {successors!r}")
+        rho = _check_initial(initial, S)  # before S*A calls
+        names = _normalize_labels(labels, S)
         states: list[int] = []
         actions: list[int] = []
         nexts: list[int] = []
         probs: list[float] = []
-        for s in range(num_states):
-            for a in range(num_actions):
-                for item in successors(s, a):
-                    try:
-                        p, nxt = item
-                    except (TypeError, ValueError):
-                        raise MDPError(
-                            f"successors({s}, {a}) must yield (probability, next_state) pairs, "
-                            f"got {item!r}"
-                        ) from None
-                    if not isinstance(nxt, int | np.integer) or not 0 <= nxt < num_states:
-                        raise MDPError(
-                            f"successors({s}, {a}) names next state {nxt!r}, "
-                            f"not an integer in [0, {num_states})"
-                        )
+        for s in range(S):
+            for a in range(A):
+                for p, nxt in _pairs(successors(s, a), s, a, S):
                     states.append(s)
                     actions.append(a)
-                    nexts.append(int(nxt))
-                    probs.append(float(p))
-        empty = np.zeros(0, dtype=np.int64)
+                    nexts.append(nxt)
+                    probs.append(p)
         return cls.from_sparse(
-            num_states,
-            num_actions,
-            np.asarray(states, dtype=np.int64) if states else empty,
-            np.asarray(actions, dtype=np.int64) if actions else empty,
-            np.asarray(nexts, dtype=np.int64) if nexts else empty,
+            S,
+            A,
+            np.asarray(states, dtype=np.int64),
+            np.asarray(actions, dtype=np.int64),
+            np.asarray(nexts, dtype=np.int64),
             np.asarray(probs, dtype=np.float64),
-            initial,
-            labels,
+            rho,
+            names,
             gamma,
             features,
             **kwargs,
         )
+
+
+def _pairs(result: Any, s: int, a: int, num_states: int) -> Iterable[tuple[float, int]]:
+    """The ``(probability, next_state)`` pairs ``successors(s, a)`` returned, checked:
+    an iterable of pairs, real probabilities, next states ints in range (not bools)."""
+    where = f"successors({s}, {a})"
+    try:
+        items = iter(result)
+    except TypeError:
+        raise MDPError(
+            f"{where} returned {result!r}, expected an iterable of (probability, next_state) pairs"
+        ) from None
+    for item in items:
+        try:
+            p, nxt = item
+        except (TypeError, ValueError):
+            raise MDPError(
+                f"{where} must yield (probability, next_state) pairs, got {item!r}"
+            ) from None
+        if not _is_int(nxt) or not 0 <= nxt < num_states:
+            raise MDPError(f"{where} names next state {nxt!r}, not an integer in [0, {num_states})")
+        if not _is_real(p):
+            raise MDPError(f"{where} gives probability {p!r} to next state {nxt}: not a number")
+        yield float(p), int(nxt)
 
 
 __all__ = ["PROB_TOL", "FiniteMDP", "Label", "LabelLike", "normalize_label"]

@@ -479,7 +479,7 @@ def product(
     Raises:
         LabelError: for a label the task rejects (see ``unknown_labels``).
         MDPError: when the product exceeds ``max_states``, or ``S * |Q|`` is too
-            large to index.
+            large to index; a ``max_states`` that is not a positive integer or None.
 
     Example:
         A two-state chain whose second state is the goal, with ``F goal``:
@@ -503,7 +503,14 @@ def product(
     num_pairs = S * Q
     if num_pairs > MAX_PAIRS:
         raise MDPError(f"S*|Q| = {S}*{Q} pairs is more than this builder indexes ({MAX_PAIRS})")
-    limit = np.iinfo(np.int64).max if max_states is None else int(max_states)
+    if max_states is None:
+        limit = int(np.iinfo(np.int64).max)
+    elif isinstance(max_states, bool | np.bool_) or not isinstance(max_states, int | np.integer):
+        raise MDPError(f"max_states must be a positive integer or None, got {max_states!r}")
+    elif max_states < 1:
+        raise MDPError(f"max_states must be a positive integer or None, got {max_states}")
+    else:
+        limit = int(max_states)
 
     label_id, distinct = _label_table(mdp.labels)
     letters = _letters(task, distinct, label_id, unknown_labels)

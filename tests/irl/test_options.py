@@ -81,7 +81,7 @@ def test_fit_refuses_iterations_that_are_not_a_count(prod_and_counts, iterations
 
 def test_a_diverging_run_stops_with_its_step(prod_and_counts):
     prod, counts = prod_and_counts
-    model = TODIRL(gamma=0.9, seed=0, lr=1e6, eval_every=0, progress=False)
+    model = TODIRL("seed", gamma=0.9, seed=0, lr=1e6, eval_every=0, progress=False)
     with pytest.raises(FloatingPointError, match=r"step 2: the training diverged: .*lr=1e\+06"):
         model.fit(prod, counts, iterations=15)
 
@@ -90,7 +90,7 @@ def test_a_large_but_recovering_step_is_not_divergence(prod_and_counts):
     # lr = 1 drops L_D to about −6 000 per demonstrated action at step 2 and recovers:
     # the values stay far inside float64's resolution, so training goes on
     prod, counts = prod_and_counts
-    model = TODIRL(gamma=0.9, seed=0, lr=1.0, eval_every=0, progress=False)
+    model = TODIRL("seed", gamma=0.9, seed=0, lr=1.0, eval_every=0, progress=False)
     history = model.fit(prod, counts, iterations=15)
     per_action = np.array(history.log_likelihood) / counts.sum()
     assert per_action.min() < -1000 and per_action[-1] > -20
