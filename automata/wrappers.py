@@ -26,8 +26,9 @@ Gymnasium is imported by this module only (``pip install "todirl[gym]"``);
 
 from __future__ import annotations
 
+import functools
 import warnings
-from collections.abc import Callable, Hashable, Iterable, Iterator
+from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, Literal, SupportsFloat
 
@@ -330,8 +331,9 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.observation_space = task_observation_space(env.observation_space, Q, observation)
         if observation == "onehot":
             inner = env.observation_space
-            size = int(np.prod(inner.shape))
-            self._flat = len(inner.shape) == 1
+            shape = tuple(inner.shape or ())
+            size = int(np.prod(shape))
+            self._flat = len(shape) == 1
             self._size = size
             # one template per q: zeros where the observation goes, then onehot(q)
             self._templates = np.zeros((Q, size + Q), dtype=inner.dtype)
@@ -456,7 +458,7 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
 
     def __init__(
         self,
-        env_fns: Iterable[Callable[[], gym.Env]],
+        env_fns: Sequence[Callable[[], gym.Env]],
         task: Any,
         *,
         labels: LabelFn,
@@ -518,7 +520,7 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
             label = labels(bases[i])
             k = cache.get(label if label is None or label.__class__ is str else frozenset(label))
             if k is None:
-                k = self._label_columns.column(label, lambda i=i: self._where(i))
+                k = self._label_columns.column(label, functools.partial(self._where, i))
             columns[i] = k
 
     def _where(self, i: int) -> str:

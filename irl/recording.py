@@ -140,7 +140,8 @@ def record(
     mdp_states, dfa_states, actions = [], [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seeds[episode])
-        s_list, q_list, a_list = [state_index(env)], [_task_state(env)], []
+        s_list, q_list = [state_index(env)], [_task_state(env)]
+        a_list: list[int] = []
         done = bool(absorbing[q_list[0]])  # an absorbing start takes no action (T = 0)
         while not done and (max_steps is None or len(a_list) < max_steps):
             action = policy(obs)

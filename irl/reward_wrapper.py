@@ -180,6 +180,9 @@ class LearnedReward:
 class _Exported(torch.nn.Module):
     """forward(obs (B, d) float, q (B,) int64, action (B,) int64; -1: terminal) -> (B,)."""
 
+    q_ids: torch.Tensor
+    a_ids: torch.Tensor
+
     def __init__(self, model: torch.nn.Module, layout: FeatureLayout) -> None:
         super().__init__()
         self.model = model
@@ -431,9 +434,9 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
         )
 
     def reset(
-        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
-        obs, infos = self.env.reset(seed=seed, options=options)
+        obs, infos = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         feats = self._read()
         if not self._checked:
             self.learned.check(self.table, self.learned.layout.num_actions, feats[0])

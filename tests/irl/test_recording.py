@@ -150,8 +150,19 @@ def test_minigrid_doorkey_recording() -> None:
     env = gym.make("MiniGrid-DoorKey-5x5-v0")
     mdp = minigrid.enumerate_minigrid(env, labels=names, view=None, seed=3)
     prod = product(mdp, door_task)
+
+    class MDPActions(gym.ActionWrapper):  # MDP action i is MiniGrid's DEFAULT_ACTIONS[i]
+        def __init__(self, inner):
+            super().__init__(inner)
+            self.action_space = gym.spaces.Discrete(len(minigrid.DEFAULT_ACTIONS))
+
+        def action(self, action):
+            return minigrid.DEFAULT_ACTIONS[int(action)]
+
     wrapped_env = TaskWrapper(
-        gym.make("MiniGrid-DoorKey-5x5-v0"), door_task, labels=minigrid.label_function(names)
+        MDPActions(gym.make("MiniGrid-DoorKey-5x5-v0")),
+        door_task,
+        labels=minigrid.label_function(names),
     )
     rng = np.random.default_rng(0)
     demos = record(
