@@ -22,7 +22,7 @@ from torch import nn
 from irl.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from irl.models import BCNet, FeatureLayout
 from irl.solvers import threads_for
-from irl.todirl import _progress, demo_counts
+from irl.todirl import _check_device, _check_int, _check_number, _progress, demo_counts
 
 __all__ = ["BCHistory", "BCOptions", "BehaviourCloning"]
 
@@ -60,14 +60,14 @@ class BCOptions:
             object.__setattr__(self, "dtype", names.get(self.dtype, str(self.dtype)))
         if self.dtype not in _DTYPES:
             raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        if self.device is not None:
-            object.__setattr__(self, "device", str(self.device))
-        if not self.lr > 0:
-            raise ValueError(f"lr must be positive, got {self.lr}")
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
-        if self.eval_every < 0:
-            raise ValueError(f"eval_every must be >= 0, got {self.eval_every}")
+        set_ = object.__setattr__
+        set_(self, "device", _check_device(self.device))
+        set_(self, "lr", _check_number("lr", self.lr, positive=True))
+        set_(self, "weight_decay", _check_number("weight_decay", self.weight_decay))
+        set_(self, "batch_size", _check_int("batch_size", self.batch_size, low=1))
+        set_(self, "eval_every", _check_int("eval_every", self.eval_every, low=0))
+        if self.threads is not None:
+            set_(self, "threads", _check_int("threads", self.threads, low=1))
 
 
 @dataclass

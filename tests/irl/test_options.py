@@ -108,3 +108,21 @@ def test_the_resolution_bound_is_the_dtype_epsilon_times_the_values():
     small = VALUE_RESOLUTION / torch.finfo(torch.float32).eps
     with pytest.raises(FloatingPointError, match=r"torch\.float32 resolves"):
         _check_diverged(torch.tensor([1.01 * small], dtype=torch.float32), 1, 0.1)
+
+
+@pytest.mark.parametrize(
+    ("option", "value", "message"),
+    [
+        ("lr", math.nan, "lr must be a finite number > 0, got nan"),
+        ("batch_size", 0, "batch_size must be an integer >= 1, got 0"),
+        ("batch_size", 12.5, "batch_size must be an integer >= 1, got 12.5"),
+        ("weight_decay", -1, "weight_decay must be a finite number >= 0"),
+        ("device", "warp", "device 'warp' is not a torch device"),
+    ],
+    ids=lambda v: repr(v)[:20],
+)
+def test_behaviour_cloning_options_are_checked_the_same_way(option, value, message):
+    from irl import BehaviourCloning
+
+    with pytest.raises(ValueError, match=message):
+        BehaviourCloning(**{option: value})
