@@ -508,7 +508,8 @@ class FiniteMDP:
         S, A, _ = array.shape
         if S == 0 or A == 0:
             raise MDPError(f"dense transitions must have S >= 1 and A >= 1, got {array.shape}")
-        return cls(S, A, array.reshape(S * A, S), initial, labels, gamma, features, **kwargs)
+        names = _normalize_labels(labels, S)
+        return cls(S, A, array.reshape(S * A, S), initial, names, gamma, features, **kwargs)
 
     @classmethod
     def from_sparse(

@@ -21,6 +21,7 @@ import zipfile
 import zlib
 from collections.abc import Collection
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -122,7 +123,7 @@ def _read_member(
                 f"but the archive holds {held} bytes for it"
             )
         buffer = bytearray(nbytes)
-        got = handle.readinto(buffer) if nbytes else 0
+        got = cast(zipfile.ZipExtFile, handle).readinto(buffer) if nbytes else 0
         if got != nbytes or handle.read(1):  # reading to the end checks the CRC
             raise error(f"{path}: array {name!r} holds {got} of its {nbytes} bytes")
     array = np.frombuffer(buffer, dtype=dtype)

@@ -13,7 +13,7 @@ import functools
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import torch
@@ -281,12 +281,15 @@ class BehaviourCloning:
             sizes = [*shape, layout.num_dfa_states, layout.num_actions]
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{path}: bad configuration ({err})") from None
-        model = build_model(
-            path,
-            functools.partial(BCNet, shape, layout.num_dfa_states, layout.num_actions),
-            state,
-            args=sizes,
-            where="the BC network",
+        model = cast(
+            BCNet,
+            build_model(
+                path,
+                functools.partial(BCNet, shape, layout.num_dfa_states, layout.num_actions),
+                state,
+                args=sizes,
+                where="the BC network",
+            ),
         )
         model.to(engine.device, engine._dtype)
         try:

@@ -29,7 +29,6 @@ the same target left behind (:func:`automata.atomic.atomic_writer` names them
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import json
 import os
@@ -44,6 +43,11 @@ from torch import nn
 
 from automata.atomic import atomic_writer
 
+try:
+    import fcntl
+except ImportError:  # no advisory locks (Windows): stale temporaries are then left alone
+    fcntl = None  # type: ignore[assignment]
+
 __all__ = [
     "CHECKPOINT_FORMAT",
     "CHECKPOINT_VERSION",
@@ -51,6 +55,7 @@ __all__ = [
     "build_model",
     "load_checkpoint",
     "model_class",
+    "remove_stale_temporaries",
     "save_checkpoint",
     "weights_digest",
 ]
@@ -120,7 +125,8 @@ def save_checkpoint(
         "sha256": weights_digest(kind, text, weights),
     }
     with atomic_writer(path) as handle:
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)  # in use: not stale for another save
+        if fcntl is not None:  # in use: not stale for another save
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
         torch.save(payload, handle)
     return path
 
@@ -131,13 +137,18 @@ def remove_stale_temporaries(path: Path) -> list[Path]:
     Only names :func:`automata.atomic.atomic_writer` makes for this target
     (``.NAME.`` + 8 characters of :func:`tempfile.mkstemp` + ``.tmp``) are
     considered, and only those no process holds locked (a save locks its
-    temporary file while it writes; a killed one's lock is gone).
+    temporary file while it writes; a killed one's lock is gone). A save that
+    has created its temporary but not yet locked it (microseconds) could lose it
+    to a concurrent save of the same target; it then fails loudly in
+    ``os.replace``, never writes a wrong file. Without ``fcntl`` nothing is removed.
 
     Returns:
         The files removed.
     """
     pattern = re.compile(re.escape(f".{path.name}.") + r"[a-z0-9_]{8}\.tmp")
-    removed = []
+    removed: list[Path] = []
+    if fcntl is None:  # a live save cannot be told from a dead one
+        return removed
     try:
         candidates = [p for p in path.parent.iterdir() if pattern.fullmatch(p.name)]
     except FileNotFoundError:  # the folder does not exist yet
