@@ -499,6 +499,9 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         self._paid = np.zeros(n, dtype=bool)
         self._episodes = np.full(n, -1, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
+        self._everyone = np.ones(n, dtype=bool)  # the "_key" masks of the infos: all set
+        self._everyone.flags.writeable = False
+        self._letter_objects = np.empty(0, dtype=object)
 
     @contextmanager
     def _sub_env_space(self) -> Iterator[None]:
@@ -509,19 +512,17 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         finally:
             self.single_observation_space = self._task_space
 
-    def _read_columns(self, which: Iterable[int]) -> None:
-        cache, columns, bases, labels = (
-            self._label_columns.cache,
-            self.columns,
-            self._bases,
-            self.labels,
-        )
+    def _read_columns(self, which: Iterable[int]) -> list[int]:
+        """The table columns of the labels of sub-environments ``which`` (a Python list)."""
+        cache, bases, labels = self._label_columns.cache, self._bases, self.labels
+        out = []
         for i in which:
             label = labels(bases[i])
             k = cache.get(label if label is None or label.__class__ is str else frozenset(label))
             if k is None:
                 k = self._label_columns.column(label, functools.partial(self._where, i))
-            columns[i] = k
+            out.append(k)
+        return out
 
     def _where(self, i: int) -> str:
         episode, steps = int(self._episodes[i]), int(self._steps[i])
@@ -537,17 +538,14 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
 
     def _info(self, infos: dict[str, Any]) -> dict[str, Any]:
         q, table = self.task_state, self.table
-        everyone = np.ones(self.num_envs, dtype=bool)
-        letters = np.empty(self.num_envs, dtype=object)
-        letters[:] = [table.letters[k] for k in self.columns.tolist()]
-        for key, value in (
-            ("task_state", q.copy()),
-            ("letter", letters),
-            ("accepted", table.accepting[q]),
-            ("failed", table.failure[q]),
-        ):
-            infos[key] = value
-            infos["_" + key] = everyone
+        if len(self._letter_objects) != len(table.letters):  # the table grew a column
+            self._letter_objects = np.empty(len(table.letters), dtype=object)
+            self._letter_objects[:] = table.letters
+        everyone = self._everyone
+        infos["task_state"], infos["_task_state"] = q.copy(), everyone
+        infos["letter"], infos["_letter"] = self._letter_objects[self.columns], everyone
+        infos["accepted"], infos["_accepted"] = table.accepting[q], everyone
+        infos["failed"], infos["_failed"] = table.failure[q], everyone
         return infos
 
     def reset(
@@ -563,7 +561,7 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         self._episodes[which] += 1
         self._steps[which] = 0
         self._paid[which] = False
-        self._read_columns(which.tolist())
+        self.columns[which] = self._read_columns(which.tolist())
         self.task_state[which] = self.table.step(self.table.initial, self.columns[which])
         return self._observe(obs), self._info(infos)
 
@@ -572,17 +570,24 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         with self._sub_env_space():
             obs, env_rewards, terminated, truncated, infos = super().step(actions)
         table = self.table
-        self._episodes[resets] += 1
-        self._steps[resets] = 0
-        self._steps[~resets] += 1
-        self._paid[resets] = False
-        self._read_columns(range(self.num_envs))
-        q_from = np.where(resets, table.initial, self.task_state)
+        self._steps += 1
+        any_reset = resets.any()
+        if any_reset:
+            self._episodes += resets
+            self._steps[resets] = 0
+            self._paid[resets] = False
+        self.columns = np.array(self._read_columns(range(self.num_envs)), dtype=np.int64)
+        q_from = np.where(resets, table.initial, self.task_state) if any_reset else self.task_state
         q = self.task_state = table.step(q_from, self.columns)
-        absorbing = table.absorbing[q] & ~resets
+        absorbing = table.absorbing[q]
+        if any_reset:
+            absorbing &= ~resets
         pays = absorbing & ~self._paid
-        self._paid |= pays
-        task_rewards = np.where(pays, self._task_reward[q], 0.0)
+        if pays.any():
+            self._paid |= pays
+            task_rewards = np.where(pays, self._task_reward[q], 0.0)
+        else:
+            task_rewards = np.zeros(self.num_envs)
         if self.terminate:
             terminated = terminated | absorbing
             self._autoreset_envs = terminated | truncated

@@ -10,8 +10,11 @@ with a fixed action sequence:
    sub-env, and as a ``TaskVectorEnv`` (labels per sub-env, the rest batched),
    per sub-env per step; and the batched DFA step alone (``DFATable.step``).
 3. The learned reward (``irl.RewardWrapper``, one forward of the seed's
-   2 x 80 MLP per step; ``VectorRewardWrapper``, one batched forward for 64)
-   beside the step time of FrozenLake itself and of the task wrapper.
+   2 x 80 MLP per step; ``VectorRewardWrapper`` on a ``TaskVectorEnv``, one
+   batched forward for 64) beside the step time of FrozenLake itself.
+
+The envs compared in a section take turns within each round (the best round
+of each is kept), so that a busy host slows them alike.
 
 Targets (issue 12): wrapper overhead <= 5 us per step (single env) and
 <= 1 us per sub-env per step on a vector of 64.
@@ -23,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -58,16 +60,23 @@ def _labels(u: Any) -> str | None:
     return "a" if u.pos == 5 else ("b" if u.pos == 11 else None)
 
 
-def _time_steps(env: Any, actions: list[Any], repeats: int) -> float:
-    """Best seconds per step over ``repeats`` rounds (one reset before each round)."""
-    best = float("inf")
+def _round(env: Any, actions: list[Any]) -> float:
+    """Seconds per step of one round (after a reset)."""
+    env.reset(seed=0)
+    step = env.step
+    t0 = time.perf_counter()
+    for a in actions:
+        step(a)
+    return (time.perf_counter() - t0) / len(actions)
+
+
+def _best_interleaved(envs: dict[str, Any], actions: list[Any], repeats: int) -> dict[str, float]:
+    """Best seconds per step of each env over ``repeats`` rounds, the envs taking turns
+    within each round, so that a busy host slows all of them alike."""
+    best = dict.fromkeys(envs, float("inf"))
     for _ in range(repeats):
-        env.reset(seed=0)
-        step = env.step
-        t0 = time.perf_counter()
-        for a in actions:
-            step(a)
-        best = min(best, (time.perf_counter() - t0) / len(actions))
+        for name, env in envs.items():
+            best[name] = min(best[name], _round(env, actions))
     return best
 
 
@@ -95,28 +104,45 @@ def main(argv: list[str] | None = None) -> None:
     rng = np.random.default_rng(0)
     actions = rng.integers(2, size=opts.steps).tolist()
 
-    print(f"1. single env, per step (best of {opts.repeats} x {opts.steps} steps)")
-    raw = _time_steps(Counter(), actions, opts.repeats)
+    print(f"1. single env, per step (best of {opts.repeats} interleaved rounds of {opts.steps})")
+    single = _best_interleaved(
+        {
+            "raw counter env": Counter(),
+            **{
+                f"TaskWrapper(observation={mode!r})": TaskWrapper(
+                    Counter(), task, labels=_labels, observation=mode, terminate=False
+                )
+                for mode in ("dict", "onehot")
+            },
+        },
+        actions,
+        opts.repeats,
+    )
+    raw = single.pop("raw counter env")
     _row("raw counter env", raw)
-    for mode in ("dict", "onehot"):
-        env = TaskWrapper(Counter(), task, labels=_labels, observation=mode, terminate=False)
-        _row(f"TaskWrapper(observation={mode!r})", _time_steps(env, actions, opts.repeats), raw)
+    for name, seconds in single.items():
+        _row(name, seconds, raw)
 
     print(f"\n2. SyncVectorEnv of {VECTOR}, per sub-env per step")
     vsteps = max(opts.steps // VECTOR, 50)
     vactions = [rng.integers(2, size=VECTOR) for _ in range(vsteps)]
-
-    def vector(make: Callable[[], Any]) -> float:
-        venv = gym.vector.SyncVectorEnv([make] * VECTOR)
-        return _time_steps(venv, vactions, opts.repeats)
-
-    vraw = vector(Counter)
+    vector = _best_interleaved(
+        {
+            "raw sub-envs": gym.vector.SyncVectorEnv([Counter] * VECTOR),
+            "TaskWrapper in each sub-env": gym.vector.SyncVectorEnv(
+                [lambda: TaskWrapper(Counter(), task, labels=_labels, terminate=False)] * VECTOR
+            ),
+            "TaskVectorEnv (one batched DFA step)": TaskVectorEnv(
+                [Counter] * VECTOR, task, labels=_labels, terminate=False
+            ),
+        },
+        vactions,
+        opts.repeats,
+    )
+    vraw = vector.pop("raw sub-envs")
     _row("raw sub-envs", vraw, per=VECTOR)
-    vtask = vector(lambda: TaskWrapper(Counter(), task, labels=_labels, terminate=False))
-    _row("TaskWrapper in each sub-env", vtask, vraw, per=VECTOR)
-    batched = TaskVectorEnv([Counter] * VECTOR, task, labels=_labels, terminate=False)
-    _row("TaskVectorEnv (one batched DFA step)", _time_steps(batched, vactions, opts.repeats),
-         vraw, per=VECTOR)  # fmt: skip
+    for name, seconds in vector.items():
+        _row(name, seconds, vraw, per=VECTOR)
     table = DFATable(task)
     q = np.zeros(VECTOR, dtype=np.int64)
     cols = rng.integers(len(table.letters), size=VECTOR)
@@ -136,7 +162,7 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     import spec
     from automata import product
     from automata.envs import from_gymnasium
-    from automata.wrappers import TaskWrapper
+    from automata.wrappers import TaskVectorEnv, TaskWrapper
     from irl import TODIRL, sample_demonstrations
     from irl.reward_wrapper import RewardWrapper, VectorRewardWrapper
 
@@ -166,32 +192,43 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     def task_lake() -> Any:
         return TaskWrapper(lake(), task, labels=labels, terminate=False)
 
-    steps = max(opts.steps // 4, 1000)
-    actions = rng.integers(4, size=steps).tolist()
-    raw = _time_steps(lake(), actions, opts.repeats)
-    _row("FrozenLake 4x4 step", raw)
-    wrapped = _time_steps(task_lake(), actions, opts.repeats)
-    _row("+ TaskWrapper", wrapped, raw)
-
     def features(u: Any) -> np.ndarray:
         return eye[u.s]
 
-    learned = _time_steps(RewardWrapper(task_lake(), engine, features=features), actions, 3)
-    _row("+ RewardWrapper (one row per step, CPU)", learned, wrapped)
+    steps = max(opts.steps // 4, 1000)
+    actions = rng.integers(4, size=steps).tolist()
+    single = _best_interleaved(
+        {
+            "FrozenLake 4x4 step": lake(),
+            "+ TaskWrapper": task_lake(),
+            "+ RewardWrapper (one row per step, CPU)": RewardWrapper(
+                task_lake(), engine, features=features
+            ),
+        },
+        actions,
+        opts.repeats,
+    )
+    _row("FrozenLake 4x4 step", single["FrozenLake 4x4 step"])
+    _row("+ TaskWrapper", single["+ TaskWrapper"], single["FrozenLake 4x4 step"])
+    name = "+ RewardWrapper (one row per step, CPU)"
+    _row(name, single[name], single["+ TaskWrapper"])
     vsteps = max(steps // VECTOR, 30)
     vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]
-    venv = gym.vector.SyncVectorEnv([task_lake] * VECTOR)
-    vwrapped = _time_steps(venv, vactions, opts.repeats)
-    _row(f"SyncVectorEnv({VECTOR}) of TaskWrapper lakes, per sub-env", vwrapped, per=VECTOR)
-    vreward = VectorRewardWrapper(
-        gym.vector.SyncVectorEnv([task_lake] * VECTOR), engine, features=features
+    vector = _best_interleaved(
+        {
+            "lakes": TaskVectorEnv([lake] * VECTOR, task, labels=labels, terminate=False),
+            "rewards": VectorRewardWrapper(
+                TaskVectorEnv([lake] * VECTOR, task, labels=labels, terminate=False),
+                engine,
+                features=features,
+            ),
+        },
+        vactions,
+        opts.repeats,
     )
-    _row(
-        "+ VectorRewardWrapper (one batched forward), per sub-env",
-        _time_steps(vreward, vactions, 3),
-        vwrapped,
-        per=VECTOR,
-    )
+    _row(f"TaskVectorEnv of {VECTOR} lakes, per sub-env", vector["lakes"], per=VECTOR)
+    _row("+ VectorRewardWrapper (one batched forward), per sub-env", vector["rewards"],
+         vector["lakes"], per=VECTOR)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -13,7 +13,9 @@ The loop of docs/runtime.md end to end:
    and one-hot q (``TaskWrapper(observation="onehot")``), once with the
    learned reward (``irl.RewardWrapper``) and once with MiniGrid's own sparse
    reward, for the same number of environment steps and ``--seeds`` seeds;
-3. it prints the success rate (the task accepted) against environment steps,
+3. it prints how well R_θ transfers when the dynamics are known (its soft
+   policy's success within the episode limit on held-out enumerated layouts),
+   the success rate (the task accepted) against environment steps,
    and the greedy policy's success on ``--eval_episodes`` held-out layouts, and
    writes ``results.json`` and ``success.png`` to ``--out``.
 
@@ -53,6 +55,7 @@ class Options:
     max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
     gamma: float = 0.95  # discount of TODIRL and of PPO (the return R_θ was learned for)
     rewards: str = "learned,sparse"  # which rewards to train PPO with, comma-separated
+    plan_layouts: int = 3  # held-out layouts of train_size on which R_θ is planned with
     out: str = "out/sb3_doorkey"
 
 
@@ -108,6 +111,30 @@ def learn_reward(opts: Options, task: Any) -> Any:
           f"layout {opts.train_seed}, {len(demos)} demonstrations, "
           f"{opts.irl_iterations} steps")  # fmt: skip
     return engine
+
+
+def planning_check(opts: Options, task: Any, engine: Any) -> list[dict[str, float]]:
+    """Does R_θ transfer with the dynamics known? Its soft policy on held-out enumerated
+    layouts: the probability of success within ``max_steps`` beside the uniform policy's."""
+    import gymnasium as gym
+
+    from automata import product
+    from automata.minigrid import enumerate_minigrid
+    from irl.evaluation import success_within
+
+    rows = []
+    for k in range(opts.plan_layouts):
+        seed = 10_000 + k
+        env = gym.make(f"MiniGrid-DoorKey-{opts.train_size}x{opts.train_size}-v0")
+        prod = product(enumerate_minigrid(env, labels=ATOMS, view=7, seed=seed), task)
+        soft = engine.policy(prod)
+        uniform = np.full_like(soft, 1.0 / soft.shape[1])
+        learned = success_within(prod, soft, opts.max_steps)
+        chance = success_within(prod, uniform, opts.max_steps)
+        rows.append({"layout": seed, "learned": learned, "uniform": chance})
+        print(f"planning with R_θ on held-out layout {seed}: success within "
+              f"{opts.max_steps} steps {learned:.3f} (uniform policy {chance:.3f})")  # fmt: skip
+    return rows
 
 
 def feature_observation(env: Any) -> Any:
@@ -258,6 +285,8 @@ def main(opts: Options) -> dict[str, Any]:
         raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse")
     engine = learn_reward(opts, task) if "learned" in chosen else None
     results: dict[str, Any] = {"options": dataclasses.asdict(opts), "runs": {}}
+    if engine is not None:
+        results["planning"] = planning_check(opts, task, engine)
     for reward in chosen:
         runs = []
         for seed in range(opts.seeds):

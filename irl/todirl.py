@@ -748,7 +748,8 @@ class _MaxEntEngine:
         model, layout = self._require_fitted()
         kind = type(model)
         if MODEL_CLASSES.get(kind.__name__) is kind:  # the project's: rebuilt by class name
-            spec: dict[str, Any] = {"class": kind.__name__, "args": model.checkpoint_args()}
+            args = model.checkpoint_args()  # type: ignore[operator]  # each defines it
+            spec: dict[str, Any] = {"class": kind.__name__, "args": args}
         else:
             spec = {"class": "custom", "module": kind.__module__, "qualname": kind.__qualname__}
             rebuild = getattr(model, "checkpoint_args", None)
