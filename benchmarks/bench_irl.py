@@ -143,11 +143,11 @@ def _counts(prod, seed: int = 0) -> np.ndarray:
 NETWORKS = ("seed", "state")
 
 
-def _reward_model(network: str, prod) -> torch.nn.Module | None:
-    """The seed's MLP on obs ⊕ q ⊕ a (irl's default, None) or the grid-world's
-    action-free MLP on obs ⊕ q, which the engine evaluates once per state."""
+def _reward_model(network: str, prod) -> torch.nn.Module | str:
+    """The seed's MLP on obs ⊕ q ⊕ a (by name) or the action-free MLP on obs ⊕ q,
+    which the engine evaluates once per state."""
     if network == "seed":
-        return None
+        return "seed"
     from irl.models import FeatureLayout, build_reward_model
 
     return build_reward_model("state", FeatureLayout.of(prod), seed=0)

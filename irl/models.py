@@ -35,6 +35,7 @@ __all__ = [
     "BCNet",
     "FeatureLayout",
     "LayoutError",
+    "LevelCostRewardMLP",
     "PairInputs",
     "RewardMLP",
     "StagewiseRewardMLP",
@@ -426,12 +427,104 @@ class StagewiseRewardMLP(nn.Module):
         return out.reshape(batch)
 
 
+class LevelCostRewardMLP(nn.Module):
+    """TODIRL's default: a level per DFA state, minus a learned non-negative cost.
+
+        R_θ(s, q) = c · ℓ_q − α · softplus(MLP(obs(s) ⊕ onehot(q)))
+
+    ℓ_q is a free parameter per DFA state (zero at the start); the MLP is the seed's
+    (2 × 80, ReLU) without the action input. Why this shape (docs/reward-models.md):
+
+    * **Attraction comes only from the task's stages.** The feature part can only
+      cost (it is ≤ 0), so no observation is worth more than its stage's level
+      c · ℓ_q: the level differences carry progress, and a view never seen in a
+      stage cannot become a place to park in it, whatever the network extrapolates
+      there. Unconstrained networks learn bumps of reward where the demonstrations
+      went (the MaxEnt gradient is the difference of visit counts); those bumps
+      are shaping of the training layout, and on a new layout the agent parks on
+      them (a head per stage on DoorKey, one MLP on obs ⊕ q on the seed's grid).
+    * **Local costs still transfer**: cells the expert avoids whatever the stage
+      (mud, hazards the task does not name) get a cost from their features.
+    * **No action input**: a reward of (s, a) can absorb the training layout's
+      shaping γΦ(x') − Φ(x) (see :class:`StateOnlyRewardMLP`).
+    * **c and α set how fast each part moves under the optimiser** (Adam moves a
+      parameter by about lr per step): the levels by c · lr, so stage values of
+      tens are reached within the default 150 steps; the cost α times slower
+      than the network's raw output.
+
+    Inputs as the engines build them, ``obs(s) ⊕ onehot(q) ⊕ onehot(a)``; the
+    action part is ignored, so an absorbing state's terminal reward (action
+    zeroed) is the same function. With ``num_dfa_states = 0`` (the memoryless
+    input) it is a cost of obs(s) alone.
+
+    Args:
+        feature_dim: d.
+        num_dfa_states: |Q|.
+        num_actions: A.
+        hidden: hidden widths of the cost MLP.
+        seed: seeds the initialisation.
+        level_scale: c.
+        cost_scale: α.
+    """
+
+    #: the engines evaluate it once per state (see the module docstring)
+    reads_action = False
+
+    def __init__(
+        self,
+        feature_dim: int,
+        num_dfa_states: int,
+        num_actions: int,
+        hidden: Sequence[int] = (80, 80),
+        *,
+        seed: int = 0,
+        level_scale: float = 30.0,
+        cost_scale: float = 0.3,
+    ) -> None:
+        super().__init__()
+        _check_widths(feature_dim, num_dfa_states, num_actions, stages=False)
+        if not (level_scale > 0 and cost_scale > 0):
+            raise ValueError(
+                f"level_scale and cost_scale must be positive; got {level_scale}, {cost_scale}"
+            )
+        self.feature_dim = int(feature_dim)
+        self.num_dfa_states = int(num_dfa_states)
+        self.num_actions = int(num_actions)
+        self.hidden = tuple(int(h) for h in hidden)
+        self.level_scale = float(level_scale)
+        self.cost_scale = float(cost_scale)
+        generator = torch.Generator().manual_seed(int(seed))
+        self.cost = _mlp(self.feature_dim + self.num_dfa_states, self.hidden, generator)
+        self.levels = nn.Parameter(torch.zeros(self.num_dfa_states, dtype=torch.float64))
+
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor keywords, saved with a checkpoint (:func:`rebuild_reward_model`)."""
+        return {
+            "feature_dim": self.feature_dim,
+            "num_dfa_states": self.num_dfa_states,
+            "num_actions": self.num_actions,
+            "hidden": list(self.hidden),
+            "level_scale": self.level_scale,
+            "cost_scale": self.cost_scale,
+        }
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, D) inputs → (B,) rewards ``c · onehot(q)·ℓ − α · softplus(MLP(obs ⊕ onehot(q)))``
+        (the action part is ignored)."""
+        state = x[..., : self.feature_dim + self.num_dfa_states]
+        level = state[..., self.feature_dim :] @ self.levels
+        cost = nn.functional.softplus(self.cost(state).squeeze(-1))
+        return self.level_scale * level - self.cost_scale * cost
+
+
 REWARD_MODELS: dict[str, type[nn.Module]] = {
+    "level-cost": LevelCostRewardMLP,
     "seed": RewardMLP,
     "state": StateOnlyRewardMLP,
     "stagewise": StagewiseRewardMLP,
 }
-"""The reward networks :func:`build_reward_model` builds, by name: the seed's MLP on
+"""The reward networks :func:`build_reward_model` builds, by name: TODIRL's default, a
+level per DFA state minus a non-negative cost of obs ⊕ q; the seed's MLP on
 obs ⊕ q ⊕ a; one MLP on obs ⊕ q; a head per DFA state on obs."""
 
 MODEL_CLASSES: dict[str, type[nn.Module]] = {cls.__name__: cls for cls in REWARD_MODELS.values()}

@@ -74,7 +74,7 @@ class IRLOptions:
         lr: learning rate.
         optimizer: ``"adam"`` (default) or ``"sgd"`` (the seed's plain gradient step).
         weight_decay: L2 weight decay of the optimiser.
-        hidden: hidden widths of the default :class:`~irl.models.RewardMLP`.
+        hidden: hidden widths of the built-in reward networks (``irl.models.REWARD_MODELS``).
         vi_tol: soft value iteration tolerance (sup-norm of the Q change).
         vi_max_iter: cap on value-iteration sweeps per step (reaching it warns).
         vi_method: ``"auto"``, ``"vi"``, ``"newton"`` or ``"inexact-newton"``
@@ -100,7 +100,7 @@ class IRLOptions:
             else torch's setting); restored after each step.
     """
 
-    lr: float = 0.01
+    lr: float = 0.03
     optimizer: str = "adam"
     weight_decay: float = 0.0
     hidden: tuple[int, ...] = (80, 80)
@@ -518,7 +518,7 @@ class _MaxEntEngine:
         self,
         product: Any,
         demos: Any,
-        iterations: int = 200,
+        iterations: int = 150,
         *,
         progress: bool | None = None,
     ) -> TrainingHistory:
@@ -931,23 +931,28 @@ class TODIRL(_MaxEntEngine):
 
     Args:
         reward_model: a ``torch.nn.Module`` mapping (B, d + |Q| + A) inputs to B
-            rewards; default :class:`~irl.models.RewardMLP` (2 × 80, ReLU), seeded.
-            One with ``reads_action = False`` (it ignores the action one-hot) runs
-            once per state instead of once per state–action pair.
+            rewards, or the name of one of :data:`irl.models.REWARD_MODELS`. Default
+            ``"level-cost"`` (:class:`~irl.models.LevelCostRewardMLP`: a level per
+            DFA state minus a learned non-negative cost of obs ⊕ q, the network
+            that transferred on every family of docs/reward-models.md); the
+            seed's own MLP on obs ⊕ q ⊕ a is ``"seed"``. A module with
+            ``reads_action = False`` (it ignores the action one-hot) runs once per
+            state instead of once per state–action pair.
         gamma: discount in [0, 1).
-        seed: seeds the default network's initialisation.
+        seed: seeds the built-in network's initialisation.
         **options: see :class:`IRLOptions` (lr, optimizer, weight_decay, vi_tol,
             adjoint_tol, eval_every, early_stop_tol, device, dtype, model_dtype,
             progress, ...).
 
     Example:
-        >>> model = TODIRL(gamma=0.95, seed=0, lr=0.01)      # doctest: +SKIP
-        >>> history = model.fit(product, demos, iterations=300)  # doctest: +SKIP
+        >>> model = TODIRL(gamma=0.95, seed=0)               # doctest: +SKIP
+        >>> history = model.fit(product, demos)              # doctest: +SKIP
         >>> pi_new = model.policy(new_product)               # doctest: +SKIP
     """
 
     kind: ClassVar[str] = "TODIRL"
     with_dfa_state: ClassVar[bool] = True
+    default_model: ClassVar[str] = "level-cost"
 
 
 class MaxEntIRL(_MaxEntEngine):

@@ -69,7 +69,7 @@ def test_loading_another_kind_or_a_damaged_file_fails(tmp_path, prod_and_counts)
 
 def test_weights_that_do_not_fit_the_network_fail(tmp_path, prod_and_counts):
     prod, counts = prod_and_counts
-    model = TODIRL(gamma=0.9, eval_every=0, progress=False)
+    model = TODIRL("seed", gamma=0.9, eval_every=0, progress=False)
     model.fit(prod, counts, iterations=1)
     config, state = load_checkpoint(model.save(tmp_path / "a.pt"), kind="TODIRL")
     config["model"]["args"]["hidden"] = [7, 7]
@@ -171,7 +171,7 @@ def test_a_checkpoint_from_before_model_dtype_loads_its_float64_network(tmp_path
 @pytest.fixture(scope="module")
 def fitted(prod_and_counts):
     prod, counts = prod_and_counts
-    model = TODIRL(gamma=0.9, seed=1, eval_every=0, progress=False)
+    model = TODIRL("seed", gamma=0.9, seed=1, eval_every=0, progress=False)
     model.fit(prod, counts, iterations=2)
     return model
 
@@ -276,7 +276,7 @@ def test_an_edited_or_bit_flipped_checkpoint_is_refused(tmp_path, prod_and_count
 
 def test_a_version_1_checkpoint_without_checksum_loads_with_a_warning(tmp_path, prod_and_counts):
     prod, counts = prod_and_counts
-    model = TODIRL(gamma=0.9, eval_every=0, progress=False)
+    model = TODIRL("seed", gamma=0.9, eval_every=0, progress=False)
     model.fit(prod, counts, iterations=1)
     payload = torch.load(model.save(tmp_path / "m.pt"), weights_only=True)
     config = json.loads(payload["config"])

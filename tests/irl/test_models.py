@@ -12,6 +12,7 @@ from irl.models import (
     MODEL_CLASSES,
     REWARD_MODELS,
     FeatureLayout,
+    LevelCostRewardMLP,
     RewardMLP,
     StagewiseRewardMLP,
     StateOnlyRewardMLP,
@@ -188,3 +189,70 @@ def test_a_named_network_is_built_from_the_engines_layout(prod_and_counts) -> No
         TODIRL("mlp")
     with pytest.raises(TypeError, match=r"torch\.nn\.Module or the name"):
         TODIRL(3)
+
+
+def test_level_cost_network_is_its_stage_level_minus_a_softplus_cost() -> None:
+    layout = FeatureLayout(feature_dim=3, num_dfa_states=3, num_actions=4)
+    model = build_reward_model("level-cost", layout, hidden=(5, 4), seed=3).double()
+    assert isinstance(model, LevelCostRewardMLP) and model.reads_action is False
+    with torch.no_grad():  # levels start at zero: give them distinct values
+        model.levels.copy_(torch.tensor([-1.0, 0.5, 2.0], dtype=torch.float64))
+    x = _rows(layout, 11)
+
+    def direct(x: torch.Tensor) -> torch.Tensor:
+        level = x[:, 3:6] @ model.levels
+        cost = torch.log1p(torch.exp(_relu_mlp(model.cost, x[:, :6])))
+        return model.level_scale * level - model.cost_scale * cost
+
+    _assert_same_values_and_grads(model, direct, x)
+    # the action part is ignored; no observation is worth more than its stage's level
+    y = x.clone()
+    y[:, 6:] = 0.0
+    torch.testing.assert_close(model(x), model(y))
+    big = torch.cat([100 * torch.randn(200, 3, dtype=torch.float64), x[:1, 3:].expand(200, 7)], 1)
+    assert (model(big) < model.level_scale * (x[:1, 3:6] @ model.levels)).all()
+    with pytest.raises(ValueError, match="level_scale and cost_scale must be positive"):
+        LevelCostRewardMLP(3, 3, 4, cost_scale=0.0)
+
+
+def test_todirls_default_network_and_training_defaults() -> None:
+    import inspect
+
+    assert TODIRL().model_name == "level-cost" and MaxEntIRL().model_name == "seed"
+    fit = inspect.signature(TODIRL.fit).parameters["iterations"].default
+    assert (fit, TODIRL().options.lr) == (150, 0.03)  # the experiments' settings
+
+
+def _moved(seed: int):
+    from automata.product_mdp import product
+
+    from ._grid import task_grid, two_object_dfa
+
+    rng = np.random.default_rng(seed)
+    cells = rng.choice(np.arange(1, 36), size=3, replace=False)  # cell 0 is the start
+    objects = {"O1": [int(cells[0])], "O2": [int(cells[1])], "OB": [int(cells[2])]}
+    return product(task_grid(6, seed=seed, objects=objects, gamma=0.9), two_object_dfa())
+
+
+@pytest.mark.slow
+def test_the_default_transfers_to_layouts_with_moved_objects() -> None:
+    """Train with defaults only on one 6×6 layout, test on three with the objects moved
+    (and other random colours): success within the horizon at least 0.9 × the expert's
+    own on average and 0.7 × on each (issue 11's bar), which the seed's network, trained
+    alike, misses."""
+    from irl.evaluation import success_within
+    from irl.ground_truth import expert_demonstrations, expert_policy
+
+    train, tests, horizon = _moved(0), [_moved(s) for s in (1, 2, 3)], 40
+    demos = expert_demonstrations(train, 40, seed=5, horizon=horizon)
+    scores = {}
+    for name in ("level-cost", "seed"):
+        model = TODIRL(name, gamma=0.9, eval_every=0, progress=False)
+        model.fit(train, demos)
+        scores[name] = [success_within(p, model.policy(p), horizon) for p in tests]
+    expert = [success_within(p, expert_policy(p), horizon) for p in tests]
+    assert min(expert) > 0.95
+    ours = scores["level-cost"]
+    assert np.mean(ours) >= 0.9 * np.mean(expert), scores
+    assert all(s >= 0.7 * e for s, e in zip(ours, expert, strict=True)), scores
+    assert min(scores["seed"]) < 0.7 * min(expert), scores

@@ -128,7 +128,11 @@ def test_memoryless_baseline_ignores_the_dfa_state(setting):
 
 def test_log_likelihood_increases_monotonically_for_small_plain_gradient_steps(setting):
     prod, demos, _, _ = setting
-    model = TODIRL(gamma=GAMMA, seed=1, optimizer="sgd", lr=0.05, eval_every=0, progress=False)
+    # the seed's network: the default's stage levels (scaled for Adam) take plain
+    # gradient steps c² = 900 times larger, so 0.05 is no small step for them
+    model = TODIRL(
+        "seed", gamma=GAMMA, seed=1, optimizer="sgd", lr=0.05, eval_every=0, progress=False
+    )
     history = model.fit(prod, demos, iterations=12)
     assert np.all(np.diff(history.log_likelihood) > 0)
 
