@@ -12,7 +12,7 @@ Only numpy is used here (and :mod:`irl.evaluation` for a reachability check).
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,11 +33,16 @@ class DemonstrationsError(ValueError):
 
 
 def _int_array(values: Any, what: str) -> np.ndarray:
-    arr = np.asarray(values)
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError) as err:  # ragged nesting, for one
+        raise DemonstrationsError(f"{what} is not a 1-D array of integers ({err})") from None
     if arr.ndim != 1:
         raise DemonstrationsError(f"{what} must be 1-D, got shape {arr.shape}")
     if arr.size and not np.issubdtype(arr.dtype, np.integer):
         raise DemonstrationsError(f"{what} must be integers, got dtype {arr.dtype}")
+    if arr.size and arr.dtype.kind == "u" and arr.max() > np.iinfo(np.int64).max:
+        raise DemonstrationsError(f"{what} has an entry {arr.max()} beyond int64")
     arr = arr.astype(np.int64)
     if arr.size and arr.min() < 0:
         raise DemonstrationsError(f"{what} has a negative entry {arr.min()}")
@@ -64,6 +69,13 @@ class Demonstrations:
     actions: tuple[np.ndarray, ...]
 
     def __post_init__(self) -> None:
+        for name in ("mdp_states", "dfa_states", "actions"):
+            value = getattr(self, name)
+            if isinstance(value, str | bytes) or not isinstance(value, Iterable):
+                raise DemonstrationsError(
+                    f"{name} must be a sequence of per-trajectory arrays, got {value!r:.60}"
+                )
+            object.__setattr__(self, name, tuple(value))
         counts = (len(self.mdp_states), len(self.dfa_states), len(self.actions))
         if len(set(counts)) != 1:
             raise DemonstrationsError(

@@ -346,3 +346,32 @@ def test_a_header_that_lies_about_its_size_is_refused_before_reading(tmp_path) -
         archive.writestr("offsets.npy", member.getvalue())
     with pytest.raises(DemonstrationsError, match=r"'offsets' declares shape \(1000000000000,\)"):
         Demonstrations.load(path)
+
+
+DEMO_GARBAGE = st.one_of(
+    st.none(),
+    st.integers(-2, 2**70),
+    st.floats(allow_nan=True),
+    st.complex_numbers(max_magnitude=2),
+    st.text(max_size=3),
+    st.binary(max_size=3),
+    st.lists(st.one_of(st.integers(-1, 3), st.none(), st.floats(0, 2), st.text(max_size=1))),
+    st.lists(st.lists(st.integers(-1, 3), max_size=3), max_size=3),
+    st.lists(st.lists(st.lists(st.integers(0, 2), max_size=2), max_size=2), max_size=2),
+    st.builds(object),
+)
+
+
+@settings(max_examples=300, derandomize=True, deadline=None)
+@given(data=st.data())
+def test_fuzz_demonstrations_construction_raises_only_demonstrations_error(data) -> None:
+    fields = {"mdp_states": ([0, 1],), "dfa_states": ([0, 1],), "actions": ([0],)}
+    for name in data.draw(st.sets(st.sampled_from(sorted(fields)), min_size=1)):
+        fields[name] = data.draw(DEMO_GARBAGE, label=name)
+    try:
+        demos = Demonstrations(**fields)
+    except DemonstrationsError:
+        return
+    for s, q, a in zip(demos.mdp_states, demos.dfa_states, demos.actions, strict=True):
+        assert s.dtype == q.dtype == a.dtype == np.int64
+        assert s.size == q.size == a.size + 1 and (s.size == 0 or s.min() >= 0)
