@@ -386,15 +386,20 @@ def equivalent_on(
         )
     dfas = (_dfa_of(a), _dfa_of(b))
     ignored: set[str] = set()
+    distinct: dict[frozenset[str], int] = {}
+    label_id = [distinct.setdefault(label, len(distinct)) for label in mdp.labels]
+    first = {k: label_id.index(k) for k in range(len(distinct))}
 
-    def letters(task: Any, dfa: DFA) -> list[Letter]:
+    def table(task: Any, dfa: DFA) -> list[list[int]]:
+        """next_q[q][k]: the DFA state after q on the k-th distinct MDP label."""
         fn = getattr(task, "letter", dfa.letter)
-        return [
-            letter_of(fn, label, unknown_labels, lambda s=s: f"MDP state {s}", ignored)  # type: ignore[arg-type]
-            for s, label in enumerate(mdp.labels)
+        letters = [
+            letter_of(fn, label, unknown_labels, lambda k=k: f"MDP state {first[k]}", ignored)
+            for k, label in enumerate(distinct)
         ]
+        return [[dfa.step(q, x) for x in letters] for q in range(dfa.num_states)]
 
-    letter_a, letter_b = letters(a, dfas[0]), letters(b, dfas[1])
+    next_a, next_b = table(a, dfas[0]), table(b, dfas[1])
     if ignored and unknown_labels == "warn":
         import warnings
 
@@ -402,21 +407,20 @@ def equivalent_on(
             f"MDP labels name events a task does not know, ignored: {sorted(ignored)}",
             stacklevel=2,
         )
-    traps_a, traps_b = dfas[0].traps, dfas[1].traps
-    acc_a, acc_b = dfas[0].accepting, dfas[1].accepting
+    stop_a = [q in dfas[0].traps for q in range(dfas[0].num_states)]
+    stop_b = [q in dfas[1].traps for q in range(dfas[1].num_states)]
+    acc_a = [q in dfas[0].accepting for q in range(dfas[0].num_states)]
+    acc_b = [q in dfas[1].accepting for q in range(dfas[1].num_states)]
     matrix = mdp.transitions
     A = mdp.num_actions
-
-    def successors(s: int) -> np.ndarray:
-        lo, hi = matrix.indptr[s * A], matrix.indptr[(s + 1) * A]
-        return np.unique(matrix.indices[lo:hi][matrix.data[lo:hi] > 0])
+    successors: list[list[int] | None] = [None] * mdp.num_states  # filled on first visit
 
     Triple = tuple[int, int, int]
     parent: dict[Triple, Triple | None] = {}
     queue: deque[Triple] = deque()
     for s in np.flatnonzero(mdp.initial > 0).tolist():
-        start = (s, dfas[0].step(dfas[0].initial, letter_a[s]),
-                 dfas[1].step(dfas[1].initial, letter_b[s]))  # fmt: skip
+        k = label_id[s]
+        start = (s, next_a[dfas[0].initial][k], next_b[dfas[1].initial][k])
         if start not in parent:
             parent[start] = None
             queue.append(start)
@@ -424,14 +428,20 @@ def equivalent_on(
     while queue:
         triple = queue.popleft()
         s, p, q = triple
-        in_a, in_b = p in acc_a, q in acc_b
-        if in_a != in_b:
+        if acc_a[p] != acc_b[q]:
             witness = triple
             break
-        if (p in traps_a and q in traps_b) or (absorbing and in_a):
+        if (stop_a[p] and stop_b[q]) or (absorbing and acc_a[p]):
             continue
-        for t in successors(s).tolist():
-            nxt = (t, dfas[0].step(p, letter_a[t]), dfas[1].step(q, letter_b[t]))
+        nxt_states = successors[s]
+        if nxt_states is None:
+            lo, hi = matrix.indptr[s * A], matrix.indptr[(s + 1) * A]
+            nxt_states = np.unique(matrix.indices[lo:hi][matrix.data[lo:hi] > 0]).tolist()
+            successors[s] = nxt_states
+        row_a, row_b = next_a[p], next_b[q]
+        for t in nxt_states:
+            k = label_id[t]
+            nxt = (t, row_a[k], row_b[k])
             if nxt not in parent:
                 parent[nxt] = triple
                 queue.append(nxt)
