@@ -61,12 +61,16 @@ def _labels(u: Any) -> str | None:
 
 
 def _round(env: Any, actions: list[Any]) -> float:
-    """Seconds per step of one round (after a reset)."""
+    """Seconds per step of one round (after a reset); a single env that ends an episode is
+    reset (vector envs reset their sub-envs themselves), so no wrapper idles in an
+    absorbed state, where the learned reward has nothing to evaluate."""
     env.reset(seed=0)
-    step = env.step
+    step, reset = env.step, env.reset
     t0 = time.perf_counter()
     for a in actions:
-        step(a)
+        _, _, terminated, truncated, _ = step(a)
+        if terminated is True or truncated is True:
+            reset()
     return (time.perf_counter() - t0) / len(actions)
 
 
@@ -183,14 +187,14 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     )
     prod = product(mdp, task)
     uniform = np.full((prod.num_states, prod.num_actions), 0.25)
-    engine = TODIRL(gamma=0.9, seed=0)
+    engine = TODIRL("seed", gamma=0.9, seed=0)
     engine.fit(prod, sample_demonstrations(prod, uniform, 10, horizon=20), 2, progress=False)
 
     def lake() -> Any:
         return gym.make("FrozenLake-v1", desc=desc).unwrapped
 
     def task_lake() -> Any:
-        return TaskWrapper(lake(), task, labels=labels, terminate=False)
+        return TaskWrapper(lake(), task, labels=labels)
 
     def features(u: Any) -> np.ndarray:
         return eye[u.s]
@@ -216,9 +220,9 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]
     vector = _best_interleaved(
         {
-            "lakes": TaskVectorEnv([lake] * VECTOR, task, labels=labels, terminate=False),
+            "lakes": TaskVectorEnv([lake] * VECTOR, task, labels=labels),
             "rewards": VectorRewardWrapper(
-                TaskVectorEnv([lake] * VECTOR, task, labels=labels, terminate=False),
+                TaskVectorEnv([lake] * VECTOR, task, labels=labels),
                 engine,
                 features=features,
             ),

@@ -56,6 +56,7 @@ class Options:
     gamma: float = 0.95  # discount of TODIRL and of PPO (the return R_θ was learned for)
     rewards: str = "learned,sparse"  # which rewards to train PPO with, comma-separated
     plan_layouts: int = 3  # held-out layouts of train_size on which R_θ is planned with
+    normalize: int = 0  # 1: PPO sees rewards scaled by a running std (SB3's VecNormalize)
     out: str = "out/sb3_doorkey"
 
 
@@ -198,6 +199,7 @@ def train(opts: Options, task: Any, reward: str, engine: Any, seed: int) -> dict
     """One PPO run; returns (step, accepted) per finished episode and the greedy evaluation."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     episodes: list[tuple[int, bool]] = []
 
@@ -208,7 +210,9 @@ def train(opts: Options, task: Any, reward: str, engine: Any, seed: int) -> dict
                     episodes.append((self.num_timesteps, bool(info["accepted"])))
             return True
 
-    env = make_env(opts, task, reward, engine)
+    env = DummyVecEnv([lambda: make_env(opts, task, reward, engine)])
+    if opts.normalize:
+        env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=opts.gamma)
     model = PPO(
         "MlpPolicy",
         env,
@@ -261,7 +265,8 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
         ax.plot(centres, mean, marker="o", label=f"{reward} reward ({len(runs)} seeds)")
     ax.set_xlabel("environment steps")
     ax.set_ylabel("success rate of finished episodes")
-    ax.set_title(f"PPO on DoorKey-{opts.size} (reward learned on DoorKey-{opts.train_size})")
+    ax.set_title(f"PPO on DoorKey-{opts.size} (reward learned on DoorKey-{opts.train_size}, "
+                 f"layout {opts.train_seed})")  # fmt: skip
     ax.set_ylim(-0.05, 1.05)
     ax.legend()
     with atomic_writer(path) as handle:
