@@ -11,10 +11,12 @@ __all__ += ["hard_value_iteration", "soft_value_iteration"]
 __all__ += ["Demonstrations", "sample_demonstrations", "task_performance"]
 __all__ += ["TODIRL", "MaxEntIRL", "TrainingHistory"]
 __all__ += ["BehaviourCloning"]
+__all__ += ["infer_clauses"]
 __all__ += ["RewardWrapper", "VectorRewardWrapper", "record"]
 
 _LAZY = {"RewardWrapper": "irl.reward_wrapper", "VectorRewardWrapper": "irl.reward_wrapper"}
 _LAZY["record"] = "irl.recording"
+_LAZY["infer_clauses"] = "irl.infer"
 
 
 def __getattr__(name: str) -> object:

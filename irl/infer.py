@@ -1,0 +1,654 @@
+"""Infer the clauses a task leaves out, from the demonstrations (docs/inference.md).
+
+A user's task is often incomplete in the way the seed's Fig. 7b shows: the
+constraint that "goes without saying" (never step on an obstacle) is the one
+nobody writes. The demonstrations often say it. :func:`infer_clauses` proposes
+clauses over the task's atoms from templates (safety, precedence, response,
+existence, absence after, Declare patterns, or the user's own), keeps those no
+demonstration contradicts and that change the task on this MDP, and ranks the
+refined tasks ``task & clause & ...`` by
+
+    score = max_β,ε log p(D | refined, β, ε) − max_β,ε log p(D | task, β, ε) − λ · size,
+
+the demonstrations' log-likelihood under the maximum-entropy policy of the
+reward "reach acceptance" (:func:`reach_reward`) of each task, its
+temperature β and the demonstrators' slip rate ε fitted by maximum likelihood,
+less a description-length prior of λ nats per syntax-tree node of the added
+clauses (λ = log of the number of symbols a clause is written with). A score
+above 0 says the posterior odds favour the refinement. Greedy search adds one
+clause per round, up to ``max_clauses``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from itertools import permutations
+from typing import Any
+
+import numpy as np
+
+from automata.errors import SpecError
+from automata.ops import equivalent_on, includes, intersection, is_empty
+from irl.demos import Demonstrations, DemonstrationsError, sample_demonstrations
+from irl.solvers import soft_value_iteration
+
+__all__ = [
+    "TEMPLATES",
+    "Clause",
+    "Evidence",
+    "Refinement",
+    "candidate_clauses",
+    "infer_clauses",
+    "reach_reward",
+]
+
+TEMPLATES: Mapping[str, str] = {
+    "safety": "G !$a",
+    "exclusion": "G($a -> !$b)",
+    "precedence": "!$b U $a",
+    "weak precedence": "!$b W $a",
+    "response": "G($a -> F $b)",
+    "existence": "F $a",
+    "absence after": "G($a -> X G !$b)",
+    "responded existence": "F $a -> F $b",
+    "not coexistence": "!(F $a & F $b)",
+}
+"""The built-in templates: name -> text in the task language with placeholders ``$a``, ``$b``."""
+
+PLACEHOLDERS: tuple[str, ...] = ("a", "b", "c")
+"""The placeholder names a template may use (written ``$a``, ``$b``, ``$c``); each is
+filled with a distinct atom of the task."""
+
+OPERATORS = 12
+"""Symbols besides the atoms a clause is written with: ! & | -> <-> X WX F G U R W."""
+
+BETAS: tuple[float, ...] = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
+"""The coarse grid of inverse temperatures the β fit starts from (then golden section)."""
+
+SLIPS: tuple[float, ...] = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3)
+"""The slip rates ε tried: π_ε = (1 − ε)·π + ε/A (a demonstrator's random actions)."""
+
+_PLACEHOLDER = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(frozen=True, slots=True)
+class Clause:
+    """One candidate clause: a template filled with atoms.
+
+    Attributes:
+        text: the clause in the task language, e.g. ``"G !OB"``.
+        template: the template's name (``"safety"``, or ``"user 1"`` for the first
+            user template).
+        formula: its syntax tree (``spec.ast``).
+        dfa: its minimal DFA over the task's alphabet.
+        size: the number of nodes of its syntax tree (what the prior charges).
+    """
+
+    text: str
+    template: str
+    formula: Any
+    dfa: Any
+    size: int
+
+
+@dataclass(frozen=True, slots=True)
+class Evidence:
+    """Why a refinement is proposed.
+
+    Attributes:
+        log_likelihood_gain: ``log p(D | refined) − log p(D | task)``, both maximised over β, ε.
+        prior: the prior's charge λ · size of the added clauses (nats).
+        violated_by: demonstrations that break the refinement (allowed up to ``tolerance``).
+        expected_violations: how many of the ``len(D)`` demonstrations the given task's fitted
+            policy would have made break it (estimated from ``rollouts`` of that policy).
+        only_absence: fewer than one such violation was to be expected — the demonstrations
+            never breaking the clause is no surprise (e.g. an atom they could hardly reach),
+            so it is not evidence for it.
+        beta: the refined task's fitted inverse temperature.
+        slip: the refined task's fitted slip rate ε.
+    """
+
+    log_likelihood_gain: float
+    prior: float
+    violated_by: int
+    expected_violations: float
+    only_absence: bool
+    beta: float
+    slip: float
+
+
+@dataclass(frozen=True, slots=True)
+class Refinement:
+    """A refined task: the given task and the added clauses.
+
+    Attributes:
+        task: the compiled ``spec.Task`` of ``formula`` (same atoms, alphabet, labeling).
+        formula: its text in the task language.
+        clauses: the added clauses' texts, in the order they were added.
+        score: ``evidence.log_likelihood_gain − evidence.prior`` (nats; > 0 favours it).
+        evidence: the numbers behind the score.
+    """
+
+    task: Any
+    formula: str
+    clauses: tuple[str, ...]
+    score: float
+    evidence: Evidence
+
+
+# --------------------------------------------------------------------------- candidates
+
+
+def _rename(node: Any, names: Mapping[str, str]) -> Any:
+    """The syntax tree with its atoms renamed by ``names`` (others kept)."""
+    from spec import ast
+
+    if isinstance(node, ast.Atom):
+        return ast.Atom(names.get(node.name, node.name))
+    if not dataclasses.is_dataclass(node):
+        return node
+    changes = {}
+    for f in dataclasses.fields(node):
+        value = getattr(node, f.name)
+        if dataclasses.is_dataclass(value):
+            changes[f.name] = _rename(value, names)
+        elif isinstance(value, tuple):
+            changes[f.name] = tuple(_rename(v, names) for v in value)
+    return dataclasses.replace(node, **changes)
+
+
+def _parse_template(text: str, atoms: tuple[str, ...], where: str) -> tuple[Any, tuple[str, ...]]:
+    """Parse a template; its placeholders stand as atoms ``_a``, ``_b`` (same columns).
+
+    Returns:
+        ``(syntax tree, placeholder atoms used, in order of appearance)``.
+
+    Raises:
+        SpecError: an unknown placeholder, an unknown atom or a syntax error, located in
+            the template's text.
+    """
+    from spec.parse import parse
+
+    if not isinstance(text, str):
+        raise SpecError(f"{where}: a template is text, not {type(text).__name__}")
+    lines = text.splitlines() or [""]
+    for match in _PLACEHOLDER.finditer(text):
+        if match.group(1) not in PLACEHOLDERS:
+            line = text.count("\n", 0, match.start()) + 1
+            column = match.start() - (text.rfind("\n", 0, match.start()) + 1) + 1
+            raise SpecError(
+                f"unknown placeholder ${match.group(1)}; a template uses "
+                + ", ".join(f"${p}" for p in PLACEHOLDERS),
+                file=where,
+                line=line,
+                column=column,
+                source_line=lines[line - 1],
+            )
+    slots = tuple(dict.fromkeys("_" + m.group(1) for m in _PLACEHOLDER.finditer(text)))
+    if not slots:
+        raise SpecError(f"{where}: the template {text!r} has no placeholder ($a, $b, $c)")
+    clash = [s for s in slots if s in atoms]
+    if clash:
+        raise SpecError(f"{where}: the task has an atom {clash[0]!r}, which a placeholder needs")
+    try:
+        tree = parse(_PLACEHOLDER.sub(r"_\1", text), atoms=atoms + slots)
+    except SpecError as err:
+        shown = lines[err.line - 1] if err.line and err.line <= len(lines) else err.source_line
+        raise SpecError(
+            err.message, file=where, line=err.line, column=err.column, source_line=shown
+        ) from None
+    return tree, slots
+
+
+def candidate_clauses(
+    task: Any, templates: Mapping[str, str] | Iterable[str] | None = None
+) -> list[Clause]:
+    """Every template filled with distinct atoms of the task, one clause per distinct language.
+
+    Args:
+        task: a ``spec.Task``.
+        templates: name -> template text, or a list of texts (named ``user 1``, ``user 2``,
+            ...); ``None`` takes :data:`TEMPLATES`. Placeholders are ``$a``, ``$b``, ``$c``;
+            a template may name the task's atoms too (``G($a -> !OB)``).
+
+    Returns:
+        The clauses, in template order, without those the task already implies
+        (``automata.ops.includes``), those that contradict it, and repeats of a language.
+
+    Raises:
+        SpecError: an unknown placeholder or atom, or a syntax error, located in the template.
+    """
+    from spec import ast
+    from spec.compile import compile_formula
+
+    if templates is None:
+        templates = TEMPLATES
+    if not isinstance(templates, Mapping):
+        templates = {f"user {i}": t for i, t in enumerate(templates, start=1)}
+    atoms = tuple(task.atoms)
+    seen: set[tuple[Any, Any]] = set()
+    clauses = []
+    for name, text in templates.items():
+        tree, slots = _parse_template(text, atoms, f"template {name!r}")
+        for chosen in permutations(atoms, len(slots)):
+            formula = _rename(tree, dict(zip(slots, chosen, strict=True)))
+            dfa = compile_formula(formula, atoms, task.exclusive, describe=False)
+            key = (dfa.edges, dfa.accepting)
+            if key in seen or includes(dfa, task.dfa) or is_empty(intersection(dfa, task.dfa)):
+                continue
+            seen.add(key)
+            size = ast.tree_size(formula)
+            clauses.append(Clause(ast.to_string(formula), name, formula, dfa, size))
+    return clauses
+
+
+# --------------------------------------------------------------------------- demonstrations
+
+
+@dataclass(frozen=True, slots=True)
+class _Trajectories:
+    """MDP state trajectories, padded: what every candidate is scored on.
+
+    Attributes:
+        states: (n, T+1) int64 MDP states, padded with the last state.
+        lengths: (n,) number of states of each trajectory.
+        weights: per trajectory, (T_i, A) float64: ``w[t, a]`` is 1 for the action taken
+            (or, for state-only trajectories, ``P(s_t+1 | s_t, a)``); the likelihood of
+            step t is ``Σ_a π(a | x_t) w[t, a]``.
+    """
+
+    states: np.ndarray
+    lengths: np.ndarray
+    weights: tuple[np.ndarray, ...]
+
+
+def _trajectories(mdp: Any, demos: Any) -> _Trajectories:
+    """Validate demonstrations against the MDP and pad them.
+
+    Raises:
+        DemonstrationsError: a state or action out of range, lengths that disagree, or a
+            step the MDP cannot take (the demonstrations belong to another MDP).
+    """
+    S, A = mdp.num_states, mdp.num_actions
+    if isinstance(demos, Demonstrations):
+        runs = [
+            (np.asarray(s), np.asarray(a))
+            for s, a in zip(demos.mdp_states, demos.actions, strict=True)
+        ]
+    else:
+        runs = [(np.asarray(s), None) for s in demos]
+    if not runs:
+        raise DemonstrationsError("no demonstrations to infer from")
+    matrix = mdp.transitions.tocsr()
+    weights = []
+    for i, (s, a) in enumerate(runs):
+        if s.ndim != 1 or s.size == 0 or not np.issubdtype(s.dtype, np.integer):
+            raise DemonstrationsError(
+                f"trajectory {i}: MDP states must be a non-empty 1-D integer array, got "
+                f"shape {s.shape} and dtype {s.dtype}"
+            )
+        bad = np.flatnonzero((s < 0) | (s >= S))
+        if bad.size:
+            raise DemonstrationsError(
+                f"trajectory {i}, step {bad[0]}: state {s[bad[0]]} is out of range [0, {S}) "
+                "of this MDP (demonstrations of another MDP?)"
+            )
+        # P(s_t+1 | s_t, a) for every action, indexed as nxt[t, a]
+        T = s.size - 1
+        rows = (s[:-1, None] * A + np.arange(A)).ravel()
+        cols = np.repeat(s[1:], A)
+        nxt = np.asarray(matrix[rows, cols], dtype=np.float64).reshape(T, A)
+        if a is not None:
+            if a.size != s.size - 1:
+                raise DemonstrationsError(
+                    f"trajectory {i} has {s.size} states and {a.size} actions; need T+1 and T"
+                )
+            if a.size and (a.min() < 0 or a.max() >= A):
+                raise DemonstrationsError(
+                    f"trajectory {i}: action {a.max()} is out of range [0, {A}) of this MDP"
+                )
+            taken = nxt[np.arange(a.size), a]
+            w = np.zeros((a.size, A))
+            w[np.arange(a.size), a] = 1.0
+        else:
+            taken = nxt.max(axis=1) if nxt.size else nxt.reshape(0)
+            w = nxt
+        impossible = np.flatnonzero(taken <= 0)
+        if impossible.size:
+            t = int(impossible[0])
+            how = f"under action {a[t]}" if a is not None else "under any action"
+            raise DemonstrationsError(
+                f"trajectory {i}, step {t}: the MDP cannot go from state {s[t]} to {s[t + 1]} "
+                f"{how} (demonstrations of another MDP?)"
+            )
+        if mdp.initial[s[0]] <= 0:
+            raise DemonstrationsError(
+                f"trajectory {i} starts in state {s[0]}, where this MDP's initial "
+                "distribution is 0 (demonstrations of another MDP?)"
+            )
+        weights.append(w)
+    lengths = np.array([s.size for s, _ in runs], dtype=np.int64)
+    padded = np.zeros((len(runs), int(lengths.max())), dtype=np.int64)
+    for i, (s, _) in enumerate(runs):
+        padded[i, : s.size] = s
+        padded[i, s.size :] = s[-1]
+    return _Trajectories(padded, lengths, tuple(weights))
+
+
+# --------------------------------------------------------------------------- scoring
+
+
+@dataclass(frozen=True, slots=True)
+class _Fit:
+    """The maximum-likelihood fit of one task: log-likelihood, β, ε and the policy."""
+
+    log_likelihood: float
+    beta: float
+    slip: float
+    policy: np.ndarray  # (N, A), indexed as policy[x, a]; the fitted β, before the slip
+
+
+def reach_reward(product: Any, beta: float) -> tuple[np.ndarray, np.ndarray]:
+    """The reward of "reach acceptance": −β per step, 0 on success, −β/(1 − γ) on failure.
+
+    A failure state is worth what never succeeding costs (paying −β forever), so the
+    reward depends on the task only through which runs of the MDP succeed or fail: two
+    tasks that are the same on this MDP (``automata.ops.equivalent_on``) get the same
+    policy on the MDP's states, whatever their DFAs look like (docs/inference.md).
+
+    Returns:
+        ``(reward, terminal)``: (N, A) indexed as ``reward[x, a]`` (0 on absorbing rows)
+        and (N,), the terminal rewards of (3.4).
+    """
+    gamma = product.gamma
+    reward = np.where(product.absorbing, 0.0, -beta)
+    reward = np.repeat(reward[:, None], product.num_actions, axis=1)
+    terminal = np.where(product.failure, -beta / (1 - gamma), 0.0)
+    return reward, terminal
+
+
+class _Scorer:
+    """Runs DFAs over the trajectories and fits each task's β and ε (one per product)."""
+
+    def __init__(self, mdp: Any, task: Any, runs: _Trajectories) -> None:
+        distinct: dict[frozenset[str], int] = {}
+        self.label_id = np.array([distinct.setdefault(lab, len(distinct)) for lab in mdp.labels])
+        self.letters = [task.letter(lab) for lab in distinct]
+        self.mdp, self.task, self.runs = mdp, task, runs
+        q = self.run(task.dfa, runs.states)
+        self.cut = self._cut(task.dfa, q, runs.lengths)
+        self.steps = np.concatenate(self.runs.weights)  # (total steps, A)
+
+    def run(self, dfa: Any, states: np.ndarray) -> np.ndarray:
+        """The DFA states after each position of padded trajectories: (n, T+1) int64."""
+        table = np.array([[dfa.step(q, x) for x in self.letters] for q in range(dfa.num_states)])
+        labels = self.label_id[states]
+        q = np.empty_like(states)
+        q[:, 0] = table[dfa.initial, labels[:, 0]]
+        for t in range(1, states.shape[1]):
+            q[:, t] = table[q[:, t - 1], labels[:, t]]
+        return q
+
+    @staticmethod
+    def _cut(dfa: Any, q: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """Trajectory lengths cut at the given task's first acceptance (its product stops there)."""
+        accepting = np.zeros(dfa.num_states, dtype=bool)
+        accepting[list(dfa.accepting)] = True
+        hit = accepting[q] & (np.arange(q.shape[1]) < lengths[:, None])
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1) + 1, lengths)
+        return first
+
+    def violations(self, dfa: Any, states: np.ndarray, cut: np.ndarray) -> np.ndarray:
+        """(n,) bool: the trajectory, cut where the given task accepts, breaks the refinement.
+
+        It breaks it when the refined DFA ends in a trap, or when the given task accepts the
+        cut trajectory and the refinement does not (the demonstrator stopped there).
+        """
+        q = self.run(dfa, states)
+        final = q[np.arange(q.shape[0]), cut - 1]
+        given = self.run(self.task.dfa, states)[np.arange(q.shape[0]), cut - 1]
+        traps = np.isin(final, list(dfa.traps))
+        done = np.isin(given, list(self.task.dfa.accepting))
+        return traps | (done & ~np.isin(final, list(dfa.accepting)))
+
+    def rows(self, product: Any, dfa: Any) -> np.ndarray:
+        """Product index of every step's state, ``N`` (a uniform row) once absorbed."""
+        runs = self.runs
+        q = self.run(dfa, runs.states)
+        absorbing_q = np.zeros(dfa.num_states, dtype=bool)
+        absorbing_q[list(dfa.accepting | dfa.traps)] = True
+        absorbed = np.maximum.accumulate(absorbing_q[q], axis=1)
+        x = product.indices_of(runs.states.ravel(), q.ravel()).reshape(q.shape)
+        x = np.where(absorbed | (x < 0), product.num_states, x)  # absorbing: uniform (3.5)
+        return np.concatenate([x[i, : n - 1] for i, n in enumerate(runs.lengths)])
+
+    def likelihoods(self, policy: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """log p(D | π_ε) for every ε of :data:`SLIPS`, steps past the given task's end left out."""
+        A = policy.shape[1]
+        padded = np.vstack([policy, np.full((1, A), 1.0 / A)])
+        keep = np.concatenate(
+            [np.arange(n - 1) < c - 1 for n, c in zip(self.runs.lengths, self.cut, strict=True)]
+        )
+        w = self.steps[keep]
+        on_policy = (padded[rows[keep]] * w).sum(axis=1)
+        uniform = w.sum(axis=1) / A
+        slips = np.asarray(SLIPS)[:, None]
+        return np.log((1 - slips) * on_policy + slips * uniform).sum(axis=1)
+
+    def fit(self, product: Any, dfa: Any, *, beta: float | None = None) -> _Fit:
+        """Maximise the log-likelihood over ε and, unless ``beta`` is given, over β.
+
+        β: the best of :data:`BETAS`, then golden-section search on log β between its
+        neighbours; ε: the best of :data:`SLIPS` at each β.
+        """
+        rows = self.rows(product, dfa)
+        cache: dict[float, tuple[float, float, np.ndarray]] = {}
+        warm: list[np.ndarray | None] = [None]
+
+        def at(b: float) -> float:
+            if b not in cache:
+                reward, terminal = reach_reward(product, b)
+                Q, _, policy = soft_value_iteration(
+                    product, reward, terminal=terminal, q_init=warm[0]
+                )
+                warm[0] = Q
+                ll = self.likelihoods(policy, rows)
+                k = int(np.argmax(ll))
+                cache[b] = (float(ll[k]), SLIPS[k], policy)
+            return cache[b][0]
+
+        if beta is not None:
+            at(beta)
+        else:
+            values = [at(b) for b in BETAS]
+            k = int(np.argmax(values))
+            lo = math.log(BETAS[max(k - 1, 0)])
+            hi = math.log(BETAS[min(k + 1, len(BETAS) - 1)])
+            ratio = (math.sqrt(5) - 1) / 2
+            c, d = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+            for _ in range(8):
+                if at(math.exp(c)) >= at(math.exp(d)):
+                    hi, d = d, c
+                    c = hi - ratio * (hi - lo)
+                else:
+                    lo, c = c, d
+                    d = lo + ratio * (hi - lo)
+        best = max(cache, key=lambda b: cache[b][0])
+        ll, slip, policy = cache[best]
+        return _Fit(ll, best, slip, policy)
+
+
+# --------------------------------------------------------------------------- search
+
+
+def _refined_task(task: Any, clauses: Sequence[Clause], dfa: Any | None = None) -> Any:
+    """The given task and the clauses as a ``spec.Task``: compiled, or with ``dfa`` as given."""
+    from spec import ast
+    from spec.compile import compile_formula
+
+    tree = task.formula
+    for clause in clauses:
+        tree = ast.And(tree, clause.formula)
+    if dfa is None:
+        dfa = compile_formula(tree, tuple(task.atoms), task.exclusive, simplify_descriptions=True)
+    return dataclasses.replace(
+        task, name=f"{task.name}_inferred", source=ast.to_string(tree), dfa=dfa, formula=tree
+    )
+
+
+def infer_clauses(
+    mdp: Any,
+    task: Any,
+    demos: Demonstrations | Sequence[Sequence[int]],
+    *,
+    templates: Mapping[str, str] | Iterable[str] | None = None,
+    max_clauses: int = 3,
+    threshold: float = 0.0,
+    tolerance: float = 0.1,
+    prior_weight: float | None = None,
+    beam_width: int = 3,
+    refit: int = 6,
+    rollouts: int = 200,
+    seed: int = 0,
+) -> list[Refinement]:
+    """Propose the clauses the demonstrations suggest the task leaves out (docs/inference.md).
+
+    Candidates are :func:`candidate_clauses`. Each round of a greedy search tries every
+    unused clause on the current refinement: it drops those the refinement already
+    implies, those broken by more than ``tolerance`` of the demonstrations, and those that
+    do not change the task on this MDP (``automata.ops.equivalent_on``); it ranks the
+    rest by their log-likelihood at the current refinement's β and ε (a lower bound of
+    the fitted one), fits β and ε for the best ``refit``, and keeps the best as the next
+    round's refinement while its score grows.
+
+    Args:
+        mdp: the ``automata.FiniteMDP`` the demonstrations were recorded on.
+        task: the given ``spec.Task`` (with its syntax tree, as ``spec.load`` makes it).
+        demos: ``irl.Demonstrations`` on any product of ``mdp`` (their MDP states and
+            actions are used), or plain MDP state trajectories (scored by
+            ``Σ_a π(a|x) P(s'|s, a)``).
+        templates: as :func:`candidate_clauses` (``None``: :data:`TEMPLATES`).
+        max_clauses: the most clauses added to the task.
+        threshold: return only refinements scoring above it (nats; ``-inf``: all scored).
+        tolerance: the largest fraction of demonstrations that may break a refinement
+            (a slip of the demonstrator); more and it is dropped.
+        prior_weight: λ, nats per syntax-tree node of the added clauses; ``None`` takes
+            log(number of atoms + :data:`OPERATORS`), the cost of writing one symbol.
+        beam_width: how many refinements each round of the beam search extends.
+        refit: how many clauses per extended refinement get their own β and ε fitted.
+        rollouts: trajectories of the given task's fitted policy from which the
+            expected violations are estimated.
+        seed: the rollouts' random seed.
+
+    Returns:
+        The refinements scoring above ``threshold``, best first, none the same task on
+        this MDP as a better one.
+
+    Raises:
+        DemonstrationsError: demonstrations that do not belong to ``mdp``.
+        SpecError: a bad template, or a task without its syntax tree.
+        ValueError: a bad option.
+    """
+    import automata
+
+    if getattr(task, "formula", None) is None:
+        raise SpecError(f"task {getattr(task, 'name', task)!r} kept no syntax tree to refine")
+    if not (isinstance(max_clauses, int) and max_clauses >= 1):
+        raise ValueError(f"max_clauses must be a positive integer, got {max_clauses!r}")
+    if not 0 <= tolerance < 1:
+        raise ValueError(f"tolerance must lie in [0, 1), got {tolerance}")
+    for name, value in (("beam_width", beam_width), ("refit", refit), ("rollouts", rollouts)):
+        if not (isinstance(value, int) and value >= 1):
+            raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    runs = _trajectories(mdp, demos)
+    n = len(runs.lengths)
+    scorer = _Scorer(mdp, task, runs)
+    clauses = candidate_clauses(task, templates)
+    lam = math.log(len(task.atoms) + OPERATORS) if prior_weight is None else float(prior_weight)
+
+    base_product = automata.product(mdp, task)
+    base = scorer.fit(base_product, task.dfa)
+    policy = (1 - base.slip) * base.policy + base.slip / base.policy.shape[1]
+    sampled = sample_demonstrations(
+        base_product, policy, rollouts, horizon=int(runs.lengths.max()), seed=seed
+    )
+    sim = _trajectories(mdp, sampled).states
+    sim_lengths = np.array([s.size for s in sampled.mdp_states])
+    sim_cut = scorer._cut(task.dfa, scorer.run(task.dfa, sim), sim_lengths)
+
+    found: list[Refinement] = []
+    seen: set[tuple[Any, Any]] = {(task.dfa.edges, task.dfa.accepting)}
+    beam: list[tuple[float, list[Clause], Any, _Fit]] = [(0.0, [], task.dfa, base)]
+    for _ in range(max_clauses):
+        grown: list[tuple[float, list[Clause], Any, _Fit]] = []
+        for parent_score, chosen, current, current_fit in beam:
+            screened = []
+            for clause in clauses:
+                if clause in chosen or includes(clause.dfa, current):
+                    continue
+                dfa = intersection(current, clause.dfa)
+                if (dfa.edges, dfa.accepting) in seen:
+                    continue  # reached by another order of the same clauses, or the same task
+                seen.add((dfa.edges, dfa.accepting))
+                broken = int(scorer.violations(dfa, runs.states, scorer.cut).sum())
+                if broken > tolerance * n:
+                    continue
+                reading = dataclasses.replace(task, dfa=dfa)
+                product = automata.product(mdp, reading)
+                bound = scorer.fit(product, dfa, beta=current_fit.beta)
+                screened.append((bound.log_likelihood, clause, dfa, reading, product, broken))
+            screened.sort(key=lambda item: -item[0])
+            before = dataclasses.replace(task, dfa=current)
+            for _, clause, dfa, reading, product, broken in screened[:refit]:
+                if equivalent_on(mdp, before, reading) is None:
+                    continue  # the same task on this MDP: nothing to learn from it
+                fit = scorer.fit(product, dfa)
+                added = [*chosen, clause]
+                prior = lam * sum(c.size for c in added)
+                gain = fit.log_likelihood - base.log_likelihood
+                expected = n * float(scorer.violations(dfa, sim, sim_cut).mean())
+                evidence = Evidence(
+                    gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip
+                )
+                score = gain - prior
+                found.append(
+                    Refinement(
+                        _refined_task(task, added, dfa),
+                        "",
+                        tuple(c.text for c in added),
+                        score,
+                        evidence,
+                    )
+                )
+                if score > parent_score:  # a clause that does not pay for itself ends a path
+                    grown.append((score, added, dfa, fit))
+        if not grown:
+            break
+        beam = sorted(grown, key=lambda item: -item[0])[:beam_width]
+    return _report(mdp, task, found, threshold, chosen_clauses={c.text: c for c in clauses})
+
+
+def _report(
+    mdp: Any,
+    task: Any,
+    found: list[Refinement],
+    threshold: float,
+    chosen_clauses: Mapping[str, Clause],
+) -> list[Refinement]:
+    """The refinements above the threshold, best first, compiled, one per task on this MDP."""
+    kept: list[Refinement] = []
+    for ref in sorted(found, key=lambda r: -r.score):
+        if ref.score <= threshold:
+            break
+        if any(equivalent_on(mdp, ref.task, other.task) is None for other in kept):
+            continue
+        compiled = _refined_task(task, [chosen_clauses[c] for c in ref.clauses])
+        kept.append(dataclasses.replace(ref, task=compiled, formula=compiled.source))
+    return kept

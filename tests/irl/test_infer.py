@@ -1,0 +1,190 @@
+"""``irl.infer_clauses``: the clauses a task leaves out, from the demonstrations.
+
+The MDP is a 3 x 3 grid (4 moves, walls keep the agent in place): start in the
+top-left corner, ``goal`` in the bottom-right one, ``bad`` in the centre, the
+cell every shortest path may cross. Demonstrations come from the soft expert of
+the *true* task ``F goal & G !bad``; the given task is ``F goal``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+import automata
+import spec
+from automata.mdp import FiniteMDP
+from automata.ops import equivalent, equivalent_on
+from irl.demos import Demonstrations, DemonstrationsError, sample_demonstrations
+from irl.infer import candidate_clauses, infer_clauses, reach_reward
+from irl.solvers import soft_value_iteration
+
+torch.set_num_threads(1)
+
+MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))  # up, down, left, right
+
+
+def grid(labels: dict[tuple[int, int], str], *, rare: bool = False) -> FiniteMDP:
+    """3 x 3 deterministic moves (states 0-8, row by row); ``rare`` adds state 9, labelled
+    ``rare``: "up" in the start slips into it with probability 1e-4, and every action
+    leads back to the start (reachable, but hardly ever seen)."""
+    n = 3
+    S = n * n + (1 if rare else 0)
+    P = np.zeros((S, 4, S))
+    for r in range(n):
+        for c in range(n):
+            for a, (dr, dc) in enumerate(MOVES):
+                rr, cc = min(max(r + dr, 0), n - 1), min(max(c + dc, 0), n - 1)
+                P[r * n + c, a, rr * n + cc] = 1.0
+    names = [labels.get((s // n, s % n)) for s in range(n * n)]
+    if rare:
+        P[0, 0, 0], P[0, 0, 9] = 1 - 1e-4, 1e-4
+        P[9, :, 0] = 1.0
+        names.append("rare")
+    rho = np.zeros(S)
+    rho[0] = 1.0
+    return FiniteMDP.from_dense(P, rho, names, gamma=0.9)
+
+
+ATOMS = ("goal", "bad", "rare")
+LABELS = {(2, 2): "goal", (1, 1): "bad"}
+
+
+def task(text: str) -> spec.Task:
+    return spec.compile(text, atoms=ATOMS, exclusive=True)
+
+
+def expert(mdp: FiniteMDP, truth: spec.Task, n: int, *, seed: int = 0) -> Demonstrations:
+    product = automata.product(mdp, truth)
+    reward, terminal = reach_reward(product, 3.0)
+    _, _, policy = soft_value_iteration(product, reward, terminal=terminal)
+    return sample_demonstrations(product, policy, n, horizon=30, seed=seed)
+
+
+@pytest.fixture(scope="module")
+def mdp() -> FiniteMDP:
+    return grid(LABELS)
+
+
+@pytest.fixture(scope="module")
+def demos(mdp: FiniteMDP) -> Demonstrations:
+    return expert(mdp, task("F goal & G !bad"), 20)
+
+
+def test_the_left_out_safety_clause_comes_back(mdp: FiniteMDP, demos: Demonstrations) -> None:
+    given, truth = task("F goal"), task("F goal & G !bad")
+    found = infer_clauses(mdp, given, demos, max_clauses=2)
+    assert found, "nothing was proposed"
+    top = found[0]
+    assert equivalent_on(mdp, top.task, truth) is None
+    assert top.score > 0 and top.score == pytest.approx(
+        top.evidence.log_likelihood_gain - top.evidence.prior
+    )
+    assert top.evidence.violated_by == 0
+    assert not top.evidence.only_absence and top.evidence.expected_violations > 1
+    assert top.task.name == "task_inferred"
+    # the formula is text in the task language that compiles to the refinement's DFA
+    assert (
+        equivalent(spec.compile(top.formula, atoms=ATOMS, exclusive=True).dfa, top.task.dfa) is None
+    )
+    assert [r.score for r in found] == sorted((r.score for r in found), reverse=True)
+
+
+def test_plain_state_trajectories_say_the_same(mdp: FiniteMDP, demos: Demonstrations) -> None:
+    found = infer_clauses(mdp, task("F goal"), list(demos.mdp_states), max_clauses=1)
+    assert found and equivalent_on(mdp, found[0].task, task("F goal & G !bad")) is None
+
+
+def test_the_complete_task_gets_nothing_above_the_threshold(
+    mdp: FiniteMDP, demos: Demonstrations
+) -> None:
+    assert infer_clauses(mdp, task("F goal & G !bad"), demos, max_clauses=2) == []
+
+
+def test_a_clause_the_demonstrations_break_is_dropped(mdp: FiniteMDP) -> None:
+    careless = expert(mdp, task("F goal"), 20, seed=1)  # steps on bad now and then
+    stepped = sum(any("bad" in mdp.labels[s] for s in traj) for traj in careless.mdp_states)
+    assert stepped > 0
+    for found in infer_clauses(mdp, task("F goal"), careless, tolerance=0.0, threshold=-np.inf):
+        assert "G !bad" not in found.clauses
+        assert found.evidence.violated_by == 0
+
+
+def test_evidence_that_is_only_absence_is_flagged_and_does_not_win() -> None:
+    mdp = grid(LABELS, rare=True)
+    demos = expert(mdp, task("F goal & G !bad & G !rare"), 20)
+    found = infer_clauses(mdp, task("F goal & G !bad"), demos, max_clauses=1, threshold=-np.inf)
+    by_clause = {r.clauses: r for r in found}
+    rare = by_clause[("G !rare",)]
+    assert rare.evidence.only_absence and rare.evidence.expected_violations < 1
+    assert rare.score < 0 < rare.evidence.prior
+
+
+# --------------------------------------------------------------------------- candidates
+
+
+def test_candidates_drop_what_the_task_implies() -> None:
+    given = spec.compile("G !a", atoms=("a", "b"))
+    texts = [c.text for c in candidate_clauses(given, {"safety": "G !$a", "existence": "F $a"})]
+    assert texts == ["G !b", "F b"]  # G !a is implied, F a contradicts it
+    # every built-in clause over 2 free atoms: distinct languages only
+    clauses = candidate_clauses(spec.compile("F a", atoms=("a", "b")))
+    dfas = [c.dfa for c in clauses]
+    assert all(equivalent(x, y) is not None for i, x in enumerate(dfas) for y in dfas[:i])
+
+
+def test_user_templates_with_atoms_of_the_task() -> None:
+    given = spec.compile("F goal", atoms=("goal", "bad", "key"))
+    texts = [c.text for c in candidate_clauses(given, ["G ($a -> !bad)"])]
+    assert "G (key -> !bad)" in texts and all("bad" in t for t in texts)
+
+
+@pytest.mark.parametrize(
+    ("template", "message", "column"),
+    [
+        ("G ($a -> F $d)", r"unknown placeholder \$d", 12),
+        ("G ($a -> F door)", "unknown name 'door'", 12),
+        ("G ($a ->", "expected a formula after '->'", 9),
+        ("G !goal", "no placeholder", None),
+    ],
+    ids=["placeholder", "atom", "syntax", "none"],
+)
+def test_bad_templates_are_located(template: str, message: str, column: int | None) -> None:
+    given = spec.compile("F goal", atoms=("goal", "bad"))
+    with pytest.raises(spec.SpecError, match=message) as info:
+        candidate_clauses(given, [template])
+    assert "template 'user 1'" in str(info.value)
+    assert template in str(info.value)  # the caret is drawn under the text as written
+    if column is not None:
+        assert info.value.column == column
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+def test_demonstrations_of_another_mdp_are_refused(mdp: FiniteMDP) -> None:
+    given = task("F goal")
+    bad_cases = {
+        "out of range": [np.array([0, 1, 12])],
+        "cannot go from state 0 to 8": [np.array([0, 8])],
+        "initial distribution is 0": [np.array([4, 5])],
+    }
+    for message, trajectories in bad_cases.items():
+        with pytest.raises(DemonstrationsError, match=message):
+            infer_clauses(mdp, given, trajectories)
+    wrong_action = Demonstrations((np.array([0, 1]),), (np.array([0, 0]),), (np.array([1]),))
+    with pytest.raises(DemonstrationsError, match="under action 1"):
+        infer_clauses(mdp, given, wrong_action)
+    many_actions = Demonstrations((np.array([0, 3]),), (np.array([0, 0]),), (np.array([7]),))
+    with pytest.raises(DemonstrationsError, match=r"action 7 is out of range \[0, 4\)"):
+        infer_clauses(mdp, given, many_actions)
+    with pytest.raises(DemonstrationsError, match="no demonstrations"):
+        infer_clauses(mdp, given, [])
+
+
+def test_bad_options_are_refused(mdp: FiniteMDP, demos: Demonstrations) -> None:
+    given = task("F goal")
+    for options in ({"max_clauses": 0}, {"tolerance": 1.0}, {"beam_width": 0}):
+        with pytest.raises(ValueError):
+            infer_clauses(mdp, given, demos, **options)
