@@ -22,7 +22,14 @@ from torch import nn
 from irl.checkpoint import CheckpointError, build_model, load_checkpoint, save_checkpoint
 from irl.models import BCNet, FeatureLayout
 from irl.solvers import threads_for
-from irl.todirl import _check_device, _check_int, _check_number, _progress, demo_counts
+from irl.todirl import (
+    MAX_THREADS,
+    _check_device,
+    _check_int,
+    _check_number,
+    _progress,
+    demo_counts,
+)
 
 __all__ = ["BCHistory", "BCOptions", "BehaviourCloning"]
 
@@ -67,7 +74,7 @@ class BCOptions:
         set_(self, "batch_size", _check_int("batch_size", self.batch_size, low=1))
         set_(self, "eval_every", _check_int("eval_every", self.eval_every, low=0))
         if self.threads is not None:
-            set_(self, "threads", _check_int("threads", self.threads, low=1))
+            set_(self, "threads", _check_int("threads", self.threads, low=1, high=MAX_THREADS))
 
 
 @dataclass

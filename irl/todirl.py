@@ -61,6 +61,9 @@ _DTYPES = {"float64": torch.float64, "float32": torch.float32}
 #: above this many (x, a) rows no autograd graph is kept over all rows: a no-grad forward
 #: for the solvers, then forward + backward block by block (memory O(block), one more forward)
 CHUNK_ROWS = 262_144
+#: the most torch CPU threads an engine may ask for (torch takes a C int; more than any
+#: machine has is a mistake, not a request)
+MAX_THREADS = 4096
 #: the reward network always runs on blocks of this many rows: a block's activations stay
 #: in cache (measured: one pass over 200 000 rows at once is 2× slower than in blocks)
 BLOCK_ROWS = 4096
@@ -144,7 +147,7 @@ class IRLOptions:
         set_(self, "vi_max_iter", _check_int("vi_max_iter", self.vi_max_iter, low=1))
         set_(self, "eval_every", _check_int("eval_every", self.eval_every, low=0))
         if self.threads is not None:
-            set_(self, "threads", _check_int("threads", self.threads, low=1))
+            set_(self, "threads", _check_int("threads", self.threads, low=1, high=MAX_THREADS))
         if not isinstance(self.progress, (bool, np.bool_)):
             raise ValueError(f"progress must be True or False, got {self.progress!r}")
         set_(self, "progress", bool(self.progress))
@@ -184,12 +187,14 @@ def _check_number(option: str, value: Any, *, positive: bool = False) -> float:
     return number
 
 
-def _check_int(option: str, value: Any, *, low: int) -> int:
-    """An integer ``>= low``, as int; ValueError naming ``option``."""
+def _check_int(option: str, value: Any, *, low: int, high: int | None = None) -> int:
+    """An integer in ``[low, high]`` (no upper bound: None), as int; ValueError naming
+    ``option``."""
+    bound = f">= {low}" if high is None else f"in [{low}, {high}]"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{option} must be an integer >= {low}, got {value!r}")
-    if value < low:
-        raise ValueError(f"{option} must be an integer >= {low}, got {value!r}")
+        raise ValueError(f"{option} must be an integer {bound}, got {value!r}")
+    if value < low or (high is not None and value > high):
+        raise ValueError(f"{option} must be an integer {bound}, got {value!r}")
     return int(value)
 
 
@@ -221,9 +226,7 @@ def _check_device(device: Any) -> str | None:
                 f"device {name!r}: CUDA is not available ({why}); use device='cpu' or None"
             )
         if parsed.index is not None and parsed.index >= torch.cuda.device_count():
-            raise ValueError(
-                f"device {name!r}: there are {torch.cuda.device_count()} CUDA devices"
-            )
+            raise ValueError(f"device {name!r}: there are {torch.cuda.device_count()} CUDA devices")
     elif parsed.type == "mps":
         if not torch.backends.mps.is_available():
             raise ValueError(f"device {name!r}: MPS is not available on this machine")
@@ -852,6 +855,8 @@ def _rebuild_model(
     constructor keywords, saved with it). No module is ever imported.
     """
     name = spec.get("class")
+    if not isinstance(name, str):
+        raise CheckpointError(f"{path}: the reward model's class {name!r} is not a name")
     args = spec.get("args")
     if name == "RewardMLP" and args is None:  # version 1 files
         args = {"input_dim": spec.get("input_dim"), "hidden": spec.get("hidden")}
