@@ -30,6 +30,7 @@ from automata.render import RenderError, render
 from todirl.commands import UserError
 from todirl.commands.demo import demo
 from todirl.commands.experiment import experiment
+from todirl.commands.infer import infer
 from todirl.traces import format_trace, parse_trace
 
 if TYPE_CHECKING:  # spec loads lark: imported only when a .task file is read
@@ -497,6 +498,7 @@ def _dropped(a: Loaded, conjunct: str) -> Loaded:
 
 main.add_command(demo)
 main.add_command(experiment)
+main.add_command(infer)
 
 
 if __name__ == "__main__":  # pragma: no cover
