@@ -924,10 +924,17 @@ def parse(
     check_syntax(syntax)
     if not formula.strip() or not re.sub(r"#[^\n]*", "", formula).strip():
         raise EmptySpecError("empty formula: nothing to compile")
+    return _parse_formula(formula, None if atoms is None else tuple(atoms), syntax)
+
+
+def _parse_formula(
+    formula: str, declared: tuple[str, ...] | None, syntax: str, *, chains: bool = True
+) -> ast.Formula:
+    """``parse`` once its arguments are checked; ``chains``: warn of -> / <-> chains
+    (off where a chain warning reads a chain in each syntax)."""
     builder = _Builder(formula, None, syntax)
     tree = _lark_parse(formula, None, "formula", positions=False, syntax=syntax)
-    declared = None if atoms is None else tuple(atoms)
-    if syntax == "todirl":
+    if syntax == "todirl" and chains:
         _warn_arrow_chains(builder, 0, len(formula))
 
     def build() -> ast.Formula:
@@ -953,32 +960,71 @@ def _warn_arrow_chains(builder: _Builder, start: int, end: int) -> None:
     text = builder.text
     if text.find("->", start, end) < 0 and text.find("=>", start, end) < 0:  # the usual case
         return
-    counts = [0]  # arrows seen at each open parenthesis depth
+    # per open parenthesis: [arrows seen, where the group starts, the second arrow]
+    groups: list[list[Any]] = [[0, start, None]]
     for match in _TOKEN_RE.finditer(text, start, end):
         piece = match.group()
         if piece in ("(", "{"):
-            counts.append(0)
-        elif piece in (")", "}"):
-            if len(counts) > 1:
-                counts.pop()
+            groups.append([0, match.end(), None])
+        elif piece in (")", "}") and len(groups) > 1:
+            _warn_chain(builder, *groups.pop()[1:], match.start())
         elif piece in _ARROWS:
-            counts[-1] += 1
-            if counts[-1] == 2:
-                line, column = _line_col(text, match.start())
-                warnings.warn(
-                    AmbiguousSyntaxWarning(
-                        f"an unparenthesised chain of '->' / '<->' at '{piece}': todirl "
-                        "groups '->' to the right and '<->' to the left, looser than '->' "
-                        "(a -> b <-> c is (a -> b) <-> c); Spot groups both to the right "
-                        "at one level (a -> (b <-> c)); ltlf2dfa groups '->' to the left "
-                        "and reads a <-> b <-> c as 'all equal': add parentheses",
-                        file=builder.file,
-                        line=line,
-                        column=column,
-                        source_line=_source_line(text, line),
-                    ),
-                    stacklevel=4,
-                )
+            groups[-1][0] += 1
+            if groups[-1][0] == 2:
+                groups[-1][2] = match.start()
+    while groups:
+        _warn_chain(builder, *groups.pop()[1:], end)
+
+
+def _warn_chain(builder: _Builder, start: int, second: int | None, end: int) -> None:
+    """The warning for one group ``text[start:end]`` whose second arrow is at ``second``:
+    how todirl, Spot and ltlf2dfa each group it (those that can read the group). None
+    if they all read it alike (``a <-> b -> c``)."""
+    if second is None:
+        return
+    text = builder.text
+    chain = " ".join(re.sub(r"#[^\n]*", " ", text[start:end]).split())
+    readings, trees = [], []
+    for syntax, who in (
+        ("todirl", "read here as"),
+        ("spot", "Spot reads"),
+        ("ltlf2dfa", "ltlf2dfa reads"),
+    ):
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", AmbiguousSyntaxWarning)
+                tree = _parse_formula(chain, None, syntax, chains=False)
+        except SpecError:
+            continue  # a group that tool cannot read (its words, a regex)
+        readings.append(f"{who} {_grouped(tree)}")
+        trees.append(tree)
+    if all(tree == trees[0] for tree in trees):
+        return
+    line, column = _line_col(text, second)
+    warnings.warn(
+        AmbiguousSyntaxWarning(
+            f"an unparenthesised chain of '->' and '<->': {'; '.join(readings)}: add parentheses",
+            file=builder.file,
+            line=line,
+            column=column,
+            source_line=_source_line(text, line),
+        ),
+        stacklevel=5,
+    )
+
+
+def _grouped(node: ast.Formula) -> str:
+    """``node`` printed with parentheses around every ->, <-> and & of arrows in it."""
+    if isinstance(node, (ast.Implies, ast.Iff)) or (
+        isinstance(node, ast.And) and isinstance(node.left, ast.Iff)  # ltlf2dfa's all equal
+    ):
+        op = {ast.Implies: "->", ast.Iff: "<->", ast.And: "&"}[type(node)]
+        sides = []
+        for side in (node.left, node.right):
+            text = _grouped(side)
+            sides.append(f"({text})" if isinstance(side, (ast.Implies, ast.Iff, ast.And)) else text)
+        return f"{sides[0]} {op} {sides[1]}"
+    return ast.to_string(node)
 
 
 _SYNTAX_STATEMENT = re.compile(r"(?:\s|#[^\n]*)*syntax\b\s*([^\s#]*)")
@@ -1086,7 +1132,7 @@ def _file(tree: Tree, text: str, builder: _Builder) -> ast.TaskFile:
         elif kind in ("let_decl", "task_decl"):
             _, name_token, body = stmt.children
             if builder.syntax == "todirl":
-                _warn_arrow_chains(builder, name_token.end_pos, stmt.meta.end_pos)
+                _warn_arrow_chains(builder, body.meta.start_pos, body.meta.end_pos)
             formula = builder.formula(body)
             if kind == "let_decl":
                 builder.check_name(name_token)

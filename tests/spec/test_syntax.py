@@ -10,6 +10,7 @@ nested or spelled one operator differently would fail the table or the property.
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import random
 import re
@@ -501,21 +502,24 @@ def _warned(text: str, **options) -> list[spec.SpecWarning]:
         ("a -> b <-> c", 8),
         ("a -> b -> c", 8),
         ("a <-> b <-> c", 9),
-        ("G(a <=> b => c) & F d", 11),
+        ("G(a => b <=> c) & F d", 10),
         ("(a -> b) & (c -> d -> a)", 20),
     ],
 )
 def test_unparenthesised_arrow_chains_warn_where_the_second_arrow_is(text, column):
     (warning,) = _warned(text, atoms="a b c d")
     assert isinstance(warning, AmbiguousSyntaxWarning)
-    assert "add parentheses" in warning.message
+    assert "read here as" in warning.message and "add parentheses" in warning.message
     assert (warning.line, warning.column) == (1, column)
     assert str(warning).splitlines()[-1] == " " * (3 + column) + "^"
 
 
 @pytest.mark.parametrize(
     "text",
-    ["(a -> b) <-> c", "a -> (b -> c)", "(a -> b) & (c <-> d)", "G(a -> F b)", "F a & G b"],
+    [
+        *("(a -> b) <-> c", "a -> (b -> c)", "(a -> b) & (c <-> d)", "G(a -> F b)", "F a & G b"),
+        "a <-> b -> c",  # a chain, but all three tools read a <-> (b -> c)
+    ],
 )
 def test_parenthesised_forms_do_not_warn(text):
     assert _warned(text, atoms="a b c d") == []
@@ -544,6 +548,33 @@ def test_no_name_warning_when_the_atoms_are_declared_or_quoted_or_foreign():
     assert _warned("GFa", syntax="spot") == []
     with pytest.raises(UnknownNameError, match="did you mean the constant 'true'"):
         spec.compile("True U b", atoms=["b"])
+
+
+def test_a_chain_warning_spells_out_each_tools_grouping():
+    (warning,) = _warned("a -> b <-> c")
+    assert warning.message == (
+        "an unparenthesised chain of '->' and '<->': read here as (a -> b) <-> c; "
+        "Spot reads a -> (b <-> c); ltlf2dfa reads (a -> b) <-> c: add parentheses"
+    )
+    (warning,) = _warned("a <-> b <-> c")
+    assert "ltlf2dfa reads (a <-> b) & (b <-> c)" in warning.message
+    # todirl and Spot agree; ltlf2dfa cannot read O1: no one is misled
+    assert _warned("O1 -> O2 -> O3") == []
+
+
+def test_a_chain_warning_reads_the_chain_once_per_syntax(monkeypatch):
+    # the readings are parsed without looking for chains again (no recursion)
+    parse_module = importlib.import_module("spec.parse")
+    calls = []
+    original = parse_module._parse_formula
+
+    def counted(*args, **kwargs):
+        calls.append(args[2])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(parse_module, "_parse_formula", counted)
+    _warned("a -> b -> c")
+    assert calls == ["todirl", "todirl", "spot", "ltlf2dfa"]
 
 
 def test_warnings_can_be_errors():
