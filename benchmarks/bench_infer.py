@@ -1,0 +1,149 @@
+"""Clause inference on the seed's grid-world: is the right clause found, and how fast.
+
+Checks (issue 13), each on the training grid with the β = 3 soft expert of the
+complete task (``gridworld.experiments.World``), ``--reps`` demonstration seeds:
+
+* ``incomplete``: from ``F(O1 & F(O2 & F O3))`` the top refinement is the complete
+  task or its lenient reading on this MDP (``automata.ops.equivalent_on``);
+* ``unordered``: from ``F O1 & F O2 & F O3 & G !OB`` the ordering comes back (the
+  top refinement is the complete task on this MDP);
+* ``complete``: with the complete task nothing scores above 0;
+* ``slips``: demonstrations with 5 % random actions, the incomplete task, 50 and
+  100 demonstrations: the top refinement is still right.
+
+Speed: CPU seconds of one thread (``time.process_time``) of one inference
+(incomplete task, 20 demonstrations) against the number of atoms (tasks over 2, 3
+and 4 of the grid's atoms, the others ignored) and of candidate clauses (subsets
+of the built-in templates over the 4 atoms). Target: ≈ 100 candidates over 4
+atoms in ≤ 60 s on one core.
+
+Run: ``python -m benchmarks infer`` or ``python benchmarks/bench_infer.py --reps 3``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+INCOMPLETE = "F(O1 & F(O2 & F O3))"
+UNORDERED = "F O1 & F O2 & F O3 & G !OB"
+
+
+def _setup() -> tuple[Any, Any, dict[str, Any]]:
+    import torch
+
+    import spec
+    from gridworld.experiments import Setting, World
+
+    torch.set_num_threads(1)
+    world = World(Setting(progress=False), 0)
+    mdp = world.product("train").mdp
+    header = "exclusive atoms O1 O2 O3 OB\nignore DB\n"
+    text = (
+        header
+        + f"task incomplete = {INCOMPLETE}\ntask unordered = {UNORDERED}\n"
+        + "task complete = (!O2 & !O3 & !OB) U (O1 & ((!O3 & !OB) U (O2 & (!OB U O3))))\n"
+        + "task lenient = !OB U (O1 & (!OB U (O2 & (!OB U O3))))\n"
+    )
+    return world, mdp, spec.loads(text)
+
+
+def _slipped(world: Any, n: int, seed: int, slip: float) -> Any:
+    """Demonstrations of the expert taking a uniformly random action with probability slip."""
+    from irl.demos import sample_demonstrations
+    from irl.ground_truth import expert_policy
+
+    product = world.product("train")
+    policy = expert_policy(product, world.setting.reward())
+    mixed = (1 - slip) * policy + slip / policy.shape[1]
+    return sample_demonstrations(product, mixed, n, horizon=world.setting.horizon, seed=seed)
+
+
+def _infer(mdp: Any, task: Any, demos: Any, **options: Any) -> tuple[list[Any], float]:
+    from irl.infer import infer_clauses
+
+    start = time.process_time()
+    found = infer_clauses(mdp, task, demos, **options)
+    return found, time.process_time() - start
+
+
+def _verdict(mdp: Any, found: list[Any], targets: list[Any]) -> str:
+    from automata.ops import equivalent_on
+
+    if not found:
+        return "nothing proposed"
+    top = found[0]
+    right = any(equivalent_on(mdp, top.task, t) is None for t in targets)
+    e = top.evidence
+    return (
+        f"{'RIGHT' if right else 'WRONG'}  top: {' & '.join(top.clauses)}  score {top.score:.1f} "
+        f"(gain {e.log_likelihood_gain:.1f}, prior {e.prior:.1f}, broken {e.violated_by}, "
+        f"expected {e.expected_violations:.1f})"
+    )
+
+
+def checks(reps: int) -> None:
+    world, mdp, tasks = _setup()
+    targets = [tasks["complete"], tasks["lenient"]]
+    print("check        n  rep  s/run  result")
+    for n in (20, 50):
+        for rep in range(reps):
+            demos = world.demos(n, rep)
+            found, secs = _infer(mdp, tasks["incomplete"], demos)
+            print(f"incomplete {n:>3} {rep:>4} {secs:6.1f}  {_verdict(mdp, found, targets)}")
+    for rep in range(reps):
+        demos = world.demos(20, rep)
+        found, secs = _infer(mdp, tasks["unordered"], demos)
+        print(
+            f"unordered  {20:>3} {rep:>4} {secs:6.1f}  {_verdict(mdp, found, [tasks['complete']])}"
+        )
+        found, secs = _infer(mdp, tasks["complete"], demos)
+        best = f"{found[0].score:.1f}" if found else "-"
+        print(f"complete   {20:>3} {rep:>4} {secs:6.1f}  {len(found)} above 0 (best {best})")
+    for n in (50, 100):
+        for rep in range(reps):
+            demos = _slipped(world, n, 2000 + rep, 0.05)
+            found, secs = _infer(mdp, tasks["incomplete"], demos)
+            print(f"slips 5%  {n:>4} {rep:>4} {secs:6.1f}  {_verdict(mdp, found, targets)}")
+
+
+def speed() -> None:
+    import spec
+    from irl.infer import TEMPLATES, candidate_clauses
+
+    world, mdp, tasks = _setup()
+    demos = world.demos(20, 0)
+    print("\natoms  candidates  CPU s")
+    for atoms in (("O1", "OB"), ("O1", "O2", "OB"), ("O1", "O2", "O3", "OB")):
+        ignored = " ".join(a for a in ("O1", "O2", "O3", "OB", "DB") if a not in atoms)
+        goal = {2: "F O1", 3: "F(O1 & F O2)", 4: INCOMPLETE}[len(atoms)]
+        text = f"exclusive atoms {' '.join(atoms)}\nignore {ignored}\ntask t = {goal}\n"
+        task = spec.loads(text)["t"]
+        count = len(candidate_clauses(task))
+        _, secs = _infer(mdp, task, demos)
+        print(f"{len(atoms):>5}  {count:>10}  {secs:5.1f}")
+    names = list(TEMPLATES)
+    for k in (2, 5, len(names)):
+        chosen = {name: TEMPLATES[name] for name in names[:k]}
+        count = len(candidate_clauses(tasks["incomplete"], chosen))
+        _, secs = _infer(mdp, tasks["incomplete"], demos, templates=chosen)
+        print(f"{4:>5}  {count:>10}  {secs:5.1f}   ({k} templates)")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--reps", type=int, default=2, help="demonstration seeds per check")
+    parser.add_argument("--only", choices=["checks", "speed"], default=None)
+    args, _ = parser.parse_known_args(argv)  # python -m benchmarks infer passes "infer"
+    if args.only != "speed":
+        checks(args.reps)
+    if args.only != "checks":
+        speed()
+
+
+if __name__ == "__main__":
+    main()
