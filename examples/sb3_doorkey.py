@@ -51,6 +51,7 @@ class Options:
     irl_iterations: int = 60
     steps: int = 1024  # PPO environment steps per run
     seeds: int = 2  # PPO seeds per reward
+    first_seed: int = 0  # PPO seeds are first_seed .. first_seed + seeds - 1
     eval_episodes: int = 10  # greedy-policy episodes on held-out layouts after training
     max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
     gamma: float = 0.95  # discount of TODIRL and of PPO (the return R_θ was learned for)
@@ -294,7 +295,7 @@ def main(opts: Options) -> dict[str, Any]:
         results["planning"] = planning_check(opts, task, engine)
     for reward in chosen:
         runs = []
-        for seed in range(opts.seeds):
+        for seed in range(opts.first_seed, opts.first_seed + opts.seeds):
             run = train(opts, task, reward, engine, seed)
             run["curve"] = success_curve(run["episodes"], opts.steps)
             runs.append(run)
