@@ -21,8 +21,11 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from functools import wraps
+from typing import TYPE_CHECKING, TypeVar
+
+from automata._deep import run_deep
 
 if TYPE_CHECKING:
     import numpy as np
@@ -183,6 +186,29 @@ def _guard(node: int) -> Guard:
     return g
 
 
+_F = TypeVar("_F", bound=Callable[..., object])
+
+
+def _deep_retry(fn: _F) -> _F:
+    """``fn``, run again on a deep stack (``automata._deep``) if it runs out of frames.
+
+    The BDD operations recurse once per variable on a path, so guards over more than
+    about 900 atoms (``exclusive atoms p0 … p999``) go deeper than Python's default
+    limit. The retry costs nothing on the usual path (a ``try`` is free until it
+    raises); the compiler's own loops call :data:`node_and` and :data:`node_or`
+    directly, on a deep stack where they need one.
+    """
+
+    @wraps(fn)
+    def call(*args: object, **kwargs: object) -> object:
+        try:
+            return fn(*args, **kwargs)
+        except RecursionError:
+            return run_deep(fn, *args, **kwargs)
+
+    return call  # type: ignore[return-value]
+
+
 class Guard:
     """A boolean function over atom names; equal functions are the same object.
 
@@ -232,18 +258,23 @@ class Guard:
         return g
 
     # --- boolean operators ----------------------------------------------------
+    @_deep_retry
     def __and__(self, other: Guard) -> Guard:
         return _guard(_and(self._node, other._node))
 
+    @_deep_retry
     def __or__(self, other: Guard) -> Guard:
         return _guard(_or(self._node, other._node))
 
+    @_deep_retry
     def __xor__(self, other: Guard) -> Guard:
         return _guard(_xor(self._node, other._node))
 
+    @_deep_retry
     def __invert__(self) -> Guard:
         return _guard(_not(self._node))
 
+    @_deep_retry
     def implies(self, other: Guard) -> bool:
         """Whether ``self`` implies ``other`` everywhere (``self & ~other`` is false)."""
         return _and(self._node, _not(other._node)) == 0
@@ -268,10 +299,12 @@ class Guard:
         return node == 1
 
     @property
+    @_deep_retry
     def support(self) -> frozenset[str]:
         """The atoms the guard depends on."""
         return _support(self._node)
 
+    @_deep_retry
     def restrict(self, values: Mapping[str, bool]) -> Guard:
         """The guard with some atoms fixed to constants."""
         fixed = {_INDEX[name]: bool(v) for name, v in values.items() if name in _INDEX}
@@ -331,6 +364,7 @@ class Guard:
 
         return go(self._node, 0, ())
 
+    @_deep_retry
     def truth_table(self, atoms: Sequence[str]) -> np.ndarray:
         """Truth values on all ``2**len(atoms)`` letters, letter ``m`` = {atoms[i] : bit i of m}.
 
@@ -360,6 +394,7 @@ class Guard:
 
         return go(self._node)
 
+    @_deep_retry
     def count(self, atoms: Sequence[str]) -> int:
         """How many letters over ``atoms`` satisfy the guard (``atoms`` must cover the support)."""
         levels = sorted(_var_index(a) for a in set(atoms))
@@ -385,6 +420,7 @@ class Guard:
 
         return go(self._node) * (1 << level(self._node))
 
+    @_deep_retry
     def canonical(self, atoms: Sequence[str]) -> str:
         """A text that is equal for equal guards in *any* process: the reduced
         Shannon expansion in the order of ``atoms`` (independent of this
@@ -428,6 +464,7 @@ class Guard:
         """
         return cube_bits_of((self,), atoms)[self]
 
+    @_deep_retry
     def cover(self, care: Guard | None = None) -> list[Cube]:
         """An irredundant sum of products equal to the guard wherever ``care`` holds.
 
@@ -441,6 +478,7 @@ class Guard:
         memo: dict[tuple[int, int], tuple[list[Cube], int]] = {}
         return _isop(lower, upper, memo)[0]
 
+    @_deep_retry
     def to_formula(self, care: Guard | None = None, atoms: Sequence[str] | None = None) -> str:
         """A short readable formula (``O1``, ``!O1 & !OB``, ``a | b``, ``true``) for the guard.
 
@@ -524,18 +562,22 @@ FALSE: Guard = _guard(0)
 
 def disjunction(guards: Iterable[Guard]) -> Guard:
     """The OR of many guards (FALSE for none)."""
-    node = 0
-    for g in guards:
-        node = _or(node, g._node)
-    return _guard(node)
+    return _guard(_fold(_or, 0, [g._node for g in guards]))
 
 
 def conjunction(guards: Iterable[Guard]) -> Guard:
     """The AND of many guards (TRUE for none)."""
-    node = 1
-    for g in guards:
-        node = _and(node, g._node)
-    return _guard(node)
+    return _guard(_fold(_and, 1, [g._node for g in guards]))
+
+
+@_deep_retry
+def _fold(op: Callable[[int, int], int], node: int, nodes: list[int]) -> int:
+    """``op`` over ``nodes`` from ``node`` on, bottom variables first: each step then puts
+    its operand above what is built (n atoms: n steps, not n^2 down a growing chain)."""
+    nodes.sort(key=lambda u: _VAR[u] if u > 1 else -1, reverse=True)
+    for other in nodes:
+        node = op(node, other)
+    return node
 
 
 # A fast path for loops that combine many guards (the compiler's products of
@@ -551,6 +593,7 @@ def node_of(guard: Guard) -> int:
     return guard._node
 
 
+@_deep_retry
 def cube_bits_of(
     guards: Iterable[Guard], atoms: Sequence[str]
 ) -> dict[Guard, list[tuple[int, int]]]:
@@ -574,6 +617,7 @@ def cube_bits_of(
     return {g: memo[g._node] if g._node in memo else go(g._node) for g in guards}
 
 
+@_deep_retry
 def first_letters_of(guards: Iterable[Guard], atoms: Sequence[str]) -> dict[Guard, int]:
     """The smallest letter of each non-false guard, as a bit mask over ``atoms`` (bit
     ``i`` = ``atoms[i]``): the smallest value of its :meth:`Guard.cube_bits`, found

@@ -167,3 +167,26 @@ def test_guards_have_no_truth_value_and_are_immutable():
         Guard.atom("a")._node = 3
     with pytest.raises(TypeError):
         Guard()
+
+
+# ----------------------------------------------------------------------------- many atoms
+
+
+def test_guards_over_fifteen_hundred_atoms_do_not_run_out_of_frames():
+    """A BDD path has a variable per atom: the operations recurse 1 500 deep, past
+    Python's default limit, and are retried on a deep stack (issue 14)."""
+    names = [f"wide{i}" for i in range(1500)]
+    atoms = [Guard.atom(n) for n in names]
+    every = conjunction(atoms)
+    some = disjunction(atoms)
+    assert every.implies(some) and not some.implies(every)
+    assert (~every | every).is_true
+    assert (every ^ every).is_false
+    assert every.evaluate(set(names)) and not every.evaluate(set(names[1:]))
+    assert some.evaluate({names[-1]}) and not some.evaluate(set())
+    assert every.support == frozenset(names)
+    care = exclusive_care(names)
+    assert care.evaluate({names[7]}) and not care.evaluate({names[7], names[8]})
+    assert (some & care).count(names) == 1500  # exactly one atom true
+    assert (~some).to_formula() == " & ".join(f"!{n}" for n in sorted(names))
+    assert every.restrict({names[0]: True}).support == frozenset(names[1:])
