@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import time
 
 import pytest
 from hypothesis import given, settings
@@ -12,7 +14,15 @@ from automata import ops
 from automata._boolexpr import Token, parse
 from automata.dfa import DFA
 from automata.errors import FormatError, SpecError
-from automata.formats import from_hoa, from_json, from_networkx, to_hoa, to_json, to_networkx
+from automata.formats import (
+    from_hoa,
+    from_json,
+    from_networkx,
+    load,
+    to_hoa,
+    to_json,
+    to_networkx,
+)
 from automata.guards import FALSE, TRUE, Guard
 from tests.automata._random_dfas import all_letters, dfas, language
 
@@ -424,3 +434,95 @@ def test_an_independent_hoa_parser_reads_our_output(d: DFA, alive: bool) -> None
     assert tuple(aut.header.propositions) == (*d.atoms, *(["alive"] if alive else []))
     edges = sum(len(v) for v in aut.body.state2edges.values())
     assert edges == d.num_edges + len(d.accepting) * alive + alive
+
+
+# ----------------------------------------------------------------------------- hostile files
+
+
+def _small_dfa() -> DFA:
+    a, b = Guard.atom("a"), Guard.atom("b")
+    return DFA.from_table(
+        [{a & ~b: 1, b: 2, "else": 0}, {b: 2, "else": 1}, {"else": 2}], [1], ("a", "b")
+    )
+
+
+def test_json_nested_past_the_stack_is_a_format_error():
+    with pytest.raises(FormatError, match="nested too deeply"):
+        from_json("[" * 100_000 + "]" * 100_000)
+
+
+def test_json_numbers_past_the_digit_limit_are_format_errors():
+    text = to_json(_small_dfa()).replace('"initial": 0', '"initial": ' + "7" * 5_000)
+    with pytest.raises(FormatError, match="more digits"):
+        from_json(text)
+
+
+def test_guards_nested_past_the_limit_name_their_column():
+    text = to_json(_small_dfa()).replace('"guard": "', '"guard": "' + "!" * 2_500, 1)
+    with pytest.raises(FormatError, match="column 2001: nested too deeply") as info:
+        from_json(text)
+    assert len(str(info.value)) < 300  # the 2 500-character guard is clipped
+
+
+def test_deeply_parenthesised_guards_within_the_limit_read():
+    g = parse("(" * 1_500 + "a" + ")" * 1_500, lambda tok: Guard.atom(tok.text))
+    assert g is Guard.atom("a")
+
+
+def test_the_guard_tokenizer_is_linear():
+    resolve = {"a": Guard.atom("a")}.__getitem__
+    short, long = "a | " * 10_000 + "a", "a | " * 80_000 + "a"
+    start = time.perf_counter()
+    assert parse(short, lambda tok: resolve(tok.text)) is Guard.atom("a")
+    small = time.perf_counter() - start
+    start = time.perf_counter()
+    assert parse(long, lambda tok: resolve(tok.text)) is Guard.atom("a")
+    large = time.perf_counter() - start
+    assert large < 30 * small + 0.5  # 8x the text; text[pos:] copies made it 64x
+
+
+@pytest.mark.parametrize(
+    ("edit", "words"),
+    [
+        (("States: 3", "States: 100000000"), "100000000 states"),
+        (("Start: 0", "Start: " + "9" * 5_000), "5000 digits"),
+        (("States: 3\n", ""), None),  # the count may be left out
+    ],
+)
+def test_hoa_counts_are_not_trusted_before_the_states_are_read(edit, words):
+    text = to_hoa(_small_dfa()).replace(*edit)
+    start = time.perf_counter()
+    if words is None:
+        assert from_hoa(text).num_states == 3
+    else:
+        with pytest.raises(FormatError, match=words):
+            from_hoa(text)
+    assert time.perf_counter() - start < 2
+
+
+def test_hoa_state_and_start_numbers_of_a_billion_are_refused_at_once():
+    base = to_hoa(_small_dfa()).replace("States: 3\n", "")
+    for text in (
+        base.replace("Start: 0", "Start: 1000000000"),
+        base.replace("State: 2", "State: 1000000000"),
+    ):
+        start = time.perf_counter()
+        with pytest.raises(FormatError, match="1000000001 states"):
+            from_hoa(text)
+        assert time.perf_counter() - start < 2
+
+
+def test_hoa_labels_nested_past_the_limit_are_format_errors():
+    text = to_hoa(_small_dfa()).replace("[", "[" + "(" * 3_000, 1)
+    with pytest.raises(FormatError, match="nested too deeply"):
+        from_hoa(text)
+
+
+def test_load_refuses_fifos_devices_and_folders(tmp_path):
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    folder = tmp_path / "d.hoa"
+    folder.mkdir()
+    for path, words in ((fifo, "a FIFO"), (folder, "a directory")):
+        with pytest.raises(FormatError, match=words):
+            load(path)
