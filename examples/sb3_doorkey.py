@@ -35,6 +35,7 @@ import itertools
 import json
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -262,7 +263,9 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
     centres = (np.arange(8) + 0.5) * opts.steps / 8
     for reward, runs in results["runs"].items():
         curves = np.array([run["curve"] for run in runs])
-        mean = np.nanmean(curves, axis=0)
+        with warnings.catch_warnings():  # a step range where no run finished an episode
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean = np.nanmean(curves, axis=0)
         ax.plot(centres, mean, marker="o", label=f"{reward} reward ({len(runs)} seeds)")
     ax.set_xlabel("environment steps")
     ax.set_ylabel("success rate of finished episodes")
