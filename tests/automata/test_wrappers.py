@@ -465,3 +465,24 @@ def test_task_vector_env_errors_name_the_sub_env() -> None:
     with pytest.raises(ValueError, match="observation='dict'"):
         TaskVectorEnv([lambda: gym.make("FrozenLake-v1")], lake_task(), labels=lambda u: None,
                       observation="onehot")  # fmt: skip
+
+
+def test_task_vector_env_partial_reset() -> None:
+    """reset(options={"reset_mask": m}) re-reads the labels of the reset sub-envs only."""
+    from automata.wrappers import TaskVectorEnv
+
+    task = lake_task()
+    labels = lake_labels(LAKE, key=1)
+    venv = TaskVectorEnv(
+        [lambda: gym.make("FrozenLake-v1", desc=LAKE, is_slippery=False)] * 3,
+        task,
+        labels=lambda u: labels[u.s],
+    )
+    venv.reset(seed=0)
+    obs, _, _, _, _ = venv.step(np.array([2, 2, 2]))  # all onto the key
+    q_key = task.dfa.step(0, {"key"})
+    assert obs["task_state"].tolist() == [q_key] * 3
+    obs, info = venv.reset(options={"reset_mask": np.array([False, True, False])})
+    assert obs["task_state"].tolist() == [q_key, 0, q_key]
+    assert info["task_state"].tolist() == [q_key, 0, q_key]
+    assert obs["observation"].tolist() == [1, 0, 1]
