@@ -39,10 +39,12 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from automata.mdp import FiniteMDP
+    from automata.product_mdp import UnknownLabels
 
 from automata.dfa import DFA
 from automata.guards import TRUE, Guard, exclusive_care
@@ -326,7 +328,7 @@ def equivalent_on(
     b: Any,
     *,
     absorbing: bool = True,
-    unknown_labels: str = "error",
+    unknown_labels: UnknownLabels = "error",
 ) -> list[frozenset[str]] | None:
     """Whether two tasks are the same task *for this MDP*: they agree on every trace it makes.
 
@@ -394,7 +396,7 @@ def equivalent_on(
         """next_q[q][k]: the DFA state after q on the k-th distinct MDP label."""
         fn = getattr(task, "letter", dfa.letter)
         letters = [
-            letter_of(fn, label, unknown_labels, lambda k=k: f"MDP state {first[k]}", ignored)
+            letter_of(fn, label, unknown_labels, partial(str, f"MDP state {first[k]}"), ignored)
             for k, label in enumerate(distinct)
         ]
         return [[dfa.step(q, x) for x in letters] for q in range(dfa.num_states)]

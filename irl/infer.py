@@ -152,7 +152,7 @@ def _rename(node: Any, names: Mapping[str, str]) -> Any:
 
     if isinstance(node, ast.Atom):
         return ast.Atom(names.get(node.name, node.name))
-    if not dataclasses.is_dataclass(node):
+    if not dataclasses.is_dataclass(node) or isinstance(node, type):
         return node
     changes = {}
     for f in dataclasses.fields(node):
@@ -277,6 +277,7 @@ def _trajectories(mdp: Any, demos: Any) -> _Trajectories:
             step the MDP cannot take (the demonstrations belong to another MDP).
     """
     S, A = mdp.num_states, mdp.num_actions
+    runs: list[tuple[np.ndarray, np.ndarray | None]]
     if isinstance(demos, Demonstrations):
         runs = [
             (np.asarray(s), np.asarray(a))
