@@ -14,6 +14,7 @@ states it merges.
 
 from __future__ import annotations
 
+import functools
 import gc
 import os
 import sys
@@ -33,12 +34,16 @@ from spec.parse import Syntax, file_syntax, parse, parse_file, read_text
 from spec.progression import RELEASE, UNTIL, WUNTIL, Engine
 from spec.task import Task
 
-__all__ = ["DEFAULT_MAX_STATES", "compile", "compile_formula", "load", "loads"]
+__all__ = ["DEFAULT_MAX_STATES", "Progress", "compile", "compile_formula", "load", "loads"]
+
+Progress = Callable[[str, int, int], None]
+"""A progress report: ``(task name, states explored, states found)``."""
 
 DEFAULT_MAX_STATES = 100_000
 DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (text costs ~0.3 ms)
 DESCRIPTION_SIZE_LIMIT = 5_000  # describe a state only by a residual of this many nodes
 SIMPLIFY_LIMIT = 32  # simplify descriptions of DFAs up to this size (when asked)
+PROGRESS_EVERY = 1_000  # explored states between two progress reports
 
 
 def compile_formula(
@@ -49,6 +54,7 @@ def compile_formula(
     max_states: int | None = DEFAULT_MAX_STATES,
     describe: bool = True,
     simplify_descriptions: bool = False,
+    progress: Callable[[int, int], None] | None = None,
 ) -> DFA:
     """The minimal complete DFA of a resolved formula over ``atoms``.
 
@@ -63,6 +69,8 @@ def compile_formula(
         simplify_descriptions: drop the disjuncts of a description that the others imply
             (checked by compiling both; DFAs of at most ``SIMPLIFY_LIMIT`` states). Turns
             Table 3's q1 into ``(!O3 & !OB) U (O2 & (!OB U O3))``. Costs a few ms.
+        progress: called as ``progress(explored, found)`` every ``PROGRESS_EVERY``
+            explored states (a large automaton takes seconds to reach ``max_states``).
 
     Returns:
         The minimal DFA; state 0 is initial (never accepting).
@@ -71,7 +79,11 @@ def compile_formula(
         StateLimitError: more than ``max_states`` states before minimization.
     """
     limit = _state_limit(max_states)
-    options = {"describe": describe, "simplify_descriptions": simplify_descriptions}
+    options = {
+        "describe": describe,
+        "simplify_descriptions": simplify_descriptions,
+        "progress": progress,
+    }
     # the engine recurses as deep as the formula nests, its regexes unroll and its BDDs
     # have variables: on a deep stack at once when that is clearly over Python's limit
     run = run_deep if _depth_hint(formula, atoms) > _SHALLOW else deep
@@ -137,6 +149,7 @@ def _compile(
     max_states: int,
     describe: bool,
     simplify_descriptions: bool,
+    progress: Callable[[int, int], None] | None,
 ) -> DFA:
     engine = Engine(atoms)
     root = engine.bdd(engine.formula(formula))
@@ -151,6 +164,8 @@ def _compile(
     prog = engine.prog
     q = 0
     while q < len(states):
+        if progress is not None and q and not q % PROGRESS_EVERY:
+            progress(q, len(states))
         formula_id = states[q] >> 1
         by_target: list[tuple[int, Any]]  # (successor, letter index or guard)
         if exclusive:
@@ -166,8 +181,9 @@ def _compile(
                 target = len(states)
                 if target >= max_states:
                     raise StateLimitError(
-                        f"the automaton has more than {max_states} states; simplify the "
-                        "formula or raise max_states"
+                        f"the automaton has more than {max_states} states ({q} explored, "
+                        f"each leading to {len(states) / (q + 1):.1f} on average); "
+                        "simplify the formula or raise max_states"
                     )
                 number[res] = target
                 states.append(res)
@@ -379,6 +395,7 @@ def compile(
     max_states: int | None = DEFAULT_MAX_STATES,
     name: str = "task",
     syntax: Syntax = "todirl",
+    progress: Progress | None = None,
 ) -> Task:
     """Compile one formula to a ``Task`` with a minimal, complete DFA.
 
@@ -391,6 +408,8 @@ def compile(
         name: the task's name.
         syntax: whose conventions the formula follows: ``"todirl"``, ``"spot"`` or
             ``"ltlf2dfa"`` (docs/syntax-compatibility.md).
+        progress: called with ``(name, explored, found)`` while a large automaton is
+            explored (see :func:`compile_formula`).
 
     Returns:
         The compiled task.
@@ -410,7 +429,13 @@ def compile(
     tree = parse(formula, atoms=declared, syntax=syntax)
     alphabet = declared if declared is not None else ast.atoms_of(tree)
     try:
-        dfa = compile_formula(tree, alphabet, bool(exclusive), max_states=max_states)
+        dfa = compile_formula(
+            tree,
+            alphabet,
+            bool(exclusive),
+            max_states=max_states,
+            progress=None if progress is None else functools.partial(progress, name),
+        )
     except RecursionError:
         raise SpecError("the formula is nested too deeply to compile") from None
     task = Task(
@@ -452,11 +477,13 @@ def loads(
     file: str | None = None,
     max_states: int | None = DEFAULT_MAX_STATES,
     syntax: Syntax = "todirl",
+    progress: Progress | None = None,
 ) -> dict[str, Task]:
     """Compile every task of a ``.task`` file's text.
 
     ``syntax`` is how the formulas read unless the file starts with a ``syntax``
-    statement (``syntax spot``); warnings as for :func:`compile`.
+    statement (``syntax spot``); warnings as for :func:`compile`. ``progress`` is called
+    with ``(task name, explored, found)`` while a large automaton is explored.
 
     Returns:
         Task name -> ``Task``, in file order.
@@ -478,6 +505,7 @@ def loads(
                 spec.exclusive,
                 max_states=max_states,
                 simplify_descriptions=True,
+                progress=None if progress is None else functools.partial(progress, task.name),
             )
         except StateLimitError as err:
             raise StateLimitError(f"task '{task.name}': {err.message}", file=file) from None
@@ -513,8 +541,10 @@ def load(
     *,
     max_states: int | None = DEFAULT_MAX_STATES,
     syntax: Syntax = "todirl",
+    progress: Progress | None = None,
 ) -> dict[str, Task]:
-    """Compile every task of a ``.task`` file. Errors name the file.
+    """Compile every task of a ``.task`` file. Errors name the file; ``progress`` as
+    for :func:`loads`.
 
     Raises:
         SpecError: the file cannot be read, is not a regular file, is larger than
@@ -524,4 +554,4 @@ def load(
     text = read_text(read_task_file(path), name)
     if not text.strip():
         raise EmptySpecError("empty file: no atoms, definitions or tasks", file=name)
-    return loads(text, file=name, max_states=max_states, syntax=syntax)
+    return loads(text, file=name, max_states=max_states, syntax=syntax, progress=progress)

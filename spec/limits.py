@@ -64,7 +64,8 @@ def check_nesting(tree: Tree, text: str, file: str | None) -> None:
     Raises:
         TaskSyntaxError: with the line and column of that token.
     """
-    stack: list[tuple[Tree | Token, int]] = [(tree, 0)]
+    # a file's formulas sit under the file and their statement: those levels are free
+    stack: list[tuple[Tree | Token, int]] = [(tree, -2 if tree.data == "start" else 0)]
     while stack:
         node, depth = stack.pop()
         if not isinstance(node, Tree):

@@ -121,10 +121,25 @@ class Loaded:
 
 
 def _task_file(path: Path) -> dict[str, Task]:
-    """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily)."""
+    """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily).
+
+    On a terminal, a task whose automaton takes a while (thousands of states) shows
+    how far the exploration has got, on one line of stderr that is cleared after."""
     from spec.compile import load as load_tasks
 
-    return dict(load_tasks(path))
+    shown = []
+
+    def progress(name: str, explored: int, found: int) -> None:
+        shown.append(True)
+        click.echo(
+            f"\rcompiling {name}: {explored} states explored, {found} found", nl=False, err=True
+        )
+
+    try:
+        return dict(load_tasks(path, progress=progress if sys.stderr.isatty() else None))
+    finally:
+        if shown:
+            click.echo("\r\033[K", nl=False, err=True)  # clear the progress line
 
 
 def load(path: Path, task: str | None, option: str = "--task") -> Loaded:

@@ -67,6 +67,8 @@ def test_the_deepest_allowed_nesting_compiles():
     formula = "X " * (MAX_NESTING - 1) + "a"
     dfa = spec.compile(formula).dfa
     assert dfa.accepts([set()] * (MAX_NESTING - 1) + [{"a"}])
+    # in a file too: the file and its statement are not levels of the formula
+    assert spec.loads(f"task t = {formula}")["t"].dfa.edges == dfa.edges
 
 
 def test_printing_a_deep_tree_does_not_recurse_out():
@@ -192,3 +194,19 @@ def test_a_file_over_the_size_limit_is_refused(tmp_path):
     big.write_bytes(b"task t = a\n" + b" " * MAX_FILE_BYTES)
     with pytest.raises(SpecError, match="too large"):
         spec.load(big)
+
+
+def test_progress_is_reported_while_a_large_automaton_is_explored():
+    reports: list[tuple[str, int, int]] = []
+    task = spec.compile("X " * 1_999 + "a", name="long", progress=lambda *r: reports.append(r))
+    assert task.dfa.num_states == 2_002
+    assert [r[:2] for r in reports] == [("long", 1_000), ("long", 2_000)]
+    assert all(found > explored for _, explored, found in reports)
+    seen: list[str] = []
+    spec.loads("task t = " + "X " * 1_500 + "a", progress=lambda name, *_: seen.append(name))
+    assert seen == ["t"]
+
+
+def test_the_state_limit_error_says_how_far_it_got():
+    with pytest.raises(spec.SpecError, match=r"more than 50 states \(\d+ explored, each leading"):
+        spec.compile("F a & F b & F c & F d & F e & F f", max_states=50)
