@@ -7,7 +7,9 @@ mean over repetitions and the worst repetition, and the expert's scores on the s
 test layouts, and the regret: the expert's discounted ground-truth return minus
 the learner's. The table of docs/reward-models.md is
 ``--families grid,slippery,slippery-cells,slippery-mud,slippery-mud3,doorkey
---candidates seed,state,stagewise,levels,levels30+0.1stagewise,levels30-cost0.3shared,level-cost``.
+--candidates seed,state,stagewise,levels,levels30+0.1stagewise,levels30-cost0.3shared,level-cost``
+and, for the suite, ``--families suite:gridworld,suite:labelled,suite:slippery,suite:doorkey
+--candidates levels,level-cost,stagewise --reps 2 --tests 6``.
 
 Families (each: a training layout, held-out test layouts, the stage-cost expert
 ``irl.ground_truth.StageCostReward``, a horizon):
@@ -24,6 +26,9 @@ Families (each: a training layout, held-out test layouts, the stage-cost expert
   only the DFA state can. 40 demonstrations, horizon 100. ``slippery-mud`` and
   ``slippery-mud3``: six more cells of mud, which the task ignores and the truth
   charges β (3β) per step. Scratch families of this study, not part of the library.
+* ``suite:NAME``: family NAME of the transfer suite (``transfer.families``: gridworld,
+  labelled, slippery, doorkey, colours, doorkey-size) on its training layout 0, with
+  its demonstrations, horizon and expert.
 
 Candidates are the networks of ``irl.models.REWARD_MODELS`` by name, plus the variants
 defined below (planning greedily, weight decay, other networks).
@@ -309,6 +314,26 @@ def doorkey_family(tests: int, *, test_size: int = 8) -> Family:
     return Family(name, train, test_products, demos, horizon, 0.95, beta)
 
 
+def suite_family(name: str, tests: int) -> Family:
+    """Family ``name`` of the transfer suite (``transfer.families``, docs/transfer.md), on
+    its training layout 0 and its first ``tests`` held-out layouts, demonstrations drawn
+    as the suite draws them (seed 1000 · 0 + r)."""
+    from transfer.families import families
+
+    (fam,) = families([name])
+    train = fam.train(0)
+    test_products = [fam.test(j) for j in range(tests)]
+
+    def demos(r: int) -> Any:
+        return expert_demonstrations(
+            train, fam.demos, seed=r, reward=fam.truth, horizon=fam.horizon, gamma=fam.gamma
+        )
+
+    return Family(
+        f"suite:{name}", train, test_products, demos, fam.score_horizon, fam.gamma, fam.truth.beta
+    )
+
+
 FAMILIES: dict[str, Callable[[int], Family]] = {
     "grid": grid_family,
     "slippery": lambda t: slippery_family(t, cells=False),
@@ -317,6 +342,10 @@ FAMILIES: dict[str, Callable[[int], Family]] = {
     "slippery-mud3": lambda t: slippery_family(t, cells=False, mud=6, mud_cost=3.0),
     "doorkey": doorkey_family,
     "doorkey-8to16": lambda t: doorkey_family(t, test_size=16),
+    **{
+        f"suite:{name}": (lambda t, name=name: suite_family(name, t))
+        for name in ("gridworld", "labelled", "slippery", "doorkey", "colours", "doorkey-size")
+    },
 }
 
 # ---------------------------------------------------------------------------- candidates
@@ -447,7 +476,8 @@ CANDIDATES: dict[str, Candidate] = {
             build_reward_model("state", layout, seed=seed), layout, 10.0
         )
     ),
-    "levels": Candidate(lambda layout, seed: StageLevels(None, layout, 30.0)),
+    # TODIRL's default (irl.models.StageLevelReward): 30 · l_q
+    "levels": Candidate(_named("levels")),
     "levels30+0.1stagewise": Candidate(
         lambda layout, seed: StageLevels(
             build_reward_model("stagewise", layout, seed=seed), layout, 30.0, 0.1
@@ -487,6 +517,12 @@ CANDIDATES: dict[str, Candidate] = {
     ),
     # TODIRL's default (irl.models.LevelCostRewardMLP): c = 30, α = 0.3, cost of obs ⊕ q
     "level-cost": Candidate(_named("level-cost")),
+    "levels100": Candidate(lambda layout, seed: StageLevels(None, layout, 100.0)),
+    "levels100-cost0.3state": Candidate(
+        lambda layout, seed: StageLevels(
+            Cost(build_reward_model("state", layout, seed=seed)), layout, 100.0, 0.3
+        )
+    ),
     "levels30-cost0.1state": Candidate(
         lambda layout, seed: StageLevels(
             Cost(build_reward_model("state", layout, seed=seed)), layout, 30.0, 0.1

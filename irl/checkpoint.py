@@ -264,12 +264,15 @@ def build_model(
     *,
     args: Any = None,
     where: str = "the reward model",
+    input_width: int = 0,
 ) -> nn.Module:
     """Builds a model from a checkpoint's configuration, no larger than the file's weights.
 
     Every integer in ``args`` (the constructor arguments the file gives) must be at
     most the number of weight entries the file holds (a width or a count of heads
-    larger than that cannot describe these weights); then the model is built on
+    larger than that cannot describe these weights), or at most ``input_width`` (the
+    input width the file's own layout declares: a model may read past inputs it has
+    no weight for, as a reward of the DFA state alone does); then the model is built on
     torch's ``meta`` device (no memory) and its weight names and shapes compared
     with the file's; only then is it built for real (torch's global random state
     is left as it was).
@@ -280,7 +283,7 @@ def build_model(
     """
     entries = sum(t.numel() for t in state_dict.values())
     for value in _integers(args):
-        if value > entries:
+        if value > max(entries, input_width):
             raise CheckpointError(
                 f"{path}: {where} asks for a size {value}, more than the {entries} weight "
                 "entries the file holds"

@@ -38,6 +38,7 @@ __all__ = [
     "LevelCostRewardMLP",
     "PairInputs",
     "RewardMLP",
+    "StageLevelReward",
     "StagewiseRewardMLP",
     "StateOnlyRewardMLP",
     "build_reward_model",
@@ -428,7 +429,7 @@ class StagewiseRewardMLP(nn.Module):
 
 
 class LevelCostRewardMLP(nn.Module):
-    """TODIRL's default: a level per DFA state, minus a learned non-negative cost.
+    """A level per DFA state, minus a learned non-negative cost of what the agent sees.
 
         R_θ(s, q) = c · ℓ_q − α · softplus(MLP(obs(s) ⊕ onehot(q)))
 
@@ -517,14 +518,70 @@ class LevelCostRewardMLP(nn.Module):
         return self.level_scale * level - self.cost_scale * cost
 
 
+class StageLevelReward(nn.Module):
+    """TODIRL's default: a reward of the DFA state alone, R_θ(s, q) = c · ℓ_q.
+
+    One free level ℓ_q per DFA state (zero at the start), scaled by c so that Adam
+    moves it by c · lr per step (see :class:`LevelCostRewardMLP`). It reads no
+    feature, so nothing of the training layout can be learned into it: it
+    transfers to any layout exactly as the task does, which on every family of
+    docs/reward-models.md made it the network that transferred most often. What it
+    cannot learn is anything the task does not name (a local cost the expert
+    avoids): :class:`LevelCostRewardMLP` adds that, and transfers less often.
+
+    Args:
+        feature_dim: d (the features are read past, not used).
+        num_dfa_states: |Q|, the number of levels.
+        num_actions: A.
+        level_scale: c.
+    """
+
+    #: the engines evaluate it once per state (see the module docstring)
+    reads_action = False
+
+    def __init__(
+        self,
+        feature_dim: int,
+        num_dfa_states: int,
+        num_actions: int,
+        *,
+        level_scale: float = 30.0,
+    ) -> None:
+        super().__init__()
+        _check_widths(feature_dim, num_dfa_states, num_actions, stages=True)
+        if not level_scale > 0:
+            raise ValueError(f"level_scale must be positive; got {level_scale}")
+        self.feature_dim = int(feature_dim)
+        self.num_dfa_states = int(num_dfa_states)
+        self.num_actions = int(num_actions)
+        self.level_scale = float(level_scale)
+        self.levels = nn.Parameter(torch.zeros(self.num_dfa_states, dtype=torch.float64))
+
+    def checkpoint_args(self) -> dict[str, Any]:
+        """Constructor keywords, saved with a checkpoint (:func:`rebuild_reward_model`)."""
+        return {
+            "feature_dim": self.feature_dim,
+            "num_dfa_states": self.num_dfa_states,
+            "num_actions": self.num_actions,
+            "level_scale": self.level_scale,
+        }
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, D) inputs → (B,) rewards ``c · onehot(q) · ℓ``."""
+        q = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
+        return self.level_scale * (q @ self.levels)
+
+
 REWARD_MODELS: dict[str, type[nn.Module]] = {
+    "levels": StageLevelReward,
     "level-cost": LevelCostRewardMLP,
     "seed": RewardMLP,
     "state": StateOnlyRewardMLP,
     "stagewise": StagewiseRewardMLP,
 }
 """The reward networks :func:`build_reward_model` builds, by name: TODIRL's default, a
-level per DFA state minus a non-negative cost of obs ⊕ q; the seed's MLP on
+level per DFA state; a level per DFA state minus a non-negative cost of obs ⊕ q; the
+seed's MLP on
 obs ⊕ q ⊕ a; one MLP on obs ⊕ q; a head per DFA state on obs."""
 
 MODEL_CLASSES: dict[str, type[nn.Module]] = {cls.__name__: cls for cls in REWARD_MODELS.values()}
@@ -552,6 +609,8 @@ def build_reward_model(
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(int(seed))
             return RewardMLP(layout.input_dim, hidden)
+    if name == "levels":  # no hidden layers, nothing random
+        return StageLevelReward(layout.feature_dim, layout.num_dfa_states, layout.num_actions)
     return REWARD_MODELS[name](
         layout.feature_dim, layout.num_dfa_states, layout.num_actions, hidden, seed=seed
     )

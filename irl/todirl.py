@@ -828,7 +828,9 @@ class _MaxEntEngine:
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise CheckpointError(f"{path}: bad configuration ({err})") from None
         if reward_model is None:
-            reward_model = _rebuild_model(path, spec, state, tuple(model_classes))
+            reward_model = _rebuild_model(
+                path, spec, state, tuple(model_classes), layout.input_dim
+            )
         # cast before loading, so float64 weights are not rounded through float32
         reward_model.to(device=engine.device, dtype=engine.options.model_torch_dtype)
         try:
@@ -846,8 +848,10 @@ def _rebuild_model(
     spec: dict[str, Any],
     state: dict[str, torch.Tensor],
     model_classes: tuple[type[nn.Module], ...],
+    input_width: int,
 ) -> nn.Module:
-    """The reward model a checkpoint describes, built no larger than its weights.
+    """The reward model a checkpoint describes, built no larger than its weights
+    (or than ``input_width``, the width of the layout the file declares).
 
     The project's models are found by class name in :data:`irl.models.MODEL_CLASSES`;
     a custom one (``"class": "custom"``) among ``model_classes`` by module and
@@ -878,7 +882,7 @@ def _rebuild_model(
         build = functools.partial(model_cls, **args)
     else:
         build = functools.partial(rebuild_reward_model, where, args)
-    return build_model(path, build, state, args=args, where=where)
+    return build_model(path, build, state, args=args, where=where, input_width=input_width)
 
 
 def _task_name(product: Any) -> str | None:
@@ -937,10 +941,11 @@ class TODIRL(_MaxEntEngine):
     Args:
         reward_model: a ``torch.nn.Module`` mapping (B, d + |Q| + A) inputs to B
             rewards, or the name of one of :data:`irl.models.REWARD_MODELS`. Default
-            ``"level-cost"`` (:class:`~irl.models.LevelCostRewardMLP`: a level per
-            DFA state minus a learned non-negative cost of obs ⊕ q, the network
-            that transferred on every family of docs/reward-models.md); the
-            seed's own MLP on obs ⊕ q ⊕ a is ``"seed"``. A module with
+            ``"levels"`` (:class:`~irl.models.StageLevelReward`: a learned level per
+            DFA state, no features — the network that transferred on the most
+            families of docs/reward-models.md); ``"level-cost"`` adds a learned
+            non-negative cost of obs ⊕ q; the seed's own MLP on obs ⊕ q ⊕ a is
+            ``"seed"``. A module with
             ``reads_action = False`` (it ignores the action one-hot) runs once per
             state instead of once per state–action pair.
         gamma: discount in [0, 1).
@@ -957,7 +962,7 @@ class TODIRL(_MaxEntEngine):
 
     kind: ClassVar[str] = "TODIRL"
     with_dfa_state: ClassVar[bool] = True
-    default_model: ClassVar[str] = "level-cost"
+    default_model: ClassVar[str] = "levels"
 
 
 class MaxEntIRL(_MaxEntEngine):

@@ -25,6 +25,7 @@ def problem():
 
 def _engine(method: str, model_dtype: str = "float64") -> TODIRL:
     return TODIRL(
+        "seed",  # a network with hidden layers: the checks pick 12 of its weights
         gamma=0.9,
         seed=0,
         hidden=(8, 8),

@@ -14,6 +14,7 @@ from irl.models import (
     FeatureLayout,
     LevelCostRewardMLP,
     RewardMLP,
+    StageLevelReward,
     StagewiseRewardMLP,
     StateOnlyRewardMLP,
     build_reward_model,
@@ -142,7 +143,11 @@ def test_factory_is_seeded_and_the_registry_rebuilds_every_network(name: str) ->
     other = build_reward_model(name, LAYOUT, hidden=(7,), seed=5).double()
     x = _rows(LAYOUT, 10)
     torch.testing.assert_close(model(x), again(x))
-    assert not torch.allclose(model(x), other(x))
+    if name != "levels":  # the levels start at zero whatever the seed
+        assert not torch.allclose(model(x), other(x))
+    with torch.no_grad():  # weights no initialisation gives, so the rebuild must load them
+        for p in model.parameters():
+            p.add_(torch.randn(p.shape, dtype=p.dtype, generator=torch.Generator().manual_seed(1)))
     # a checkpoint's class name and checkpoint_args() rebuild the same network
     cls = type(model).__name__
     assert MODEL_CLASSES[cls] is REWARD_MODELS[name]
@@ -215,10 +220,26 @@ def test_level_cost_network_is_its_stage_level_minus_a_softplus_cost() -> None:
         LevelCostRewardMLP(3, 3, 4, cost_scale=0.0)
 
 
+def test_stage_levels_are_the_level_of_each_rows_dfa_state() -> None:
+    layout = FeatureLayout(feature_dim=3, num_dfa_states=3, num_actions=4)
+    model = build_reward_model("levels", layout).double()
+    assert isinstance(model, StageLevelReward) and model.reads_action is False
+    with torch.no_grad():
+        model.levels.copy_(torch.tensor([-1.0, 0.5, 2.0], dtype=torch.float64))
+    x = _rows(layout, 9)
+    _assert_same_values_and_grads(model, lambda x: 30.0 * (x[:, 3:6] @ model.levels), x)
+    y = x.clone()
+    y[:, :3] = torch.rand(9, 3, dtype=torch.float64)  # other features, other actions
+    y[:, 6:] = 0.0
+    torch.testing.assert_close(model(x), model(y))
+    with pytest.raises(ValueError, match="positive number of DFA states"):
+        StageLevelReward(3, 0, 4)
+
+
 def test_todirls_default_network_and_training_defaults() -> None:
     import inspect
 
-    assert TODIRL().model_name == "level-cost" and MaxEntIRL().model_name == "seed"
+    assert TODIRL().model_name == "levels" and MaxEntIRL().model_name == "seed"
     fit = inspect.signature(TODIRL.fit).parameters["iterations"].default
     assert (fit, TODIRL().options.lr) == (150, 0.03)  # the experiments' settings
 
@@ -246,13 +267,13 @@ def test_the_default_transfers_to_layouts_with_moved_objects() -> None:
     train, tests, horizon = _moved(0), [_moved(s) for s in (1, 2, 3)], 40
     demos = expert_demonstrations(train, 40, seed=5, horizon=horizon)
     scores = {}
-    for name in ("level-cost", "seed"):
+    for name in ("levels", "seed"):
         model = TODIRL(name, gamma=0.9, eval_every=0, progress=False)
         model.fit(train, demos)
         scores[name] = [success_within(p, model.policy(p), horizon) for p in tests]
     expert = [success_within(p, expert_policy(p), horizon) for p in tests]
     assert min(expert) > 0.95
-    ours = scores["level-cost"]
+    ours = scores["levels"]
     assert np.mean(ours) >= 0.9 * np.mean(expert), scores
     assert all(s >= 0.7 * e for s, e in zip(ours, expert, strict=True)), scores
     assert min(scores["seed"]) < 0.7 * min(expert), scores
