@@ -34,6 +34,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 
+from automata._deep import deep
 from automata.errors import SpecError
 from automata.ops import DiffSummary, diff
 from spec import ast
@@ -50,11 +51,18 @@ FALSE = ast.Const(False)
 def conjuncts(formula: ast.Formula) -> list[ast.Formula]:
     """The top-level conjuncts of a formula, left to right (``a & (b & c)`` -> a, b, c).
 
-    A formula that is not a conjunction is its own single conjunct.
+    A formula that is not a conjunction is its own single conjunct. Iterative: a
+    conjunction of thousands of atoms is a chain that deep.
     """
-    if isinstance(formula, ast.And):
-        return conjuncts(formula.left) + conjuncts(formula.right)
-    return [formula]
+    out: list[ast.Formula] = []
+    stack = [formula]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.And):
+            stack += (node.right, node.left)
+        else:
+            out.append(node)
+    return out
 
 
 def _conjoin(parts: Sequence[ast.Formula]) -> ast.Formula:
@@ -92,6 +100,10 @@ def without(formula: ast.Formula, drop: ast.Formula) -> ast.Formula:
     Raises:
         SpecError: ``drop`` is not a conjunct, or nothing would remain.
     """
+    return deep(_without, formula, drop)  # == compares whole subtrees, recursively
+
+
+def _without(formula: ast.Formula, drop: ast.Formula) -> ast.Formula:
     parts = conjuncts(formula)
     remaining = list(parts)
     for target in conjuncts(drop):
@@ -158,6 +170,11 @@ def replace_with_true(node: ast.Formula, part: ast.Formula) -> tuple[ast.Formula
     count = 0
     wanted = conjuncts(part)
 
+    def run() -> tuple[object, int]:
+        nonlocal count
+        count = 0  # run again from the start if the first try ran out of frames
+        return go(node), count
+
     def go(n: object) -> object:
         nonlocal count
         if n == part:
@@ -182,7 +199,7 @@ def replace_with_true(node: ast.Formula, part: ast.Formula) -> tuple[ast.Formula
         rebuilt = dataclasses.replace(n, **changes)  # type: ignore[type-var]
         return _simplify(rebuilt) if isinstance(rebuilt, ast.Formula.__args__) else rebuilt  # type: ignore[attr-defined]
 
-    return go(node), count  # type: ignore[return-value]
+    return deep(run)  # type: ignore[return-value]  # as deep as the tree
 
 
 # --------------------------------------------------------------------------- tasks

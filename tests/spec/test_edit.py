@@ -156,3 +156,17 @@ def test_folding_keeps_the_language_of_plain_substitution(data: st.DataObject) -
     plain = _substitute(f, part)
     atoms = ("a", "b")
     assert ops.equivalent(compile_formula(folded, atoms), compile_formula(plain, atoms)) is None
+
+
+def test_edits_of_a_conjunction_of_two_thousand_atoms():
+    """A chain of 1 999 & is as deep: conjuncts, without and replace_with_true walk it
+    without running out of frames (issue 14)."""
+    names = [f"p{i}" for i in range(2_000)]
+    formula = parse(" & ".join(names))
+    parts = conjuncts(formula)
+    assert [p.name for p in parts] == names  # type: ignore[attr-defined]
+    smaller = without(formula, ast.Atom("p7"))
+    assert [p.name for p in conjuncts(smaller)] == names[:7] + names[8:]  # type: ignore[attr-defined]
+    replaced, count = replace_with_true(formula, ast.Atom("p1999"))
+    assert count == 1
+    assert [p.name for p in conjuncts(replaced)] == names[:-1]  # type: ignore[attr-defined]
