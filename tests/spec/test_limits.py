@@ -11,6 +11,8 @@ import os
 import time
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import spec
 from spec import ast
@@ -210,3 +212,17 @@ def test_progress_is_reported_while_a_large_automaton_is_explored():
 def test_the_state_limit_error_says_how_far_it_got():
     with pytest.raises(spec.SpecError, match=r"more than 50 states \(\d+ explored, each leading"):
         spec.compile("F a & F b & F c & F d & F e & F f", max_states=50)
+
+
+@pytest.mark.filterwarnings("ignore:task 'task' is unsatisfiable")  # {a{0,0}}: only the empty word
+@settings(max_examples=8, deadline=None)
+@given(
+    st.integers(min_value=0, max_value=1000).flatmap(
+        lambda low: st.tuples(st.just(low), st.integers(min_value=low, max_value=1000))
+    ),
+    st.integers(min_value=0, max_value=1001),
+)
+def test_any_documented_repetition_counts_exactly(bounds, length):
+    low, high = bounds
+    dfa = spec.compile(f"{{a{{{low},{high}}}}}").dfa
+    assert dfa.accepts([{"a"}] * length) == (max(low, 1) <= length <= high)
