@@ -251,7 +251,9 @@ def _source_line(text: str, line: int) -> str:
     return lines[line - 1] if 0 < line <= len(lines) else ""
 
 
-def _match_examples(err: lark.exceptions.UnexpectedInput, start: str) -> str | None:
+def _match_examples(
+    err: lark.exceptions.UnexpectedInput, start: str, positions: bool = True
+) -> str | None:
     """The ``SYNTAX_ERRORS`` message whose snippets fail in the parser state of ``err``.
 
     Like Lark's ``UnexpectedInput.match_examples`` (same parser state and the same
@@ -266,7 +268,7 @@ def _match_examples(err: lark.exceptions.UnexpectedInput, start: str) -> str | N
     candidate = None
     # the same LR state (the stack below it may differ: errors in a later statement
     # match the one-statement snippets of the table)
-    for message, position, other_accepts, other_token in _example_errors(start):
+    for message, position, other_accepts, other_token in _example_errors(start, positions):
         if position != state.position or other_accepts != accepts:
             continue
         if token is not None and other_token == token:
@@ -276,9 +278,12 @@ def _match_examples(err: lark.exceptions.UnexpectedInput, start: str) -> str | N
 
 
 @cache
-def _example_errors(start: str) -> tuple[tuple[str, int, object, object], ...]:
+def _example_errors(
+    start: str, positions: bool = True
+) -> tuple[tuple[str, int, object, object], ...]:
     """(message, LR state, acceptable tokens, failing token) of every snippet of the table
-    (for ``start="formula"``: of the snippets of one task's formula, prefix removed)."""
+    (for ``start="formula"``: of the snippets of one task's formula, prefix removed), in
+    the numbering of the parser with or without ``positions`` (the two number apart)."""
     rows = []
     for message, examples in SYNTAX_ERRORS:
         for example in examples:
@@ -287,7 +292,7 @@ def _example_errors(start: str) -> tuple[tuple[str, int, object, object], ...]:
                     continue
                 example = example[len(_FORMULA_PREFIX) :]
             try:
-                _parser().parse(example, start=start)
+                _parser(positions).parse(example, start=start)
             except lark.exceptions.UnexpectedInput as other:
                 other_state = getattr(other, "state", None)
                 if other_state is not None:
@@ -314,6 +319,7 @@ def _syntax_error(
     file: str | None,
     start: str,
     syntax: str = "todirl",
+    positions: bool = True,
 ) -> SpecError:
     """Translate a Lark exception into a ``TaskSyntaxError`` with words and a caret."""
     pos = getattr(err, "pos_in_stream", None)
@@ -333,10 +339,12 @@ def _syntax_error(
                 f"unexpected character {char!r}: not part of the task language"
             )
     else:
-        label = _match_examples(err, start) if syntax == "todirl" else None
-        expected = getattr(err, "expected", None) or set()
-        if label is None and syntax != "todirl" and isinstance(token, Token):
+        label = None
+        if isinstance(token, Token) and token.type != "$END":
             label = _foreign_character(text, pos, syntax)  # a word the syntax cannot read
+        if label is None and syntax == "todirl":
+            label = _match_examples(err, start, positions)
+        expected = getattr(err, "expected", None) or set()
         if text.startswith("==", pos):
             label = "'==' is not an operator: write '<->' for 'if and only if'"
         elif (
@@ -427,12 +435,33 @@ def _at_end(text: str, before: tuple[str, int] | None) -> str | None:
     return None
 
 
+# Spot's spellings that todirl's syntax lacks, and what to write instead.
+_SPOT_SPELLINGS = {
+    "-->": "'->'",
+    "<-->": "'<->'",
+    "/\\": "'&'",
+    "\\/": "'|'",
+    "[]": "'G'",
+    "<>": "'F'",
+    "V": "'R'",
+}
+
+
 def _foreign_character(text: str, pos: int, syntax: str) -> str | None:
-    """What a character that the foreign syntax has no use for means there, or None."""
+    """What a character that the syntax has no use for means in another one, or None."""
     if pos >= len(text):
         return None
     char = text[pos]
     word = re.match(r"[A-Za-z0-9_.]+", text[pos:])
+    if syntax == "todirl":
+        spelling = word.group() if word is not None else text[pos : pos + 4]
+        for spot, ours in _SPOT_SPELLINGS.items():
+            if spelling == spot or (word is None and spelling.startswith(spot)):
+                return (
+                    f"'{spot}' is Spot's spelling: write {ours}, or start the file with "
+                    "'syntax spot' (or pass syntax=\"spot\") to read Spot's syntax"
+                )
+        return None
     if syntax == "spot":
         if char in "{;:":
             return (
@@ -478,7 +507,7 @@ def _lark_parse(
     try:
         tree = _parser(positions, syntax).parse(text, start=start)
     except lark.exceptions.UnexpectedInput as err:
-        raise _syntax_error(err, text, file, start, syntax) from None
+        raise _syntax_error(err, text, file, start, syntax, positions) from None
     except lark.exceptions.LarkError as err:  # pragma: no cover - any other Lark failure
         raise TaskSyntaxError(f"cannot parse: {err}", file=file) from None
     except RecursionError:

@@ -662,6 +662,47 @@ def test_the_end_of_the_input_is_named_for_what_is_missing(syntax, text, message
     ]
 
 
+@pytest.mark.parametrize(
+    ("text", "fix", "column"),
+    [
+        ("a V b", "write 'R'", 3),
+        ("a --> b", "write '->'", 3),
+        ("[](a -> b)", "write 'G'", 1),
+        ("F <>a", "write 'F'", 3),
+        ("a /\\ b", "write '&'", 3),
+        ("a <--> b", "write '<->'", 3),
+    ],
+)
+def test_spot_spellings_in_todirl_syntax_name_the_fix(text, fix, column):
+    with pytest.raises(TaskSyntaxError) as info:
+        spec.parse(text)
+    assert "is Spot's spelling: " + fix in info.value.message
+    assert "syntax spot" in info.value.message
+    assert (info.value.line, info.value.column) == (1, column)
+    assert spec.parse(text, syntax="spot") is not None  # and Spot's syntax reads it
+
+
+def _formula_rows():
+    from spec.parse import SYNTAX_ERRORS
+
+    for message, snippets in SYNTAX_ERRORS:
+        for snippet in snippets:
+            if snippet.startswith("task t = ") and not message.endswith("'='"):
+                formula = snippet.removeprefix("task t = ")
+                yield pytest.param(message, formula, id=f"{message[:24]}|{formula}")
+
+
+@pytest.mark.parametrize(("message", "formula"), list(_formula_rows()))
+def test_one_formula_gets_the_words_of_the_error_table_too(message, formula):
+    # spec.parse reads one formula (another start symbol, another parser without
+    # positions): the table's rows for a task's formula hold there as well
+    with pytest.raises(TaskSyntaxError) as info:
+        spec.parse(formula)
+    pattern = re.escape(message).replace(re.escape("{op}"), "[^']+")
+    assert re.fullmatch(pattern, info.value.message), (info.value.message, message)
+    assert info.value.line is not None and "^" in str(info.value)
+
+
 # ----------------------------------------------------------------------------- fuzzing
 
 SOUP = [
