@@ -29,17 +29,23 @@ the same target left behind (:func:`automata.atomic.atomic_writer` names them
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import re
 import warnings
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import torch
 from torch import nn
+from torch.nn.modules.module import (
+    register_module_buffer_registration_hook,
+    register_module_module_registration_hook,
+    register_module_parameter_registration_hook,
+)
 
 from automata.atomic import atomic_writer
 
@@ -277,20 +283,31 @@ def build_model(
     with the file's; only then is it built for real (torch's global random state
     is left as it was).
 
+    Building on the meta device costs no memory but still one Python object per
+    module: it is stopped once it registers more modules and tensors than a model
+    of the file's weight tensors can have (a count of heads from the file).
+
     Raises:
-        CheckpointError: an argument too large, a model the constructor refuses, or
-            weights of other names or shapes than the file's.
+        CheckpointError: an argument too large, a build that registers too much, a
+            model the constructor refuses, or weights of other names or shapes than
+            the file's.
     """
     entries = sum(t.numel() for t in state_dict.values())
     for value in _integers(args):
         if value > max(entries, input_width):
             raise CheckpointError(
                 f"{path}: {where} asks for a size {value}, more than the {entries} weight "
-                "entries the file holds"
+                f"entries the file holds and its layout's input width {input_width}"
             )
+    budget = _REGISTRATIONS_PER_TENSOR * len(state_dict) + _REGISTRATIONS_SLACK
     try:
-        with torch.device("meta"):
+        with torch.device("meta"), _registration_budget(budget):
             shell = build()
+    except _OverBudget:
+        raise CheckpointError(
+            f"{path}: building {where} registers more than {budget} modules, parameters "
+            f"and buffers, for a file of {len(state_dict)} weight tensors"
+        ) from None
     except Exception as err:  # a constructor refusing its arguments may raise any type
         raise CheckpointError(f"{path}: cannot rebuild {where}: {err}") from None
     want = {k: tuple(v.shape) for k, v in shell.state_dict().items()}
@@ -303,6 +320,43 @@ def build_model(
         )
     with torch.random.fork_rng(devices=[]):
         return build()
+
+
+#: building a model on the meta device may register at most this many modules,
+#: parameters and buffers per weight tensor of the file (plus the slack): each
+#: registered tensor is one of the file's, and containers and activations are a few
+#: per layer, so a count of heads or layers in the file beyond its weights stops the
+#: build at once instead of creating millions of (memory-free) modules
+_REGISTRATIONS_PER_TENSOR = 8
+_REGISTRATIONS_SLACK = 64
+
+
+class _OverBudget(Exception):
+    """Raised inside a registration hook to stop a model's construction."""
+
+
+@contextlib.contextmanager
+def _registration_budget(limit: int) -> Iterator[None]:
+    """Counts every submodule, parameter and buffer registered by any module while the
+    block runs, and stops the block (``_OverBudget``) beyond ``limit``."""
+    count = 0
+
+    def spend(*_: Any) -> None:
+        nonlocal count
+        count += 1
+        if count > limit:
+            raise _OverBudget
+
+    handles = [
+        register_module_module_registration_hook(spend),
+        register_module_parameter_registration_hook(spend),
+        register_module_buffer_registration_hook(spend),
+    ]
+    try:
+        yield
+    finally:
+        for handle in handles:
+            handle.remove()
 
 
 def _integers(value: Any) -> Iterable[int]:

@@ -345,3 +345,21 @@ def test_a_save_killed_midway_is_cleaned_up_by_the_next(tmp_path, fitted):
     assert len(leftovers) == 1 and leftovers[0].startswith(".m.pt.")  # what kill -9 leaves
     fitted.save(target)  # the child's lock went with it: its temporary is stale
     assert [p.name for p in tmp_path.iterdir()] == ["m.pt"]
+
+
+def test_a_count_of_heads_in_the_file_cannot_make_the_build_run_long(tmp_path, prod_and_counts):
+    import time
+
+    prod, counts = prod_and_counts
+    model = TODIRL("stagewise", gamma=0.9, eval_every=0, progress=False, hidden=(4,))
+    model.fit(prod, counts, iterations=1)
+
+    def many_heads(config, state):  # the layout agrees, so no width check can refuse it
+        config["model"]["args"]["num_dfa_states"] = 10**5
+        config["layout"]["num_dfa_states"] = 10**5
+
+    path = _rewrite(tmp_path, model.save(tmp_path / "s.pt"), "heads.pt", many_heads)
+    start = time.perf_counter()
+    with pytest.raises(CheckpointError, match=r"registers more than \d+ modules.*16 weight"):
+        TODIRL.load(path)
+    assert time.perf_counter() - start < 5  # not one module per head on the meta device
