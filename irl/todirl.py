@@ -89,7 +89,8 @@ class IRLOptions:
         eval_every: compute L_φ on the training product every k steps (0: never).
         early_stop_tol: stop when the relative change of L_D over one step is
             below this (None: never stop early).
-        device: torch device (None: CPU); ``"cuda"`` works unchanged.
+        device: torch device (None: CPU); ``"cuda"`` works unchanged. Checked here:
+            a name torch does not parse, or CUDA/MPS this machine lacks, is a ValueError.
         dtype: ``"float64"`` (default) or ``"float32"``: the solvers' dtype (soft VI,
             adjoint, L_D), and of ``reward()`` / ``policy()``.
         model_dtype: ``"float32"`` (default) or ``"float64"``: the reward network's
