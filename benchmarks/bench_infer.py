@@ -127,8 +127,14 @@ def speed() -> None:
         _, secs = _infer(mdp, task, demos)
         print(f"{len(atoms):>5}  {count:>10}  {secs:5.1f}")
     names = list(TEMPLATES)
-    for k in (2, 5, len(names)):
-        chosen = {name: TEMPLATES[name] for name in names[:k]}
+    extra = {  # more Declare patterns, as user templates
+        "chain response": "G($a -> X $b)",
+        "not chain succession": "G($a -> X !$b)",
+        "chain precedence": "G(X $b -> $a)",
+        "succession": "(!$b W $a) & G($a -> F $b)",
+    }
+    for k in (2, 5, len(names), len(names) + len(extra)):
+        chosen = {name: {**TEMPLATES, **extra}[name] for name in [*names, *extra][:k]}
         count = len(candidate_clauses(tasks["incomplete"], chosen))
         _, secs = _infer(mdp, tasks["incomplete"], demos, templates=chosen)
         print(f"{4:>5}  {count:>10}  {secs:5.1f}   ({k} templates)")

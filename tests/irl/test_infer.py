@@ -11,11 +11,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 import automata
 import spec
 from automata.mdp import FiniteMDP
-from automata.ops import equivalent, equivalent_on
+from automata.ops import equivalent, equivalent_on, includes
 from irl.demos import Demonstrations, DemonstrationsError, sample_demonstrations
 from irl.infer import candidate_clauses, infer_clauses, reach_reward
 from irl.solvers import soft_value_iteration
@@ -188,3 +190,53 @@ def test_bad_options_are_refused(mdp: FiniteMDP, demos: Demonstrations) -> None:
     for options in ({"max_clauses": 0}, {"tolerance": 1.0}, {"beam_width": 0}):
         with pytest.raises(ValueError):
             infer_clauses(mdp, given, demos, **options)
+
+
+# --------------------------------------------------------------------------- properties
+
+
+def reference_broken(
+    given: spec.Task, refined: spec.Task, mdp: FiniteMDP, demos: Demonstrations
+) -> int:
+    """Demonstrations that break ``refined``, one trace at a time with ``DFA.run``."""
+    broken = 0
+    for states in demos.mdp_states:
+        trace = [given.letter(mdp.labels[s]) for s in states]
+        run = given.dfa.run(trace)[1:]  # the state after each position
+        done = next((t for t, q in enumerate(run) if q in given.dfa.accepting), None)
+        cut = trace if done is None else trace[: done + 1]
+        final = refined.dfa.run(cut)[-1]
+        if final in refined.dfa.traps or (done is not None and final not in refined.dfa.accepting):
+            broken += 1
+    return broken
+
+
+@settings(max_examples=8, deadline=None)
+@given(
+    cells=st.lists(st.integers(0, 8), min_size=2, max_size=2, unique=True).filter(
+        lambda c: 0 not in c
+    ),
+    seed=st.integers(0, 10_000),
+)
+def test_every_refinement_is_a_refinement_with_its_evidence_recounted(
+    cells: list[int], seed: int
+) -> None:
+    mdp = grid({divmod(cells[0], 3): "goal", divmod(cells[1], 3): "bad"})
+    given_task = task("F goal")
+    # a walker that does not know the task: its runs go on after the given task accepts
+    product = automata.product(mdp, given_task).memoryless()
+    uniform = np.full((product.num_states, product.num_actions), 0.25)
+    demos = sample_demonstrations(product, uniform, 12, horizon=12, seed=seed)
+    templates = {"safety": "G !$a", "precedence": "!$b U $a"}
+    found = infer_clauses(
+        mdp, given_task, demos, templates=templates, max_clauses=2, threshold=-np.inf,
+        tolerance=0.9, rollouts=20, refit=2,
+    )  # fmt: skip
+    assume(found)  # (hypothesis fails the test if this rarely holds: no vacuous passes)
+    assert [r.score for r in found] == sorted((r.score for r in found), reverse=True)
+    for ref in found:
+        assert includes(given_task.dfa, ref.task.dfa)  # only ever stronger
+        assert ref.evidence.violated_by == reference_broken(given_task, ref.task, mdp, demos)
+        assert ref.evidence.violated_by <= 0.9 * len(demos)
+        assert ref.score == pytest.approx(ref.evidence.log_likelihood_gain - ref.evidence.prior)
+        assert ref.evidence.only_absence == (ref.evidence.expected_violations < 1)
