@@ -512,7 +512,7 @@ def infer_clauses(
     templates: Mapping[str, str] | Iterable[str] | None = None,
     max_clauses: int = 3,
     threshold: float = 0.0,
-    tolerance: float = 0.1,
+    tolerance: float = 0.2,
     prior_weight: float | None = None,
     beam_width: int = 3,
     refit: int = 6,
