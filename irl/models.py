@@ -41,6 +41,7 @@ __all__ = [
     "StageLevelReward",
     "StagewiseRewardMLP",
     "StateOnlyRewardMLP",
+    "absorbing_stage_weights",
     "build_reward_model",
     "dfa_fingerprint",
     "pair_inputs",
@@ -519,7 +520,7 @@ class LevelCostRewardMLP(nn.Module):
 
 
 class StageLevelReward(nn.Module):
-    """TODIRL's default: a reward of the DFA state alone, R_θ(s, q) = c · ℓ_q.
+    """TODIRL's default: a reward of the DFA state alone, R_θ(s, q) = c · w_q · ℓ_q.
 
     One free level ℓ_q per DFA state (zero at the start), scaled by c so that Adam
     moves it by c · lr per step (see :class:`LevelCostRewardMLP`). It reads no
@@ -529,11 +530,25 @@ class StageLevelReward(nn.Module):
     cannot learn is anything the task does not name (a local cost the expert
     avoids): :class:`LevelCostRewardMLP` adds that, and transfers less often.
 
+    **Absorbing stages are worth their level forever.** ``w_q = 1/(1 − γ)`` on the
+    DFA states whose product states absorb (accepting states and traps,
+    docs/semantics.md, Semantics 5) and 1 elsewhere: the terminal reward of success
+    or failure is the value of receiving that stage's level at every step from then
+    on, on the same per-step scale as the live stages' levels. Learned as a plain
+    terminal reward instead, the failure value has to travel 1/(1 − γ) times as far
+    as the live levels, and its gradient fades as soon as the training policy
+    stops failing: it settled where failing was cheaper than living on in the
+    first stage (e.g. −26 against a first-stage level of −3.8 per step, −76
+    forever at γ = 0.95), and on held-out layouts with hazards near the path the
+    agent stepped into them. :func:`build_reward_model` sets ``w`` from the
+    product's DFA and the engine's γ.
+
     Args:
         feature_dim: d (the features are read past, not used).
         num_dfa_states: |Q|, the number of levels.
         num_actions: A.
         level_scale: c.
+        stage_weights: ``w``, one positive weight per DFA state (default all 1).
     """
 
     #: the engines evaluate it once per state (see the module docstring)
@@ -546,16 +561,25 @@ class StageLevelReward(nn.Module):
         num_actions: int,
         *,
         level_scale: float = 30.0,
+        stage_weights: Sequence[float] | None = None,
     ) -> None:
         super().__init__()
         _check_widths(feature_dim, num_dfa_states, num_actions, stages=True)
         if not level_scale > 0:
             raise ValueError(f"level_scale must be positive; got {level_scale}")
+        weights = [1.0] * int(num_dfa_states) if stage_weights is None else list(stage_weights)
+        if len(weights) != num_dfa_states or not all(
+            isinstance(w, int | float) and np.isfinite(w) and w > 0 for w in weights
+        ):
+            raise ValueError(
+                f"stage_weights must be {num_dfa_states} positive finite numbers; got {weights}"
+            )
         self.feature_dim = int(feature_dim)
         self.num_dfa_states = int(num_dfa_states)
         self.num_actions = int(num_actions)
         self.level_scale = float(level_scale)
         self.levels = nn.Parameter(torch.zeros(self.num_dfa_states, dtype=torch.float64))
+        self.register_buffer("stage_weights", torch.tensor(weights, dtype=torch.float64))
 
     def checkpoint_args(self) -> dict[str, Any]:
         """Constructor keywords, saved with a checkpoint (:func:`rebuild_reward_model`)."""
@@ -564,12 +588,20 @@ class StageLevelReward(nn.Module):
             "num_dfa_states": self.num_dfa_states,
             "num_actions": self.num_actions,
             "level_scale": self.level_scale,
+            "stage_weights": [float(w) for w in self.stage_weights.tolist()],
         }
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, D) inputs → (B,) rewards ``c · onehot(q) · ℓ``."""
+        """(B, D) inputs → (B,) rewards ``c · onehot(q) · (w ∘ ℓ)``."""
         q = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
-        return self.level_scale * (q @ self.levels)
+        return self.level_scale * (q @ (self.stage_weights * self.levels))
+
+
+def absorbing_stage_weights(dfa: Any, gamma: float) -> list[float]:
+    """``w_q = 1/(1 − γ)`` on the DFA's accepting states and traps, 1 elsewhere (see
+    :class:`StageLevelReward`)."""
+    absorbing = set(dfa.accepting) | set(dfa.traps)
+    return [1.0 / (1.0 - gamma) if q in absorbing else 1.0 for q in range(dfa.num_states)]
 
 
 REWARD_MODELS: dict[str, type[nn.Module]] = {
@@ -589,7 +621,13 @@ MODEL_CLASSES: dict[str, type[nn.Module]] = {cls.__name__: cls for cls in REWARD
 
 
 def build_reward_model(
-    name: str, layout: FeatureLayout, *, hidden: Sequence[int] = (80, 80), seed: int = 0
+    name: str,
+    layout: FeatureLayout,
+    *,
+    hidden: Sequence[int] = (80, 80),
+    seed: int = 0,
+    dfa: Any = None,
+    gamma: float | None = None,
 ) -> nn.Module:
     """The reward network ``name`` (a key of :data:`REWARD_MODELS`) for inputs of ``layout``.
 
@@ -598,6 +636,10 @@ def build_reward_model(
         layout: the input's parts (feature, DFA and action widths).
         hidden: hidden layer widths (of every head).
         seed: seeds the initialisation; the same seed gives the same weights.
+        dfa: the task's DFA and ``gamma`` the engine's discount: ``"levels"`` weighs
+            its absorbing stages by 1/(1 − γ) (:func:`absorbing_stage_weights`);
+            without them every stage weighs 1.
+        gamma: see ``dfa``.
 
     Raises:
         ValueError: an unknown name, or a layout the network cannot read (a network
@@ -610,7 +652,12 @@ def build_reward_model(
             torch.manual_seed(int(seed))
             return RewardMLP(layout.input_dim, hidden)
     if name == "levels":  # no hidden layers, nothing random
-        return StageLevelReward(layout.feature_dim, layout.num_dfa_states, layout.num_actions)
+        weights = None
+        if dfa is not None and gamma is not None and layout.num_dfa_states:
+            weights = absorbing_stage_weights(dfa, gamma)
+        return StageLevelReward(
+            layout.feature_dim, layout.num_dfa_states, layout.num_actions, stage_weights=weights
+        )
     return REWARD_MODELS[name](
         layout.feature_dim, layout.num_dfa_states, layout.num_actions, hidden, seed=seed
     )

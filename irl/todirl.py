@@ -456,14 +456,19 @@ class _MaxEntEngine:
     def device(self) -> torch.device:
         return torch.device(self.options.device or "cpu")
 
-    def _new_model(self, layout: FeatureLayout) -> nn.Module:
+    def _new_model(self, layout: FeatureLayout, product: Any) -> nn.Module:
         return build_reward_model(
-            self.model_name, layout, hidden=self.options.hidden, seed=self.seed
+            self.model_name,
+            layout,
+            hidden=self.options.hidden,
+            seed=self.seed,
+            dfa=getattr(product, "dfa", None) if layout.num_dfa_states else None,
+            gamma=self.gamma,
         )
 
-    def _prepare_model(self, layout: FeatureLayout) -> nn.Module:
+    def _prepare_model(self, layout: FeatureLayout, product: Any) -> nn.Module:
         if self.model is None:
-            self.model = self._new_model(layout)
+            self.model = self._new_model(layout, product)
         dtype = self.options.model_torch_dtype
         self.model.to(device=self.device, dtype=dtype)
         probe = torch.zeros(2, layout.input_dim, dtype=dtype, device=self.device)
@@ -558,7 +563,7 @@ class _MaxEntEngine:
             self.task_name = _task_name(product)
         else:
             self.layout.check(product, what=f"this {type(self).__name__}")
-        model = self._prepare_model(self.layout)
+        model = self._prepare_model(self.layout, product)
         view, view_counts = self._training_view(product, counts)
         problem = self._problem(view, view_counts)
         key = id(view.transitions)
@@ -638,7 +643,7 @@ class _MaxEntEngine:
             self.layout = FeatureLayout.of(product, with_dfa_state=self.with_dfa_state)
         else:
             self.layout.check(product)
-        model = self._prepare_model(self.layout)
+        model = self._prepare_model(self.layout, product)
         view, view_counts = self._training_view(product, counts)
         model.zero_grad(set_to_none=True)
         o = self.options
@@ -829,9 +834,7 @@ class _MaxEntEngine:
         except (KeyError, TypeError, ValueError, AttributeError) as err:
             raise CheckpointError(f"{path}: bad configuration ({err})") from None
         if reward_model is None:
-            reward_model = _rebuild_model(
-                path, spec, state, tuple(model_classes), layout.input_dim
-            )
+            reward_model = _rebuild_model(path, spec, state, tuple(model_classes), layout.input_dim)
         # cast before loading, so float64 weights are not rounded through float32
         reward_model.to(device=engine.device, dtype=engine.options.model_torch_dtype)
         try:

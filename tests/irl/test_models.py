@@ -277,3 +277,57 @@ def test_the_default_transfers_to_layouts_with_moved_objects() -> None:
     assert np.mean(ours) >= 0.9 * np.mean(expert), scores
     assert all(s >= 0.7 * e for s, e in zip(ours, expert, strict=True)), scores
     assert min(scores["seed"]) < 0.7 * min(expert), scores
+
+
+def test_absorbing_stages_weigh_their_level_forever() -> None:
+    """The default's accepting and trap stages weigh 1/(1 − γ): their terminal reward is
+    the value of their level at every step from then on (irl.models.StageLevelReward)."""
+    from irl.models import absorbing_stage_weights
+
+    from ._grid import task_grid, two_object_dfa
+
+    dfa = two_object_dfa()
+    weights = absorbing_stage_weights(dfa, 0.9)
+    absorbing = set(dfa.accepting) | set(dfa.traps)
+    assert absorbing and len(absorbing) < dfa.num_states
+    assert weights == pytest.approx(
+        [10.0 if q in absorbing else 1.0 for q in range(dfa.num_states)]
+    )
+    from automata.product_mdp import product
+
+    prod = product(task_grid(5, seed=0, gamma=0.9), dfa)
+    model = TODIRL(gamma=0.9, eval_every=0, progress=False)
+    model.log_likelihood_and_gradient(prod, _demos_of(prod))
+    np.testing.assert_allclose(model.model.stage_weights.numpy(), weights)
+    assert model.model.checkpoint_args()["stage_weights"] == pytest.approx(weights)
+    with pytest.raises(ValueError, match="positive finite"):
+        StageLevelReward(3, 2, 4, stage_weights=[1.0, 0.0])
+
+
+def _demos_of(prod):
+    from irl.ground_truth import expert_demonstrations
+
+    return expert_demonstrations(prod, 5, seed=0, horizon=30)
+
+
+@pytest.mark.slow
+def test_the_default_stays_off_hazards_on_new_layouts() -> None:
+    """The suite's 10×10 labelled grid (a, b, c in order, twelve hazards the expert never
+    steps on), eight held-out layouts: the default meets issue 11's bar against the
+    expert's own success within the horizon (its weighed absorbing stages are what get
+    it there: as plain terminal rewards the levels reached 0.86–0.88 × the expert,
+    docs/reward-models.md)."""
+    from irl.evaluation import success_within
+    from irl.ground_truth import expert_demonstrations, expert_policy
+    from transfer import families
+
+    (family,) = families(["labelled"], quick=False)
+    train = family.train(0)
+    tests = [family.test(j) for j in range(8)]
+    demos = expert_demonstrations(train, 20, seed=0, reward=family.truth, horizon=family.horizon)
+    expert = [success_within(p, expert_policy(p, family.truth), family.horizon) for p in tests]
+    learner = TODIRL(gamma=family.gamma, eval_every=0, progress=False)
+    learner.fit(train, demos)
+    ours = [success_within(p, learner.policy(p), family.horizon) for p in tests]
+    assert np.mean(ours) >= 0.9 * np.mean(expert), (ours, expert)
+    assert all(s >= 0.7 * e for s, e in zip(ours, expert, strict=True)), (ours, expert)
