@@ -382,7 +382,7 @@ class _Scorer:
         distinct: dict[frozenset[str], int] = {}
         self.label_id = np.array([distinct.setdefault(lab, len(distinct)) for lab in mdp.labels])
         self.letters = [task.letter(lab) for lab in distinct]
-        self.mdp, self.task, self.runs = mdp, task, runs
+        self.task, self.runs = task, runs
         q = self.run(task.dfa, runs.states)
         self.cut = self._cut(task.dfa, q, runs.lengths)
         self.steps = np.concatenate(self.runs.weights)  # (total steps, A)
