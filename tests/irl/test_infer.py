@@ -240,3 +240,30 @@ def test_every_refinement_is_a_refinement_with_its_evidence_recounted(
         assert ref.evidence.violated_by <= 0.9 * len(demos)
         assert ref.score == pytest.approx(ref.evidence.log_likelihood_gain - ref.evidence.prior)
         assert ref.evidence.only_absence == (ref.evidence.expected_violations < 1)
+
+
+# --------------------------------------------------------------------------- the grid-world
+
+
+@pytest.fixture(scope="module")
+def gridworld() -> tuple[object, object, dict[str, spec.Task]]:
+    from gridworld.experiments import Setting, World
+    from gridworld.tasks import TASK_FILE
+
+    world = World(Setting(progress=False), 0)
+    return world, world.product("train").mdp, spec.load(TASK_FILE)
+
+
+@pytest.mark.slow
+def test_gridworld_incomplete_task_gets_never_ob_back(gridworld) -> None:
+    world, mdp, tasks = gridworld
+    found = infer_clauses(mdp, tasks["incomplete"], world.demos(20, 0))
+    assert found[0].clauses == ("G !OB",)
+    assert equivalent_on(mdp, found[0].task, tasks["complete_lenient"]) is None
+    assert equivalent_on(mdp, found[0].task, tasks["complete"]) is not None  # strict order: no
+
+
+@pytest.mark.slow
+def test_gridworld_complete_task_gets_nothing(gridworld) -> None:
+    world, mdp, tasks = gridworld
+    assert infer_clauses(mdp, tasks["complete"], world.demos(20, 0)) == []
