@@ -1,4 +1,4 @@
-"""The README section "Look at your task" shows what the commands really print and do."""
+"""docs/look.md ("Look at your task") shows what the commands really print and do."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from todirl.cli import main
 
 ROOT = Path(__file__).parents[2]
-SECTION = ROOT.joinpath("README.md").read_text().split("## Look at your task")[1].split("\n## ")[0]
+SECTION = ROOT.joinpath("docs", "look.md").read_text()
 
 
 def _transcripts() -> list[tuple[str, str]]:
@@ -52,5 +52,7 @@ def test_the_python_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 
 
 def test_the_embedded_pictures_exist() -> None:
-    for name in re.findall(r"\]\((docs/img/[^)]+)\)", SECTION):
-        assert (ROOT / name).is_file(), name
+    names = re.findall(r"\]\((img/[^)]+)\)", SECTION)
+    assert names
+    for name in names:
+        assert (ROOT / "docs" / name).is_file(), name

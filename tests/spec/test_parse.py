@@ -48,11 +48,11 @@ a, b, c = Atom("a"), Atom("b"), Atom("c")
 # ----------------------------------------------------------------------------- the grammar
 
 
-def test_readme_shows_the_grammar_byte_for_byte():
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+def test_the_language_page_shows_the_grammar_byte_for_byte():
+    page = (ROOT / "docs" / "task-language.md").read_text(encoding="utf-8")
     grammar = (ROOT / "spec" / "task.lark").read_text(encoding="utf-8")
-    blocks = re.findall(r"```lark\n(.*?)```", readme, flags=re.S)
-    assert blocks, "README has no ```lark block"
+    blocks = re.findall(r"```lark\n(.*?)```", page, flags=re.S)
+    assert blocks, "docs/task-language.md has no ```lark block"
     assert grammar in blocks
 
 
