@@ -478,6 +478,7 @@ CANDIDATES: dict[str, Candidate] = {
     ),
     # TODIRL's default (irl.models.StageLevelReward): 30 · l_q
     "levels": Candidate(_named("levels")),
+    "levels-greedy": Candidate(_named("levels"), plan="greedy"),
     "levels30+0.1stagewise": Candidate(
         lambda layout, seed: StageLevels(
             build_reward_model("stagewise", layout, seed=seed), layout, 30.0, 0.1
