@@ -326,12 +326,19 @@ def trees(syntax: str) -> st.SearchStrategy[object]:
         leaves.append(("last",))
 
     def extend(inner: st.SearchStrategy[object]) -> st.SearchStrategy[object]:
+        pair = st.tuples(st.sampled_from(binary), inner, inner)
         return st.one_of(
             st.tuples(st.sampled_from(unary), inner),
-            st.tuples(st.sampled_from(binary), inner, inner),
+            pair,
+            # binary operators nested in binary ones, where grouping and chaining differ
+            st.tuples(st.sampled_from(binary), pair, inner),
+            st.tuples(st.sampled_from(binary), inner, pair),
         )
 
     return st.recursive(st.sampled_from(leaves), extend, max_leaves=7)
+
+
+SHORT_TRACES = list(traces(("a", "b", "c"), max_len=2))
 
 
 @pytest.mark.parametrize("syntax", ["todirl", "spot", "ltlf2dfa"])
@@ -346,10 +353,13 @@ def test_printing_minimally_in_a_tools_style_and_reading_back_keeps_the_meaning(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", spec.SpecWarning)
             task = spec.compile(text, atoms=atoms, syntax=syntax)
-        for _ in range(12):
-            trace = tuple(
-                frozenset(x for x in atoms if rng.random() < 0.5) for _ in range(rng.randint(1, 4))
+        longer = [
+            tuple(
+                frozenset(x for x in atoms if rng.random() < 0.5) for _ in range(rng.randint(3, 5))
             )
+            for _ in range(8)
+        ]
+        for trace in [*SHORT_TRACES, *longer]:  # every trace of 1 or 2 steps, and some longer
             assert task.dfa.accepts(list(trace)) == evaluate(tree, trace), (text, trace)
 
     check()
