@@ -65,8 +65,10 @@ def test_append_keeps_the_users_text_and_refuses_a_second_time(
 ) -> None:
     task_file = tmp_path / "grid.task"
     task_file.write_text(TEXT.rstrip("\n"))  # no newline at the end of the file
-    result = run(task_file, files, "--write", "append")
+    result = run(task_file, files, "--write", "append", "--top", "1")
     assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if "/20 " in line]  # table rows
+    assert [row.split()[0] for row in rows] == ["1"]
     text = task_file.read_text()
     assert text.startswith(TEXT.rstrip("\n") + "\n") and set(spec.load(task_file)) == {
         "given",

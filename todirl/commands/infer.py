@@ -130,6 +130,9 @@ def write_refinement(
 @click.option(
     "--pick", type=click.IntRange(min=1), default=1, show_default=True, help="Which rank to write."
 )
+@click.option(
+    "--top", type=click.IntRange(min=1), default=10, show_default=True, help="Rows to print."
+)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 def infer(
     taskfile: Path,
@@ -141,6 +144,7 @@ def infer(
     write: str | None,
     out: Path | None,
     pick: int,
+    top: int,
     seed: int,
 ) -> None:
     """Propose clauses TASKFILE's task leaves out, ranked by how much better they explain
@@ -184,8 +188,10 @@ def infer(
         if not found:
             click.echo("nothing proposed: no refinement scores above 0")
         else:
-            for line in _table(found, len(demos)):
+            for line in _table(found[:top], len(demos)):
                 click.echo(line)
+            if len(found) > top:
+                click.echo(f"... and {len(found) - top} more above 0 (--top)")
         if write is not None:
             if pick > len(found):
                 raise UserError(f"--pick {pick}: only {len(found)} refinement(s) proposed")
