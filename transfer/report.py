@@ -12,6 +12,13 @@ def _cell(mean: float, low: float) -> str:
     return f"{mean:.3f} (min {low:.3f})"
 
 
+def _steps(value: float) -> str:
+    """An expected number of steps: whole below a million, else in powers of ten."""
+    if value == float("inf"):
+        return "∞"
+    return f"{value:.0f}" if value < 1e6 else f"{value:.1e}"
+
+
 def markdown(data: dict[str, Any]) -> str:
     """The suite's results as markdown: per family, expert and every learner."""
     c = data["config"]
@@ -55,7 +62,7 @@ def markdown(data: dict[str, Any]) -> str:
                 f"{s['ratio_to_expert']['mean']:.2f} (min {s['ratio_to_expert']['min']:.2f}) | "
                 f"{_cell(m['l_phi'], lo['l_phi'])} | "
                 f"{_cell(m['greedy_l_phi'], lo['greedy_l_phi'])} | "
-                f"{'∞' if steps == float('inf') else f'{steps:.0f}'} | "
+                f"{_steps(steps)} | "
                 f"{'✓' if s['transfers'] else '✗'} | {res['fit_time_s']:.1f} |"
             )
     return "\n".join(lines)
