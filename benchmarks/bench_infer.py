@@ -11,6 +11,9 @@ complete task (``gridworld.experiments.World``), ``--reps`` demonstration seeds:
 * ``slips``: demonstrations with 5 % random actions, the incomplete task, 50 and
   100 demonstrations: the top refinement is still right.
 
+Recovery: the same two dropped clauses on ``--grids`` random grids (seeds 20 000 +
+i, not the test grids of Figs. 6 and 7), 20 demonstrations each.
+
 Speed: CPU seconds of one thread (``time.process_time``) of one inference
 (incomplete task, 20 demonstrations) against the number of atoms (tasks over 2, 3
 and 4 of the grid's atoms, the others ignored) and of candidate clauses (subsets
@@ -72,15 +75,21 @@ def _infer(mdp: Any, task: Any, demos: Any, **options: Any) -> tuple[list[Any], 
 
 
 def _verdict(mdp: Any, found: list[Any], targets: list[Any]) -> str:
-    from automata.ops import equivalent_on
+    from automata.ops import equivalent_on, includes
+    from gridworld.fig7_inferred import _success_absorbs
 
     if not found:
         return "nothing proposed"
     top = found[0]
-    right = any(equivalent_on(mdp, top.task, t) is None for t in targets)
+    if any(equivalent_on(mdp, top.task, t) is None for t in targets):
+        verdict = "RIGHT"
+    elif any(includes(_success_absorbs(top.task).dfa, _success_absorbs(t).dfa) for t in targets):
+        verdict = "PART"  # implied by the complete task up to its success, but not all of it
+    else:
+        verdict = "WRONG"
     e = top.evidence
     return (
-        f"{'RIGHT' if right else 'WRONG'}  top: {' & '.join(top.clauses)}  score {top.score:.1f} "
+        f"{verdict}  top: {' & '.join(top.clauses)}  score {top.score:.1f} "
         f"(gain {e.log_likelihood_gain:.1f}, prior {e.prior:.1f}, broken {e.violated_by}, "
         f"expected {e.expected_violations:.1f})"
     )
@@ -109,6 +118,37 @@ def checks(reps: int) -> None:
             demos = _slipped(world, n, 2000 + rep, 0.05)
             found, secs = _infer(mdp, tasks["incomplete"], demos)
             print(f"slips 5%  {n:>4} {rep:>4} {secs:6.1f}  {_verdict(mdp, found, targets)}")
+
+
+def recovery(grids: int) -> None:
+    """Dropped clauses on random grids: incomplete and unordered tasks, 20 demonstrations."""
+    import automata
+    from gridworld.layouts import random_test_grid
+    from irl.ground_truth import StageCostReward, expert_demonstrations
+
+    world, _, tasks = _setup()
+    targets = {
+        "incomplete": [tasks["complete"], tasks["lenient"]],
+        "unordered": [tasks["complete"]],
+    }
+    print("\nrandom grid  demos  task        s/run  result")
+    for n in (20, 50):
+        tally = {name: {"RIGHT": 0, "PART": 0} for name in targets}
+        for i in range(grids):
+            mdp = random_test_grid(20_000 + i).to_mdp(3, gamma=world.setting.gamma)
+            product = automata.product(mdp, tasks["complete"])
+            demos = expert_demonstrations(product, n, seed=i, reward=StageCostReward(3.0))
+            for name, goal in targets.items():
+                found, secs = _infer(mdp, tasks[name], demos)
+                verdict = _verdict(mdp, found, goal)
+                for key in tally[name]:
+                    tally[name][key] += verdict.startswith(key)
+                print(f"{i:>11}  {n:>5}  {name:<10} {secs:6.1f}  {verdict}")
+        for name, counts in tally.items():
+            print(
+                f"{n} demos, from {name}: {counts['RIGHT']}/{grids} recovered, "
+                f"{counts['PART']} more with a part of the dropped clauses"
+            )
 
 
 def speed() -> None:
@@ -143,11 +183,14 @@ def speed() -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=2, help="demonstration seeds per check")
-    parser.add_argument("--only", choices=["checks", "speed"], default=None)
+    parser.add_argument("--grids", type=int, default=5, help="random grids for the recovery rate")
+    parser.add_argument("--only", choices=["checks", "recovery", "speed"], default=None)
     args, _ = parser.parse_known_args(argv)  # python -m benchmarks infer passes "infer"
-    if args.only != "speed":
+    if args.only in (None, "checks"):
         checks(args.reps)
-    if args.only != "checks":
+    if args.only in (None, "recovery"):
+        recovery(args.grids)
+    if args.only in (None, "speed"):
         speed()
 
 
