@@ -54,6 +54,7 @@ def run_fig7_inferred(config: Fig7Config | None = None, *, max_clauses: int = 3)
     """
     import automata
     import irl
+    from irl.infer import infer_clauses
 
     config = config or Fig7Config()
     s = config.setting
@@ -66,7 +67,7 @@ def run_fig7_inferred(config: Fig7Config | None = None, *, max_clauses: int = 3)
         scores = []
         for r in range(config.seeds):
             demos = world.demos(n, r)
-            found = irl.infer_clauses(train_mdp, incomplete, demos, max_clauses=max_clauses)
+            found = infer_clauses(train_mdp, incomplete, demos, max_clauses=max_clauses)
             task = _success_absorbs(found[0].task) if found else incomplete
             clauses.setdefault(str(n), []).append(list(found[0].clauses) if found else [])
             train = automata.product(train_mdp, task)
