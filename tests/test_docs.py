@@ -60,3 +60,23 @@ def test_every_docs_page_is_reachable_from_the_readme() -> None:
     linked = set(re.findall(r"\]\((docs/[^)#]+\.md)", readme))
     pages = {p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")}
     assert pages <= linked, f"not linked from README.md: {sorted(pages - linked)}"
+
+
+def test_the_readme_transfer_table_is_the_results_file() -> None:
+    """README's transfer numbers are docs/results/transfer/results.json's, to 3 decimals."""
+    import json
+
+    data = json.loads((ROOT / "docs/results/transfer/results.json").read_text(encoding="utf-8"))
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = readme.split("**Transfer, with defaults only**")[1].split("\n\n", 2)[1]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    rows = rows[1:]  # the header
+    families = list(data["families"].values())
+    assert len(rows) == len(families)
+    for row, fam in zip(rows, families, strict=True):
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        summary = fam["learners"]["todirl"]["summary"]
+        expected = (fam["expert"]["within_horizon"], summary["mean"]["within_horizon"])
+        expected += (summary["min"]["within_horizon"],)
+        assert [float(c) for c in cells[1:4]] == [round(v, 3) for v in expected], row
+        assert cells[4].startswith("yes") == summary["transfers"], row
