@@ -200,7 +200,8 @@ class DFA:
         return states
 
     def accepts(self, trace: Trace) -> bool:
-        """Whether the trace is accepted; the empty trace never is (docs/semantics.md, Semantics 3)."""
+        """Whether the trace is accepted; the empty trace never is (docs/semantics.md,
+        Semantics 3)."""
         states = self.run(trace)
         return len(states) > 1 and states[-1] in self.accepting
 

@@ -101,7 +101,12 @@ def _make_learner(name: str, family: Family, seed: int) -> Any:
     """A fresh learner ``name`` (one of :func:`learner_names`, checked by the caller)."""
     import irl
 
-    common = {"gamma": family.gamma, "seed": seed, "progress": False, "eval_every": 0}
+    common: dict[str, Any] = {
+        "gamma": family.gamma,
+        "seed": seed,
+        "progress": False,
+        "eval_every": 0,
+    }
     if name == "todirl":
         return irl.TODIRL(**common)
     if name.startswith("todirl[") and name.endswith("]"):

@@ -8,6 +8,7 @@ bodies so that ``todirl compile`` and ``todirl --help`` start fast.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -213,7 +214,7 @@ def transfer(
         "test_layouts": test_layouts,
         "iterations": iterations,
     }
-    options = {k: v for k, v in given.items() if v is not None}
+    options: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
     options["families"] = family_names or None
     options["learners"] = learner_names or None
     options["jobs"] = jobs
