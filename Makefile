@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 OUT    ?= out/demo
 
-.PHONY: setup demo test bench lint clean
+.PHONY: setup demo test test-fast bench lint clean
 
 setup: $(STAMP)
 
@@ -29,6 +29,9 @@ demo: setup
 
 test: setup
 	$(PY) -m pytest -q -n 2
+
+test-fast: setup   # the edit loop: everything but the tests marked slow
+	$(PY) -m pytest -q -n 2 -m "not slow"
 
 bench: setup
 	$(PY) -m pip install -q -e ".[bench]"
