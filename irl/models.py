@@ -522,13 +522,13 @@ class LevelCostRewardMLP(nn.Module):
 class StageLevelReward(nn.Module):
     """TODIRL's default: a reward of the DFA state alone, R_θ(s, q) = c · w_q · ℓ_q.
 
-    One free level ℓ_q per DFA state (zero at the start), scaled by c so that Adam
-    moves it by c · lr per step (see :class:`LevelCostRewardMLP`). It reads no
-    feature, so nothing of the training layout can be learned into it: it
-    transfers to any layout exactly as the task does, which on every family of
-    docs/reward-models.md made it the network that transferred most often. What it
-    cannot learn is anything the task does not name (a local cost the expert
-    avoids): :class:`LevelCostRewardMLP` adds that, and transfers less often.
+    One learned level ℓ_q per DFA state, scaled by c so that Adam moves it by c · lr
+    per step (see :class:`LevelCostRewardMLP`). It reads no feature, so nothing of
+    the training layout can be learned into it: it transfers to any layout exactly
+    as the task does, which on every family of docs/reward-models.md made it the
+    network that transferred most often. What it cannot learn is anything the task
+    does not name (a local cost the expert avoids): :class:`LevelCostRewardMLP` adds
+    that, and transfers less often.
 
     **Absorbing stages are worth their level forever.** ``w_q = 1/(1 − γ)`` on the
     DFA states whose product states absorb (accepting states and traps,
@@ -538,10 +538,18 @@ class StageLevelReward(nn.Module):
     terminal reward instead, the failure value has to travel 1/(1 − γ) times as far
     as the live levels, and its gradient fades as soon as the training policy
     stops failing: it settled where failing was cheaper than living on in the
-    first stage (e.g. −26 against a first-stage level of −3.8 per step, −76
-    forever at γ = 0.95), and on held-out layouts with hazards near the path the
-    agent stepped into them. :func:`build_reward_model` sets ``w`` from the
-    product's DFA and the engine's γ.
+    first stage, and on held-out layouts the agent stepped into hazards.
+    :func:`build_reward_model` sets ``w`` from the product's DFA and the engine's γ.
+
+    **Live levels share one level unless the data say otherwise.** A live stage's
+    level is a shared level plus a deviation of its own, ``ℓ_q = s + δ_q``, and
+    :meth:`parameter_groups` gives the deviations a weight decay (``level_decay``)
+    the shared level and the absorbing stages' levels do not have. Demonstrations
+    of one layout can leave a stage's level unconstrained (on a DoorKey layout the
+    log-likelihood was the same with the last stage at −13 and at −7.6 a step, the
+    others at −3); unpenalised, the fit drifted there, and on layouts where that
+    stage lasts longer the agent never entered it. The decay settles such a
+    direction at the shared level and leaves the levels the data do fix.
 
     Args:
         feature_dim: d (the features are read past, not used).
@@ -549,6 +557,9 @@ class StageLevelReward(nn.Module):
         num_actions: A.
         level_scale: c.
         stage_weights: ``w``, one positive weight per DFA state (default all 1).
+        absorbing: the DFA states whose product states absorb (their level is their
+            own, not the shared level plus a deviation); default none.
+        level_decay: the weight decay of the live stages' deviations.
     """
 
     #: the engines evaluate it once per state (see the module docstring)
@@ -562,11 +573,15 @@ class StageLevelReward(nn.Module):
         *,
         level_scale: float = 30.0,
         stage_weights: Sequence[float] | None = None,
+        absorbing: Sequence[int] = (),
+        level_decay: float = 1.0,
     ) -> None:
         super().__init__()
         _check_widths(feature_dim, num_dfa_states, num_actions, stages=True)
         if not level_scale > 0:
             raise ValueError(f"level_scale must be positive; got {level_scale}")
+        if not (isinstance(level_decay, int | float) and 0 <= level_decay < np.inf):
+            raise ValueError(f"level_decay must be a finite number >= 0; got {level_decay!r}")
         weights = [1.0] * int(num_dfa_states) if stage_weights is None else list(stage_weights)
         if len(weights) != num_dfa_states or not all(
             isinstance(w, int | float) and np.isfinite(w) and w > 0 for w in weights
@@ -574,11 +589,26 @@ class StageLevelReward(nn.Module):
             raise ValueError(
                 f"stage_weights must be {num_dfa_states} positive finite numbers; got {weights}"
             )
+        absorbing = sorted({int(q) for q in absorbing})
+        if any(not 0 <= q < num_dfa_states for q in absorbing):
+            raise ValueError(
+                f"absorbing stages must lie in 0..{num_dfa_states - 1}; got {absorbing}"
+            )
         self.feature_dim = int(feature_dim)
         self.num_dfa_states = int(num_dfa_states)
         self.num_actions = int(num_actions)
         self.level_scale = float(level_scale)
+        self.level_decay = float(level_decay)
+        self.absorbing = tuple(absorbing)
+        #: δ_q, the live stages' deviations from the shared level (read on live stages)
         self.levels = nn.Parameter(torch.zeros(self.num_dfa_states, dtype=torch.float64))
+        #: s, the live stages' shared level
+        self.shared = nn.Parameter(torch.zeros(1, dtype=torch.float64))
+        #: the absorbing stages' own levels (read on absorbing stages)
+        self.absorbing_levels = nn.Parameter(torch.zeros(self.num_dfa_states, dtype=torch.float64))
+        live = torch.ones(self.num_dfa_states, dtype=torch.float64)
+        live[list(self.absorbing)] = 0.0
+        self.register_buffer("live", live)
         self.register_buffer("stage_weights", torch.tensor(weights, dtype=torch.float64))
 
     def checkpoint_args(self) -> dict[str, Any]:
@@ -589,12 +619,29 @@ class StageLevelReward(nn.Module):
             "num_actions": self.num_actions,
             "level_scale": self.level_scale,
             "stage_weights": [float(w) for w in self.stage_weights.tolist()],
+            "absorbing": list(self.absorbing),
+            "level_decay": self.level_decay,
         }
+
+    def stage_levels(self) -> torch.Tensor:
+        """(|Q|,) ℓ: on live stages the shared level plus the stage's deviation, on
+        absorbing stages their own level."""
+        live = self.live
+        return live * (self.shared + self.levels) + (1.0 - live) * self.absorbing_levels
+
+    def parameter_groups(self) -> list[dict[str, Any]]:
+        """Optimiser groups (the engines use them instead of ``parameters()``): the live
+        stages' deviations decay by ``level_decay``; the shared level and the absorbing
+        stages' levels are not decayed."""
+        return [
+            {"params": [self.levels], "weight_decay": self.level_decay},
+            {"params": [self.shared, self.absorbing_levels], "weight_decay": 0.0},
+        ]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """(B, D) inputs → (B,) rewards ``c · onehot(q) · (w ∘ ℓ)``."""
         q = x[..., self.feature_dim : self.feature_dim + self.num_dfa_states]
-        return self.level_scale * (q @ (self.stage_weights * self.levels))
+        return self.level_scale * (q @ (self.stage_weights * self.stage_levels()))
 
 
 def absorbing_stage_weights(dfa: Any, gamma: float) -> list[float]:
@@ -652,11 +699,16 @@ def build_reward_model(
             torch.manual_seed(int(seed))
             return RewardMLP(layout.input_dim, hidden)
     if name == "levels":  # no hidden layers, nothing random
-        weights = None
+        weights, absorbing = None, ()
         if dfa is not None and gamma is not None and layout.num_dfa_states:
             weights = absorbing_stage_weights(dfa, gamma)
+            absorbing = tuple(sorted(set(dfa.accepting) | set(dfa.traps)))
         return StageLevelReward(
-            layout.feature_dim, layout.num_dfa_states, layout.num_actions, stage_weights=weights
+            layout.feature_dim,
+            layout.num_dfa_states,
+            layout.num_actions,
+            stage_weights=weights,
+            absorbing=absorbing,
         )
     return REWARD_MODELS[name](
         layout.feature_dim, layout.num_dfa_states, layout.num_actions, hidden, seed=seed

@@ -516,10 +516,15 @@ class _MaxEntEngine:
     def _make_optimizer(self, model: nn.Module) -> torch.optim.Optimizer:
         o = self.options
         kind = torch.optim.SGD if o.optimizer == "sgd" else torch.optim.Adam
+        # a model may ask for its own groups (irl.models.StageLevelReward: a decay on
+        # some parameters only); the options' weight decay is the default of the others
+        groups = getattr(model, "parameter_groups", None)
+        params = groups() if callable(groups) else model.parameters()
         try:  # one fused kernel per step (3× faster than one op per tensor) where torch has it
-            return kind(model.parameters(), lr=o.lr, weight_decay=o.weight_decay, fused=True)
+            return kind(params, lr=o.lr, weight_decay=o.weight_decay, fused=True)
         except (RuntimeError, TypeError, ValueError):  # e.g. older torch on CPU
-            return kind(model.parameters(), lr=o.lr, weight_decay=o.weight_decay)
+            params = groups() if callable(groups) else model.parameters()
+            return kind(params, lr=o.lr, weight_decay=o.weight_decay)
 
     # ----------------------------------------------------------------- API
 

@@ -227,7 +227,12 @@ def test_stage_levels_are_the_level_of_each_rows_dfa_state() -> None:
     with torch.no_grad():
         model.levels.copy_(torch.tensor([-1.0, 0.5, 2.0], dtype=torch.float64))
     x = _rows(layout, 9)
-    _assert_same_values_and_grads(model, lambda x: 30.0 * (x[:, 3:6] @ model.levels), x)
+    unused = 0.0 * model.absorbing_levels.sum()  # no absorbing stage: never read
+
+    def written_out(x):
+        return 30.0 * (x[:, 3:6] @ (model.shared + model.levels)) + unused
+
+    _assert_same_values_and_grads(model, written_out, x)
     y = x.clone()
     y[:, :3] = torch.rand(9, 3, dtype=torch.float64)  # other features, other actions
     y[:, 6:] = 0.0
@@ -331,3 +336,75 @@ def test_the_default_stays_off_hazards_on_new_layouts() -> None:
     ours = [success_within(p, learner.policy(p), family.horizon) for p in tests]
     assert np.mean(ours) >= 0.9 * np.mean(expert), (ours, expert)
     assert all(s >= 0.7 * e for s, e in zip(ours, expert, strict=True)), (ours, expert)
+
+
+def test_live_levels_are_a_shared_level_plus_decayed_deviations() -> None:
+    """ℓ_q = s + δ_q on live stages, the absorbing stages' own level elsewhere, each weighed
+    by w_q; the optimiser decays the deviations only (irl.models.StageLevelReward)."""
+    layout = FeatureLayout(feature_dim=3, num_dfa_states=4, num_actions=4)
+    weights = [1.0, 1.0, 20.0, 20.0]
+    model = StageLevelReward(3, 4, 4, stage_weights=weights, absorbing=(2, 3), level_decay=0.5)
+    model = model.double()
+    with torch.no_grad():
+        model.levels.copy_(torch.tensor([-1.0, 0.5, 7.0, 9.0], dtype=torch.float64))
+        model.shared.fill_(-2.0)
+        model.absorbing_levels.copy_(torch.tensor([5.0, 6.0, 0.25, -3.0], dtype=torch.float64))
+    x = _rows(layout, 12)
+
+    def written_out(x):
+        q = x[:, 3:7]
+        live = model.shared + model.levels[:2]
+        per_stage = torch.cat([live, model.absorbing_levels[2:]])
+        return 30.0 * (q @ (torch.tensor(weights, dtype=torch.float64) * per_stage))
+
+    _assert_same_values_and_grads(model, written_out, x)
+    decayed, free = model.parameter_groups()
+    assert decayed["params"] == [model.levels] and decayed["weight_decay"] == 0.5
+    assert free["params"] == [model.shared, model.absorbing_levels] and free["weight_decay"] == 0
+    assert model.checkpoint_args()["absorbing"] == [2, 3]
+    with pytest.raises(ValueError, match="absorbing stages must lie"):
+        StageLevelReward(3, 4, 4, absorbing=(4,))
+    with pytest.raises(ValueError, match="level_decay"):
+        StageLevelReward(3, 4, 4, level_decay=-1.0)
+
+
+def test_the_engine_uses_a_models_parameter_groups() -> None:
+    from automata.product_mdp import product
+    from irl.models import build_reward_model
+
+    from ._grid import task_grid, two_object_dfa
+
+    prod = product(task_grid(5, seed=0, gamma=0.9), two_object_dfa())
+    engine = TODIRL(gamma=0.9, eval_every=0, progress=False, weight_decay=0.125)
+    engine.model = build_reward_model("levels", FeatureLayout.of(prod), dfa=prod.dfa, gamma=0.9)
+    optimizer = engine._make_optimizer(engine.model)
+    decays = [g["weight_decay"] for g in optimizer.param_groups]
+    assert decays == [engine.model.level_decay, 0.0]
+    plain = engine._make_optimizer(torch.nn.Linear(2, 1))
+    assert [g["weight_decay"] for g in plain.param_groups] == [0.125]
+
+
+@pytest.mark.slow
+def test_a_stage_the_demonstrations_leave_free_does_not_drift() -> None:
+    """DoorKey-8x8, training layout 0, demonstrations of seed 4: they leave the last
+    stage's level free (without the decayed deviations it drifted to −13 a step against
+    −3 for the others, and no held-out layout was done within 200 steps); the default
+    must reach 0.9 × the expert's success there on five held-out layouts."""
+    pytest.importorskip("minigrid")
+    from irl.evaluation import success_within
+    from irl.ground_truth import expert_demonstrations, expert_policy
+    from transfer import families
+
+    (family,) = families(["doorkey"], quick=False)
+    train = family.train(0)
+    tests = [family.test(j) for j in range(5)]
+    demos = expert_demonstrations(
+        train, family.demos, seed=4, reward=family.truth, horizon=family.horizon
+    )
+    learner = TODIRL(gamma=family.gamma, seed=4, eval_every=0, progress=False)
+    learner.fit(train, demos)
+    ours = np.mean([success_within(p, learner.policy(p), family.horizon) for p in tests])
+    expert = np.mean(
+        [success_within(p, expert_policy(p, family.truth), family.horizon) for p in tests]
+    )
+    assert ours >= 0.9 * expert, (ours, expert)
