@@ -76,7 +76,9 @@ class IRLOptions:
     Attributes:
         lr: learning rate.
         optimizer: ``"adam"`` (default) or ``"sgd"`` (the seed's plain gradient step).
-        weight_decay: L2 weight decay of the optimiser.
+        weight_decay: L2 weight decay of the optimiser, for the parameters whose model
+            sets none of its own (``parameter_groups``: the default reward decays its
+            live stages' deviations by its ``level_decay`` whatever this says).
         hidden: hidden widths of the built-in reward networks (``irl.models.REWARD_MODELS``).
         vi_tol: soft value iteration tolerance (sup-norm of the Q change).
         vi_max_iter: cap on value-iteration sweeps per step (reaching it warns).
