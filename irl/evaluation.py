@@ -307,25 +307,33 @@ def _eliminate(jump: np.ndarray, exit: np.ndarray, rhs: np.ndarray) -> np.ndarra
         ``(n,)`` the solution ``x`` of ``(I - jump) x = rhs``.
     """
     n = rhs.size
+    # eliminate in reverse Cuthill–McKee order (any order is stable here, this one keeps
+    # the fill near the chain's bandwidth) and update only the entries that change
+    order = csgraph.reverse_cuthill_mckee(sp.csr_matrix(jump), symmetric_mode=False)
     # columns 0..n-1: the block's states; n: leaving the block; n+1: the right-hand side
     P = np.zeros((n, n + 2))
-    P[:, :n] = jump
-    P[:, n] = exit
-    P[:, n + 1] = rhs
+    P[:, :n] = jump[np.ix_(order, order)]
+    P[:, n] = exit[order]
+    P[:, n + 1] = rhs[order]
     leave = np.zeros(n)
     for k in range(n - 1, -1, -1):
         row = P[k]
         leave[k] = row[:k].sum() + row[n]  # to states still there or out, not to itself
         if leave[k] <= 0.0:
             raise RuntimeError("state elimination met a state that cannot be left")
-        share = P[:k, k] / leave[k]
-        P[:k, :k] += np.outer(share, row[:k])
-        P[:k, n:] += np.outer(share, row[n:])
-        P[:k, k] = 0.0
+        rows = np.flatnonzero(P[:k, k])  # the states that move into k
+        if rows.size:
+            share = P[rows, k] / leave[k]
+            cols = np.flatnonzero(row[:k])
+            P[np.ix_(rows, cols)] += np.outer(share, row[cols])
+            P[rows, n:] += np.outer(share, row[n:])
+            P[rows, k] = 0.0
     x = np.zeros(n)
     for k in range(n):
         x[k] = (P[k, :k] @ x[:k] + P[k, n + 1]) / leave[k]
-    return x
+    out = np.empty(n)
+    out[order] = x
+    return out
 
 
 def _transient_chain(chain: sp.csr_matrix, unknown: np.ndarray) -> _Transient:
