@@ -108,12 +108,22 @@ _ALWAYS_ACCEPT: dict[str, tuple[str, ...]] = {
 }
 
 
-@cache
 def _parser(positions: bool = True, syntax: str = "todirl") -> lark.Lark:
     """The LALR parser of a syntax. With ``positions``, every tree carries its line and
     column (``meta``), which only errors and task sources read: one formula is parsed
     without them (a third faster), and again with them if an error must point into it.
+
+    One instance per (positions, syntax) and process, however it is asked for: the error
+    table (:func:`_example_errors`) names LR states, and two instances of one grammar
+    may number them apart (a table built here and one loaded from Lark's cache file,
+    which another process may have written with other set orders).
     """
+    return _build_parser(bool(positions), str(syntax))
+
+
+@cache
+def _build_parser(positions: bool, syntax: str) -> lark.Lark:
+    """:func:`_parser`, built once per (positions, syntax)."""
     return lark.Lark(
         grammar(syntax),
         parser="lalr",

@@ -372,3 +372,14 @@ def test_random_token_soup_raises_only_spec_errors(tokens):
 def test_deep_nesting_is_a_spec_error_not_a_crash():
     for text in ("(" * 5000 + "a" + ")" * 5000, "!" * 5000 + "a", "X " * 3000 + "a"):
         assert _outcome(lambda t: spec.compile(t, max_states=10_000), text) in ("ok", "error")
+
+
+def test_one_parser_instance_however_it_is_asked_for():
+    """The error table names LR states of one parser instance: asking by position or by
+    keyword must give the same one (two instances may number their states apart when one
+    is loaded from Lark's cache file another process wrote, and the table then matched
+    nothing: 'unexpected ')' after '&'' instead of "expected a formula after '&'")."""
+    from spec.parse import _parser
+
+    assert _parser(True) is _parser(positions=True, syntax="todirl") is _parser(1, "todirl")
+    assert _parser(False) is not _parser(True)
