@@ -149,41 +149,38 @@ def _doorkey(size: int, seed: int, gamma: float):
     return automata.product(mdp, task)
 
 
+def _doorkey_family(name: str, description: str, train_size: int, test_size: int) -> Family:
+    """DoorKey layouts of ``train_size`` for training, of ``test_size`` held out; a larger
+    held-out size is scored within MiniGrid's own step limit of 10 · size² steps."""
+    gamma = 0.95
+    larger = test_size > train_size
+    return Family(
+        name=name,
+        description=description,
+        task_text=DOORKEY_TASK,
+        make_train=lambda i: _doorkey(train_size, TRAIN_SEED + i, gamma),
+        make_test=lambda j: _doorkey(test_size, TEST_SEED + j, gamma),
+        truth=StageCostReward(beta=5.0),
+        horizon=200,
+        test_horizon=10 * test_size * test_size if larger else None,
+        demos=20,
+        gamma=gamma,
+        size_transfer=larger,
+    )
+
+
 def doorkey(quick: bool) -> Family:
     """MiniGrid DoorKey: pick up the key, open the door, reach the goal; layouts by seed."""
     size = 5 if quick else 8
-    gamma = 0.95
-    return Family(
-        name="doorkey",
-        description=f"MiniGrid DoorKey-{size}x{size}, 7×7 egocentric view, layouts by seed",
-        task_text=DOORKEY_TASK,
-        make_train=lambda i: _doorkey(size, TRAIN_SEED + i, gamma),
-        make_test=lambda j: _doorkey(size, TEST_SEED + j, gamma),
-        truth=StageCostReward(beta=5.0),
-        horizon=200,
-        demos=20,
-        gamma=gamma,
-    )
+    description = f"MiniGrid DoorKey-{size}x{size}, 7×7 egocentric view, layouts by seed"
+    return _doorkey_family("doorkey", description, size, size)
 
 
 def doorkey_size(quick: bool) -> Family:
-    """Size transfer: train on DoorKey-8x8 layouts, test on DoorKey-16x16 ones (scored within
-    MiniGrid's own step limit of 10 · size² steps)."""
+    """Size transfer: train on DoorKey-8x8 layouts, test on DoorKey-16x16 ones."""
     small, large = (5, 8) if quick else (8, 16)
-    gamma = 0.95
-    return Family(
-        name="doorkey-size",
-        description=f"MiniGrid DoorKey {small}×{small} → {large}×{large} (size transfer)",
-        task_text=DOORKEY_TASK,
-        make_train=lambda i: _doorkey(small, TRAIN_SEED + i, gamma),
-        make_test=lambda j: _doorkey(large, TEST_SEED + j, gamma),
-        truth=StageCostReward(beta=5.0),
-        horizon=200,
-        test_horizon=10 * large * large,
-        demos=20,
-        gamma=gamma,
-        size_transfer=True,
-    )
+    description = f"MiniGrid DoorKey {small}×{small} → {large}×{large} (size transfer)"
+    return _doorkey_family("doorkey-size", description, small, large)
 
 
 def _colours(size: int, seed: int, gamma: float):
