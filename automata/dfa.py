@@ -327,27 +327,6 @@ class DFA:
             None if descriptions is None else tuple(descriptions),
         )
 
-    @classmethod
-    def from_function(
-        cls,
-        num_states: int,
-        delta: Any,
-        accepting: Iterable[int],
-        atoms: Sequence[str],
-        *,
-        exclusive: bool = False,
-        initial: int = 0,
-    ) -> DFA:
-        """Build a DFA from ``delta(q, letter) -> q'`` evaluated on every letter.
-
-        Meant for small alphabets (tests, hand-written automata): it enumerates
-        all n + 1 (exclusive) or 2^n letters.
-        """
-        probe = _Alphabet(tuple(atoms), exclusive)
-        letters = probe.letters()
-        table = [{letter: int(delta(q, letter)) for letter in letters} for q in range(num_states)]
-        return cls.from_table(table, accepting, atoms, exclusive=exclusive, initial=initial)
-
 
 @dataclass(frozen=True, slots=True)
 class _Alphabet:
@@ -358,9 +337,6 @@ class _Alphabet:
 
     def letter(self, label: Label) -> Letter:
         return DFA.letter(self, label)  # type: ignore[arg-type]
-
-    def letters(self) -> list[Letter]:
-        return DFA.letters(self)  # type: ignore[arg-type]
 
 
 def _check_edges(edges: tuple[tuple[Edge, ...], ...], atoms: tuple[str, ...], care: Guard) -> None:

@@ -210,12 +210,6 @@ def summary(loaded: Loaded, *, states: bool = False) -> str:
     return "\n".join(lines)
 
 
-def _trace(trace: list[Letter] | None, dfa: DFA) -> str:
-    if trace is None:
-        return "(none)"
-    return f"{format_trace(trace, dfa.atoms)}   ({len(trace)} step{'s' * (len(trace) != 1)})"
-
-
 # --------------------------------------------------------------------------- the group
 
 
