@@ -30,21 +30,14 @@ from gridworld.experiments import (
 
 
 def _compile_tasks(echo: Callable[[str], Any]) -> dict[str, Any]:
-    from gridworld.tasks import TASK_FILE, load_tasks, reference_dfa
+    from gridworld.tasks import TASK_FILE, gridworld_tasks
 
-    try:
-        tasks = load_tasks()
-        echo(
-            f"compiled {TASK_FILE.name}: "
-            + ", ".join(f"{name} ({task.dfa.num_states} states)" for name, task in tasks.items())
-        )
-        return tasks
-    except (ImportError, AttributeError, FileNotFoundError) as err:
-        echo(f"note: could not compile the task file ({err}); using the hand-built DFAs")
-        return {
-            "complete": reference_dfa(complete=True),
-            "incomplete": reference_dfa(complete=False),
-        }
+    tasks = gridworld_tasks()
+    echo(
+        f"compiled {TASK_FILE.name}: "
+        + ", ".join(f"{name} ({task.dfa.num_states} states)" for name, task in tasks.items())
+    )
+    return tasks
 
 
 def _render_dfa(dfa: Any, path: Path, title: str, echo: Callable[[str], Any]) -> list[Path]:

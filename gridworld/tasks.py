@@ -4,8 +4,8 @@ The task file ``examples/tasks/temporal_gridworld.task`` (engineer A's) holds
 ``complete`` — "reach O1, O2 and O3 in this order and never reach OB", the
 seed's 5-state DFA of Table 3 — and ``incomplete``, the same without "never OB"
 (4 states; an obstacle does not move the DFA). :func:`reference_dfa` writes the
-same automata down by hand, as an independent check of the compiler and as a
-fallback where ``spec`` is not importable.
+same automata down by hand, as an independent check of the compiler (never as a
+stand-in for it: a task file that is missing or does not compile is an error).
 """
 
 from __future__ import annotations
@@ -77,12 +77,10 @@ def load_tasks(path: Path | str | None = None) -> dict[str, Any]:
 
 
 def gridworld_tasks() -> dict[str, Any]:
-    """The tasks the experiments use: compiled from the task file when ``spec`` can,
-    otherwise the reference DFAs (a bare DFA works wherever a task is expected)."""
-    try:
-        return load_tasks()
-    except (ImportError, AttributeError, FileNotFoundError):
-        return {
-            "complete": reference_dfa(complete=True),
-            "incomplete": reference_dfa(complete=False),
-        }
+    """The tasks the experiments use, compiled from :data:`TASK_FILE`.
+
+    There is no fallback: a missing file, a file that does not compile or a
+    ``spec`` that does not import raises (see :func:`load_tasks`), so that an
+    experiment never runs silently on other automata than the file's.
+    """
+    return load_tasks()
