@@ -475,6 +475,8 @@ class Fig7Config:
     demo_counts: tuple[int, ...] = (10, 20, 50, 100, 200)
     test_grids: int = 10
     setting: Setting = field(default_factory=Setting)
+    inferred: bool = True
+    """Add the row "incomplete DFA + inferred clauses" (``gridworld.fig7_inferred``)."""
 
     @classmethod
     def make(
@@ -486,6 +488,7 @@ class Fig7Config:
         iterations: int | None = None,
         quick: bool = False,
         progress: bool = True,
+        inferred: bool = True,
     ) -> Fig7Config:
         setting = Setting(progress=progress, eval_every=0)
         counts = tuple(int(n) for n in demo_counts)
@@ -494,18 +497,65 @@ class Fig7Config:
             seeds, test_grids, counts = min(seeds, 2), min(test_grids, 3), counts[:2]
         if iterations is not None:
             setting = replace(setting, iterations=iterations)
-        return cls(seeds=seeds, demo_counts=counts, test_grids=test_grids, setting=setting)
+        return cls(
+            seeds=seeds,
+            demo_counts=counts,
+            test_grids=test_grids,
+            setting=setting,
+            inferred=inferred,
+        )
+
+
+def _fit_and_judge(
+    world: World,
+    train: Any,
+    demos: Any,
+    learners: Sequence[Any],
+    judges: Sequence[Any],
+    seed: int,
+) -> tuple[float, float]:
+    """Train TODIRL on ``train`` and judge its policy on every test grid's complete task.
+
+    Args:
+        world: the experiment's setting.
+        train: the training product (the learner's task).
+        demos: the demonstrations, with ``train``'s DFA states.
+        learners: per test grid, the product of the learner's task; the judge itself
+            when the learner has the complete task, else its policy is carried over
+            (``transfer_policy``).
+        judges: per test grid, the complete task's product.
+        seed: the learner's initialisation seed.
+
+    Returns:
+        The means over the test grids of L_φ (3.9) and of success within the horizon.
+    """
+    import irl
+
+    s = world.setting
+    model = irl.TODIRL("stagewise", gamma=s.gamma, seed=seed, **s.irl_options())
+    model.fit(train, demos, iterations=s.iterations)
+    test, within = [], []
+    for learner, judge in zip(learners, judges, strict=True):
+        policy = model.policy(learner)
+        if learner is not judge:
+            policy = transfer_policy(policy, learner, judge)
+        test.append(_task_performance(judge, policy))
+        within.append(success_within(judge, policy, s.horizon))
+    return float(np.mean(test)), float(np.mean(within))
 
 
 def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentResult:
     """Fig. 7: TODIRL's test L_φ against the number of demonstrations, three ways.
 
     (a) the complete DFA, (b) the incomplete DFA (no "never OB"; its policy is
-    judged on the complete task), (c) the complete DFA with a 5×5 reward input.
-    Every variant learns from the same demonstrations of the same expert.
+    judged on the complete task), (c) the complete DFA with a 5×5 reward input;
+    with ``config.inferred`` (d) the incomplete DFA refined by the clauses
+    inferred from the same demonstrations (``gridworld.fig7_inferred``), judged
+    as (b). Every variant learns from the same demonstrations of the same expert.
     Writes ``out/results.json``, ``out/results.md`` and ``out/fig7.png``.
     """
-    import irl
+    from automata import product
+    from gridworld.fig7_inferred import INFERRED, inferred_task
 
     config = config or Fig7Config()
     s = config.setting
@@ -513,8 +563,10 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     world = World(s, config.test_grids)
-    scores: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
-    bounded: dict[str, dict[int, list[float]]] = {v: {} for v in VARIANTS}
+    variants = [*VARIANTS, INFERRED] if config.inferred else list(VARIANTS)
+    scores: dict[str, dict[int, list[float]]] = {v: {} for v in variants}
+    bounded: dict[str, dict[int, list[float]]] = {v: {} for v in variants}
+    inferred: dict[str, list[list[str]]] = {}
     runs = [(n, r) for n in config.demo_counts for r in range(config.seeds)]
     for n, r in _progress(runs, s.progress, "fig7 runs"):
         demos = world.demos(n, r)
@@ -525,18 +577,27 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
                 if task == "complete"
                 else relabel_demonstrations(demos, train.mdp, world.tasks[task])
             )
-            model = irl.TODIRL("stagewise", gamma=s.gamma, seed=r, **s.irl_options())
-            model.fit(train, variant_demos, iterations=s.iterations)
-            test, within = [], []
-            for i, judge in enumerate(world.tests(k, "complete")):
-                learner_product = world.product(f"test{i}", k, task)
-                policy = model.policy(learner_product)
-                if task != "complete":
-                    policy = transfer_policy(policy, learner_product, judge)
-                test.append(_task_performance(judge, policy))
-                within.append(success_within(judge, policy, s.horizon))
-            scores[variant].setdefault(n, []).append(float(np.mean(test)))
-            bounded[variant].setdefault(n, []).append(float(np.mean(within)))
+            learners = [world.product(f"test{i}", k, task) for i in range(config.test_grids)]
+            test, within = _fit_and_judge(
+                world, train, variant_demos, learners, world.tests(k, "complete"), r
+            )
+            scores[variant].setdefault(n, []).append(test)
+            bounded[variant].setdefault(n, []).append(within)
+        if config.inferred:
+            mdp = world.product("train").mdp
+            refined, clauses = inferred_task(mdp, world.tasks["incomplete"], demos)
+            inferred.setdefault(str(n), []).append(clauses)
+            judges = world.tests(3, "complete")
+            test, within = _fit_and_judge(
+                world,
+                product(mdp, refined),
+                relabel_demonstrations(demos, mdp, refined),
+                [product(judge.mdp, refined) for judge in judges],
+                judges,
+                r,
+            )
+            scores[INFERRED].setdefault(n, []).append(test)
+            bounded[INFERRED].setdefault(n, []).append(within)
     results = {
         variant: {str(n): _stat(values) for n, values in by_n.items()}
         for variant, by_n in scores.items()
@@ -550,6 +611,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
         "config": asdict(config),
         "results": results,
         "results_within_horizon": results_within,
+        **({"inferred_clauses": inferred} if config.inferred else {}),
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
         "wall_time_s": time.perf_counter() - start,
     }
@@ -583,6 +645,14 @@ def _fig7_markdown(data: dict[str, Any]) -> str:
     ]
     for variant, by_n in data["results_within_horizon"].items():
         lines.append(f"| {variant} | " + " | ".join(_fmt(by_n[n]) for n in counts) + " |")
+    if "inferred_clauses" in data:
+        lines += ["", "Clauses inferred from each repetition's demonstrations:", ""]
+        for n in counts:
+            found = [" & ".join(c) or "(none)" for c in data["inferred_clauses"][n]]
+            tally = {text: found.count(text) for text in dict.fromkeys(found)}
+            lines.append(
+                f"- {n} demos: " + ", ".join(f"`{text}` × {m}" for text, m in tally.items())
+            )
     return "\n".join(lines)
 
 
@@ -591,7 +661,7 @@ def _fig7_plot(out: Path, data: dict[str, Any]) -> Path:
     results = data["results"]
     fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 3.6), sharey=True)
     for ax, (letter, (variant, by_n)) in zip(
-        axes, zip("abc", results.items(), strict=False), strict=False
+        axes, zip("abcd", results.items(), strict=False), strict=False
     ):
         counts = [int(n) for n in by_n]
         curve = {"mean": [by_n[n]["mean"] for n in by_n], "ci95": [by_n[n]["ci95"] for n in by_n]}

@@ -101,8 +101,8 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
 
 def test_fig7_tiny(tmp_path) -> None:
     config = Fig7Config.make(
-        seeds=1, demo_counts=(4, 8), test_grids=1, iterations=3, progress=False
-    )
+        seeds=1, demo_counts=(4, 8), test_grids=1, iterations=3, progress=False, inferred=False
+    )  # the inferred row: tests/gridworld/test_fig7_inferred.py
     result = run_fig7(tmp_path, config)
     for name in ("results.json", "results.md", "fig7.png"):
         assert (tmp_path / name).is_file()

@@ -2,20 +2,52 @@
 
 from __future__ import annotations
 
+import json
+
+import pytest
 import torch
 
-from gridworld.experiments import Fig7Config
-from gridworld.fig7_inferred import run_fig7_inferred
+from gridworld.experiments import Fig7Config, run_fig7
+from gridworld.fig7_inferred import INFERRED, inferred_task
 
 torch.set_num_threads(1)
 
 
-def test_the_row_infers_never_ob_and_scores_its_policy() -> None:
+@pytest.mark.slow
+def test_fig7_gains_the_row_and_it_learns_on_the_inferred_task(tmp_path) -> None:
     config = Fig7Config.make(seeds=1, demo_counts=(20,), test_grids=1, iterations=2, progress=False)
-    out = run_fig7_inferred(config, max_clauses=1)
-    assert out["clauses"] == {"20": [["G !OB"]]}
-    stat = out["results"]["20"]
+    result = run_fig7(tmp_path, config)
+    assert result.data["inferred_clauses"] == {"20": [["G !OB"]]}
+    stat = result.data["results"][INFERRED]["20"]
     assert 0 <= stat["mean"] <= 1 and stat["values"] == [stat["mean"]]
+    saved = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
+    assert saved["config"]["inferred"] is True and INFERRED in saved["results"]
+    assert f"| {INFERRED} |" in result.markdown and "`G !OB` × 1" in result.markdown
+
+
+def test_without_the_row_fig7_has_its_three_rows_only(tmp_path) -> None:
+    """``inferred=False`` runs Fig. 7 as before the row (tests/gridworld/test_experiments.py)."""
+    config = Fig7Config.make(
+        seeds=1, demo_counts=(4,), test_grids=1, iterations=1, progress=False, inferred=False
+    )
+    result = run_fig7(tmp_path, config)
+    assert INFERRED not in result.data["results"] and "inferred_clauses" not in result.data
+
+
+@pytest.mark.slow
+def test_the_inferred_task_is_the_lenient_reading_with_success_absorbing() -> None:
+    """Not the complete task on this grid (O2 before O1 is allowed), so the row is trained."""
+    import spec
+    from automata.ops import equivalent_on
+    from gridworld.experiments import Setting, World
+    from gridworld.tasks import TASK_FILE
+
+    world = World(Setting(progress=False), 0)
+    mdp = world.product("train").mdp
+    task, clauses = inferred_task(mdp, world.tasks["incomplete"], world.demos(20, 0))
+    assert clauses == ["G !OB"]
+    assert equivalent_on(mdp, task, spec.load(TASK_FILE)["complete_lenient"]) is None
+    assert equivalent_on(mdp, task, world.tasks["complete"]) is not None
 
 
 def test_success_absorbs_keeps_the_task_on_the_grid_and_forgets_what_follows() -> None:
