@@ -340,32 +340,46 @@ class _Alphabet:
 
 
 def _check_edges(edges: tuple[tuple[Edge, ...], ...], atoms: tuple[str, ...], care: Guard) -> None:
+    """Every state deterministic, complete and with one edge per target; the error
+    names the state and the edge (its index in the row), so that a reader can point
+    at the line that wrote them."""
     n = len(edges)
     alphabet = frozenset(atoms)
     for q, state in enumerate(edges):
         seen: set[int] = set()
         union = FALSE
-        for g, t in state:
+        for i, (g, t) in enumerate(state):
+            problem = None
             if not isinstance(g, Guard):
-                raise AutomatonError(f"state {q}: guard {g!r} is not a Guard")
-            if not 0 <= t < n:
-                raise AutomatonError(f"state {q} goes to {t}, which is not a state")
-            if t in seen:
-                raise AutomatonError(f"state {q} has two edges to {t}; merge their guards")
+                problem = f": guard {g!r} is not a Guard"
+            elif not 0 <= t < n:
+                problem = f" goes to {t}, which is not a state"
+            elif t in seen:
+                problem = f" has two edges to state {t} (merge their guards with '|')"
+            elif not g.support <= alphabet:
+                problem = f": guard uses atoms {sorted(g.support - alphabet)} not in {list(atoms)}"
+            elif (g & care).is_false:
+                problem = f": the edge to {t} has a guard that is false on every letter"
+            elif not (g & care & union).is_false:
+                letter = show_letter((g & care & union).pick(atoms))
+                problem = (
+                    f" is not deterministic: the edge to {t} overlaps an earlier edge"
+                    f" on letter {letter}"
+                )
+            if problem is not None:
+                raise AutomatonError(f"state {q}{problem}", state=q, edge=i)
             seen.add(t)
-            if not g.support <= alphabet:
-                extra = sorted(g.support - alphabet)
-                raise AutomatonError(f"state {q}: guard uses atoms {extra} not in {list(atoms)}")
-            g = g & care
-            if g.is_false:
-                raise AutomatonError(f"state {q}: the edge to {t} has a guard with no letter")
-            if not (g & union).is_false:
-                letter = sorted((g & union).pick() or ())
-                raise AutomatonError(f"state {q}: two edges overlap on letter {letter}")
-            union = union | g
+            union = union | (g & care)
         if union is not care:
-            missing = (care & ~union).pick()
-            raise AutomatonError(f"state {q} has no edge for letter {sorted(missing or ())}")
+            missing = show_letter((care & ~union).pick(atoms))
+            raise AutomatonError(
+                f"state {q} is not complete: no edge for letter {missing}", state=q
+            )
+
+
+def show_letter(letter: Iterable[str] | None) -> str:
+    """A letter as the messages write it: ``{}``, ``{a, b}``."""
+    return "{" + ", ".join(sorted(letter or ())) + "}"
 
 
 def _traps(edges: tuple[tuple[Edge, ...], ...], accepting: frozenset[int]) -> frozenset[int]:
@@ -406,4 +420,13 @@ def fingerprint_key(dfa: DFA) -> tuple[Hashable, ...]:
     )
 
 
-__all__ = ["DFA", "Edge", "Label", "Letter", "Trace", "disjunction", "fingerprint_key"]
+__all__ = [
+    "DFA",
+    "Edge",
+    "Label",
+    "Letter",
+    "Trace",
+    "disjunction",
+    "fingerprint_key",
+    "show_letter",
+]

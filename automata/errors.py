@@ -77,7 +77,18 @@ class FormatError(SpecError):
 
 
 class AutomatonError(ValueError):
-    """A DFA built from inconsistent parts (overlapping or missing guards, bad targets)."""
+    """A DFA built from inconsistent parts (overlapping or missing guards, bad targets).
+
+    Args:
+        message: what is wrong.
+        state: the state whose row is wrong, where one is.
+        edge: the index of the wrong edge in that row, where one is.
+    """
+
+    def __init__(self, message: str, *, state: int | None = None, edge: int | None = None):
+        self.state = state
+        self.edge = edge
+        super().__init__(message)
 
 
 class MDPError(ValueError):

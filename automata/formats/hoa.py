@@ -1,29 +1,4 @@
-"""Save and load DFAs: JSON, HOA v1 (Spot, Owl) and networkx.
-
-JSON schema (``to_json`` / ``from_json``; exact round trip, descriptions included)::
-
-    {
-      "format": "todirl-dfa",          # required, this exact string
-      "version": 1,                    # required
-      "atoms": ["O1", "O2", "O3", "OB"],
-      "exclusive": true,               # at most one atom per letter
-      "initial": 0,                    # index into "states"; never accepting
-      "accepting": [3],                # state indices
-      "states": [                      # state i is the i-th entry
-        {"description": "F(O1 & F(O2 & F O3)) & G !OB",    # optional text
-         "edges": [{"guard": "O1", "target": 1},
-                   {"guard": "!O1 & !OB", "target": 0},
-                   {"cubes": [{"OB": true}], "target": 4}]}
-      ]
-    }
-
-An edge's guard is either ``"guard"``, a formula over the atoms (``!``, ``&``,
-``|``, parentheses, ``true``, ``false``; written *exactly*, not simplified
-under the exclusive rule, so that reading it back gives the same guard), or
-``"cubes"``, a list of conjunctions, each an object ``{atom: polarity}``
-(``[]`` is false, ``[{}]`` is true). ``to_json(dfa, guards="cubes")`` writes
-the second form. Guards must be pairwise disjoint and cover every letter of
-the alphabet (deterministic and complete), one edge per target.
+"""DFAs in HOA v1 (Spot, Owl).
 
 HOA v1 (``to_hoa`` / ``from_hoa``). HOA describes ω-automata and has no
 finite-word acceptance; tools disagree on how to carry a DFA in it. Spot's
@@ -58,441 +33,23 @@ a half-built automaton.
 
 from __future__ import annotations
 
-import json
-import os
 import re
 from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any
 
 from automata._boolexpr import ExprError, Token, parse
 from automata._deep import deep
-from automata._reading import read_input_file
-from automata.atomic import write_atomic
-from automata.dfa import DFA
-from automata.errors import AutomatonError, FormatError
-from automata.guards import FALSE, TRUE, Guard, disjunction, exclusive_care
+from automata.dfa import DFA, show_letter
+from automata.errors import FormatError
+from automata.formats._common import ATOM_NAME, CONSTANTS, build, care_of, clip
+from automata.guards import FALSE, TRUE, Guard, disjunction
 
-if TYPE_CHECKING:  # networkx takes ~0.4 s to import: only the networkx functions load it
-    import networkx as nx
+__all__ = ["from_hoa", "to_hoa"]
 
-__all__ = [
-    "from_hoa",
-    "from_json",
-    "from_networkx",
-    "load",
-    "save",
-    "to_hoa",
-    "to_json",
-    "to_networkx",
-]
-
-FORMAT_NAME = "todirl-dfa"
-FORMAT_VERSION = 1
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.']*$")
 _HOA_MAX_DIGITS = 18  # every integer of a HOA file fits in 64 bits
 _HOA_SPARE_STATES = 1_000  # declared states beyond those the body defines or names
-MAX_FILE_BYTES = 256 << 20  # the largest DFA file read
-_CONSTANTS = {"true": TRUE, "false": FALSE}
-
-
-def _care(atoms: tuple[str, ...], exclusive: bool) -> Guard:
-    return exclusive_care(atoms) if exclusive else TRUE
-
-
-# =========================================================================== JSON
-
-
-def _cubes_of(guard: Guard) -> list[dict[str, bool]]:
-    return [dict(cube) for cube in guard.cover()]
-
-
-def to_json(dfa: DFA, *, guards: Literal["formula", "cubes"] = "formula", indent: int = 2) -> str:
-    """The DFA as JSON text (schema in the module docstring).
-
-    Args:
-        dfa: the automaton.
-        guards: write each guard as an exact ``"formula"`` or as ``"cubes"``.
-        indent: JSON indentation.
-
-    Returns:
-        The JSON document; ``from_json(to_json(dfa)) == dfa``.
-    """
-    if guards not in ("formula", "cubes"):
-        raise ValueError(f"guards must be 'formula' or 'cubes', got {guards!r}")
-    states = []
-    for q in range(dfa.num_states):
-        edges: list[dict[str, Any]] = []
-        for guard, target in dfa.edges[q]:
-            if guards == "formula":
-                edges.append({"guard": guard.to_formula(atoms=dfa.atoms), "target": target})
-            else:
-                edges.append({"cubes": _cubes_of(guard), "target": target})
-        entry: dict[str, Any] = {}
-        if dfa.descriptions is not None:
-            entry["description"] = dfa.descriptions[q]
-        entry["edges"] = edges
-        states.append(entry)
-    doc = {
-        "format": FORMAT_NAME,
-        "version": FORMAT_VERSION,
-        "atoms": list(dfa.atoms),
-        "exclusive": dfa.exclusive,
-        "initial": dfa.initial,
-        "accepting": sorted(dfa.accepting),
-        "states": states,
-    }
-    return json.dumps(doc, indent=indent, ensure_ascii=False) + "\n"
-
-
-def _clip(text: str, width: int = 60) -> str:
-    """``text`` shortened for a one-line message."""
-    return text if len(text) <= width else text[: width - 3] + "..."
-
-
-def _fail(message: str, file: str | None = None, line: int | None = None) -> FormatError:
-    return FormatError(message, file=file, line=line)
-
-
-def _json_guard(
-    edge: Mapping[str, Any], atoms: tuple[str, ...], where: str, file: str | None
-) -> Guard:
-    known = set(atoms)
-    if ("guard" in edge) == ("cubes" in edge):
-        raise _fail(f"{where}: give exactly one of 'guard' (a formula) or 'cubes'", file)
-    if "guard" in edge:
-        text = edge["guard"]
-        if not isinstance(text, str):
-            raise _fail(f"{where}: 'guard' must be a string formula, got {text!r}", file)
-
-        def resolve(tok: Token) -> Guard:
-            if tok.kind == "name" and tok.text in _CONSTANTS:
-                return _CONSTANTS[tok.text]
-            if tok.kind == "name" and tok.text in known:
-                return Guard.atom(tok.text)
-            raise ExprError(f"unknown atom {tok.text!r} (atoms: {', '.join(atoms)})", tok.column)
-
-        try:
-            return parse(text, resolve)
-        except ExprError as err:
-            raise _fail(
-                f"{where}: guard {_clip(text)!r}, column {err.column}: {err.message}", file
-            ) from None
-    cubes = edge["cubes"]
-    if not isinstance(cubes, list):
-        raise _fail(f"{where}: 'cubes' must be a list of objects {{atom: true|false}}", file)
-    literal_cubes = []
-    for i, cube in enumerate(cubes):
-        if not isinstance(cube, dict):
-            raise _fail(
-                f"{where}: cube {i} must be an object {{atom: true|false}}, got {cube!r}", file
-            )
-        for name, polarity in cube.items():
-            if name not in known:
-                raise _fail(
-                    f"{where}: cube {i} names unknown atom {name!r} (atoms: {', '.join(atoms)})",
-                    file,
-                )
-            if not isinstance(polarity, bool):
-                raise _fail(
-                    f"{where}: cube {i}: atom {name!r} must map to true or false, got {polarity!r}",
-                    file,
-                )
-        literal_cubes.append(list(cube.items()))
-    return Guard.from_cubes(literal_cubes)
-
-
-def _is_int(x: object) -> bool:
-    return isinstance(x, int) and not isinstance(x, bool)
-
-
-def from_json(text: str, *, file: str | None = None) -> DFA:
-    """Read a DFA from JSON text (schema in the module docstring).
-
-    Args:
-        text: the JSON document.
-        file: the file name, for error messages.
-
-    Returns:
-        The DFA.
-
-    Raises:
-        FormatError: the text is not JSON, or not a valid DFA; the message
-            names the field (and the JSON line for syntax errors).
-    """
-    return deep(_from_json, text, file)  # BDD operations recurse once per atom
-
-
-def _from_json(text: str, file: str | None) -> DFA:
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise FormatError(
-            f"not valid JSON: {err.msg}", file=file, line=err.lineno, column=err.colno
-        ) from None
-    except RecursionError:
-        raise FormatError(
-            "not a DFA document: arrays or objects nested too deeply", file=file
-        ) from None
-    except ValueError:  # a number beyond Python's integer digit limit
-        raise FormatError(
-            "not a DFA document: a number has more digits than any state index", file=file
-        ) from None
-    if not isinstance(doc, dict):
-        raise _fail("a DFA document must be a JSON object", file)
-    if doc.get("format") != FORMAT_NAME:
-        raise _fail(f"'format' must be {FORMAT_NAME!r}, got {doc.get('format')!r}", file)
-    if doc.get("version") != FORMAT_VERSION:
-        raise _fail(
-            f"unsupported 'version' {doc.get('version')!r} (this reader knows {FORMAT_VERSION})",
-            file,
-        )
-    unknown = set(doc) - {
-        "format",
-        "version",
-        "atoms",
-        "exclusive",
-        "initial",
-        "accepting",
-        "states",
-    }
-    if unknown:
-        raise _fail(f"unknown field(s) {sorted(unknown)}", file)
-    for key in ("atoms", "exclusive", "initial", "accepting", "states"):
-        if key not in doc:
-            raise _fail(f"missing field {key!r}", file)
-    atoms_raw = doc["atoms"]
-    if not isinstance(atoms_raw, list) or not all(isinstance(a, str) for a in atoms_raw):
-        raise _fail("'atoms' must be a list of strings", file)
-    for a in atoms_raw:
-        if not _NAME.match(a) or a in _CONSTANTS:
-            raise _fail(f"'atoms': {a!r} is not a valid atom name", file)
-    if len(set(atoms_raw)) != len(atoms_raw):
-        dup = sorted({a for a in atoms_raw if atoms_raw.count(a) > 1})
-        raise _fail(f"'atoms' lists {dup} more than once", file)
-    atoms = tuple(atoms_raw)
-    exclusive = doc["exclusive"]
-    if not isinstance(exclusive, bool):
-        raise _fail(f"'exclusive' must be true or false, got {exclusive!r}", file)
-    states = doc["states"]
-    if not isinstance(states, list) or not states:
-        raise _fail("'states' must be a non-empty list", file)
-    n = len(states)
-    initial = doc["initial"]
-    if not _is_int(initial) or not 0 <= initial < n:
-        raise _fail(f"'initial' must be a state index in 0..{n - 1}, got {initial!r}", file)
-    accepting = doc["accepting"]
-    if not isinstance(accepting, list) or not all(_is_int(q) for q in accepting):
-        raise _fail("'accepting' must be a list of state indices", file)
-    for q in accepting:
-        if not 0 <= q < n:
-            raise _fail(f"'accepting': {q} is not a state index in 0..{n - 1}", file)
-    if initial in accepting:
-        raise _fail(
-            f"the initial state {initial} is accepting, but the empty trace is never "
-            "accepted (give the initial state no incoming edges and make it rejecting)",
-            file,
-        )
-    edges = []
-    descriptions: list[str] = []
-    any_description = False
-    for q, state in enumerate(states):
-        if not isinstance(state, dict):
-            raise _fail(f"state {q} must be an object with 'edges'", file)
-        extra = set(state) - {"edges", "description"}
-        if extra:
-            raise _fail(f"state {q}: unknown field(s) {sorted(extra)}", file)
-        if "description" in state:
-            if not isinstance(state["description"], str):
-                raise _fail(f"state {q}: 'description' must be a string", file)
-            any_description = True
-        descriptions.append(state.get("description", ""))
-        raw_edges = state.get("edges")
-        if not isinstance(raw_edges, list):
-            raise _fail(f"state {q}: 'edges' must be a list", file)
-        row = []
-        for i, edge in enumerate(raw_edges):
-            where = f"state {q}, edge {i}"
-            if not isinstance(edge, dict):
-                raise _fail(f"{where} must be an object with 'guard' and 'target'", file)
-            extra = set(edge) - {"guard", "cubes", "target"}
-            if extra:
-                raise _fail(f"{where}: unknown field(s) {sorted(extra)}", file)
-            target = edge.get("target")
-            if not isinstance(target, int) or isinstance(target, bool) or not 0 <= target < n:
-                raise _fail(
-                    f"{where}: 'target' must be a state index in 0..{n - 1}, got {target!r}", file
-                )
-            row.append((_json_guard(edge, atoms, where, file), target))
-        edges.append(tuple(row))
-    _check_rows(edges, atoms, exclusive, file)
-    return _build(
-        atoms,
-        exclusive,
-        tuple(edges),
-        frozenset(accepting),
-        initial,
-        tuple(descriptions) if any_description else None,
-        file,
-    )
-
-
-def _check_rows(
-    edges: list[tuple[tuple[Guard, int], ...]],
-    atoms: tuple[str, ...],
-    exclusive: bool,
-    file: str | None,
-    lines: list[int] | None = None,
-) -> None:
-    """Deterministic, complete, one edge per target: say which state breaks it."""
-    care = _care(atoms, exclusive)
-    for q, row in enumerate(edges):
-        line = lines[q] if lines is not None else None
-        seen_targets: set[int] = set()
-        covered = FALSE
-        for guard, target in row:
-            if target in seen_targets:
-                raise _fail(
-                    f"state {q} has two edges to state {target} (merge their guards with '|')",
-                    file,
-                    line,
-                )
-            seen_targets.add(target)
-            g = guard & care
-            if g.is_false:
-                raise _fail(
-                    f"state {q}: the edge to {target} has a guard that is false on every letter",
-                    file,
-                    line,
-                )
-            overlap = g & covered
-            if not overlap.is_false:
-                letter = overlap.pick(atoms)
-                raise _fail(
-                    f"state {q} is not deterministic: the edge to {target} overlaps an "
-                    f"earlier edge on letter {_show(letter)}",
-                    file,
-                    line,
-                )
-            covered = covered | g
-        missing = care & ~covered
-        if not missing.is_false:
-            letter = missing.pick(atoms)
-            raise _fail(
-                f"state {q} is not complete: no edge for letter {_show(letter)}", file, line
-            )
-
-
-def _show(letter: frozenset[str] | None) -> str:
-    if not letter:
-        return "{}"
-    return "{" + ", ".join(sorted(letter)) + "}"
-
-
-_Rows = tuple[tuple[tuple[Guard, int], ...], ...]
-
-
-def _build(
-    atoms: tuple[str, ...],
-    exclusive: bool,
-    edges: _Rows,
-    accepting: frozenset[int],
-    initial: int,
-    descriptions: tuple[str, ...] | None,
-    file: str | None,
-) -> DFA:
-    try:
-        return DFA(
-            atoms=atoms,
-            exclusive=exclusive,
-            edges=edges,
-            accepting=accepting,
-            initial=initial,
-            descriptions=descriptions,
-        )
-    except AutomatonError as err:
-        raise _fail(f"not a valid DFA: {err}", file) from None
-
-
-# =========================================================================== networkx
-
-
-def to_networkx(dfa: DFA) -> nx.DiGraph:
-    """The DFA as a ``networkx.DiGraph``.
-
-    Nodes are the state indices with attributes ``accepting``, ``initial``,
-    ``trap`` (bool) and ``description`` (str or None). Each edge ``q -> t``
-    has ``guard`` (a readable formula string, simplified under the alphabet's
-    care set) and ``guard_obj`` (the :class:`~automata.guards.Guard`). Graph
-    attributes: ``atoms``, ``exclusive``, ``initial``.
-
-    Args:
-        dfa: the automaton.
-
-    Returns:
-        A new directed graph; :func:`from_networkx` reads it back.
-    """
-    import networkx as nx
-
-    graph = nx.DiGraph(atoms=tuple(dfa.atoms), exclusive=dfa.exclusive, initial=dfa.initial)
-    traps = dfa.traps
-    for q in range(dfa.num_states):
-        graph.add_node(
-            q,
-            accepting=q in dfa.accepting,
-            initial=q == dfa.initial,
-            trap=q in traps,
-            description=dfa.descriptions[q] if dfa.descriptions is not None else None,
-        )
-    for q in range(dfa.num_states):
-        for guard, target in dfa.edges[q]:
-            graph.add_edge(
-                q, target, guard=guard.to_formula(care=dfa.care, atoms=dfa.atoms), guard_obj=guard
-            )
-    return graph
-
-
-def from_networkx(graph: nx.DiGraph) -> DFA:
-    """Read back a graph made by :func:`to_networkx` (nodes must be 0..n-1).
-
-    Raises:
-        FormatError: a node, attribute or edge is missing or wrong.
-    """
-    n = graph.number_of_nodes()
-    if sorted(graph.nodes) != list(range(n)):
-        raise FormatError("graph nodes must be the integers 0..n-1")
-    for key in ("atoms", "exclusive", "initial"):
-        if key not in graph.graph:
-            raise FormatError(f"graph attribute {key!r} is missing")
-    atoms = tuple(graph.graph["atoms"])
-    exclusive = bool(graph.graph["exclusive"])
-    edges = []
-    for q in range(n):
-        row = []
-        for _, target, data in graph.out_edges(q, data=True):
-            guard = data.get("guard_obj")
-            if not isinstance(guard, Guard):
-                raise FormatError(f"edge {q} -> {target} has no 'guard_obj' Guard")
-            row.append((guard, target))
-        edges.append(tuple(row))
-    _check_rows(edges, atoms, exclusive, None)
-    descriptions = tuple(graph.nodes[q].get("description") or "" for q in range(n))
-    has_desc = any(graph.nodes[q].get("description") is not None for q in range(n))
-    accepting = frozenset(q for q in range(n) if graph.nodes[q].get("accepting"))
-    return _build(
-        atoms,
-        exclusive,
-        tuple(edges),
-        accepting,
-        int(graph.graph["initial"]),
-        descriptions if has_desc else None,
-        None,
-    )
-
-
-# =========================================================================== HOA out
 
 
 def _hoa_string(text: str) -> str:
@@ -537,7 +94,7 @@ def to_hoa(dfa: DFA, *, name: str | None = None, alive: str | None = None) -> st
     Raises:
         ValueError: ``alive`` is one of the DFA's atoms.
     """
-    if alive is not None and (alive in dfa.atoms or not _NAME.match(alive)):
+    if alive is not None and (alive in dfa.atoms or not ATOM_NAME.match(alive)):
         raise ValueError(
             f"alive proposition {alive!r} must be a new atom name, not one of {list(dfa.atoms)}"
         )
@@ -603,8 +160,6 @@ def _to_hoa_alive(dfa: DFA, name: str | None, alive: str, index: dict[str, int])
     lines.append("--END--")
     return "\n".join(lines) + "\n"
 
-
-# =========================================================================== HOA in
 
 _HOA_TOKEN = re.compile(
     r"""(?P<ws>[ \t\r\f\v]+)|(?P<nl>\n)|(?P<comment>/\*.*?\*/)
@@ -735,7 +290,7 @@ class _HoaReader:
         try:
             return parse(text, resolve)
         except ExprError as err:
-            raise self.error(f"bad label [{_clip(text)}]: {err.message}", start) from None
+            raise self.error(f"bad label [{clip(text)}]: {err.message}", start) from None
 
     def acc_sig(self) -> bool:
         """Parse ``{ ... }`` (the '{' already consumed); True iff set 0 is listed."""
@@ -799,7 +354,7 @@ class _HoaReader:
                     )
                 self.aps = [_unquote(v.text) for v in names]
                 for ap in self.aps:
-                    if not _NAME.match(ap) or ap in _CONSTANTS:
+                    if not ATOM_NAME.match(ap) or ap in CONSTANTS:
                         raise self.error(f"AP name {ap!r} is not a valid atom name", tok)
                 if len(set(self.aps)) != len(self.aps):
                     raise self.error("'AP:' lists a proposition twice", tok)
@@ -961,7 +516,7 @@ def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
             f"the alive proposition {alive!r} is not among the APs {reader.aps}", reader.tokens[0]
         )
     atoms = tuple(a for a in reader.aps if a != alive)
-    care = _care(atoms, exclusive)
+    care = care_of(atoms, exclusive)
     start, start_tok = info["start"][0]
     if not 0 <= start < n:
         raise reader.error(f"Start: state {start} is out of range (States: {n})", start_tok)
@@ -981,7 +536,6 @@ def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
         hoa_states, start, n = _strip_alive(hoa_states, start, n, alive, file)
     # Merge parallel edges, check determinism; missing states have no edges.
     rows: list[list[tuple[Guard, int, bool]]] = []
-    lines: list[int] = []
     need_sink = False
     for q in range(n):
         st = hoa_states.get(q, _HoaState(line=0))
@@ -993,7 +547,7 @@ def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
             if not overlap.is_false:
                 raise FormatError(
                     f"HOA: state {q} is not deterministic: this edge overlaps an "
-                    f"earlier one on letter {_show(overlap.pick(atoms))}",
+                    f"earlier one on letter {show_letter(overlap.pick(atoms))}",
                     file=file,
                     line=e.line,
                 )
@@ -1004,7 +558,6 @@ def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
         if not (care & ~covered).is_false:
             need_sink = True
         rows.append([(g, t, m) for (t, m), g in merged.items()])
-        lines.append(st.line)
     marked_state = [hoa_states[q].marked if q in hoa_states else False for q in range(n)]
     names = [hoa_states[q].name if q in hoa_states else None for q in range(n)]
     any_edge_mark = any(m for row in rows for _, _, m in row)
@@ -1025,7 +578,7 @@ def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
             edges.append(((care, sink),))
             descriptions.append("")
         has_names = any(name is not None for name in names)
-        return _build(
+        return build(
             atoms,
             exclusive,
             tuple(edges),
@@ -1064,53 +617,7 @@ def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
             row.append((g, index[key]))
         out_rows.append(tuple(row))
     accepting = frozenset(i for i, (q, acc) in enumerate(order) if acc and i != 0)
-    return _build(atoms, exclusive, tuple(out_rows), accepting, 0, None, file)
-
-
-# =========================================================================== files
-
-
-def save(dfa: DFA, path: str | os.PathLike[str], *, name: str | None = None) -> Path:
-    """Write a DFA to ``.json`` or ``.hoa`` (by suffix), atomically.
-
-    Raises:
-        ValueError: another suffix.
-    """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix == ".json":
-        return write_atomic(path, to_json(dfa))
-    if suffix == ".hoa":
-        return write_atomic(path, to_hoa(dfa, name=name))
-    raise ValueError(
-        f"cannot save a DFA as {suffix or 'a file without suffix'!r}; use .json or .hoa"
-    )
-
-
-def load(path: str | os.PathLike[str]) -> DFA:
-    """Read a DFA from a ``.json`` or ``.hoa`` file (by suffix).
-
-    Raises:
-        FormatError: the file is not valid, or has another suffix, or is not UTF-8, or
-            cannot be read, or is not a regular file, or is larger than ``MAX_FILE_BYTES``.
-    """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".json", ".hoa"):
-        raise FormatError(
-            f"cannot read a DFA from {suffix or 'a file without suffix'!r}; use .json or .hoa",
-            file=str(path),
-        )
-    data = read_input_file(path, limit=MAX_FILE_BYTES, what="DFA file", error=FormatError)
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise FormatError(
-            f"not UTF-8 text ({err.reason} at byte {err.start})", file=str(path)
-        ) from None
-    if suffix == ".json":
-        return from_json(text, file=str(path))
-    return from_hoa(text, file=str(path))
+    return build(atoms, exclusive, tuple(out_rows), accepting, 0, None, file)
 
 
 def _strip_alive(

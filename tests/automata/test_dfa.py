@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from automata.dfa import DFA, fingerprint_key
@@ -33,21 +35,26 @@ def test_traps_are_states_that_cannot_reach_acceptance():
 
 
 @pytest.mark.parametrize(
-    ("edges", "message"),
+    ("edges", "message", "state", "edge"),
     [
-        ((((A, 0),),), "no edge for letter"),  # !a missing
-        ((((A, 0), (TRUE, 0)),), "two edges to 0"),
-        ((((A | B, 0), (B, 1)), ((TRUE, 1),)), "overlap"),
-        ((((TRUE, 3),),), "not a state"),
-        ((((Guard.atom("zz") | ~Guard.atom("zz"), 0),),), None),  # constant TRUE: fine
+        ((((A, 0),),), "state 0 is not complete: no edge for letter {}", 0, None),  # !a missing
+        ((((A, 0), (TRUE, 0)),), "state 0 has two edges to state 0", 0, 1),
+        ((((TRUE, 1),), ((A | B, 0), (B, 1))), "state 1 is not deterministic", 1, 1),
+        ((((TRUE, 1),), ((A | B, 0), (B, 1))), "on letter {b}", 1, 1),
+        ((((A, 0), (A & ~A, 1), (~A, 1)), ((TRUE, 1),)), "false on every letter", 0, 1),
+        ((((TRUE, 3),),), "not a state", 0, 0),
+        ((((Guard.atom("zz") | ~Guard.atom("zz"), 0),),), None, None, None),  # TRUE: fine
     ],
 )
-def test_inconsistent_edges_are_rejected(edges, message):
+def test_inconsistent_edges_are_rejected(edges, message, state, edge):
+    """The error names the state and the edge (its index in the row), for readers
+    that map them to a line."""
     if message is None:
         DFA(("a", "b"), False, edges, frozenset())
         return
-    with pytest.raises(AutomatonError, match=message):
+    with pytest.raises(AutomatonError, match=re.escape(message)) as info:
         DFA(("a", "b"), False, edges, frozenset())
+    assert (info.value.state, info.value.edge) == (state, edge)
 
 
 def test_guard_on_foreign_atom_is_rejected():

@@ -526,3 +526,40 @@ def test_load_refuses_fifos_devices_and_folders(tmp_path):
     for path, words in ((fifo, "a FIFO"), (folder, "a directory")):
         with pytest.raises(FormatError, match=words):
             load(path)
+
+
+@pytest.mark.parametrize(
+    ("rows", "words"),
+    [
+        (
+            ([{"guard": "true", "target": 1}], [{"guard": "a", "target": 1}]),
+            "state 1 is not complete: no edge for letter {}",
+        ),
+        (
+            (
+                [{"guard": "true", "target": 1}],
+                [{"guard": "a", "target": 0}, {"guard": "true", "target": 1}],
+            ),
+            "state 1 is not deterministic: the edge to 1 overlaps an earlier edge on letter {a}",
+        ),
+        (
+            ([{"guard": "a & !a", "target": 0}, {"guard": "true", "target": 1}], []),
+            "state 0: the edge to 0 has a guard that is false on every letter",
+        ),
+    ],
+    ids=["incomplete", "overlap", "false-guard"],
+)
+def test_json_rows_are_checked_by_the_dfa_and_name_the_state(rows, words) -> None:
+    rows = tuple(r or [{"guard": "true", "target": 1}] for r in rows)
+    with pytest.raises(FormatError) as info:
+        from_json(_doc(states=_edges(*rows)), file="rows.json")
+    assert str(info.value) == f"rows.json: not a valid DFA: {words}"
+
+
+def test_networkx_rows_are_checked_and_name_the_state() -> None:
+    a = Guard.atom("a")
+    d = DFA(("a",), False, (((a, 1), (~a, 0)), ((TRUE, 1),)), frozenset({1}))
+    graph = to_networkx(d)
+    graph.edges[0, 0]["guard_obj"] = TRUE  # now overlaps the edge to 1 on {a}
+    with pytest.raises(FormatError, match=r"state 0 is not deterministic.*letter \{a\}"):
+        from_networkx(graph)
