@@ -533,7 +533,9 @@ class FiniteMDP:
         Args:
             num_states: S.
             num_actions: A.
-            state, action, next_state: integer arrays of shape ``(K,)``.
+            state: integer array of shape ``(K,)``, the entries' states.
+            action: integer array of shape ``(K,)``, their actions.
+            next_state: integer array of shape ``(K,)``, their successors.
             probability: float array of shape ``(K,)``.
             initial: the initial distribution, shape ``(S,)``.
             labels: S labels.

@@ -65,7 +65,9 @@ def egocentric(
 
     Args:
         grids: ``(S, width, height, 3)`` uint8, MiniGrid's ``grid.encode()`` per state.
-        x, y, direction: the agent's poses, ``(S,)`` integers.
+        x: the agent's columns, ``(S,)`` integers.
+        y: the agent's rows, ``(S,)`` integers.
+        direction: the agent's directions, ``(S,)`` integers.
         size: the view's width (odd).
         carried: ``(S, 2)`` type and colour carried, ``-1`` where nothing is.
         see_through_walls: MiniGrid's option of the same name.

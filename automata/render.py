@@ -202,7 +202,10 @@ def render(
         path: the output file; its suffix picks the format unless ``format``
             is given (``.dot``, ``.svg``, ``.png``, ``.pdf``).
         format: one of :data:`FORMATS`.
-        hide_traps, descriptions, title, use_else: as in :func:`to_dot`.
+        hide_traps: as in :func:`to_dot`.
+        descriptions: as in :func:`to_dot`.
+        title: as in :func:`to_dot`.
+        use_else: as in :func:`to_dot`.
         dot_binary: the graphviz program to run (looked up on ``PATH``).
 
     Returns:

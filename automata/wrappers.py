@@ -446,9 +446,15 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
 
     Args:
         env_fns: functions that make the sub-environments.
-        task, labels, observation, terminate, reward, success_reward,
-            failure_reward, unknown_labels: as :class:`TaskWrapper`; ``labels``
-            is called with each sub-environment's ``unwrapped`` env.
+        task: as :class:`TaskWrapper`.
+        labels: as :class:`TaskWrapper`, called with each sub-environment's
+            ``unwrapped`` env.
+        observation: as :class:`TaskWrapper`.
+        terminate: as :class:`TaskWrapper`.
+        reward: as :class:`TaskWrapper`.
+        success_reward: as :class:`TaskWrapper`.
+        failure_reward: as :class:`TaskWrapper`.
+        unknown_labels: as :class:`TaskWrapper`.
         **kwargs: passed to ``SyncVectorEnv`` (``copy``, ...; the autoreset mode
             must stay next-step).
 

@@ -31,7 +31,8 @@ def dfa_state_map(dst: Any, src: Any) -> dict[int, int]:
     Runs both DFAs together over every letter from their initial states.
 
     Args:
-        dst, src: ``automata.dfa.DFA`` over the same atoms.
+        dst: an ``automata.dfa.DFA``.
+        src: an ``automata.dfa.DFA`` over the same atoms.
 
     Returns:
         ``{q_dst: q_src}`` for every reachable non-trap state of ``dst``.
@@ -68,7 +69,8 @@ def transfer_policy(policy: np.ndarray, src: Any, dst: Any) -> np.ndarray:
 
     Args:
         policy: (N_src, A) action probabilities on ``src``.
-        src, dst: products of the same MDP with two task DFAs.
+        src: a product of an MDP with a task DFA.
+        dst: a product of the same MDP with another task DFA.
 
     Returns:
         (N_dst, A): on each non-absorbing ``dst`` state (s, q) the ``src`` policy at

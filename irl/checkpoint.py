@@ -247,7 +247,8 @@ def model_class(
 
     Args:
         path: the checkpoint, named in errors.
-        module, qualname: the class's ``__module__`` and ``__qualname__`` as the file has them.
+        module: the class's ``__module__`` as the file has it.
+        qualname: the class's ``__qualname__`` as the file has it.
         allowed: the classes the caller accepts.
 
     Raises:

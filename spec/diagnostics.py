@@ -21,7 +21,10 @@ class SpecWarning(UserWarning):
 
     Args:
         message: what is suspicious, and the fix.
-        file, line, column, source_line: where, as in ``SpecError``.
+        file: where, as in ``SpecError``: the file,
+        line: the line,
+        column: the column,
+        source_line: and that line's text.
     """
 
     def __init__(
