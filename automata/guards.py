@@ -21,11 +21,14 @@ Example:
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from functools import wraps
 from typing import TYPE_CHECKING, TypeVar
 
 from automata._deep import run_deep
+from automata.bdd import BDD
 
 if TYPE_CHECKING:
     import numpy as np
@@ -33,38 +36,18 @@ if TYPE_CHECKING:
 Letter = frozenset[str]
 Cube = tuple[tuple[str, bool], ...]  # ((atom, polarity), ...) in variable order
 
-# --- the manager: node tables -------------------------------------------------
-# Node 0 is FALSE, node 1 is TRUE. For an inner node n: _VAR[n] is its variable
-# index, _LO[n] / _HI[n] its children when the variable is false / true.
-_TERMINAL_LEVEL = 1 << 30
-_VAR: list[int] = [_TERMINAL_LEVEL, _TERMINAL_LEVEL]
-_LO: list[int] = [0, 1]
-_HI: list[int] = [0, 1]
-_UNIQUE: dict[tuple[int, int, int], int] = {}
+# --- the manager ---------------------------------------------------------------
+# One process-wide automata.bdd.BDD; variables are atom names (_NAMES[i] is
+# variable i). _VAR/_LO/_HI are the manager's own lists (changed only in place).
+_M = BDD()
+_VAR, _LO, _HI = _M.var, _M.lo, _M.hi
+_mk, _not, _and, _or, _xor = _M.mk, _M.not_, _M.and_, _M.or_, _M.xor
 _NAMES: list[str] = []
 _INDEX: dict[str, int] = {}
-_AND: dict[tuple[int, int], int] = {}
-_OR: dict[tuple[int, int], int] = {}
-_XOR: dict[tuple[int, int], int] = {}
-_NOT: dict[int, int] = {}
-_GUARDS: list[Guard] = []
+_GUARDS: list[weakref.ref[Guard] | None] = []  # node -> its guard, while one is alive
 _LETTERS: dict[tuple[frozenset[str], tuple[str, ...]], Guard] = {}
 _BITS: dict[tuple[str, ...], dict[int, int]] = {}
 _SUPPORT: dict[int, frozenset[str]] = {0: frozenset(), 1: frozenset()}
-
-
-def _mk(var: int, lo: int, hi: int) -> int:
-    if lo == hi:
-        return lo
-    key = (var, lo, hi)
-    node = _UNIQUE.get(key)
-    if node is None:
-        node = len(_VAR)
-        _VAR.append(var)
-        _LO.append(lo)
-        _HI.append(hi)
-        _UNIQUE[key] = node
-    return node
 
 
 def _var_index(name: str) -> int:
@@ -78,92 +61,6 @@ def _var_index(name: str) -> int:
     return index
 
 
-def _not(u: int) -> int:
-    if u < 2:
-        return 1 - u
-    r = _NOT.get(u)
-    if r is None:
-        r = _mk(_VAR[u], _not(_LO[u]), _not(_HI[u]))
-        _NOT[u] = r
-        _NOT[r] = u
-    return r
-
-
-def _and(u: int, v: int) -> int:
-    """The conjunction of BDD nodes ``u`` and ``v``."""
-    if u == 0 or v == 0:
-        return 0
-    if u == 1:
-        return v
-    if v == 1 or u == v:
-        return u
-    if u > v:
-        u, v = v, u
-    key = (u, v)
-    r = _AND.get(key)
-    if r is None:
-        vu, vv = _VAR[u], _VAR[v]
-        if vu == vv:
-            r = _mk(vu, _and(_LO[u], _LO[v]), _and(_HI[u], _HI[v]))
-        elif vu < vv:
-            r = _mk(vu, _and(_LO[u], v), _and(_HI[u], v))
-        else:
-            r = _mk(vv, _and(u, _LO[v]), _and(u, _HI[v]))
-        _AND[key] = r
-    return r
-
-
-def _xor(u: int, v: int) -> int:
-    if u == v:
-        return 0
-    if u == 0:
-        return v
-    if v == 0:
-        return u
-    if u == 1:
-        return _not(v)
-    if v == 1:
-        return _not(u)
-    if u > v:
-        u, v = v, u
-    key = (u, v)
-    r = _XOR.get(key)
-    if r is None:
-        vu, vv = _VAR[u], _VAR[v]
-        if vu == vv:
-            r = _mk(vu, _xor(_LO[u], _LO[v]), _xor(_HI[u], _HI[v]))
-        elif vu < vv:
-            r = _mk(vu, _xor(_LO[u], v), _xor(_HI[u], v))
-        else:
-            r = _mk(vv, _xor(u, _LO[v]), _xor(u, _HI[v]))
-        _XOR[key] = r
-    return r
-
-
-def _or(u: int, v: int) -> int:
-    """The disjunction of BDD nodes ``u`` and ``v``."""
-    if u == 1 or v == 1:
-        return 1
-    if u == 0:
-        return v
-    if v == 0 or u == v:
-        return u
-    if u > v:
-        u, v = v, u
-    key = (u, v)
-    r = _OR.get(key)
-    if r is None:
-        vu, vv = _VAR[u], _VAR[v]
-        if vu == vv:
-            r = _mk(vu, _or(_LO[u], _LO[v]), _or(_HI[u], _HI[v]))
-        elif vu < vv:
-            r = _mk(vu, _or(_LO[u], v), _or(_HI[u], v))
-        else:
-            r = _mk(vv, _or(u, _LO[v]), _or(u, _HI[v]))
-        _OR[key] = r
-    return r
-
-
 def _support(node: int) -> frozenset[str]:
     r = _SUPPORT.get(node)
     if r is None:
@@ -173,17 +70,85 @@ def _support(node: int) -> frozenset[str]:
 
 
 def _guard(node: int) -> Guard:
-    """The guard of BDD node id ``node`` (the one object for its function)."""
+    """The guard of BDD node id ``node`` (the one live object for its function)."""
     try:
-        g = _GUARDS[node]
+        ref = _GUARDS[node]
     except IndexError:  # grown geometrically, so this stays rare
-        _GUARDS.extend([None] * (node + 1))  # type: ignore[list-item]
-        g = None
+        _GUARDS.extend([None] * (node + 1))
+        ref = None
+    g = None if ref is None else ref()
     if g is None:
         g = object.__new__(Guard)
         object.__setattr__(g, "_node", node)
-        _GUARDS[node] = g
+        _GUARDS[node] = weakref.ref(g)
     return g
+
+
+# --- bounding the manager -------------------------------------------------------
+# Guards nobody holds any more leave their nodes behind, and every operation leaves
+# a memo entry: a process that compiles task after task would grow without end.
+# So the manager is compacted to the nodes of the live guards, at a moment when no
+# caller holds bare node ids (outside every `holding_nodes` section), once it has
+# doubled since the last compaction.
+MIN_COLLECT_SIZE = 1 << 16
+"""Nodes plus memo entries below which the manager is never compacted (a compaction
+costs a pass over the tables; under this size it would cost more than it frees)."""
+
+_holding = 0
+_next_collect = MIN_COLLECT_SIZE
+
+
+def manager_size() -> int:
+    """Nodes plus memoised results in the process-wide manager (what compaction bounds)."""
+    return len(_M) + _M.cached() + len(_SUPPORT)
+
+
+def collect() -> bool:
+    """Compact the process-wide manager to the nodes of the guards still alive (and
+    the atoms they use), unless a :func:`holding_nodes` section is open.
+
+    Live guards keep their identity and meaning; only node ids change, which is why
+    no section that holds bare ids may be open.
+
+    Returns:
+        Whether the manager was compacted.
+    """
+    global _next_collect
+    if _holding:
+        return False
+    live = [g for ref in _GUARDS if ref is not None and (g := ref()) is not None]
+    _LETTERS.clear()
+    node_map, old_vars = _M.compact(g._node for g in live)
+    _GUARDS.clear()
+    _GUARDS.extend([None] * len(_M))
+    for g in live:
+        node = node_map[g._node]
+        object.__setattr__(g, "_node", node)
+        _GUARDS[node] = weakref.ref(g)
+    names = [_NAMES[v] for v in old_vars]
+    _NAMES[:] = names
+    _INDEX.clear()
+    _INDEX.update((name, i) for i, name in enumerate(names))
+    _BITS.clear()
+    _SUPPORT.clear()
+    _SUPPORT.update({0: frozenset(), 1: frozenset()})
+    _next_collect = max(MIN_COLLECT_SIZE, 2 * manager_size())
+    return True
+
+
+@contextmanager
+def holding_nodes() -> Iterator[None]:
+    """A section in which bare node ids (:func:`node_of`, :data:`node_and`, …) may be
+    kept between calls: the manager is not compacted inside it. Entering the
+    outermost section compacts the manager first if it has doubled since last time."""
+    global _holding
+    if not _holding and manager_size() > _next_collect:
+        collect()
+    _holding += 1
+    try:
+        yield
+    finally:
+        _holding -= 1
 
 
 _F = TypeVar("_F", bound=Callable[..., object])
@@ -581,7 +546,8 @@ def _fold(op: Callable[[int, int], int], node: int, nodes: list[int]) -> int:
 
 
 # A fast path for loops that combine many guards (the compiler's products of
-# partitions): they work on BDD node ids and wrap only what they keep.
+# partitions): they work on BDD node ids and wrap only what they keep. Bare ids
+# stay valid only inside a `holding_nodes` section.
 node_and = _and
 node_or = _or
 guard_of = _guard

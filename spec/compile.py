@@ -24,7 +24,7 @@ from typing import Any
 
 from automata._deep import deep, run_deep
 from automata.dfa import DFA
-from automata.guards import FALSE, TRUE, Guard, disjunction
+from automata.guards import FALSE, TRUE, Guard, disjunction, holding_nodes
 from automata.minimize import minimize_with_origins
 from spec import ast
 from spec.diagnostics import warn_if_trivial
@@ -87,7 +87,7 @@ def compile_formula(
     # the engine recurses as deep as the formula nests, its regexes unroll and its BDDs
     # have variables: on a deep stack at once when that is clearly over Python's limit
     run = run_deep if _depth_hint(formula, atoms) > _SHALLOW else deep
-    with _collector_paused():
+    with _collector_paused(), holding_nodes():  # the engine keeps guards' node ids
         return run(_compile, formula, atoms, exclusive, max_states=limit, **options)
 
 

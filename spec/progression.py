@@ -35,6 +35,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from automata.bdd import BDD
 from automata.guards import FALSE as G_FALSE
 from automata.guards import TRUE as G_TRUE
 from automata.guards import Guard, guard_of, node_and, node_of, node_or
@@ -102,20 +103,18 @@ class Engine:
         self._prog: dict[tuple[int, int], int] = {}
         self._deriv: dict[tuple[int, int], int] = {}
         self._nullable: dict[int, bool] = {0: False, 1: True}
+        self._rnonempty: dict[int, int] = {}
         self._support: dict[int, int] = {}
         self._rfirst: dict[int, int] = {}
         self._nnf: dict[tuple[int, bool], tuple[ast.Formula, int]] = {}
         self._ast: dict[int, ast.Formula] = {}
         self._rast: dict[int, ast.Regex] = {}
-        # State BDDs: node 0 false, 1 true; variables are leaf formulas in var_leaf.
-        self.bvar: list[int] = [1 << 30, 1 << 30]
-        self.blo: list[int] = [0, 1]
-        self.bhi: list[int] = [0, 1]
-        self.bunique: dict[tuple[int, int, int], int] = {}
-        self._band: dict[tuple[int, int], int] = {}
-        self._bor: dict[tuple[int, int], int] = {}
-        self._bite: dict[tuple[int, int, int], int] = {}
-        self._bnot: dict[int, int] = {}
+        # State BDDs, in this compilation's own manager: variables are leaf formulas
+        # (var_leaf[v] is variable v's leaf).
+        self.manager = states = BDD()
+        self.bvar, self.blo, self.bhi = states.var, states.lo, states.hi
+        self._bnode, self.band, self.bor = states.mk, states.and_, states.or_
+        self.bnot, self.bite = states.not_, states.ite
         self._bdd: dict[int, int] = {}
         self.var_leaf: list[int] = []
         self._var_of: dict[int, int] = {}
@@ -262,6 +261,26 @@ class Engine:
         self._nullable[r] = value
         return value
 
+    def r_nonempty(self, r: int) -> int:
+        """A regex of the non-empty words of ``r`` (``r`` minus ε), sharing ``r``'s nodes."""
+        if not self.nullable(r):
+            return r
+        done = self._rnonempty.get(r)
+        if done is not None:
+            return done
+        kind, args = self.rkind[r], self.rargs[r]
+        if kind == R_EPS:
+            out = 0
+        elif kind == R_CAT:  # both nullable: (l - ε) ; r2  |  (r2 - ε)
+            left, right = args
+            out = self.r_union([self.r_cat(self.r_nonempty(left), right), self.r_nonempty(right)])
+        elif kind == R_UNION:
+            out = self.r_union([self.r_nonempty(a) for a in args])
+        else:  # R_STAR: (r1 - ε) ; r1*
+            out = self.r_cat(self.r_nonempty(args[0]), r)
+        self._rnonempty[r] = out
+        return out
+
     def deriv(self, r: int, mask: int) -> int:
         """The Brzozowski derivative of regex ``r`` by the letter ``mask``."""
         key = (r, mask)
@@ -397,6 +416,11 @@ class Engine:
                 return self.r_star(self.regex(arg))
             case ast.Repeat(arg, low, high):
                 r = self.regex(arg)
+                if self.nullable(r):
+                    # r^k ⊆ r^(k+1) when r matches ε, so r{low,high} = r{0,high} = (r minus
+                    # ε){0,high}: unrolled over r itself, each derivative would be a union
+                    # of all the shorter tails ((a?){1000}: 1000 per state, cubic time)
+                    r, low = self.r_nonempty(r), 0
                 # r{low,high} = r ; ... ; r (low times) ; (ε | r ; (ε | r ; ...)) (high-low times)
                 tail = self.r_star(r) if high is None else 1
                 if high is not None:
@@ -408,100 +432,6 @@ class Engine:
         raise TypeError(f"cannot compile regex {node!r}")
 
     # ------------------------------------------------------------------ state BDDs
-
-    def _bnode(self, var: int, lo: int, hi: int) -> int:
-        if lo == hi:
-            return lo
-        key = (var, lo, hi)
-        node = self.bunique.get(key)
-        if node is None:
-            node = len(self.bvar)
-            self.bvar.append(var)
-            self.blo.append(lo)
-            self.bhi.append(hi)
-            self.bunique[key] = node
-        return node
-
-    def band(self, u: int, v: int) -> int:
-        """BDD conjunction (node 0 is false, node 1 is true)."""
-        if u == 0 or v == 0:
-            return 0
-        if u == 1:
-            return v
-        if v == 1 or u == v:
-            return u
-        if u > v:
-            u, v = v, u
-        key = (u, v)
-        done = self._band.get(key)
-        if done is None:
-            bvar, blo, bhi = self.bvar, self.blo, self.bhi
-            x, y = bvar[u], bvar[v]
-            if x == y:
-                done = self._bnode(x, self.band(blo[u], blo[v]), self.band(bhi[u], bhi[v]))
-            elif x < y:
-                done = self._bnode(x, self.band(blo[u], v), self.band(bhi[u], v))
-            else:
-                done = self._bnode(y, self.band(u, blo[v]), self.band(u, bhi[v]))
-            self._band[key] = done
-        return done
-
-    def bnot(self, u: int) -> int:
-        """BDD negation."""
-        if u < 2:
-            return 1 - u
-        done = self._bnot.get(u)
-        if done is None:
-            done = self._bnode(self.bvar[u], self.bnot(self.blo[u]), self.bnot(self.bhi[u]))
-            self._bnot[u] = done
-            self._bnot[done] = u
-        return done
-
-    def bor(self, u: int, v: int) -> int:
-        """BDD disjunction."""
-        if u == 1 or v == 1:
-            return 1
-        if u == 0:
-            return v
-        if v == 0 or u == v:
-            return u
-        if u > v:
-            u, v = v, u
-        key = (u, v)
-        done = self._bor.get(key)
-        if done is None:
-            bvar, blo, bhi = self.bvar, self.blo, self.bhi
-            x, y = bvar[u], bvar[v]
-            if x == y:
-                done = self._bnode(x, self.bor(blo[u], blo[v]), self.bor(bhi[u], bhi[v]))
-            elif x < y:
-                done = self._bnode(x, self.bor(blo[u], v), self.bor(bhi[u], v))
-            else:
-                done = self._bnode(y, self.bor(u, blo[v]), self.bor(u, bhi[v]))
-            self._bor[key] = done
-        return done
-
-    def bite(self, f: int, g: int, h: int) -> int:
-        """BDD if-then-else: ``(f & g) | (!f & h)``."""
-        if f == 1 or g == h:
-            return g
-        if f == 0:
-            return h
-        if g == 1:
-            return self.bor(f, h)
-        if h == 0:
-            return self.band(f, g)
-        key = (f, g, h)
-        done = self._bite.get(key)
-        if done is None:
-            bvar, blo, bhi = self.bvar, self.blo, self.bhi
-            v = min(bvar[f], bvar[g], bvar[h])
-            f0, f1 = (blo[f], bhi[f]) if bvar[f] == v else (f, f)
-            g0, g1 = (blo[g], bhi[g]) if bvar[g] == v else (g, g)
-            h0, h1 = (blo[h], bhi[h]) if bvar[h] == v else (h, h)
-            done = self._bnode(v, self.bite(f0, g0, h0), self.bite(f1, g1, h1))
-            self._bite[key] = done
-        return done
 
     def leaf_var(self, t: int) -> int:
         """The BDD variable of a leaf formula (a positive literal or a temporal node)."""
