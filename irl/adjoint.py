@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from irl.chain import policy_chain, stopped_policy
 from irl.solvers import (
     TorchMDP,
     _to_host,
@@ -54,7 +55,6 @@ from irl.solvers import (
     loop_threads,
     lu_fits,
     precision_floor,
-    state_chain,
 )
 
 __all__ = [
@@ -141,7 +141,9 @@ def _iterative(
     max_iter: int,
     lam_init: torch.Tensor | None,
 ) -> AdjointResult:
-    live = (~mdp.absorbing).to(policy.dtype)[:, None] * policy  # Π on non-absorbing rows
+    live = (~mdp.absorbing).to(policy.dtype)[
+        :, None
+    ] * policy  # Π, zero on absorbing rows (irl.chain)
     lam = g.clone() if lam_init is None else lam_init.to(dtype=g.dtype, device=g.device)
     scale = float(g.abs().sum())
     if scale == 0.0:
@@ -167,7 +169,7 @@ class _StateSystem:
     ``(I − γ P_π)ᵀ μ = Pᵀ g``, then ``λ = g + γ Π μ`` (Π zero on absorbing rows)."""
 
     pi: np.ndarray  # (N, A)
-    live: np.ndarray  # (N,) bool
+    absorbing: np.ndarray  # (N,) bool
     g: np.ndarray  # (N, A)
     rhs: np.ndarray  # (N,) Pᵀ g
     mu0: np.ndarray | None  # Pᵀ lam_init: the last step's μ, a close start
@@ -183,7 +185,7 @@ class _StateSystem:
             mu0 = p.T @ lam_init.detach().cpu().to(torch.float64).numpy().reshape(-1)
         return cls(
             policy.detach().cpu().to(torch.float64).numpy(),
-            ~mdp.absorbing.cpu().numpy(),
+            mdp.absorbing.cpu().numpy(),
             g_np,
             p.T @ g_np.reshape(-1),
             mu0,
@@ -199,7 +201,7 @@ class _StateSystem:
         tol: float,
     ) -> AdjointResult:
         """λ from μ, both as tensors on ``like``'s device and dtype."""
-        lam = self.g + gamma * (self.pi * self.live[:, None]) * mu[:, None]
+        lam = self.g + gamma * stopped_policy(self.pi, self.absorbing) * mu[:, None]
         lam_t = torch.from_numpy(np.ascontiguousarray(lam)).to(device=like.device, dtype=like.dtype)
         mu_t = torch.from_numpy(np.ascontiguousarray(mu)).to(device=like.device, dtype=like.dtype)
         converged = residual <= tol and bool(np.isfinite(lam).all())
@@ -237,7 +239,8 @@ def _state_iterative(
     torch work. Warm start: ``μ = Pᵀ lam_init``. Stops when ``‖Δμ‖₁ <= tol ‖Pᵀg‖₁``."""
     state = _StateSystem.of(mdp, policy, g, lam_init)
     rhs = state.rhs
-    chain_t = (gamma * state_chain(mdp, state.pi)).T.tocsr()  # γ P_πᵀ
+    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
+    chain_t = (gamma * policy_chain(p, state.pi, state.absorbing)).T.tocsr()  # γ P_πᵀ
     mu = rhs.copy() if state.mu0 is None else state.mu0
     scale = float(np.abs(rhs).sum())
     tol = max(tol, precision_floor(g.dtype, 1.0 / (1.0 - gamma)))

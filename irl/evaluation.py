@@ -35,6 +35,7 @@ import scipy.sparse.linalg as spla
 
 from automata.errors import MDPError
 from irl.block_lu import chain_blocks
+from irl.chain import policy_chain as stopped_chain
 
 POLICY_TOL = 1e-6
 """Absolute tolerance on the row sums of a policy."""
@@ -85,9 +86,9 @@ def check_policy(product: Any, policy: Any) -> np.ndarray:
 
 
 def policy_chain(product: Any, policy: np.ndarray) -> sp.csr_matrix:
-    """The Markov chain ``P_pi[x, x'] = sum_a pi(a|x) P(x'|x, a)`` on the product.
-
-    Rows of absorbing states are their self-loops (whatever the policy says).
+    """The Markov chain ``P_pi[x, x'] = sum_a pi(a|x) P(x'|x, a)`` on the product, as a
+    stochastic matrix: :func:`irl.chain.policy_chain` with each absorbing state's
+    self-loop put back (a product's absorbing rows are self-loops, whatever the policy).
 
     Args:
         product: the product.
@@ -96,12 +97,15 @@ def policy_chain(product: Any, policy: np.ndarray) -> sp.csr_matrix:
     Returns:
         CSR matrix of shape ``(N, N)``.
     """
-    N, A = product.num_states, product.num_actions
-    weights = np.where(np.asarray(product.absorbing)[:, None], 1.0 / A, policy).ravel()
-    mix = sp.csr_matrix((weights, np.arange(N * A), np.arange(0, N * A + 1, A)), shape=(N, N * A))
-    chain = (mix @ product.transitions).tocsr()
-    chain.eliminate_zeros()
-    return chain
+    absorbing = np.asarray(product.absorbing, dtype=bool)
+    loops = sp.diags(absorbing.astype(np.float64), format="csr")
+    return (_chain(product, policy) + loops).tocsr()
+
+
+def _chain(product: Any, policy: np.ndarray) -> sp.csr_matrix:
+    """The stopped chain of :mod:`irl.chain` (empty rows at absorbing states): the
+    scores below fix y on absorbing states themselves."""
+    return stopped_chain(product.transitions, policy, np.asarray(product.absorbing, dtype=bool))
 
 
 def can_reach(chain: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
@@ -365,10 +369,8 @@ def _reach(product: Any, pi: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix, np.
     """``y`` of (3.8), the policy's chain, and the mask of unknown states (neither
     success nor known to fail)."""
     success = np.asarray(product.success, dtype=bool)
-    chain = policy_chain(product, pi)
-    # edges out of absorbing states do not matter for reachability
-    live = ~np.asarray(product.absorbing, dtype=bool)
-    reach = can_reach(sp.diags(live.astype(np.float64)) @ chain, success)
+    chain = _chain(product, pi)  # no edges out of absorbing states: they do not matter here
+    reach = can_reach(chain, success)
     unknown = reach & ~success
     y = success.astype(np.float64)
     if unknown.any():
@@ -461,7 +463,7 @@ def success_within(product: Any, policy: Any, steps: int) -> float:
         MDPError: on a bad policy; ValueError on a negative or non-integer horizon.
     """
     _check_steps("steps", steps)
-    return _within(product, policy_chain(product, check_policy(product, policy)), steps)
+    return _within(product, _chain(product, check_policy(product, policy)), steps)
 
 
 def _check_steps(name: str, value: Any) -> None:
@@ -470,10 +472,11 @@ def _check_steps(name: str, value: Any) -> None:
 
 
 def _within(product: Any, chain: sp.csr_matrix, steps: int) -> float:
-    """:func:`success_within` on the policy's chain."""
+    """:func:`success_within` on the policy's stopped chain (:func:`_chain`)."""
     y = np.asarray(product.success, dtype=np.float64)
+    absorbing = np.asarray(product.absorbing, dtype=bool)
     for _ in range(int(steps)):
-        y = chain @ y  # absorbing rows are self-loops: their value stays
+        y = np.where(absorbing, y, chain @ y)  # absorbing states keep their value
     return float(np.asarray(product.initial) @ y)
 
 

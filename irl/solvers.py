@@ -40,6 +40,7 @@ import scipy.sparse as sp
 import torch
 
 from irl.block_lu import BlockTriangularLU, FactorPlan, chain_blocks
+from irl.chain import ChainPattern, policy_chain, stopped_policy
 
 __all__ = [
     "BellmanResult",
@@ -266,78 +267,25 @@ def precision_floor(dtype: torch.dtype, magnitude: float) -> float:
     return 16.0 * float(torch.finfo(dtype).eps) * (1.0 + abs(magnitude))
 
 
-def anderson(
-    step: Callable[[torch.Tensor], torch.Tensor],
-    x0: torch.Tensor,
-    *,
-    tol: float,
-    max_iter: int,
-    memory: int = 5,
-    norm: Callable[[torch.Tensor], float] | None = None,
+def _fixed_point(
+    step: Callable[[torch.Tensor], torch.Tensor], x0: torch.Tensor, *, tol: float, max_iter: int
 ) -> tuple[torch.Tensor, int, float]:
-    """Anderson-accelerated fixed-point iteration ``x ← step(x)`` (type II, memory m).
-
-    Each iteration evaluates ``g = step(x)``, ``f = g − x`` and extrapolates
-    ``x ← g − ΔG γ`` with ``γ = argmin ‖f − ΔF γ‖₂`` over the last ``memory``
-    differences (regularised normal equations, m × m). With ``memory=0`` it is the
-    plain iteration. It stops when ``norm(f) <= tol`` and returns ``g`` — so the
-    stopping rule means the same as plain iteration's ``‖x_k+1 − x_k‖ <= tol``. The
-    history is dropped when the residual grows tenfold over the best seen (safeguard).
-
-    Args:
-        step: the fixed-point map (torch tensors in, same shape out).
-        x0: the start (warm start).
-        tol: stopping tolerance on ``norm(step(x) − x)``.
-        max_iter: iteration cap.
-        memory: number of past differences kept (0: no acceleration).
-        norm: residual norm (default: sup-norm).
+    """``x ← step(x)`` from ``x0`` until ``max |step(x) − x| <= tol`` (or a non-finite
+    change, or ``max_iter`` steps).
 
     Returns:
-        ``(x, iterations, residual)``.
+        ``(x, iterations, residual)``: the last iterate ``step(x)``, the steps done and
+        the sup-norm of the last change.
     """
-    norm = norm or (lambda f: float(f.abs().max()))
     x = x0
-    dfs: list[torch.Tensor] = []
-    dgs: list[torch.Tensor] = []
-    f_prev = g_prev = None
-    best = residual = float("inf")
+    residual = float("inf")
     iterations = 0
-    for iterations in range(1, max_iter + 1):
+    for iterations in range(1, max_iter + 1):  # noqa: B007
         g = step(x)
-        f = g - x
-        residual = norm(f)
+        residual = float((g - x).abs().max())
+        x = g
         if residual <= tol or not math.isfinite(residual):
-            return g, iterations, residual
-        if residual > 10.0 * best:
-            dfs.clear()
-            dgs.clear()
-            f_prev = g_prev = None
-        best = min(best, residual)
-        if memory == 0:
-            x = g
-            continue
-        if f_prev is not None and g_prev is not None:
-            dfs.append((f - f_prev).reshape(-1))
-            dgs.append((g - g_prev).reshape(-1))
-            if len(dfs) > memory:
-                dfs.pop(0)
-                dgs.pop(0)
-        f_prev, g_prev = f, g
-        if not dfs:
-            x = g
-            continue
-        big_f = torch.stack(dfs, dim=1)  # (n, k)
-        gram = big_f.T @ big_f
-        reg = 1e-12 * float(gram.diagonal().sum()) + 1e-300
-        eye = torch.eye(gram.shape[0], dtype=gram.dtype, device=gram.device)
-        try:
-            coef = torch.linalg.solve(gram + reg * eye, big_f.T @ f.reshape(-1))
-        except RuntimeError:  # singular: fall back to the plain step and restart the history
-            dfs.clear()
-            dgs.clear()
-            x = g
-            continue
-        x = g - (torch.stack(dgs, dim=1) @ coef).reshape(g.shape)
+            break
     return x, iterations, residual
 
 
@@ -350,7 +298,6 @@ def _value_iteration(
     max_iter: int,
     q_init: torch.Tensor | None,
     soft: bool,
-    memory: int = 0,
 ) -> tuple[torch.Tensor, torch.Tensor, int, float, bool]:
     reward, terminal = _check_inputs(mdp, reward, terminal)
     if not 0.0 <= gamma < 1.0:
@@ -376,30 +323,10 @@ def _value_iteration(
     magnitude = float(reward.abs().max()) / (1.0 - gamma) + float(terminal.abs().max())
     tol = max(tol, precision_floor(q.dtype, magnitude))
     with loop_threads(p):
-        q, iterations, residual = anderson(backup, q, tol=tol, max_iter=max_iter, memory=memory)
+        q, iterations, residual = _fixed_point(backup, q, tol=tol, max_iter=max_iter)
     v = torch.logsumexp(q, dim=1) if soft else q.max(dim=1).values
     v = torch.where(absorbing, terminal, v)
     return q, v, iterations, residual, residual <= tol
-
-
-def state_chain(mdp: TorchMDP, policy: np.ndarray) -> sp.csr_matrix:
-    """``P_π(x, x') = Σ_a π(a|x) P(x'|x, a)`` on non-absorbing x (zero rows on absorbing x).
-
-    Args:
-        mdp: the MDP (its ``host`` scipy matrix is used).
-        policy: (N, A) numpy policy.
-
-    Returns:
-        (N, N) scipy CSR matrix.
-    """
-    n, a = mdp.num_states, mdp.num_actions
-    p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
-    live = ~mdp.absorbing.cpu().numpy()
-    weights = (policy * live[:, None]).reshape(-1)
-    aggregate = sp.csr_matrix(
-        (weights, np.arange(n * a), np.arange(0, n * a + 1, a)), shape=(n, n * a)
-    )
-    return (aggregate @ p).tocsr()
 
 
 def _to_host(matrix: torch.Tensor) -> sp.csr_matrix:
@@ -421,33 +348,6 @@ def _soft_max(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     total = work.sum(axis=0)
     work /= total
     return top + np.log(total), work.T
-
-
-@dataclass(frozen=True)
-class _Slots:
-    """Where each live transition P(x'|x, a) goes in J_π's CSR values (the entry of the
-    state pair (x, x')), and where the diagonal is."""
-
-    entry: np.ndarray  # row x*A + a of each live transition
-    probability: np.ndarray  # its P(x'|x, a)
-    slot: np.ndarray  # its position in the pattern's data
-    diagonal: np.ndarray  # the position of (x, x) for every x
-
-    @classmethod
-    def of(cls, p: sp.csr_matrix, absorbing: np.ndarray, pattern: sp.csr_matrix) -> _Slots:
-        """For transitions ``p`` (N*A, N), the absorbing states' indices, and J's pattern."""
-        n = pattern.shape[0]
-        a = p.shape[0] // n
-        coo = p.tocoo()
-        dead = np.zeros(n, dtype=bool)
-        dead[absorbing] = True
-        live = ~dead[coo.row // a]
-        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(pattern.indptr))
-        keys = rows * n + pattern.indices  # sorted: the pattern is canonical
-        entry = coo.row[live]
-        slot = np.searchsorted(keys, entry // a * np.int64(n) + coo.col[live])
-        diagonal = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
-        return cls(entry, coo.data[live], slot, diagonal)
 
 
 class ChainSystem:
@@ -481,23 +381,18 @@ class ChainSystem:
     def __init__(self, mdp: TorchMDP, gamma: float) -> None:
         self.mdp = mdp
         self.gamma = float(gamma)
-        n, a = mdp.num_states, mdp.num_actions
+        n = mdp.num_states
         self._p = mdp.host if mdp.host is not None else _to_host(mdp.transitions)
         self._pt: sp.csr_matrix | None = None  # Pᵀ, for transposed solves
         absorbing = mdp.absorbing.cpu().numpy()
-        self._absorbing = np.flatnonzero(absorbing)
+        self._absorbing = absorbing
         # J_π's pattern for every π: the diagonal and every transition of a live state
-        p = self._p.tocoo()
-        live = ~absorbing[p.row // a]
-        state_row = np.concatenate([p.row[live] // a, np.arange(n)])
-        state_col = np.concatenate([p.col[live], np.arange(n)])
-        pattern = sp.csr_matrix((np.ones(state_row.size), (state_row, state_col)), shape=(n, n))
-        pattern.sum_duplicates()  # canonical (np.unique of the pairs took 4.5 s at 10^6)
+        self._chain = ChainPattern(self._p, absorbing)
+        pattern = self._chain.pattern
         blocks = chain_blocks(pattern)
         self._pattern, self._blocks = pattern, blocks
         # worked out at the first factorisation: a system may only be asked lu_fits
         self._plan: FactorPlan | None = None
-        self._slots: _Slots | None = None
         bounds = (0, n) if blocks is None else blocks.bounds
         #: states of the largest diagonal block the LU factorises
         self.largest_block = int(np.diff(bounds).max())
@@ -509,15 +404,11 @@ class ChainSystem:
         return self.mdp is mdp and self.gamma == float(gamma)
 
     def matrix_data(self, policy: np.ndarray) -> np.ndarray:
-        """The CSR values of ``J_π = I − γ P_π`` (absorbing rows: identity) on the
-        system's fixed pattern: ``J_xx' = [x = x'] − γ Σ_a π(a|x) P(x'|x, a)``."""
-        if self._slots is None:
-            self._slots = _Slots.of(self._p, self._absorbing, self._pattern)
-        slots = self._slots
-        weights = policy.reshape(-1)[slots.entry] * slots.probability
-        data = np.bincount(slots.slot, weights=weights, minlength=self._pattern.nnz)
+        """The CSR values of ``J_π = I − γP_π`` (absorbing rows: identity, :mod:`irl.chain`)
+        on the system's fixed pattern: ``J_xx' = [x = x'] − γ Σ_a π(a|x) P(x'|x, a)``."""
+        data = self._chain.values(policy)
         data *= -self.gamma
-        data[slots.diagonal] += 1.0
+        data[self._chain.diagonal] += 1.0
         return data
 
     def factor(self, policy: np.ndarray) -> BlockTriangularLU:
@@ -544,10 +435,8 @@ class ChainSystem:
         return self._apply(self._weights(policy), x, trans)
 
     def _weights(self, policy: np.ndarray) -> np.ndarray:
-        """π with the rows of absorbing states zeroed (they take no action)."""
-        weights = policy.copy()
-        weights[self._absorbing] = 0.0
-        return weights
+        """The weights of P_π (:func:`irl.chain.stopped_policy`)."""
+        return stopped_policy(policy, self._absorbing)
 
     def _apply(self, weights: np.ndarray, x: np.ndarray, trans: bool) -> np.ndarray:
         if trans:
@@ -702,7 +591,8 @@ def _soft_newton(
             v = t
             break
         if system is None:
-            v = v - _richardson(gamma * state_chain(mdp, policy), f, forcing)
+            chain = policy_chain(p, policy, absorbing)
+            v = v - _richardson(gamma * chain, f, forcing)
         else:
             rate = size / previous
             growths += rate >= 1.0
