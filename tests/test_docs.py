@@ -6,12 +6,15 @@ block that writes files writes them there; paths into the repository
 (``examples/...``) are read from the root. Pages whose blocks other tests run:
 docs/look.md (tests/cli/test_docs_look.py), docs/environments.md
 (tests/automata/test_minigrid.py), docs/runtime.md (tests/irl/test_reward_wrapper.py).
-A link from README.md or a page to another file of the repository must resolve.
+A link from README.md or a page to another file of the repository must resolve, and
+the docs site with its API reference (mkdocs.yml, docs/api.md) builds in strict mode.
 """
 
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -80,3 +83,25 @@ def test_the_readme_transfer_table_is_the_results_file() -> None:
         expected += (summary["min"]["within_horizon"],)
         assert [float(c) for c in cells[1:4]] == [round(v, 3) for v in expected], row
         assert cells[4].startswith("yes") == summary["transfers"], row
+
+
+@pytest.mark.slow
+def test_the_docs_site_and_api_reference_build_without_a_warning(tmp_path: Path) -> None:
+    """``mkdocs build --strict``: a ``::: module`` that no longer imports, a cross-reference
+    that resolves nowhere, or a docstring naming a parameter the signature lacks, fails."""
+    site = tmp_path / "site"
+    command = [sys.executable, "-m", "mkdocs", "build", "--strict"]
+    build = subprocess.run(
+        [*command, "-f", str(ROOT / "mkdocs.yml"), "-d", str(site)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=False,
+    )
+    log = build.stdout + build.stderr
+    assert "No module named mkdocs" not in log, "install the dev extra: pip install -e '.[dev]'"
+    assert build.returncode == 0, log
+    assert "WARNING" not in log, log
+    api = (site / "api" / "index.html").read_text(encoding="utf-8")
+    for name in ["spec.task.Task", "automata.dfa.DFA", "irl.todirl.TODIRL", "transfer.suite"]:
+        assert f'id="{name}"' in api, f"docs/api.md renders no section for {name}"
