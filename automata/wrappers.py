@@ -28,8 +28,7 @@ from __future__ import annotations
 
 import functools
 import warnings
-from collections.abc import Callable, Hashable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from typing import Any, Literal, SupportsFloat
 
 import numpy as np
@@ -125,7 +124,7 @@ class DFATable:
             self._column[letter] = len(self.letters)
             self.letters.append(letter)
         self.next_q = np.concatenate([self.next_q, cols], axis=1)
-        self.rows = self.next_q.tolist()
+        self.rows[:] = self.next_q.tolist()  # in place: wrappers hold on to this list
 
     def column(self, letter: frozenset[str]) -> int:
         """The column of a letter (a validated letter of the DFA, e.g. from ``task.letter``)."""
@@ -232,11 +231,15 @@ class LabelColumns:
     def column(self, label: Any, where: Callable[[], str]) -> int:
         """The column of a label; ``where()`` names the state in an error message.
 
+        The column is cached under the label itself when that is None, a name, a
+        tuple or a frozenset (so the wrappers' next lookup is one dict access), and
+        under the frozenset of its names otherwise.
+
         Raises:
             LabelError: a name the task does not know (under ``unknown_labels="error"``),
                 or two atoms of an exclusive task.
         """
-        key = label if label is None or label.__class__ is str else frozenset(label)
+        key = label if label is None or isinstance(label, str) else frozenset(label)
         k = self.cache.get(key)
         if k is None:
             before = len(self.ignored)
@@ -250,7 +253,23 @@ class LabelColumns:
                 )
             k = self.table.column(letter)
             self.cache[key] = k
+        if label.__class__ is tuple:
+            self.cache[label] = k
         return k
+
+    def columns(self, labels: list[Any], where: Callable[[int], str]) -> np.ndarray:
+        """The columns of a batch of labels, ``(len(labels),)`` int64.
+
+        One dict lookup per label when all were seen before (the common case);
+        otherwise :meth:`column` for each, ``where(i)`` naming label ``i``'s state.
+        """
+        try:
+            return np.fromiter(map(self.cache.__getitem__, labels), np.int64, len(labels))
+        except (KeyError, TypeError):  # a label not seen yet, or an unhashable one (a set)
+            return np.array(
+                [self.column(x, functools.partial(where, i)) for i, x in enumerate(labels)],
+                dtype=np.int64,
+            )
 
 
 class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
@@ -336,10 +355,17 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             self._flat = len(shape) == 1
             self._size = size
             # one template per q: zeros where the observation goes, then onehot(q)
-            self._templates = np.zeros((Q, size + Q), dtype=inner.dtype)
-            self._templates[np.arange(Q), size + np.arange(Q)] = 1
+            templates = np.zeros((Q, size + Q), dtype=inner.dtype)
+            templates[np.arange(Q), size + np.arange(Q)] = 1
+            self._templates = list(templates)  # a list of rows: no numpy index per step
         self._base = env.unwrapped
         self._q_obs = [np.int64(q) for q in range(Q)]
+        self._dict_obs = observation == "dict"
+        self._rows, self._flags, self._letters = (
+            self.table.rows,
+            self.table.flags,
+            self.table.letters,
+        )
         self.task_state = self.table.initial
         self.column = 0
         self.episode = -1
@@ -378,18 +404,16 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return f"the state entered by step {self.steps} of episode {self.episode}"
 
     def _observe(self, obs: Any, q: int) -> Any:
-        if self.observation_mode == "dict":
+        if self._dict_obs:
             return {"observation": obs, "task_state": self._q_obs[q]}
         out = self._templates[q].copy()
         out[: self._size] = obs if self._flat else np.asarray(obs).reshape(-1)
         return out
 
     def _info(self, info: dict[str, Any], q: int, k: int) -> dict[str, Any]:
-        accepted, failed, _ = self.table.flags[q]
         info["task_state"] = q
-        info["letter"] = self.table.letters[k]
-        info["accepted"] = accepted
-        info["failed"] = failed
+        info["letter"] = self._letters[k]
+        info["accepted"], info["failed"], _ = self._flags[q]
         return info
 
     # ------------------------------------------------------------ gym API
@@ -409,14 +433,13 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         obs, env_reward, terminated, truncated, info = self.env.step(action)
         self.steps += 1
         label = self.labels(self._base)
-        k = self._columns.get(
-            label if label is None or label.__class__ is str else frozenset(label)
-        )
-        if k is None:
+        try:
+            k = self._columns[label]
+        except (KeyError, TypeError):  # a label not seen yet, or an unhashable one (a set)
             k = self.column_of(label)
         self.column = k
-        q = self.task_state = self.table.rows[self.task_state][k]
-        accepted, _, absorbing = self.table.flags[q]
+        q = self.task_state = self._rows[self.task_state][k]
+        accepted, failed, absorbing = self._flags[q]
         task_reward = 0.0
         if absorbing:
             if not self._paid:
@@ -429,8 +452,15 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             reward = env_reward
         else:
             reward = float(env_reward) + task_reward
-        obs = self._observe(obs, q)
-        return obs, reward, bool(terminated), bool(truncated), self._info(info, q, k)
+        info["task_state"] = q
+        info["letter"] = self._letters[k]
+        info["accepted"] = accepted
+        info["failed"] = failed
+        if self._dict_obs:
+            obs = {"observation": obs, "task_state": self._q_obs[q]}
+        else:
+            obs = self._observe(obs, q)
+        return obs, reward, bool(terminated), bool(truncated), info
 
 
 class TaskVectorEnv(gym.vector.SyncVectorEnv):
@@ -491,6 +521,7 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         self._task_reward = np.where(
             table.accepting, float(success_reward), np.where(table.failure, failure_reward, 0.0)
         )
+        self._pay = np.zeros((table.num_states, 0))  # _pay[q, k]: the task reward of that step
         self._bases = [e.unwrapped for e in self.envs]
         Q, n = table.num_states, self.num_envs
         self.observation_mode = observation
@@ -502,39 +533,38 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, n)
         self.task_state = np.full(n, table.initial, dtype=np.int64)
         self.columns = np.zeros(n, dtype=np.int64)
-        self._paid = np.zeros(n, dtype=bool)
+        # an absorbing reset state pays on the episode's first step (as TaskWrapper does)
+        self._owed = np.zeros(n, dtype=bool)
+        self._owing = False
         self._episodes = np.full(n, -1, dtype=np.int64)
-        self._steps = np.zeros(n, dtype=np.int64)
+        self._clock = 0  # steps of the vector env; sub-env i is _clock - _start[i] into its episode
+        self._start = np.zeros(n, dtype=np.int64)
         self._everyone = np.ones(n, dtype=bool)  # the "_key" masks of the infos: all set
         self._everyone.flags.writeable = False
         self._letter_objects = np.empty(0, dtype=object)
 
-    @contextmanager
-    def _sub_env_space(self) -> Iterator[None]:
-        """SyncVectorEnv batches the sub-environments' observations by this attribute."""
-        self.single_observation_space = self._inner_space
-        try:
-            yield
-        finally:
-            self.single_observation_space = self._task_space
+    def _read_columns(self, bases: list[Any], which: list[int] | None = None) -> np.ndarray:
+        """The table columns of the labels of ``bases`` (sub-environments ``which``, or all)."""
 
-    def _read_columns(self, which: Iterable[int]) -> list[int]:
-        """The table columns of the labels of sub-environments ``which`` (a Python list)."""
-        cache, bases, labels = self._label_columns.cache, self._bases, self.labels
-        out = []
-        for i in which:
-            label = labels(bases[i])
-            k = cache.get(label if label is None or label.__class__ is str else frozenset(label))
-            if k is None:
-                k = self._label_columns.column(label, functools.partial(self._where, i))
-            out.append(k)
-        return out
+        def where(j: int) -> str:
+            return self._where(j if which is None else which[j])
+
+        return self._label_columns.columns(list(map(self.labels, bases)), where)
 
     def _where(self, i: int) -> str:
-        episode, steps = int(self._episodes[i]), int(self._steps[i])
+        episode, steps = int(self._episodes[i]), self._clock - int(self._start[i])
         if steps == 0:
             return f"the reset state of episode {episode} of sub-environment {i}"
         return f"the state entered by step {steps} of episode {episode} of sub-environment {i}"
+
+    def _refresh(self) -> None:
+        """Follows the table's columns (a large alphabet adds them as letters are first seen)."""
+        table = self.table
+        if self._pay.shape[1] != len(table.letters):
+            enters = ~table.absorbing[:, None] & table.absorbing[table.next_q]
+            self._pay = np.where(enters, self._task_reward[table.next_q], 0.0)
+            self._letter_objects = np.empty(len(table.letters), dtype=object)
+            self._letter_objects[:] = table.letters
 
     def _observe(self, obs: Any) -> Any:
         if self.observation_mode == "dict":
@@ -543,11 +573,7 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         return np.concatenate([flat, self._eye[self.task_state]], axis=1)
 
     def _info(self, infos: dict[str, Any]) -> dict[str, Any]:
-        q, table = self.task_state, self.table
-        if len(self._letter_objects) != len(table.letters):  # the table grew a column
-            self._letter_objects = np.empty(len(table.letters), dtype=object)
-            self._letter_objects[:] = table.letters
-        everyone = self._everyone
+        q, table, everyone = self.task_state, self.table, self._everyone
         infos["task_state"], infos["_task_state"] = q.copy(), everyone
         infos["letter"], infos["_letter"] = self._letter_objects[self.columns], everyone
         infos["accepted"], infos["_accepted"] = table.accepting[q], everyone
@@ -561,40 +587,55 @@ class TaskVectorEnv(gym.vector.SyncVectorEnv):
         options: dict[str, Any] | None = None,
     ) -> tuple[Any, dict[str, Any]]:
         mask = None if options is None else options.get("reset_mask")
-        with self._sub_env_space():
+        self.single_observation_space = self._inner_space  # SyncVectorEnv batches by it
+        try:
             obs, infos = super().reset(seed=seed, options=options)
+        finally:
+            self.single_observation_space = self._task_space
         which = np.arange(self.num_envs) if mask is None else np.flatnonzero(mask)
         self._episodes[which] += 1
-        self._steps[which] = 0
-        self._paid[which] = False
-        self.columns[which] = self._read_columns(which.tolist())
-        self.task_state[which] = self.table.step(self.table.initial, self.columns[which])
+        self._start[which] = self._clock
+        columns = self._read_columns([self._bases[i] for i in which], which.tolist())
+        self._refresh()
+        q = self.table.step(self.table.initial, columns)
+        self.columns, self.task_state = self.columns.copy(), self.task_state.copy()
+        self.columns[which], self.task_state[which] = columns, q
+        self._owed[which] = self.table.absorbing[q]
+        self._owing = bool(self._owed.any())
         return self._observe(obs), self._info(infos)
 
     def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
-        resets = self._autoreset_envs.copy()  # these sub-envs are reset by this step
-        with self._sub_env_space():
+        resets = self._autoreset_envs  # these sub-envs are reset by this step (super rebinds it)
+        self.single_observation_space = self._inner_space  # SyncVectorEnv batches by it
+        try:
             obs, env_rewards, terminated, truncated, infos = super().step(actions)
+        finally:
+            self.single_observation_space = self._task_space
         table = self.table
-        self._steps += 1
+        self._clock += 1
+        columns = self.columns = self._read_columns(self._bases)
+        self._refresh()
+        q_from = self.task_state
         any_reset = resets.any()
         if any_reset:
             self._episodes += resets
-            self._steps[resets] = 0
-            self._paid[resets] = False
-        self.columns = np.array(self._read_columns(range(self.num_envs)), dtype=np.int64)
-        q_from = np.where(resets, table.initial, self.task_state) if any_reset else self.task_state
-        q = self.task_state = table.step(q_from, self.columns)
-        absorbing = table.absorbing[q]
+            self._start[resets] = self._clock
+            q_from = np.where(resets, table.initial, q_from)
+        q = self.task_state = table.next_q[q_from, columns]
+        task_rewards = self._pay[q_from, columns]
+        if self._owing:  # absorbing reset states: their first step pays
+            owed = self._owed & ~resets
+            task_rewards = np.where(owed, self._task_reward[q], task_rewards)
+            self._owed &= resets
         if any_reset:
-            absorbing &= ~resets
-        pays = absorbing & ~self._paid
-        if pays.any():
-            self._paid |= pays
-            task_rewards = np.where(pays, self._task_reward[q], 0.0)
-        else:
-            task_rewards = np.zeros(self.num_envs)
+            task_rewards[resets] = 0.0
+            self._owed |= resets & table.absorbing[q]
+        if any_reset or self._owing:
+            self._owing = bool(self._owed.any())
         if self.terminate:
+            absorbing = table.absorbing[q]
+            if any_reset:
+                absorbing &= ~resets
             terminated = terminated | absorbing
             self._autoreset_envs = terminated | truncated
         if self.reward_mode == "task":

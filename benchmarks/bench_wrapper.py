@@ -1,14 +1,18 @@
 """The task at run time: what the wrappers add to an environment's step.
 
 Measured in one run, each the best of ``--repeats`` rounds of ``--steps`` steps
-with a fixed action sequence:
+with a fixed action sequence (short rounds, many of them: on a shared host the
+best round is one that ran unpreempted):
 
 1. ``TaskWrapper`` over a raw env (single env): a trivial counter env whose
    own step costs little, so the difference is the wrapper's (labels, table
-   lookup, observation, info). Dict and one-hot observations.
-2. A ``SyncVectorEnv`` of 64 such envs, raw, with a TaskWrapper in each
-   sub-env, and as a ``TaskVectorEnv`` (labels per sub-env, the rest batched),
-   per sub-env per step; and the batched DFA step alone (``DFATable.step``).
+   lookup, observation, info). Dict and one-hot observations. The label
+   function is user code: "raw env + label function" is the raw env whose step
+   also calls it, so the wrapper's own share is the overhead less that.
+2. A ``SyncVectorEnv`` of 64 such envs, raw, raw with the label function
+   called in each sub-env's step, with a TaskWrapper in each sub-env, and as a
+   ``TaskVectorEnv`` (labels per sub-env, the rest batched), per sub-env per
+   step; and the batched DFA step alone (``DFATable.step``).
 3. The learned reward (``irl.RewardWrapper``, one forward of the seed's
    2 x 80 MLP per step; ``VectorRewardWrapper`` on a ``TaskVectorEnv``, one
    batched forward for 64) beside the step time of FrozenLake itself.
@@ -60,6 +64,18 @@ def _labels(u: Any) -> str | None:
     return "a" if u.pos == 5 else ("b" if u.pos == 11 else None)
 
 
+def _labelled(env_class: Any) -> Any:
+    """The counter env whose step also calls the label function (what the user's code costs)."""
+
+    class Labelled(env_class):
+        def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+            out = super().step(action)
+            _labels(self)
+            return out
+
+    return Labelled
+
+
 def _round(env: Any, actions: list[Any]) -> float:
     """Seconds per step of one round (after a reset); a single env that ends an episode is
     reset (vector envs reset their sub-envs themselves), so no wrapper idles in an
@@ -84,16 +100,22 @@ def _best_interleaved(envs: dict[str, Any], actions: list[Any], repeats: int) ->
     return best
 
 
-def _row(name: str, seconds: float, base: float | None = None, per: int = 1) -> None:
+def _row(
+    name: str, seconds: float, base: float | None = None, per: int = 1, user: float | None = None
+) -> None:
+    """One line: per step, the overhead over ``base`` and, when ``user`` (the raw env with the
+    label function) is given, the wrapper's own share: the overhead less the label function's."""
     us = seconds * 1e6 / per
     extra = "" if base is None else f"   overhead {us - base * 1e6 / per:7.2f} us"
-    print(f"  {name:<52s} {us:8.2f} us{extra}")
+    if user is not None and base is not None:
+        extra += f"   wrapper's own {us - user * 1e6 / per:6.2f} us"
+    print(f"  {name:<56s} {us:8.2f} us{extra}")
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20_000)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=2_000)
+    parser.add_argument("--repeats", type=int, default=40)
     opts = parser.parse_args(argv if argv is not None else [])
 
     import gymnasium as gym
@@ -109,9 +131,11 @@ def main(argv: list[str] | None = None) -> None:
     actions = rng.integers(2, size=opts.steps).tolist()
 
     print(f"1. single env, per step (best of {opts.repeats} interleaved rounds of {opts.steps})")
+    Labelled = _labelled(Counter)
     single = _best_interleaved(
         {
             "raw counter env": Counter(),
+            "raw counter env + label function (user code)": Labelled(),
             **{
                 f"TaskWrapper(observation={mode!r})": TaskWrapper(
                     Counter(), task, labels=_labels, observation=mode, terminate=False
@@ -123,16 +147,21 @@ def main(argv: list[str] | None = None) -> None:
         opts.repeats,
     )
     raw = single.pop("raw counter env")
+    user = single.pop("raw counter env + label function (user code)")
     _row("raw counter env", raw)
+    _row("raw counter env + label function (user code)", user, raw)
     for name, seconds in single.items():
-        _row(name, seconds, raw)
+        _row(name, seconds, raw, user=user)
 
     print(f"\n2. SyncVectorEnv of {VECTOR}, per sub-env per step")
-    vsteps = max(opts.steps // VECTOR, 50)
+    vsteps = max(opts.steps // VECTOR, 20)
     vactions = [rng.integers(2, size=VECTOR) for _ in range(vsteps)]
     vector = _best_interleaved(
         {
             "raw sub-envs": gym.vector.SyncVectorEnv([Counter] * VECTOR),
+            "raw sub-envs + label function (user code)": gym.vector.SyncVectorEnv(
+                [Labelled] * VECTOR
+            ),
             "TaskWrapper in each sub-env": gym.vector.SyncVectorEnv(
                 [lambda: TaskWrapper(Counter(), task, labels=_labels, terminate=False)] * VECTOR
             ),
@@ -144,9 +173,11 @@ def main(argv: list[str] | None = None) -> None:
         opts.repeats,
     )
     vraw = vector.pop("raw sub-envs")
+    vuser = vector.pop("raw sub-envs + label function (user code)")
     _row("raw sub-envs", vraw, per=VECTOR)
+    _row("raw sub-envs + label function (user code)", vuser, vraw, per=VECTOR)
     for name, seconds in vector.items():
-        _row(name, seconds, vraw, per=VECTOR)
+        _row(name, seconds, vraw, per=VECTOR, user=vuser)
     table = DFATable(task)
     q = np.zeros(VECTOR, dtype=np.int64)
     cols = rng.integers(len(table.letters), size=VECTOR)
@@ -199,7 +230,7 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     def features(u: Any) -> np.ndarray:
         return eye[u.s]
 
-    steps = max(opts.steps // 4, 1000)
+    steps = max(opts.steps // 4, 500)
     actions = rng.integers(4, size=steps).tolist()
     single = _best_interleaved(
         {
@@ -216,7 +247,7 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     _row("+ TaskWrapper", single["+ TaskWrapper"], single["FrozenLake 4x4 step"])
     name = "+ RewardWrapper (one row per step, CPU)"
     _row(name, single[name], single["+ TaskWrapper"])
-    vsteps = max(steps // VECTOR, 30)
+    vsteps = max(steps // VECTOR, 10)
     vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]
     vector = _best_interleaved(
         {

@@ -395,8 +395,11 @@ def test_sb3_ppo_sees_the_dfa_run_of_its_trace() -> None:
         ("lake", {"reward": "sum", "failure_reward": -1.0}),
         ("lake", {"terminate": False, "reward": "env"}),
         ("cart", {"observation": "onehot"}),
+        ("start", {}),
+        ("start", {"terminate": False, "reward": "sum"}),
+        ("tuples", {}),
     ],
-    ids=["lake", "lake-sum", "lake-continue", "cart-onehot"],
+    ids=["lake", "lake-sum", "lake-continue", "cart-onehot", "start", "start-continue", "tuples"],
 )
 def test_task_vector_env_agrees_with_wrapped_sub_envs(make: str, options: dict) -> None:
     """TaskVectorEnv (batched DFA step) and SyncVectorEnv of TaskWrappers: the same
@@ -407,6 +410,27 @@ def test_task_vector_env_agrees_with_wrapped_sub_envs(make: str, options: dict) 
     if make == "lake":
         task = lake_task()
         labels = lake_labels(LAKE, key=1)
+
+        def base():
+            return gym.make("FrozenLake-v1", desc=LAKE)
+
+        def label_fn(u):
+            return labels[u.s]
+
+        A = 4
+    elif make == "start":  # the reset state accepts: the first step pays, once
+        task = spec.compile("F start")
+
+        def base():
+            return gym.make("FrozenLake-v1", desc=LAKE)
+
+        def label_fn(u):
+            return "start" if u.s == 0 else None
+
+        A = 4
+    elif make == "tuples":  # labels as tuples and sets, cached apart from their frozensets
+        task = lake_task()
+        labels = [tuple(x) if s % 2 else set(x) for s, x in enumerate(lake_labels(LAKE, key=1))]
 
         def base():
             return gym.make("FrozenLake-v1", desc=LAKE)
