@@ -74,17 +74,27 @@ def _infer(mdp: Any, task: Any, demos: Any, **options: Any) -> tuple[list[Any], 
     return found, time.process_time() - start
 
 
-def _verdict(mdp: Any, found: list[Any], targets: list[Any]) -> str:
+def _verdict(mdp: Any, found: list[Any], targets: list[Any], lenient: Any | None = None) -> str:
+    """RIGHT, BETWEEN, PART, WRONG or "nothing proposed", and the top refinement's numbers.
+
+    ``targets[0]`` is the true task. RIGHT: the top refinement is one of ``targets`` on
+    this MDP (``equivalent_on``). Otherwise, comparing the languages with success
+    absorbing: BETWEEN: the true task implies it and it implies ``lenient`` (every clause
+    of the lenient reading and a part of the rest); PART: the true task implies it;
+    WRONG: it claims something the true task does not.
+    """
     from automata.ops import equivalent_on, includes
     from gridworld.fig7_inferred import _success_absorbs
 
     if not found:
         return "nothing proposed"
     top = found[0]
+    mine = _success_absorbs(top.task).dfa
     if any(equivalent_on(mdp, top.task, t) is None for t in targets):
         verdict = "RIGHT"
-    elif any(includes(_success_absorbs(top.task).dfa, _success_absorbs(t).dfa) for t in targets):
-        verdict = "PART"  # implied by the complete task up to its success, but not all of it
+    elif includes(mine, _success_absorbs(targets[0]).dfa):
+        weaker = lenient is not None and includes(_success_absorbs(lenient).dfa, mine)
+        verdict = "BETWEEN" if weaker else "PART"
     else:
         verdict = "WRONG"
     e = top.evidence
@@ -120,35 +130,79 @@ def checks(reps: int) -> None:
             print(f"slips 5%  {n:>4} {rep:>4} {secs:6.1f}  {_verdict(mdp, found, targets)}")
 
 
-def recovery(grids: int) -> None:
-    """Dropped clauses on random grids: incomplete and unordered tasks, 20 demonstrations."""
+def random_case(i: int) -> dict[str, Any]:
+    """Case i of the recovery rate: a random grid, a random ordering task, a dropped clause.
+
+    Grid ``random_test_grid(20_000 + i)``; the true task visits 2 or 3 of the objects
+    in a random strict order and never reaches OB; case i drops the safety clause when
+    i is even (the given task is ``F(a & F(b & ...))``) and the ordering when i is odd
+    (``F a & F b & ... & G !OB``).
+    """
+    import numpy as np
+
+    import spec
+
+    rng = np.random.default_rng(30_000 + i)
+    order = [str(o) for o in rng.permutation(["O1", "O2", "O3"])[: int(rng.integers(2, 4))]]
+
+    def strict(rest: list[str]) -> str:  # (!b & !c & !OB) U (a & ((!c & !OB) U (b & ...)))
+        guard = " & ".join([f"!{o}" for o in rest[1:]] + ["!OB"])
+        return f"({guard}) U " + (f"({rest[0]} & ({strict(rest[1:])}))" if rest[1:] else rest[0])
+
+    def lenient(rest: list[str]) -> str:  # !OB U (a & (!OB U (b & ...)))
+        return "!OB U " + (f"({rest[0]} & ({lenient(rest[1:])}))" if rest[1:] else rest[0])
+
+    def eventually(rest: list[str]) -> str:  # F(a & F(b & ...))
+        return f"F({rest[0]} & {eventually(rest[1:])})" if rest[1:] else f"F {rest[0]}"
+
+    dropped = "safety" if i % 2 == 0 else "ordering"
+    given = (
+        eventually(order)
+        if dropped == "safety"
+        else " & ".join(f"F {o}" for o in order) + " & G !OB"
+    )
+    text = (
+        "exclusive atoms O1 O2 O3 OB\nignore DB\n"
+        f"task truth = {strict(order)}\ntask given = {given}\ntask lenient = {lenient(order)}\n"
+    )
+    return {"order": order, "dropped": dropped, "tasks": spec.loads(text)}
+
+
+def recovery(cases: int, counts: tuple[int, ...] = (20, 50)) -> None:
+    """Recovery rate over ``cases`` random grids × tasks × dropped clauses (:func:`random_case`)."""
     import automata
     from gridworld.layouts import random_test_grid
     from irl.ground_truth import StageCostReward, expert_demonstrations
 
-    world, _, tasks = _setup()
-    targets = {
-        "incomplete": [tasks["complete"], tasks["lenient"]],
-        "unordered": [tasks["complete"]],
-    }
-    print("\nrandom grid  demos  task        s/run  result")
-    for n in (20, 50):
-        tally = {name: {"RIGHT": 0, "PART": 0} for name in targets}
-        for i in range(grids):
-            mdp = random_test_grid(20_000 + i).to_mdp(3, gamma=world.setting.gamma)
-            product = automata.product(mdp, tasks["complete"])
+    world, _, _ = _setup()
+    print("\ncase  order     dropped   demos  s/run  result")
+    tally: dict[tuple[int, str], dict[str, int]] = {}
+    invented = 0
+    for i in range(cases):
+        case = random_case(i)
+        tasks = case["tasks"]
+        mdp = random_test_grid(20_000 + i).to_mdp(3, gamma=world.setting.gamma)
+        product = automata.product(mdp, tasks["truth"])
+        lenient = tasks["lenient"] if case["dropped"] == "safety" else None
+        targets = [tasks["truth"]] + ([lenient] if lenient is not None else [])
+        for n in counts:
             demos = expert_demonstrations(product, n, seed=i, reward=StageCostReward(3.0))
-            for name, goal in targets.items():
-                found, secs = _infer(mdp, tasks[name], demos)
-                verdict = _verdict(mdp, found, goal)
-                for key in tally[name]:
-                    tally[name][key] += verdict.startswith(key)
-                print(f"{i:>11}  {n:>5}  {name:<10} {secs:6.1f}  {verdict}")
-        for name, counts in tally.items():
-            print(
-                f"{n} demos, from {name}: {counts['RIGHT']}/{grids} recovered, "
-                f"{counts['PART']} more with a part of the dropped clauses"
-            )
+            found, secs = _infer(mdp, tasks["given"], demos)
+            verdict = _verdict(mdp, found, targets, lenient)
+            key = verdict.split()[0] if found else "NOTHING"
+            counter = tally.setdefault((n, case["dropped"]), {})
+            counter[key] = counter.get(key, 0) + 1
+            order = "<".join(case["order"])
+            print(f"{i:>4}  {order:<9} {case['dropped']:<9} {n:>5} {secs:6.1f}  {verdict}")
+        found, _ = _infer(mdp, tasks["truth"], demos)
+        invented += bool(found)
+        if found:
+            print(f"{i:>4}  the true task itself, {n} demos: {found[0].clauses} above 0")
+    for (n, dropped), counter in sorted(tally.items()):
+        total = sum(counter.values())
+        parts = ", ".join(f"{k} {v}" for k, v in sorted(counter.items()))
+        print(f"{n} demos, {dropped} dropped ({total} cases): {parts}")
+    print(f"the true task itself ({counts[-1]} demos): something above 0 in {invented}/{cases}")
 
 
 def speed() -> None:
@@ -183,13 +237,13 @@ def speed() -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=2, help="demonstration seeds per check")
-    parser.add_argument("--grids", type=int, default=5, help="random grids for the recovery rate")
+    parser.add_argument("--cases", type=int, default=20, help="random cases for the recovery rate")
     parser.add_argument("--only", choices=["checks", "recovery", "speed"], default=None)
     args, _ = parser.parse_known_args(argv)  # python -m benchmarks infer passes "infer"
     if args.only in (None, "checks"):
         checks(args.reps)
     if args.only in (None, "recovery"):
-        recovery(args.grids)
+        recovery(args.cases)
     if args.only in (None, "speed"):
         speed()
 

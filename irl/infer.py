@@ -13,10 +13,10 @@ refined tasks ``task & clause & ...`` by
 the demonstrations' log-likelihood under the maximum-entropy policy of the
 reward "reach acceptance" (:func:`reach_reward`) of each task, its
 temperature β and the demonstrators' slip rate ε fitted by maximum likelihood,
-less a description-length prior of λ nats per syntax-tree node of the added
-clauses (λ = log of the number of symbols a clause is written with). A score
-above 0 says the posterior odds favour the refinement. Greedy search adds one
-clause per round, up to ``max_clauses``.
+less the prior log odds of the added clauses against none (:func:`prior_charge`:
+a description-length prior normalised over the candidate clauses, and log 2 per
+added clause). A score above 0 says the posterior odds favour the refinement. A
+beam search adds one clause per round, up to ``max_clauses``.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ __all__ = [
     "Refinement",
     "candidate_clauses",
     "infer_clauses",
+    "prior_charge",
     "reach_reward",
 ]
 
@@ -104,7 +105,7 @@ class Evidence:
 
     Attributes:
         log_likelihood_gain: ``log p(D | refined) − log p(D | task)``, both maximised over β, ε.
-        prior: the prior's charge λ · size of the added clauses (nats).
+        prior: the prior's charge for the added clauses, :func:`prior_charge` (nats).
         violated_by: demonstrations that break the refinement (allowed up to ``tolerance``).
         expected_violations: how many of the ``len(D)`` demonstrations the given task's fitted
             policy would have made break it (estimated from ``rollouts`` of that policy).
@@ -247,6 +248,29 @@ def candidate_clauses(
             size = ast.tree_size(formula)
             clauses.append(Clause(ast.to_string(formula), name, formula, dfa, size))
     return clauses
+
+
+def prior_charge(added: Sequence[Clause], candidates: Sequence[Clause], weight: float) -> float:
+    """Minus the prior log odds of ``task ∧ added`` against the given task (nats).
+
+    The prior over refinements (docs/inference.md, "The prior"): the number k of
+    added clauses is geometric, P(k) = 2^−(k+1), so each added clause halves the
+    odds; each clause is drawn from the candidate set C with probability
+    q(c) = e^(−weight·|c|) / Z, Z = Σ_{c' ∈ C} e^(−weight·|c'|) — a description-length
+    prior (``weight`` nats per syntax-tree node) normalised over the clauses that
+    were actually compared, so that the odds are those of a proper prior.
+
+    Returns:
+        ``Σ_i (weight·|c_i| + log Z) + k·log 2`` (at least ``k·log 2``).
+
+    Raises:
+        ValueError: an added clause that is not a candidate.
+    """
+    sizes = np.array([c.size for c in candidates], dtype=np.float64)
+    if any(c not in candidates for c in added):
+        raise ValueError("every added clause must be one of the candidates")
+    log_z = float(np.logaddexp.reduce(-weight * sizes))
+    return sum(weight * c.size + log_z + math.log(2) for c in added)
 
 
 # --------------------------------------------------------------------------- demonstrations
@@ -521,13 +545,13 @@ def infer_clauses(
 ) -> list[Refinement]:
     """Propose the clauses the demonstrations suggest the task leaves out (docs/inference.md).
 
-    Candidates are :func:`candidate_clauses`. Each round of a greedy search tries every
-    unused clause on the current refinement: it drops those the refinement already
+    Candidates are :func:`candidate_clauses`. Each round of a beam search tries every
+    unused clause on each refinement of the beam: it drops those the refinement already
     implies, those broken by more than ``tolerance`` of the demonstrations, and those that
     do not change the task on this MDP (``automata.ops.equivalent_on``); it ranks the
-    rest by their log-likelihood at the current refinement's β and ε (a lower bound of
-    the fitted one), fits β and ε for the best ``refit``, and keeps the best as the next
-    round's refinement while its score grows.
+    rest by their log-likelihood at the refinement's β (a lower bound of the fitted
+    one), fits β and ε for the best ``refit``, and keeps the best ``beam_width`` of
+    those whose score beats their parent's as the next round's beam.
 
     Args:
         mdp: the ``automata.FiniteMDP`` the demonstrations were recorded on.
@@ -540,8 +564,9 @@ def infer_clauses(
         threshold: return only refinements scoring above it (nats; ``-inf``: all scored).
         tolerance: the largest fraction of demonstrations that may break a refinement
             (a slip of the demonstrator); more and it is dropped.
-        prior_weight: λ, nats per syntax-tree node of the added clauses; ``None`` takes
-            log(number of atoms + :data:`OPERATORS`), the cost of writing one symbol.
+        prior_weight: λ, nats per syntax-tree node of a clause in the description-length
+            prior (:func:`prior_charge`); ``None`` takes log(number of atoms +
+            :data:`OPERATORS`), the cost of writing one symbol.
         beam_width: how many refinements each round of the beam search extends.
         refit: how many clauses per extended refinement get their own β and ε fitted.
         rollouts: trajectories of the given task's fitted policy from which the
@@ -612,7 +637,7 @@ def infer_clauses(
                     continue  # the same task on this MDP: nothing to learn from it
                 fit = scorer.fit(product, dfa)
                 added = [*chosen, clause]
-                prior = lam * sum(c.size for c in added)
+                prior = prior_charge(added, clauses, lam)
                 gain = fit.log_likelihood - base.log_likelihood
                 expected = n * float(scorer.violations(dfa, sim, sim_cut).mean())
                 evidence = Evidence(
