@@ -80,12 +80,25 @@ def test_reward_policy_and_greedy_policy_shapes(setting, fitted):
         model.policy(prod, kind="hard")
 
 
-def test_policy_transfers_to_a_new_mdp_with_the_same_layout(fitted):
+def test_policy_transfers_to_a_new_mdp_with_the_same_layout(setting, fitted):
+    """On another grid (new colours and size) the policy is the MaxEnt policy of the reward
+    read there — whatever product was asked for in between — and it does the task as well
+    as that grid's own expert, to the bound the training grid is held to."""
+    prod = setting[0]
     model, _ = fitted
-    other = task_product(6, seed=3, gamma=GAMMA)  # another grid: new colours and size
-    pi = model.policy(other)
-    assert pi.shape == (other.num_states, 4)
-    np.testing.assert_allclose(pi.sum(1), 1.0)
+    other = task_product(6, seed=3, gamma=GAMMA)
+    r, terminal = model.reward(other), model.terminal_reward(other)
+    _, _, reference = soft_value_iteration(other, r, GAMMA, terminal=terminal)
+    first = model.policy(other)
+    model.policy(prod)  # the training product's session must not leak into the other's
+    np.testing.assert_allclose(first, reference, atol=1e-9)
+    np.testing.assert_allclose(model.policy(other), reference, atol=1e-9)
+    r_expert, t_expert = expert_reward(other, step=-1.0, success=10.0, failure=-10.0)
+    _, _, expert = soft_value_iteration(other, r_expert, GAMMA, terminal=t_expert)
+    _, expert_lphi = task_performance(other, expert)
+    _, uniform_lphi = task_performance(other, np.full_like(first, 0.25))
+    assert uniform_lphi < 0.5 < expert_lphi  # the grid is not one where anything succeeds
+    assert task_performance(other, first)[1] >= expert_lphi - 0.02
 
 
 def test_policy_on_a_product_it_cannot_read_fails_clearly(fitted):
