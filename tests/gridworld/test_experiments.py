@@ -17,6 +17,7 @@ from gridworld.experiments import (
     TODIRL,
     Fig6Config,
     Fig7Config,
+    World,
     run_fig6,
     run_fig7,
 )
@@ -69,7 +70,8 @@ def test_fig6_writes_everything(fig6_run) -> None:
     for name in (TODIRL, MEMORYLESS, BC):
         m = data["methods"][name]
         assert len(m["test"]["values"]) == 2  # one per repetition
-        assert all(0 <= v <= 1 for v in m["test"]["values"])
+        per_grid = m["test_per_grid"]  # [repetition][test grid]
+        assert m["test"]["values"] == [pytest.approx(np.mean(row)) for row in per_grid]
         assert len(m["train_curve"]["values"]) == 2
     assert data["methods"][TODIRL]["train_curve"]["steps"] == [2, 4]
     assert data["methods"][BC]["train_curve"]["steps"] == [1, 2]
@@ -83,6 +85,22 @@ def test_fig6_repeats_exactly(fig6_run, tmp_path) -> None:
     assert strip_times(first.data) == strip_times(second.data)
 
 
+def test_saved_models_reproduce_the_recorded_test_scores(fig6_run) -> None:
+    """Repetition 0's saved models, loaded, score the test grid exactly as results.json says."""
+    out, result = fig6_run
+    test0 = World(tiny_fig6().setting, 1).product("test0")
+    saved = [
+        (TODIRL, irl.TODIRL, "todirl.pt"),
+        (MEMORYLESS, irl.MaxEntIRL, "memoryless.pt"),
+        (BC, irl.BehaviourCloning, "bc.pt"),
+    ]
+    for name, cls, file in saved:
+        loaded = cls.load(out / "models" / file)
+        recorded = result.data["methods"][name]["test_per_grid"][0][0]
+        lphi = irl.task_performance(test0, loaded.policy(test0))[1]
+        assert lphi == pytest.approx(recorded, abs=1e-9), name
+
+
 def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     out, _ = fig6_run
     tasks = load_tasks()
@@ -91,7 +109,6 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     policy = model.policy(new)
     assert policy.shape == (new.num_states, 4)
     np.testing.assert_allclose(policy[~new.absorbing].sum(axis=1), 1.0)
-    assert 0 <= irl.task_performance(new, policy)[1] <= 1
     assert isinstance(model.model, StagewiseRewardMLP)
     one_mlp = irl.TODIRL.load(out / "models" / "todirl_one_mlp.pt").model
     assert isinstance(one_mlp, StateOnlyRewardMLP)
@@ -110,7 +127,9 @@ def test_fig7_tiny(tmp_path) -> None:
     assert set(results) == {"complete DFA", "incomplete DFA", "complete DFA, 5×5 input"}
     for by_n in results.values():
         assert set(by_n) == {"4", "8"}
-        assert all(0 <= by_n[n]["mean"] <= 1 for n in by_n)
+        for stat in by_n.values():  # one value per repetition, and their mean
+            assert len(stat["values"]) == 1
+            assert stat["mean"] == pytest.approx(np.mean(stat["values"]))
     assert set(result.data["results_within_horizon"]) == set(results)
 
 
