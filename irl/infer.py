@@ -329,7 +329,11 @@ def _trajectories(mdp: Any, demos: Any) -> _Trajectories:
         T = s.size - 1
         rows = (s[:-1, None] * A + np.arange(A)).ravel()
         cols = np.repeat(s[1:], A)
-        nxt = np.asarray(matrix[rows, cols], dtype=np.float64).reshape(T, A)
+        nxt = (  # a one-state run (it starts absorbed) has no step; scipy returns no array
+            np.asarray(matrix[rows, cols], dtype=np.float64).reshape(T, A)
+            if T
+            else np.zeros((0, A))
+        )
         if a is not None:
             if a.size != s.size - 1:
                 raise DemonstrationsError(

@@ -98,6 +98,19 @@ def test_plain_state_trajectories_say_the_same(mdp: FiniteMDP, demos: Demonstrat
     assert found and equivalent_on(mdp, found[0].task, task("F goal & G !bad")) is None
 
 
+def test_a_run_of_one_state_is_scored_like_the_others(
+    mdp: FiniteMDP, demos: Demonstrations
+) -> None:
+    """A demonstration that starts absorbed (one state, no step) has no likelihood term."""
+    runs = list(demos.mdp_states)
+    with_one = infer_clauses(mdp, task("F goal"), [*runs, np.array([0])], max_clauses=1)
+    without = infer_clauses(mdp, task("F goal"), runs, max_clauses=1)
+    assert with_one and equivalent_on(mdp, with_one[0].task, task("F goal & G !bad")) is None
+    assert with_one[0].evidence.log_likelihood_gain == pytest.approx(
+        without[0].evidence.log_likelihood_gain
+    )
+
+
 def test_the_complete_task_gets_nothing_above_the_threshold(
     mdp: FiniteMDP, demos: Demonstrations
 ) -> None:
