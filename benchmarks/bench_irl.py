@@ -2,13 +2,15 @@
 
 Usage: ``python -m benchmarks irl`` (720 to 50 000 states) or
 ``python benchmarks/bench_irl.py [--sizes 500000,1000000] [--steps 3] [--device cuda]
-[--dtype float32] [--model-dtype float64] [--network state] [--gamma 0.95]``.
+[--dtype float32] [--model-dtype float64] [--network state] [--gamma 0.95]
+[--eval-every 10]``.
 
 For each product size it reports seconds per training step of
 
 * the engine (``TODIRL``: warm-started soft VI, one adjoint solve, one backward
   pass), the mean over steps 2..k of a short training run, and the first (cold)
-  step;
+  step; with ``--eval-every k`` the steps include the evaluation of L_φ on the
+  training product every k steps, as ``fit`` does by default (k = 10);
 * baseline (a): autograd through an unrolled soft value iteration to the same
   tolerance (:func:`irl.adjoint.unrolled_log_likelihood`), one cold step, only
   up to the size where its graph fits comfortably in memory;
@@ -163,6 +165,7 @@ def bench_size(
     dtype: str = "float64",
     model_dtype: str = "float32",
     network: str = "seed",
+    eval_every: int = 0,
 ) -> Row:
     from irl.adjoint import unrolled_log_likelihood
     from irl.models import FeatureLayout, reward_inputs
@@ -181,7 +184,7 @@ def bench_size(
         gamma=gamma,
         seed=0,
         lr=1e-3,
-        eval_every=0,
+        eval_every=eval_every,
         progress=False,
         device=device,
         dtype=dtype,
@@ -243,6 +246,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--gamma", type=float, default=0.95)
     parser.add_argument("--steps", type=int, default=6)
     parser.add_argument("--unrolled-max", type=int, default=12_000)
+    parser.add_argument(
+        "--eval-every", type=int, default=0, help="L_φ every k steps, in the step times"
+    )
     parser.add_argument("--dtype", default="float64", choices=["float64", "float32"])
     parser.add_argument("--model-dtype", default="float32", choices=["float64", "float32"])
     parser.add_argument(
@@ -256,7 +262,7 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"torch {torch.__version__}, threads {torch.get_num_threads()}, device {args.device}, "
         f"gamma {args.gamma}, solvers {args.dtype}, network {args.network} in {args.model_dtype}, "
-        f"steps per size {args.steps}"
+        f"steps per size {args.steps}, L_φ every {args.eval_every or '-'} steps"
     )
     from irl.solvers import LU_MAX_STATES
 
@@ -278,6 +284,7 @@ def main(argv: list[str] | None = None) -> None:
             dtype=args.dtype,
             model_dtype=args.model_dtype,
             network=args.network,
+            eval_every=args.eval_every,
         )
         unr = "-" if row.unrolled_step is None else f"{row.unrolled_step:.4f}"
         unr_it = "-" if row.unrolled_iters is None else str(row.unrolled_iters)

@@ -28,7 +28,7 @@ import math
 import time
 import warnings
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -295,6 +295,28 @@ class _Problem:
     per_state: bool = False  # the model ignores the action: x_actions is (N, D), one per state
 
 
+@dataclass(eq=False)
+class _Session:
+    """What an engine keeps for one product, built once and shared by ``fit``,
+    ``policy``, ``reward`` and ``task_performance``: the torch arrays and network
+    inputs of the product and of the view its policy is solved on (TODIRL: the
+    product itself; MaxEntIRL: ``product.memoryless()``), the LU of ``I − γP_π``
+    that Newton's soft VI and the adjoint share (:class:`irl.solvers.ChainSystem`,
+    in ``cache``), and the warm starts (the last Q and λ on the view).
+
+    A session holds its product and is found by identity (``session.product is
+    product``), never by ``id()``: an id can be reused once its object is freed,
+    while an object that is held stays distinct from every new one.
+    """
+
+    product: Any
+    view: Any
+    cache: dict[str, Any] = field(default_factory=dict)
+    warm: dict[str, torch.Tensor] = field(default_factory=dict)
+    mdps: dict[bool, TorchMDP] = field(default_factory=dict)  # on the view or the product
+    problems: dict[tuple[bool, bool], _Problem] = field(default_factory=dict)  # + per state
+
+
 @dataclass(frozen=True)
 class _StepResult:
     log_likelihood: float
@@ -435,19 +457,20 @@ class _MaxEntEngine:
         self.layout: FeatureLayout | None = None
         self.task_name: str | None = None
         self._custom_model = reward_model is not None
-        self._warm: dict[str, Any] = {}
-        self._warm_key: int | None = None
-        self._factor: dict[str, Any] = {}  # LU of I − γP_π shared by Newton and the adjoint
+        #: the sessions of the products of the last fit, and of the last other product
+        #: asked about (a transfer target); older ones are dropped with their LUs
+        self._training: list[_Session] = []
+        self._other: _Session | None = None
 
     # --------------------------------------------------------------- hooks
 
-    def _training_view(self, product: Any, counts: np.ndarray) -> tuple[Any, np.ndarray]:
-        """The product the reward is learned on and its counts (TODIRL: the task product)."""
-        return product, counts
-
     def _policy_view(self, product: Any) -> Any:
-        """The product the policy is solved on."""
+        """The product the reward is learned and the policy solved on (TODIRL: itself)."""
         return product
+
+    def _view_counts(self, product: Any, view: Any, counts: np.ndarray) -> np.ndarray:
+        """The demonstrations' counts on ``view`` (TODIRL: the product's own)."""
+        return counts
 
     def _lift(self, product: Any, view: Any, policy: np.ndarray) -> np.ndarray:
         return policy
@@ -489,14 +512,34 @@ class _MaxEntEngine:
             )
         return self.model
 
-    def _problem(self, view: Any, counts: np.ndarray | None) -> _Problem:
+    def _session(self, product: Any) -> _Session:
+        """The session of ``product`` (found by identity), a new one if it has none;
+        a new one replaces the last other product's."""
+        for session in (*self._training, self._other):
+            if session is not None and session.product is product:
+                return session
+        session = _Session(product, self._policy_view(product))
+        self._other = session
+        return session
+
+    def _problem(self, session: _Session, *, on_view: bool = True) -> _Problem:
+        """The arrays of the session's view (``on_view``) or product itself, without
+        counts, built at the first call and kept for the current network's kind of
+        input (one row per state or per state–action pair)."""
         model, layout = self._require_fitted()
-        dtype, device = self.options.torch_dtype, self.device
-        mdp = product_to_torch(view, device=device, dtype=dtype)
-        pairs, x_states = pair_inputs(
-            view, layout, device=device, dtype=self.options.model_torch_dtype
-        )
         per_state = not getattr(model, "reads_action", True)
+        target = session.view if on_view else session.product
+        which = target is session.view
+        problem = session.problems.get((which, per_state))
+        if problem is not None:
+            return problem
+        dtype, device = self.options.torch_dtype, self.device
+        mdp = session.mdps.get(which)
+        if mdp is None:
+            mdp = session.mdps[which] = product_to_torch(target, device=device, dtype=dtype)
+        pairs, x_states = pair_inputs(
+            target, layout, device=device, dtype=self.options.model_torch_dtype
+        )
         x_actions: torch.Tensor | PairInputs = pairs
         if per_state:  # one row per state (action part zero), A× less network work
             x_actions = x_states
@@ -504,8 +547,15 @@ class _MaxEntEngine:
             x_actions = pairs[0 : pairs.shape[0]]  # small: materialise once
         index = torch.nonzero(mdp.absorbing).reshape(-1)
         x_terminal = x_states[index]
-        c = None if counts is None else torch.from_numpy(counts).to(device=device, dtype=dtype)
-        return _Problem(mdp, x_actions, x_terminal, index, c, per_state)
+        problem = _Problem(mdp, x_actions, x_terminal, index, None, per_state)
+        session.problems[(which, per_state)] = problem
+        return problem
+
+    def _counted(self, session: _Session, counts: np.ndarray) -> tuple[_Problem, float]:
+        """The session's view with the demonstrations' counts on it, and their total."""
+        view_counts = self._view_counts(session.product, session.view, counts)
+        c = torch.from_numpy(view_counts).to(device=self.device, dtype=self.options.torch_dtype)
+        return replace(self._problem(session), counts=c), float(view_counts.sum())
 
     def _threads(self, problem: _Problem) -> contextlib.AbstractContextManager[None]:
         return threads_for(problem.x_actions.shape[0], self.device, self.options.threads)
@@ -533,7 +583,7 @@ class _MaxEntEngine:
     def fit(
         self,
         product: Any,
-        demos: Any,
+        demos: Any = None,
         iterations: int = 150,
         *,
         progress: bool | None = None,
@@ -541,44 +591,60 @@ class _MaxEntEngine:
         """Learn R_θ by full-batch gradient ascent on L_D (seed Algorithm 1).
 
         Calling ``fit`` again continues from the current weights (with a fresh
-        optimiser; the warm starts are kept when the product is the same).
+        optimiser; each product keeps its warm starts and LU from the last call).
+
+        Several training layouts of one task and feature layout are fitted at once
+        by passing a list of ``(product, demonstrations)`` pairs as ``product``: the
+        objective is then ``Σ_i L_D,i``, each product's log-likelihood on its own
+        soft VI, adjoint and warm starts, and the optimiser maximises it divided by
+        the demonstrations' total count (a learning rate means the same for one
+        product and for many).
 
         Args:
-            product: the task product (ProductMDP).
+            product: the task product (ProductMDP), or a list of ``(product,
+                demonstrations)`` pairs (then ``demos`` is not given).
             demos: ``Demonstrations`` (``demos.counts(product)``) or an (N, A) count array.
             iterations: number of gradient steps.
             progress: override the ``progress`` option.
 
         Returns:
-            The :class:`TrainingHistory`.
+            The :class:`TrainingHistory`: with several products, ``log_likelihood`` is
+            the sum of theirs, the iteration counts are summed over them and
+            ``task_performance`` is the mean L_φ over the training products.
 
         Raises:
             ValueError: demos that do not fit the product; a product that does not
-                fit an already trained model (:class:`~irl.models.LayoutError`).
+                fit an already trained model, or the first product of the list
+                (:class:`~irl.models.LayoutError`); a product listed twice.
             ValueError: ``iterations`` that is not an integer >= 0.
+            TypeError: a list of pairs together with ``demos``.
             FloatingPointError: NaN or inf in the reward, L_D or the gradient, or
                 values grown beyond what the solvers' dtype resolves (the ascent
                 diverged, e.g. a learning rate far too large), naming the step.
         """
+        pairs = _training_pairs(product, demos)
         iterations = _check_int("iterations", iterations, low=0)
         if progress is not None and not isinstance(progress, (bool, np.bool_)):
             raise ValueError(f"progress must be True, False or None, got {progress!r}")
-        counts = demo_counts(product, demos)
-        layout = FeatureLayout.of(product, with_dfa_state=self.with_dfa_state)
+        counts = [demo_counts(p, d) for p, d in pairs]
+        first = pairs[0][0]
         if self.layout is None:
-            self.layout = layout
-            self.task_name = _task_name(product)
-        else:
-            self.layout.check(product, what=f"this {type(self).__name__}")
-        model = self._prepare_model(self.layout, product)
-        view, view_counts = self._training_view(product, counts)
-        problem = self._problem(view, view_counts)
-        key = id(view.transitions)
-        if key != self._warm_key:
-            self._warm, self._warm_key, self._factor = {}, key, {}
+            self.layout = FeatureLayout.of(first, with_dfa_state=self.with_dfa_state)
+            self.task_name = _task_name(first)
+        for p, _ in pairs:
+            self.layout.check(p, what=f"this {type(self).__name__}")
+        model = self._prepare_model(self.layout, first)
+        # the same product again: its warm starts and LU
+        sessions = [self._session(p) for p, _ in pairs]
+        self._training = sessions
+        if self._other in sessions:
+            self._other = None
+        counted = [self._counted(session, c) for session, c in zip(sessions, counts, strict=True)]
+        problems = [problem for problem, _ in counted]
+        scale = 1.0 / sum(total for _, total in counted)
+        widest = max(problems, key=lambda problem: problem.x_actions.shape[0])
         optimizer = self._make_optimizer(model)
         o = self.options
-        scale = 1.0 / float(view_counts.sum())
         history = TrainingHistory()
         show = o.progress if progress is None else progress
         bar = _progress(int(iterations), show, type(self).__name__)
@@ -586,53 +652,69 @@ class _MaxEntEngine:
         previous = None
         try:
             for step in range(1, int(iterations) + 1):
-                with self._threads(problem):
+                with self._threads(widest):
                     optimizer.zero_grad(set_to_none=True)
-                    try:
-                        result = likelihood_gradient(
-                            model,
-                            problem,
-                            self.gamma,
-                            q_init=self._warm.get("q"),
-                            lam_init=self._warm.get("lam"),
-                            vi_tol=o.vi_tol,
-                            vi_max_iter=o.vi_max_iter,
-                            adjoint_tol=o.adjoint_tol,
-                            adjoint_method=o.adjoint_method,
-                            vi_method=o.vi_method,
-                            scale=-scale,  # minimise −L_D / Σn
-                            cache=self._factor,
-                        )
-                    except FloatingPointError as err:
-                        raise FloatingPointError(f"step {step}: {err}") from None
-                    _check_finite(model, result.log_likelihood, step)
-                    _check_diverged(result.q, step, o.lr)
-                    if not result.vi_converged:
-                        warnings.warn(
-                            f"step {step}: soft value iteration stopped at vi_max_iter="
-                            f"{o.vi_max_iter} before reaching vi_tol={o.vi_tol}",
-                            RuntimeWarning,
-                            stacklevel=2,
-                        )
+                    results = [  # each adds its −∂L_D,i/∂θ / Σn to the gradient
+                        self._step(model, session, problem, step, -scale)
+                        for session, problem in zip(sessions, problems, strict=True)
+                    ]
+                    value = sum(result.log_likelihood for result in results)
+                    _check_finite(model, value, step)
                     optimizer.step()
-                self._warm = {"q": result.q, "lam": result.lam}
-                history.log_likelihood.append(result.log_likelihood)
-                history.vi_iterations.append(result.vi_iterations)
-                history.adjoint_iterations.append(result.adjoint_iterations)
+                for session, result in zip(sessions, results, strict=True):
+                    session.warm = {"q": result.q, "lam": result.lam}
+                history.log_likelihood.append(value)
+                history.vi_iterations.append(sum(r.vi_iterations for r in results))
+                history.adjoint_iterations.append(sum(r.adjoint_iterations for r in results))
                 history.wall_time.append(time.perf_counter() - start)
                 if o.eval_every and (step % o.eval_every == 0 or step == iterations):
-                    history.task_performance.append((step, self.task_performance(product)))
+                    scores = [self.task_performance(p) for p, _ in pairs]
+                    history.task_performance.append((step, float(np.mean(scores))))
                 bar.update(1)
-                bar.set_postfix(L_D=f"{result.log_likelihood:.4g}", refresh=False)
+                bar.set_postfix(L_D=f"{value:.4g}", refresh=False)
                 if o.early_stop_tol is not None and previous is not None:
-                    change = abs(result.log_likelihood - previous)
+                    change = abs(value - previous)
                     if change <= o.early_stop_tol * max(1.0, abs(previous)):
                         history.stopped_early = True
                         break
-                previous = result.log_likelihood
+                previous = value
         finally:
             bar.close()
         return history
+
+    def _step(
+        self, model: nn.Module, session: _Session, problem: _Problem, step: int, scale: float
+    ) -> _StepResult:
+        """One product's part of training step ``step``: L_D and ``scale · ∂L_D/∂θ``
+        accumulated into the gradient, from the session's warm starts, on its LU."""
+        o = self.options
+        try:
+            result = likelihood_gradient(
+                model,
+                problem,
+                self.gamma,
+                q_init=session.warm.get("q"),
+                lam_init=session.warm.get("lam"),
+                vi_tol=o.vi_tol,
+                vi_max_iter=o.vi_max_iter,
+                adjoint_tol=o.adjoint_tol,
+                adjoint_method=o.adjoint_method,
+                vi_method=o.vi_method,
+                scale=scale,
+                cache=session.cache,
+            )
+        except FloatingPointError as err:
+            raise FloatingPointError(f"step {step}: {err}") from None
+        _check_finite(model, result.log_likelihood, step)
+        _check_diverged(result.q, step, o.lr)
+        if not result.vi_converged:
+            warnings.warn(
+                f"step {step}: soft value iteration stopped at vi_max_iter="
+                f"{o.vi_max_iter} before reaching vi_tol={o.vi_tol}",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        return result
 
     def log_likelihood_and_gradient(
         self, product: Any, demos: Any, *, vi_tol: float | None = None
@@ -651,12 +733,12 @@ class _MaxEntEngine:
         else:
             self.layout.check(product)
         model = self._prepare_model(self.layout, product)
-        view, view_counts = self._training_view(product, counts)
+        problem, _ = self._counted(self._session(product), counts)
         model.zero_grad(set_to_none=True)
         o = self.options
         result = likelihood_gradient(
             model,
-            self._problem(view, view_counts),
+            problem,
             self.gamma,
             q_init=None,
             lam_init=None,
@@ -679,7 +761,7 @@ class _MaxEntEngine:
         """(N, A) rewards and (N,) terminal rewards of the network on ``product``."""
         model, layout = self._require_fitted()
         layout.check(product, what=f"this {type(self).__name__}")
-        problem = self._problem(product, None)
+        problem = self._problem(self._session(product), on_view=False)
         with self._threads(problem), torch.no_grad():
             _, _, r, terminal = _evaluate_reward(model, problem)
         return r.cpu().numpy(), terminal.cpu().numpy()
@@ -715,14 +797,13 @@ class _MaxEntEngine:
             raise ValueError(f"kind must be 'soft' or 'greedy', got {kind!r}")
         model, layout = self._require_fitted()
         layout.check(product, what=f"this {type(self).__name__}")
-        view = self._policy_view(product)
-        problem = self._problem(view, None)
+        session = self._session(product)
+        problem = self._problem(session)
         o = self.options
         with self._threads(problem):
             with torch.no_grad():
                 _, _, r, terminal = _evaluate_reward(model, problem)
-            if kind == "soft":
-                same = self._warm_key == id(view.transitions)  # training product: warm start
+            if kind == "soft":  # from the session's last Q, on its LU
                 result = soft_bellman(
                     problem.mdp,
                     r,
@@ -730,10 +811,11 @@ class _MaxEntEngine:
                     terminal=terminal,
                     tol=o.vi_tol,
                     max_iter=o.vi_max_iter,
-                    q_init=self._warm.get("q") if same else None,
+                    q_init=session.warm.get("q"),
                     method=o.vi_method,
-                    cache=self._factor if same else None,
+                    cache=session.cache,
                 )
+                session.warm["q"] = result.q
             else:
                 result = hard_bellman(
                     problem.mdp,
@@ -749,7 +831,7 @@ class _MaxEntEngine:
                 RuntimeWarning,
                 stacklevel=2,
             )
-        return self._lift(product, view, result.policy.cpu().numpy())
+        return self._lift(product, session.view, result.policy.cpu().numpy())
 
     def task_performance(self, product: Any, kind: str = "soft") -> float:
         """L_φ (3.9) of ``policy(product, kind)`` on ``product`` (``irl.task_performance``)."""
@@ -896,6 +978,37 @@ def _rebuild_model(
     return build_model(path, build, state, args=args, where=where, input_width=input_width)
 
 
+def _training_pairs(product: Any, demos: Any) -> list[tuple[Any, Any]]:
+    """``fit``'s data as ``(product, demonstrations)`` pairs: one pair, or the list given.
+
+    Raises:
+        TypeError: a list together with ``demos``, or a list entry that is not a pair.
+        ValueError: an empty list, or a product listed twice (one pair per product:
+            add the demonstrations' counts instead).
+    """
+    if not isinstance(product, (list, tuple)):
+        return [(product, demos)]  # demo_counts says what is wrong with the demos
+    if demos is not None:
+        raise TypeError(
+            "fit got a list of (product, demonstrations) pairs and demos too: pass "
+            "iterations= by keyword (fit(pairs, iterations=...))"
+        )
+    pairs = list(product)
+    if not pairs:
+        raise ValueError("fit got an empty list of (product, demonstrations) pairs")
+    for i, pair in enumerate(pairs):
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise TypeError(f"fit: entry {i} of the list is not a (product, demonstrations) pair")
+    for i, (p, _) in enumerate(pairs):
+        for j in range(i):
+            if pairs[j][0] is p:
+                raise ValueError(
+                    f"fit: entries {j} and {i} are the same product; pass it once, "
+                    "with the demonstrations' counts added"
+                )
+    return [(p, d) for p, d in pairs]
+
+
 def _task_name(product: Any) -> str | None:
     task = getattr(product, "task", None)
     name = getattr(task, "name", None) or getattr(product, "task_name", None)
@@ -988,14 +1101,13 @@ class MaxEntIRL(_MaxEntEngine):
     kind: ClassVar[str] = "MaxEntIRL"
     with_dfa_state: ClassVar[bool] = False
 
-    def _training_view(self, product: Any, counts: np.ndarray) -> tuple[Any, np.ndarray]:
-        view = product.memoryless()
-        summed = np.zeros((view.num_states, view.num_actions))
-        np.add.at(summed, np.asarray(product.states)[:, 0], counts)
-        return view, summed
-
     def _policy_view(self, product: Any) -> Any:
         return product.memoryless()
+
+    def _view_counts(self, product: Any, view: Any, counts: np.ndarray) -> np.ndarray:
+        summed = np.zeros((view.num_states, view.num_actions))
+        np.add.at(summed, np.asarray(product.states)[:, 0], counts)
+        return summed
 
     def _lift(self, product: Any, view: Any, policy: np.ndarray) -> np.ndarray:
         return np.asarray(view.lift_policy(policy))
