@@ -11,8 +11,14 @@ complete task (``gridworld.experiments.World``), ``--reps`` demonstration seeds:
 * ``slips``: demonstrations with 5 % random actions, the incomplete task, 50 and
   100 demonstrations: the top refinement is still right.
 
-Recovery: the same two dropped clauses on ``--grids`` random grids (seeds 20 000 +
-i, not the test grids of Figs. 6 and 7), 20 demonstrations each.
+Recovery (``--only recovery``): ``--cases`` random cases (:func:`random_case`): a
+random grid (seed 20 000 + i, not a test grid of Figs. 6 and 7), a random strict
+order of 2 or 3 objects with "never OB", the safety clause or the ordering
+dropped; 20 and 50 demonstrations of the β = 3 stage-cost expert of the true task.
+
+DoorKey (``--only doorkey``): ``--layouts`` MiniGrid DoorKey-8x8 layouts built as
+the transfer suite builds them; from the suite's task, is "do not go near the door
+before you carry the key" inferred (β = 5 stage-cost expert, 20 and 50 demos)?
 
 Speed: CPU seconds of one thread (``time.process_time``) of one inference
 (incomplete task, 20 demonstrations) against the number of atoms (tasks over 2, 3
@@ -205,6 +211,67 @@ def recovery(cases: int, counts: tuple[int, ...] = (20, 50)) -> None:
     print(f"the true task itself ({counts[-1]} demos): something above 0 in {invented}/{cases}")
 
 
+DOORKEY_GIVEN = "F(carrying_key & F(door_open & F at_goal))"
+"""The transfer suite's DoorKey task (``transfer.families.DOORKEY_TASK``)."""
+DOORKEY_CLAUSE = "!next_to_door U carrying_key"
+"""The dropped clause: do not go near the door before you carry the key."""
+
+
+def doorkey_case(seed: int, size: int = 8) -> tuple[Any, dict[str, Any]]:
+    """A DoorKey layout as the transfer suite builds it, and the DoorKey tasks.
+
+    The MDP: ``DoorKeyEnv(size)`` enumerated with the layout ``seed``, start states
+    uniform over the agent's room and directions, actions without "drop"
+    (``transfer.families``), atoms ``carrying_key door_open next_to_door at_goal``.
+    Tasks: ``given`` (the suite's), ``truth`` (with :data:`DOORKEY_CLAUSE`) and
+    ``literal`` (with "no door open before the key", which the locked door already
+    forces on every layout).
+    """
+    import minigrid.envs
+
+    import spec
+    from automata.minigrid import enumerate_minigrid
+
+    atoms = ("carrying_key", "door_open", "next_to_door", "at_goal")
+    env = minigrid.envs.DoorKeyEnv(size=size)
+    mdp = enumerate_minigrid(
+        env, labels=atoms, view=7, start="room", seed=seed, gamma=0.95, actions=(0, 1, 2, 3, 5)
+    )
+    text = (
+        f"atoms {' '.join(atoms)}\ntask given = {DOORKEY_GIVEN}\n"
+        f"task truth = {DOORKEY_GIVEN} & {DOORKEY_CLAUSE}\n"
+        f"task literal = {DOORKEY_GIVEN} & !door_open U carrying_key\n"
+    )
+    return mdp, spec.loads(text)
+
+
+def doorkey(layouts: int, counts: tuple[int, ...] = (20, 50)) -> None:
+    """DoorKey-8x8: from the suite's task, is ``!next_to_door U carrying_key`` inferred?"""
+    import automata
+    from automata.ops import equivalent_on
+    from irl.ground_truth import StageCostReward, expert_demonstrations
+
+    print("\nDoorKey-8x8 layout  states  demos  s/run  result")
+    tally: dict[int, dict[str, int]] = {n: {} for n in counts}
+    for seed in range(layouts):
+        mdp, tasks = doorkey_case(seed)
+        forced = equivalent_on(mdp, tasks["given"], tasks["literal"]) is None
+        product = automata.product(mdp, tasks["truth"])
+        for n in counts:
+            demos = expert_demonstrations(product, n, seed=seed, reward=StageCostReward(5.0))
+            found, secs = _infer(mdp, tasks["given"], demos)
+            verdict = _verdict(mdp, found, [tasks["truth"]])
+            key = verdict.split()[0] if found else "NOTHING"
+            tally[n][key] = tally[n].get(key, 0) + 1
+            print(
+                f"{seed:>18}  {mdp.num_states:>6}  {n:>5} {secs:6.1f}  {verdict}"
+                + ("" if forced else "  (the locked door does not force the literal clause!)")
+            )
+    for n, counter in tally.items():
+        parts = ", ".join(f"{k} {v}" for k, v in sorted(counter.items()))
+        print(f"DoorKey, {n} demos ({layouts} layouts): {parts}")
+
+
 def speed() -> None:
     import spec
     from irl.infer import TEMPLATES, candidate_clauses
@@ -238,12 +305,15 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--reps", type=int, default=2, help="demonstration seeds per check")
     parser.add_argument("--cases", type=int, default=20, help="random cases for the recovery rate")
-    parser.add_argument("--only", choices=["checks", "recovery", "speed"], default=None)
+    parser.add_argument("--layouts", type=int, default=10, help="DoorKey layouts")
+    parser.add_argument("--only", choices=["checks", "recovery", "doorkey", "speed"], default=None)
     args, _ = parser.parse_known_args(argv)  # python -m benchmarks infer passes "infer"
     if args.only in (None, "checks"):
         checks(args.reps)
     if args.only in (None, "recovery"):
         recovery(args.cases)
+    if args.only in (None, "doorkey"):
+        doorkey(args.layouts)
     if args.only in (None, "speed"):
         speed()
 
