@@ -314,8 +314,8 @@ class DFA:
             rows.append({n: care})
             if descriptions is not None:
                 descriptions = [*descriptions, "sink"]
-        for q, row in enumerate(rows):
-            for t in row:
+        for q, successors in enumerate(rows):
+            for t in successors:
                 if not 0 <= t < len(rows):
                     raise AutomatonError(f"state {q} goes to {t}, which is not a state")
         return cls(

@@ -24,6 +24,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Literal
 
 import numpy as np
@@ -274,7 +275,7 @@ def _letters(
             letter_fn,
             label,
             unknown_labels,
-            lambda k=k: f"MDP state {int(np.flatnonzero(label_id == k)[0])}",
+            partial(_first_state_with, label_id, k),
             ignored,
         )
         for k, label in enumerate(distinct)
@@ -285,6 +286,11 @@ def _letters(
             stacklevel=3,
         )
     return out
+
+
+def _first_state_with(label_id: np.ndarray, k: int) -> str:
+    """Where the ``k``-th distinct label first occurs, for an error message."""
+    return f"MDP state {int(np.flatnonzero(label_id == k)[0])}"
 
 
 def letter_of(

@@ -7,11 +7,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from automata.atomic import atomic_writer
 from gridworld.grid import Category, Colour, TemporalGridWorld
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 RGB: dict[Colour, tuple[float, float, float]] = {
     Colour.RED: (0.85, 0.15, 0.15),
@@ -22,12 +26,12 @@ RGB: dict[Colour, tuple[float, float, float]] = {
 }
 
 
-def save_figure(fig: object, path: Path) -> None:
+def save_figure(fig: Figure, path: Path) -> None:
     """Save a matplotlib figure atomically, in the format of the path's suffix."""
     with atomic_writer(path) as handle:
         fig.savefig(
             handle,
-            format=path.suffix.lstrip(".") or "png",  # type: ignore[attr-defined]
+            format=path.suffix.lstrip(".") or "png",
             dpi=110,
             bbox_inches="tight",
         )
@@ -38,7 +42,7 @@ def draw_grid(
     path: Path | str,
     *,
     title: str | None = None,
-    trajectories: Sequence[Sequence[int]] = (),
+    trajectories: Sequence[Sequence[int] | np.ndarray] = (),
 ) -> Path:
     """Draw a grid-world as a PNG.
 

@@ -564,6 +564,8 @@ class StageLevelReward(nn.Module):
 
     #: the engines evaluate it once per state (see the module docstring)
     reads_action = False
+    live: torch.Tensor  # buffer (|Q|,): 1 on live stages, 0 on absorbing ones
+    stage_weights: torch.Tensor  # buffer (|Q|,): w_q
 
     def __init__(
         self,

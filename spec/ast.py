@@ -396,7 +396,7 @@ def to_string(node: Formula | Regex, *, memo: Printed | None = None) -> str:
     >>> to_string(Until(Not(Atom("a")), And(Atom("b"), Eventually(Atom("c")))))
     '!a U (b & F c)'
     """
-    if isinstance(node, Regex.__args__):  # type: ignore[attr-defined]
+    if isinstance(node, Regex):
         return deep(lambda: _rx(node, memo)[0])  # as deep as the tree: spec.limits.MAX_NESTING
     return deep(lambda: _sub(node, memo)[0])
 

@@ -86,8 +86,8 @@ def check_nesting(tree: Tree, text: str, file: str | None) -> None:
                 source_line=source,
             )
         # a chain of unary operators written as one word (GFX a) nests once per letter
-        chain = node.data == "chain" and isinstance(node.children[0], Token)
-        step = len(node.children[0]) if chain else 1
+        head = node.children[0] if node.data == "chain" else None
+        step = len(head) if isinstance(head, Token) else 1
         stack.extend((child, depth + step) for child in node.children)
 
 

@@ -1006,13 +1006,15 @@ def _warn_arrow_chains(builder: _Builder, start: int, end: int) -> None:
         if piece in ("(", "{"):
             groups.append([0, match.end(), None])
         elif piece in (")", "}") and len(groups) > 1:
-            _warn_chain(builder, *groups.pop()[1:], match.start())
+            _, begin, second = groups.pop()
+            _warn_chain(builder, begin, second, match.start())
         elif piece in _ARROWS:
             groups[-1][0] += 1
             if groups[-1][0] == 2:
                 groups[-1][2] = match.start()
     while groups:
-        _warn_chain(builder, *groups.pop()[1:], end)
+        _, begin, second = groups.pop()
+        _warn_chain(builder, begin, second, end)
 
 
 def _warn_chain(builder: _Builder, start: int, second: int | None, end: int) -> None:
