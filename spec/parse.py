@@ -111,7 +111,8 @@ _ALWAYS_ACCEPT: dict[str, tuple[str, ...]] = {
 def _parser(positions: bool = True, syntax: str = "todirl") -> lark.Lark:
     """The LALR parser of a syntax. With ``positions``, every tree carries its line and
     column (``meta``), which only errors and task sources read: one formula is parsed
-    without them (a third faster), and again with them if an error must point into it.
+    without them (no position bookkeeping per node), and again with them if an error
+    must point into it.
 
     One instance per (positions, syntax) and process, however it is asked for: the error
     table (:func:`_example_errors`) names LR states, and two instances of one grammar
@@ -132,7 +133,7 @@ def _build_parser(positions: bool, syntax: str) -> lark.Lark:
         propagate_positions=positions,
         postlex=_ReservedWords(_ALWAYS_ACCEPT[syntax]),
         import_paths=[str(_GRAMMAR_DIR)],
-        cache=True,  # LALR tables cached in the temp dir: ~0.2 s saved per process
+        cache=True,  # LALR tables cached in the temp dir: not rebuilt in every process
     )
 
 
