@@ -40,7 +40,7 @@ Progress = Callable[[str, int, int], None]
 """A progress report: ``(task name, states explored, states found)``."""
 
 DEFAULT_MAX_STATES = 100_000
-DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (text costs ~0.3 ms)
+DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (a text per state)
 DESCRIPTION_SIZE_LIMIT = 5_000  # describe a state only by a residual of this many nodes
 SIMPLIFY_LIMIT = 32  # simplify descriptions of DFAs up to this size (when asked)
 PROGRESS_EVERY = 1_000  # explored states between two progress reports
@@ -129,7 +129,8 @@ def _collector_paused() -> Iterator[None]:
     Compiling allocates hundreds of thousands of small objects (guards, partitions,
     edges) that mostly live on, and almost no cycles; each time the collector runs
     it traverses every object the process holds, guard tables included. On
-    ``F p1 & … & F p10`` that was 40% of the time. Reference counting frees the
+    ``F p1 & … & F p10`` that was a large part of the time (``f_conj`` in
+    ``python -m benchmarks spec``). Reference counting frees the
     rest as usual; the few cycles wait for the next collection.
     """
     enabled = gc.isenabled()
