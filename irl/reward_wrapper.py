@@ -224,7 +224,7 @@ def export_reward(engine: Any, path: str | os.PathLike[str]) -> Path:
     buffer = io.BytesIO()
     with torch.no_grad(), warnings.catch_warnings():
         # torch 2.13 marks TorchScript deprecated in favour of torch.export, whose files
-        # need torch.export.load and take ~10 s to write; TorchScript still loads everywhere
+        # need torch.export.load and are far slower to write; TorchScript still loads everywhere
         warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit")
         traced = torch.jit.trace(module, example, check_trace=False)
         torch.jit.save(traced, buffer)
