@@ -12,16 +12,21 @@ The loop of docs/runtime.md end to end:
    (none of them the enumerated one, except by chance), observing the view
    and one-hot q (``TaskWrapper(observation="onehot")``), once with the
    learned reward (``irl.RewardWrapper``) and once with MiniGrid's own sparse
-   reward, for the same number of environment steps and ``--seeds`` seeds;
+   reward, for the same number of environment steps and ``--seeds`` seeds. The
+   learned reward is paid in its progress form by default (``--form progress``:
+   γ(Φ(x') − Φ(x)), the same discounted return as R_θ, paid when the stage's
+   value changes; ``--form reward`` pays R_θ itself) and divided by what the
+   whole task is worth in it (``--scale -1``), so that success is worth about 1
+   as in MiniGrid's own reward (docs/runtime.md, "stable-baselines3");
 3. it prints how well R_θ transfers when the dynamics are known (its soft
    policy's success within the episode limit on held-out enumerated layouts),
    the success rate (the task accepted) against environment steps,
    and the greedy policy's success on ``--eval_episodes`` held-out layouts, and
    writes ``results.json`` and ``success.png`` to ``--out``.
 
-The defaults are a small run (minutes on one core) that shows the plumbing,
-not a converged comparison; for one, e.g. ``--steps 200000 --seeds 5``, and for
-a layout too large to enumerate ``--size 16 --train_size 8``.
+The defaults are a small run (minutes on one core) that shows the plumbing;
+the comparison of docs/results/sb3_doorkey is ``--steps 8192 --seeds 5``, and
+for a layout too large to enumerate ``--size 16 --train_size 8``.
 
 Needs ``pip install "todirl[rl]"`` (stable-baselines3, MiniGrid, Gymnasium).
 Run: ``python examples/sb3_doorkey.py [--size 5 --steps 1024 --seeds 2]``.
@@ -59,6 +64,8 @@ class Options:
     rewards: str = "learned,sparse"  # which rewards to train PPO with, comma-separated
     plan_layouts: int = 3  # held-out layouts of train_size on which R_θ is planned with
     normalize: int = 0  # 1: PPO sees rewards scaled by a running std (SB3's VecNormalize)
+    form: str = "progress"  # how the learned reward is paid: "progress" or "reward" (see below)
+    scale: float = -1.0  # learned reward x scale; -1: 1 / (spread of Φ on the training layout)
     out: str = "out/sb3_doorkey"
 
 
@@ -86,14 +93,24 @@ def import_rl() -> None:
 
 def view_features(env: Any) -> np.ndarray:
     """obs(s): MiniGrid's egocentric view, one-hot per cell (the enumerated MDP's features)."""
+    return image_features(env.unwrapped.gen_obs()["image"])
+
+
+def image_features(image: np.ndarray) -> np.ndarray:
+    """The one-hot features of a view image ((columns, rows, 3), MiniGrid's encoding)."""
     from automata.minigrid import onehot
 
-    image = env.unwrapped.gen_obs()["image"]  # (columns, rows, 3), MiniGrid's encoding
     return np.asarray(onehot(image[None])[0], dtype=np.float32).reshape(-1)
 
 
-def learn_reward(opts: Options, task: Any) -> Any:
-    """TODIRL on one enumerated DoorKey layout, from the ground truth's expert demonstrations."""
+def learn_reward(opts: Options, task: Any) -> tuple[Any, float]:
+    """TODIRL on one enumerated DoorKey layout, from the ground truth's expert demonstrations.
+
+    Returns the engine and the spread of Φ (max − min over the training product's
+    states; Φ(x) = R_θ(x) / (1 − γ) live, R_θ^term(x) absorbing, the value of
+    receiving x's reward forever): what the whole task is worth in R_θ's units,
+    which ``--scale -1`` divides by so that it is worth about 1, as MiniGrid's
+    sparse reward is."""
     import gymnasium as gym
 
     from automata import product
@@ -110,10 +127,14 @@ def learn_reward(opts: Options, task: Any) -> Any:
     demos = expert_demonstrations(prod, opts.demos, seed=0, horizon=opts.max_steps)
     engine = TODIRL(gamma=opts.gamma, seed=0, lr=0.01)
     engine.fit(prod, demos, opts.irl_iterations, progress=False)
+    reward, terminal = engine.reward(prod), engine.terminal_reward(prod)
+    phi = np.where(prod.absorbing, terminal, reward.max(axis=1) / (1.0 - opts.gamma))
+    stage = prod.dfa_onehot().argmax(axis=1)
+    by_stage = ", ".join(f"{phi[stage == q].mean():.1f}" for q in np.unique(stage))
     print(f"TODIRL: {prod.num_states} product states on DoorKey-{opts.train_size} "
           f"layout {opts.train_seed}, {len(demos)} demonstrations, "
-          f"{opts.irl_iterations} steps")  # fmt: skip
-    return engine
+          f"{opts.irl_iterations} steps; mean Φ by DFA state {by_stage}")  # fmt: skip
+    return engine, float(phi.max() - phi.min())
 
 
 def planning_check(opts: Options, task: Any, engine: Any) -> list[dict[str, float]]:
@@ -141,7 +162,11 @@ def planning_check(opts: Options, task: Any, engine: Any) -> list[dict[str, floa
 
 
 def feature_observation(env: Any) -> Any:
-    """The env with obs(s) as its observation (a float Box): the policy reads what R_θ reads."""
+    """The env with obs(s) as its observation (a float Box): the policy reads what R_θ reads.
+
+    The features are those of the view MiniGrid's step already drew; ``last`` keeps
+    them for the reward's ``features`` (drawing the view costs more than the rest of
+    a step)."""
     import gymnasium as gym
 
     from automata.minigrid import NUM_CHANNELS
@@ -151,9 +176,11 @@ def feature_observation(env: Any) -> Any:
             super().__init__(inner)
             d = NUM_CHANNELS * 7 * 7  # MiniGrid's 7 x 7 egocentric view
             self.observation_space = gym.spaces.Box(0.0, 1.0, (d,), dtype=np.float32)
+            self.last = np.zeros(d, dtype=np.float32)
 
         def observation(self, observation: Any) -> np.ndarray:
-            return view_features(self.env)
+            self.last = image_features(observation["image"])
+            return self.last
 
     return FeatureObservation(env)
 
@@ -184,16 +211,18 @@ def make_env(opts: Options, task: Any, reward: str, engine: Any) -> Any:
     from irl.reward_wrapper import RewardWrapper
 
     env = gym.make(f"MiniGrid-DoorKey-{opts.size}x{opts.size}-v0", max_steps=opts.max_steps)
-    env = feature_observation(mdp_actions(env))
+    viewed = feature_observation(mdp_actions(env))
     env = TaskWrapper(
-        env,
+        viewed,
         task,
         labels=label_function(ATOMS),
         observation="onehot",
         reward="env" if reward == "sparse" else "task",
     )
     if reward == "learned":
-        env = RewardWrapper(env, engine, features=view_features)
+        env = RewardWrapper(env, engine, features=lambda _: viewed.last, form=opts.form)
+        if opts.scale:
+            env = gym.wrappers.TransformReward(env, lambda r: opts.scale * r)
     return env
 
 
@@ -266,7 +295,10 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
         with warnings.catch_warnings():  # a step range where no run finished an episode
             warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(curves, axis=0)
-        ax.plot(centres, mean, marker="o", label=f"{reward} reward ({len(runs)} seeds)")
+        name = f"learned reward, {opts.form} form" if reward == "learned" else f"{reward} reward"
+        (line,) = ax.plot(centres, mean, marker="o", label=f"{name} ({len(runs)} seeds)")
+        for curve in curves:  # each seed, thin
+            ax.plot(centres, curve, color=line.get_color(), alpha=0.25, linewidth=0.8)
     ax.set_xlabel("environment steps")
     ax.set_ylabel("success rate of finished episodes")
     ax.set_title(f"PPO on DoorKey-{opts.size} (reward learned on DoorKey-{opts.train_size}, "
@@ -276,6 +308,25 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
     with atomic_writer(path) as handle:
         fig.savefig(handle, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
+
+
+def _commit() -> str | None:
+    """The checkout's commit (with ``+dirty`` when files differ from it), None outside git."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", "-C", str(root), *args], capture_output=True, text=True, check=True
+        ).stdout.strip()
+
+    try:
+        head = git("rev-parse", "HEAD")
+        dirty = git("status", "--porcelain", "--", "examples", "irl", "automata")
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+dirty" if dirty else "")
 
 
 def main(opts: Options) -> dict[str, Any]:
@@ -292,8 +343,18 @@ def main(opts: Options) -> dict[str, Any]:
     unknown = sorted(set(chosen) - {"learned", "sparse"})
     if unknown:
         raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse")
-    engine = learn_reward(opts, task) if "learned" in chosen else None
-    results: dict[str, Any] = {"options": dataclasses.asdict(opts), "runs": {}}
+    engine = None
+    if "learned" in chosen:
+        engine, spread = learn_reward(opts, task)
+        if opts.scale < 0:
+            opts = dataclasses.replace(opts, scale=1.0 / spread)
+            print(f"the learned reward is scaled by 1/{spread:.1f} (the spread of Φ)")
+    results: dict[str, Any] = {
+        "command": " ".join(["python", "examples/sb3_doorkey.py", *sys.argv[1:]]),
+        "commit": _commit(),
+        "options": dataclasses.asdict(opts),
+        "runs": {},
+    }
     if engine is not None:
         results["planning"] = planning_check(opts, task, engine)
     for reward in chosen:

@@ -13,6 +13,21 @@ episode's discounted return under γ is the product's soft-Bellman return.
 features the model was trained on (the enumerated MDP's ``features``); the
 network's inputs are built by :func:`irl.models.state_inputs`.
 
+A reward of the state alone (a model with ``reads_action = False``, TODIRL's
+default among them) can be paid in a second form with the same discounted
+return, ``form="progress"``:
+
+    r'_t = γ (Φ(x_{t+1}) − Φ(x_t)),   Φ(x) = R_θ(x) / (1 − γ) live,  R_θ^term(x) absorbing
+
+— Φ(x) is the value of receiving x's reward forever, so that
+``Σ_t γ^t r'_t = Σ_t γ^t r_t − Φ(x_0)`` along any episode that ends in an
+absorbing state (the identity is exact; ``Φ(x_0)`` does not depend on the
+policy). A learned reward is identified only up to such rewrites; this one
+pays nothing while the stage's value stays put and the change of value when
+it moves, so a learner's credit for a subgoal arrives on the step that reaches
+it instead of as a small change of the per-step rate over all later steps
+(docs/runtime.md, "stable-baselines3").
+
 :class:`VectorRewardWrapper` does the same for a ``SyncVectorEnv`` of task
 wrappers with one batched forward pass per step, on CPU or GPU.
 :func:`relabel` gives a transition's learned reward under every DFA state (for
@@ -40,12 +55,13 @@ except ImportError as err:  # pragma: no cover - the gym extra is part of the de
 
 from automata.atomic import write_atomic
 from automata.wrappers import DFATable, TaskVectorEnv, TaskWrapper
-from irl.models import FeatureLayout, LayoutError, state_inputs
+from irl.models import FeatureLayout, LayoutError, StageLevelReward, state_inputs
 
 FeatureFn = Callable[[Any], np.ndarray]
 """Maps the unwrapped environment to obs(s) of its current state, shape (d,)."""
 
 RewardCombine = Literal["learned", "sum"]
+RewardForm = Literal["reward", "progress"]
 
 __all__ = [
     "FeatureFn",
@@ -95,6 +111,14 @@ class LearnedReward:
         self.dtype = next(self.model.parameters()).dtype
         self._eye_q = np.eye(max(layout.num_dfa_states, 1))
         self._eye_a = np.eye(layout.num_actions)
+        #: reads_action False: R_θ(x, a) = R_θ(x) = R_θ^term(x), the terminal form for both
+        self.state_only = not getattr(self.model, "reads_action", True)
+        #: (|Q|,) R_θ by DFA state, for a model that reads neither obs(s) nor the action
+        #: (StageLevelReward): one forward at construction, a lookup per step after that
+        self.by_stage: np.ndarray | None = None
+        if isinstance(self.model, StageLevelReward) and layout.num_dfa_states:
+            q = np.arange(layout.num_dfa_states)
+            self.by_stage = self._forward(np.zeros((q.size, layout.feature_dim)), q, None)
 
     def check(self, table: DFATable, num_actions: int, features: np.ndarray | None) -> None:
         """Refuses an environment the model cannot read (:meth:`FeatureLayout.check`).
@@ -135,10 +159,53 @@ class LearnedReward:
         q = np.asarray(q, dtype=np.int64).reshape(-1)
         if q.size == 0:
             return np.zeros(0)
+        if self.by_stage is not None:
+            return self.by_stage[q]
+        return self._forward(features, q, actions)
+
+    def _forward(self, features: np.ndarray, q: np.ndarray, actions: np.ndarray | None) -> Any:
         x = torch.from_numpy(self._inputs(features, q, actions)).to(self.device, self.dtype)
         with torch.inference_mode():
             out = self.model(x).reshape(-1)
         return out.to(torch.float64).cpu().numpy()
+
+    def potential(self, table: DFATable, features: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Φ(x) of the progress form (module docstring), ``(B,)``: R_θ(x) / (1 − γ) on live
+        x, R_θ^term(x) on absorbing x.
+
+        Raises:
+            ValueError: the model reads the action (its reward is not one of the state).
+        """
+        if not self.state_only:
+            raise ValueError(
+                f"form='progress' needs a reward of the state alone; {type(self.model).__name__}"
+                " reads the action (use form='reward')"
+            )
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        r = self.evaluate(features, q, None)
+        return np.where(table.absorbing[q], r, r / (1.0 - self.gamma))
+
+    def progress_rewards(
+        self,
+        table: DFATable,
+        features: np.ndarray,
+        q: np.ndarray,
+        next_features: np.ndarray,
+        next_q: np.ndarray,
+    ) -> np.ndarray:
+        """``r'_t = γ (Φ(x_{t+1}) − Φ(x_t))`` of a batch of transitions, ``(B,)``; 0 on
+        those that leave an absorbing state."""
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        both = self.potential(
+            table,
+            np.concatenate([np.asarray(features), np.asarray(next_features)]).reshape(
+                2 * q.size, -1
+            ),
+            np.concatenate([q, np.asarray(next_q, dtype=np.int64).reshape(-1)]),
+        )
+        out = self.gamma * (both[q.size :] - both[: q.size])
+        out[table.absorbing[q]] = 0.0
+        return out
 
     def step_rewards(
         self,
@@ -162,6 +229,10 @@ class LearnedReward:
         rows = np.flatnonzero(live)
         ends = np.flatnonzero(enters)
         if rows.size + ends.size == 0:
+            return out
+        if self.by_stage is not None:
+            out[rows] = self.by_stage[q[rows]]
+            out[ends] += self.gamma * self.by_stage[next_q[ends]]
             return out
         x = np.concatenate(
             [
@@ -288,6 +359,17 @@ def _num_actions(space: Any) -> int:
     return int(space.n)
 
 
+def _check_form(form: str, learned: LearnedReward) -> RewardForm:
+    if form not in ("reward", "progress"):
+        raise ValueError(f"form must be 'reward' or 'progress', got {form!r}")
+    if form == "progress" and not learned.state_only:
+        raise ValueError(
+            f"form='progress' needs a reward of the state alone; {type(learned.model).__name__}"
+            " reads the action (use form='reward')"
+        )
+    return form  # type: ignore[return-value]
+
+
 def _combine(mode: RewardCombine, env_reward: Any, learned: Any) -> Any:
     return learned if mode == "learned" else env_reward + learned
 
@@ -301,6 +383,8 @@ class RewardWrapper(gym.Wrapper):
         features: ``features(env.unwrapped)`` = obs(s) of the current state, shape (d,).
         reward: ``"learned"`` (default) replaces the reward from below, ``"sum"`` adds to it.
         device: where the network runs (default: the engine's).
+        form: ``"reward"`` (default) pays r_t, ``"progress"`` the same return as the
+            change of value r'_t (module docstring; a reward of the state alone only).
 
     ``info["learned_reward"]`` holds the learned part of each step's reward.
 
@@ -308,6 +392,8 @@ class RewardWrapper(gym.Wrapper):
         LayoutError: the model's features, actions or DFA do not fit this environment —
             at construction, or at the first reset when obs(s) cannot be computed before
             one.
+        ValueError: an unknown option, or ``form="progress"`` with a model that reads
+            the action.
     """
 
     def __init__(
@@ -318,12 +404,14 @@ class RewardWrapper(gym.Wrapper):
         features: FeatureFn,
         reward: RewardCombine = "learned",
         device: torch.device | str | None = None,
+        form: RewardForm = "reward",
     ) -> None:
         super().__init__(task_env)
         if reward not in ("learned", "sum"):
             raise ValueError(f"reward must be 'learned' or 'sum', got {reward!r}")
         self.task_wrapper = _task_wrapper(task_env)
         self.learned = LearnedReward(model, device=device)
+        self.form = _check_form(form, self.learned)
         self.features = features
         self.combine = reward
         self._num_actions = _num_actions(task_env.action_space)
@@ -355,7 +443,13 @@ class RewardWrapper(gym.Wrapper):
         table = self.task_wrapper.table
         feat2 = np.asarray(self.features(self.env.unwrapped), dtype=np.float64)
         q, q2 = self._q, self.task_wrapper.task_state
-        if table.absorbing[q]:  # the reset state absorbed: its terminal reward, once
+        if self.form == "progress":  # nothing once absorbed: Φ(x_0) was the whole return
+            learned = float(
+                self.learned.progress_rewards(
+                    table, self._feat[None], np.array([q]), feat2[None], np.array([q2])
+                )[0]
+            )
+        elif table.absorbing[q]:  # the reset state absorbed: its terminal reward, once
             learned = 0.0
             if not self._paid:
                 learned = float(self.learned.evaluate(self._feat[None], np.array([q]), None)[0])
@@ -396,6 +490,7 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
         features: FeatureFn,
         reward: RewardCombine = "learned",
         device: torch.device | str | None = None,
+        form: RewardForm = "reward",
     ) -> None:
         super().__init__(env)
         if reward not in ("learned", "sum"):
@@ -419,6 +514,7 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
                 raise ValueError("the sub-environments' task wrappers run different DFAs")
             self.table = tables[0]
         self.learned = LearnedReward(model, device=device)
+        self.form = _check_form(form, self.learned)
         self.features = features
         self.combine = reward
         self.learned.check(self.table, _num_actions(base.single_action_space), None)
@@ -451,9 +547,12 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
         feats = self._read()
         q2 = np.asarray(infos["task_state"], dtype=np.int64)
         q = np.where(self._reset_next, self.table.initial, self._q)
-        learned = self.learned.step_rewards(
-            self.table, self._feat, q, np.asarray(actions), feats, q2
-        )
+        if self.form == "progress":
+            learned = self.learned.progress_rewards(self.table, self._feat, q, feats, q2)
+        else:
+            learned = self.learned.step_rewards(
+                self.table, self._feat, q, np.asarray(actions), feats, q2
+            )
         learned[self._reset_next] = 0.0  # these sub-environments were reset, not stepped
         self._feat, self._q = feats, q2
         self._reset_next = np.logical_or(terminated, truncated)

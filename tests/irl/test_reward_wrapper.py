@@ -271,3 +271,123 @@ def test_docs_runtime_code_blocks_run() -> None:
     namespace: dict = {}
     for k, block in enumerate(blocks):
         exec(compile(block, f"docs/runtime.md block {k}", "exec"), namespace)
+
+
+def fit(model: str):
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+    mdp = from_gymnasium(env, labels=lambda s: LABELS[s], features=EYE, gamma=0.9)
+    prod = product(mdp, task())
+    N, A = prod.num_states, prod.num_actions
+    _, _, expert = hard_value_iteration(
+        prod, np.zeros((N, A)), 0.9, terminal=prod.success.astype(float)
+    )
+    demos = sample_demonstrations(prod, expert, 20, horizon=30, seed=0)
+    engine = TODIRL(model, gamma=0.9, seed=0, lr=0.02)
+    engine.fit(prod, demos, iterations=15, progress=False)
+    return engine, prod, (engine.reward(prod), engine.terminal_reward(prod))
+
+
+@pytest.fixture(scope="module")
+def fitted_models(fitted):
+    """The default (a level per stage: the wrapper's table path) and two networks that
+    read obs(s) (the forward path): one of the state alone, one of the action too."""
+    return {"levels": fitted, "state": fit("state"), "seed": fit("seed")}
+
+
+def potential(fitted, s: int, q: int) -> float:
+    """Φ(x) from TODIRL's own arrays: R(x)/(1 − γ) live, R_term(x) absorbing."""
+    engine, prod, (reward, terminal) = fitted
+    x = prod.index_of(s, q)
+    if prod.absorbing[x]:
+        return float(terminal[x])
+    assert np.ptp(reward[x]) < 1e-9  # a reward of the state alone
+    return float(reward[x, 0]) / (1.0 - engine.gamma)
+
+
+@pytest.mark.parametrize("model", ["levels", "state", "seed"])
+def test_both_paths_pay_the_product_reward(fitted_models, model: str) -> None:
+    """The stage table (levels) and the forward pass (the networks) pay TODIRL's r_t."""
+    fitted = fitted_models[model]
+    env = RewardWrapper(lake_env(), fitted[0], features=lake_features)
+    assert (env.learned.by_stage is not None) == (model == "levels")
+    rng = np.random.default_rng(4)
+    steps = 0
+    for episode in range(10):
+        obs, _ = env.reset(seed=episode)
+        done = False
+        while not done:
+            a = int(rng.integers(4))
+            s, q = int(obs["observation"]), int(obs["task_state"])
+            obs, reward, terminated, truncated, _ = env.step(a)
+            s2, q2 = int(obs["observation"]), int(obs["task_state"])
+            assert reward == pytest.approx(expected_reward(fitted, s, q, a, s2, q2), abs=1e-5)
+            steps += 1
+            done = terminated or truncated
+    assert steps > 20
+
+
+@pytest.mark.parametrize("model", ["levels", "state"])
+def test_progress_form_has_the_same_return(fitted_models, model: str) -> None:
+    """form='progress': r'_t = γ(Φ(x') − Φ(x)) from TODIRL's arrays, and along every episode
+    that ends absorbed Σ γ^t r'_t = Σ γ^t r_t − Φ(x_0) (the two forms in lockstep)."""
+    fitted = fitted_models[model]
+    engine = fitted[0]
+    gamma = engine.gamma
+    plain = RewardWrapper(lake_env(), engine, features=lake_features)
+    progress = RewardWrapper(lake_env(), engine, features=lake_features, form="progress")
+    rng = np.random.default_rng(5)
+    ended = 0
+    for episode in range(40):
+        obs, _ = plain.reset(seed=episode)
+        obs_p, _ = progress.reset(seed=episode)
+        x0 = (int(obs["observation"]), int(obs["task_state"]))
+        ret = ret_p = 0.0
+        for t in range(100):
+            a = int(rng.integers(4))
+            s, q = int(obs["observation"]), int(obs["task_state"])
+            obs, r, terminated, truncated, _ = plain.step(a)
+            obs_p, r_p, term_p, trunc_p, _ = progress.step(a)
+            assert obs_p == obs and (term_p, trunc_p) == (terminated, truncated)
+            s2, q2 = int(obs["observation"]), int(obs["task_state"])
+            phi = gamma * (potential(fitted, s2, q2) - potential(fitted, s, q))
+            assert r_p == pytest.approx(phi, rel=1e-6, abs=1e-4)  # float32 nets; Φ = R / (1 - γ)
+            ret, ret_p = ret + gamma**t * r, ret_p + gamma**t * r_p
+            if terminated or truncated:
+                break
+        if terminated:
+            ended += 1
+            assert ret_p == pytest.approx(ret - potential(fitted, *x0), abs=1e-3)
+    assert ended > 10
+
+
+def test_progress_form_on_vectors_and_its_refusals(fitted_models) -> None:
+    engine = fitted_models["levels"][0]
+    n = 4
+    batched = VectorRewardWrapper(
+        gym.vector.SyncVectorEnv([lake_env] * n), engine, features=lake_features, form="progress"
+    )
+    singles = [RewardWrapper(lake_env(), engine, features=lake_features, form="progress")
+               for _ in range(n)]  # fmt: skip
+    batched.reset(seed=[10 + i for i in range(n)])
+    for i, env in enumerate(singles):
+        env.reset(seed=10 + i)
+    rng = np.random.default_rng(6)
+    finished = just_done = np.zeros(n, dtype=bool)
+    compared = 0
+    for _ in range(40):
+        a = rng.integers(4, size=n)
+        _, r_b, term, trunc, _ = batched.step(a)
+        assert (r_b[just_done] == 0.0).all()  # autoreset: reset, not stepped
+        for i, env in enumerate(singles):
+            if not finished[i]:  # the first episode of each, in lockstep
+                _, r, _, _, _ = env.step(int(a[i]))
+                assert r_b[i] == pytest.approx(r, abs=1e-9)
+                compared += 1
+        just_done = term | trunc
+        finished = finished | just_done
+    assert compared > 20 and finished.any()
+    with pytest.raises(ValueError, match="reads the action"):
+        RewardWrapper(lake_env(), fitted_models["seed"][0], features=lake_features,
+                      form="progress")  # fmt: skip
+    with pytest.raises(ValueError, match="form must be"):
+        RewardWrapper(lake_env(), engine, features=lake_features, form="shaped")
