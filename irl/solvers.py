@@ -59,17 +59,14 @@ DEFAULT_MAX_ITER = 100_000
 #: on CPU, products whose LU has no diagonal block of more than this many states (the
 #: whole chain where it has no block triangular form, :mod:`irl.block_lu`) are solved on
 #: a sparse LU of I − γP_π (Newton's soft VI and the adjoint's direct solve, sharing one
-#: :class:`ChainSystem`); larger ones by inexact Newton and fixed-point sweeps. Measured on
-#: grid products: one LU of 50 000 states takes 0.22 s and 3.3·10^6 entries, of 100 000
-#: 1.1 s and 8.8·10^6, of 200 000 2.3 s and 21·10^6, where a warm step is faster on the
-#: LU than by sweeps at 50 000 and 100 000 states (0.32 vs 0.35 s, 0.81 vs 0.92 s); in
-#: block form (× the seed's task: 3 blocks of a third each) a warm step at 201 973 states
-#: is 1.6 vs 2.6 s (+0.64 vs +0.33 GB) and at 502 898 (blocks of 166 000) 4.8 vs 5.1 s.
+#: :class:`ChainSystem`); larger ones by inexact Newton and fixed-point sweeps. Around
+#: this size a warm step costs about as much either way, while the LU's fill (its memory)
+#: grows faster than the states (``python -m benchmarks irl``, docs/engine.md).
 LU_MAX_STATES = 120_000
 #: below this many elements (stored transitions, state–action rows), CPU work runs
 #: single-threaded: the per-call cost of torch's thread pool exceeds the work, and on a
-#: busy machine it is erratic (measured here on 2 shared cores: 20–40× slower steps at
-#: 29 000 states with 2 threads than with 1). Pass ``threads=`` to override.
+#: busy machine it is erratic (docs/engine.md, where a step goes). Pass ``threads=`` to
+#: override.
 SINGLE_THREAD_NNZ = 4_000_000
 
 
@@ -339,8 +336,8 @@ def _to_host(matrix: torch.Tensor) -> sp.csr_matrix:
 def _soft_max(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(logsumexp(q, axis=1), softmax(q, axis=1))`` of an (N, A) array in numpy, stably.
 
-    Computed on the (A, N) transpose: numpy reduces over a short last axis 4–5×
-    slower than across rows (measured for A = 4)."""
+    Computed on the (A, N) transpose: numpy reduces over a short last axis much more
+    slowly than across rows."""
     work = q.T.copy()
     top = work.max(axis=0)
     work -= top
@@ -445,7 +442,6 @@ class ChainSystem:
             return x - self.gamma * (self._pt @ (weights * x[:, None]).reshape(-1))
         px = (self._p @ x).reshape(weights.shape)
         # einsum, not (weights * px).sum(axis=1): numpy reduces a short last axis slowly
-        # (for A = 4 at 11 591 states: 52 vs 280 µs)
         return x - self.gamma * np.einsum("xa,xa->x", weights, px)
 
     def stale(self, rate: float, residual: float, tol: float) -> bool:
