@@ -59,9 +59,9 @@ DEFAULT_MAX_ITER = 100_000
 #: on CPU, products whose LU has no diagonal block of more than this many states (the
 #: whole chain where it has no block triangular form, :mod:`irl.block_lu`) are solved on
 #: a sparse LU of I − γP_π (Newton's soft VI and the adjoint's direct solve, sharing one
-#: :class:`ChainSystem`); larger ones by inexact Newton and fixed-point sweeps. Around
-#: this size a warm step costs about as much either way, while the LU's fill (its memory)
-#: grows faster than the states (``python -m benchmarks irl``, docs/engine.md).
+#: :class:`ChainSystem`); larger ones by inexact Newton and fixed-point sweeps. Up to
+#: about this size a warm step is faster on the LU; beyond, the two cost about the same
+#: while the LU's fill grows faster than the states (``python -m benchmarks irl``).
 LU_MAX_STATES = 120_000
 #: below this many elements (stored transitions, state–action rows), CPU work runs
 #: single-threaded: the per-call cost of torch's thread pool exceeds the work, and on a
