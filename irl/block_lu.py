@@ -7,10 +7,10 @@ connected components in topological order, J is block upper triangular; this
 module factorises only the diagonal blocks (one SuperLU each) and solves by block
 back-substitution, as KLU does for circuit matrices. The off-diagonal blocks are
 used as they are, in sparse matrix–vector products, and cause no fill; a single LU
-of the whole J fills them in (L_ii⁻¹ J_ij) and couples the layers' orderings.
-Measured on grid products × the seed's task (3 large components, one per DFA
-layer): factorisation 28 → 15 ms and 0.48 → 0.30·10^6 entries at 11 591 states,
-236 → 83 ms and 3.3 → 1.7·10^6 entries at 50 111.
+of the whole J fills them in (L_ii⁻¹ J_ij) and couples the layers' orderings. On
+grid products × the seed's task (3 large components, one per DFA layer) the blocks
+have less fill and factorise faster than one LU (docs/engine.md; ``python -m
+benchmarks irl``).
 """
 
 from __future__ import annotations
@@ -37,10 +37,8 @@ __all__ = [
 #: Python call per block in every solve)
 MIN_BLOCK_STATES = 64
 #: below this many states one LU of the whole matrix is faster: a solve then costs
-#: more in Python calls per block than it saves in fill (measured on grid products,
-#: a factorisation and a solve with one LU vs blocks: 0.73 vs 0.78 ms and 27 vs 49 µs
-#: at 748 states, 3.3 vs 2.6 ms and 117 vs 127 µs at 2 992, 5.8 vs 4.6 ms and 222 vs
-#: 215 µs at 5 152; a step takes about a third of a factorisation and 12 solves)
+#: more in Python calls per block than it saves in fill (on grid products the two
+#: break even near this size, for a step's mix of factorisations and solves)
 MIN_STATES = 3_000
 
 
@@ -109,12 +107,11 @@ def diagonal_lu(matrix: sp.spmatrix, *, ordered: bool = False) -> spla.SuperLU:
     """SuperLU of a strictly diagonally dominant M-matrix with diagonal pivots.
 
     Such a matrix needs no pivoting for stability, so the LU takes the diagonal
-    pivots of a symmetric minimum-degree ordering of ``A + Aᵀ`` (measured on grid
-    products of 748 to 50 111 states against SuperLU's default, partial pivoting
-    and COLAMD: factorisations 20–30 % faster, triangular solves 35–50 % faster,
-    28–46 % less fill). ``ordered=True``: the matrix is already in that order
+    pivots of a symmetric minimum-degree ordering of ``A + Aᵀ`` (on grid products:
+    faster factorisations and solves, and less fill, than SuperLU's default partial
+    pivoting and COLAMD). ``ordered=True``: the matrix is already in that order
     (:func:`min_degree_order`), and SuperLU keeps it instead of computing it again
-    (30–40 % of a factorisation from 748 to 11 591 states).
+    (the ordering is a large part of a factorisation).
     """
     return spla.splu(
         sp.csc_matrix(matrix),
@@ -171,8 +168,8 @@ class FactorPlan:
     gather from the matrix's CSR ``data``.
 
     A factorisation is then a few gathers and one :func:`diagonal_lu` per block, with
-    no ordering, permutation, slicing or transposition of the matrix (at 11 591
-    states 18 instead of 23 ms, and 30–40 % less again for the kept ordering).
+    no ordering, permutation, slicing or transposition of the matrix (each would be
+    paid again in every factorisation).
 
     Args:
         pattern: N×N CSR matrix in canonical form (sorted indices, no duplicates):
