@@ -65,7 +65,7 @@ CHUNK_ROWS = 262_144
 #: machine has is a mistake, not a request)
 MAX_THREADS = 4096
 #: the reward network always runs on blocks of this many rows: a block's activations stay
-#: in cache (measured: one pass over 200 000 rows at once is 2× slower than in blocks)
+#: in cache (one pass over a large product's rows at once is slower than in blocks)
 BLOCK_ROWS = 4096
 
 
@@ -98,8 +98,8 @@ class IRLOptions:
         model_dtype: ``"float32"`` (default) or ``"float64"``: the reward network's
             dtype (the default model and a given one are cast to it). Its rewards are
             cast to ``dtype`` for the solvers and λ back for the backward pass.
-            float64 costs about 2× per step (the network's passes are the bulk of a
-            step) and gives gradients exact to float64 rounding (finite-difference checks).
+            float64 makes a step slower (the network's passes are the bulk of a step)
+            and gives gradients exact to float64 rounding (finite-difference checks).
         progress: show a tqdm progress bar during ``fit``.
         threads: torch CPU threads during a step (None: 1 for products with fewer
             than 4 000 000 state–action pairs, see ``irl.solvers.SINGLE_THREAD_NNZ``,
@@ -572,7 +572,7 @@ class _MaxEntEngine:
         # some parameters only); the options' weight decay is the default of the others
         groups = getattr(model, "parameter_groups", None)
         params = groups() if callable(groups) else model.parameters()
-        try:  # one fused kernel per step (3× faster than one op per tensor) where torch has it
+        try:  # one fused kernel per step (not one op per tensor) where torch has it
             return kind(params, lr=o.lr, weight_decay=o.weight_decay, fused=True)
         except (RuntimeError, TypeError, ValueError):  # e.g. older torch on CPU
             params = groups() if callable(groups) else model.parameters()
@@ -1048,8 +1048,8 @@ def _check_diverged(q: torch.Tensor, step: int, lr: float) -> None:
 
 def _all_finite(tensor: torch.Tensor) -> bool:
     """Whether ``tensor`` holds no NaN or inf. A finite sum proves it (NaN and ±inf
-    make the sum NaN or inf) at a fraction of ``isfinite``'s cost (2 vs 30 µs on
-    11 000 entries); only a sum that is not finite is checked entry by entry."""
+    make the sum NaN or inf) at a fraction of ``isfinite``'s cost; only a sum that is
+    not finite is checked entry by entry."""
     return math.isfinite(float(tensor.sum())) or bool(torch.isfinite(tensor).all())
 
 
