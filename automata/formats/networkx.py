@@ -9,7 +9,7 @@ from automata.errors import FormatError
 from automata.formats._common import build
 from automata.guards import Guard
 
-if TYPE_CHECKING:  # networkx takes ~0.4 s to import: only the functions load it
+if TYPE_CHECKING:  # networkx is slow to import: only the functions load it
     import networkx as nx
 
 __all__ = ["from_networkx", "to_networkx"]
