@@ -13,7 +13,7 @@ reaches a success state from ``x`` (docs/semantics.md, Semantics 6):
   It is solved on the *jump chain* (each row conditioned on leaving its state),
   block by block in the topological order of the chain's strongly connected
   classes, downstream first, by sparse LU — and every LU answer must pass an a
-  posteriori proof that it is accurate to 1e-10 (:func:`_certified`). A class the
+  posteriori proof that it is accurate to 1e-10 (:class:`_Block`). A class the
   chain leaves only with negligible probability (a policy that dawdles in a loop)
   makes ``I - P_UU`` singular to rounding; there the LU fails the proof, and
   state elimination, which never subtracts, gives the exact answer.
@@ -25,7 +25,7 @@ Only numpy and scipy are used here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -141,11 +141,12 @@ STATE_ELIMINATION_MAX = 3000
 cannot be certified."""
 
 
-@dataclass(frozen=True)
+@dataclass
 class _Transient:
     """The jump chain among the unknown states and where it leaves them.
 
     Attributes:
+        states: ``(n,)`` the unknown states' indices in the product.
         jump: ``(n, n)`` CSR, transitions among the unknown states conditioned on
             leaving the current one (no self-loops): ``jump[k, j] = P(j|k) / (1 - P(k|k))``.
         exit: ``(n,)`` each row's jump mass out of the unknown states, computed as a sum
@@ -153,11 +154,16 @@ class _Transient:
             holds to rounding *relative to each term* however small the exit is.
         leave: ``(n,)`` the probability ``1 - P(k|k)`` of leaving each state in one step
             (also a sum of positives).
+        blocks: the factorised blocks :func:`_solve_transient` met, by their states: a
+            second right-hand side on the same chain (the expected steps after L_φ)
+            factorises nothing again.
     """
 
+    states: np.ndarray
     jump: sp.csr_matrix
     exit: np.ndarray
     leave: np.ndarray
+    blocks: dict[bytes, _Block] = field(default_factory=dict, repr=False)
 
 
 def _apply_stably(
@@ -177,36 +183,62 @@ def _apply_stably(
     return value, size
 
 
-def _certified(
-    jump: sp.csr_matrix, exit: np.ndarray, rhs: np.ndarray, x: np.ndarray, lu: spla.SuperLU
-) -> bool:
-    """Whether ``x`` provably solves ``(I - jump) x = rhs`` to :data:`CERTIFIED_TOL`.
+class _Block:
+    """``(I - jump) x = b`` on one block of unknown states (``jump 1 + exit = 1``),
+    factorised once by sparse LU, with what proves an answer right.
 
     ``A = I - jump`` is a nonsingular M-matrix (every unknown state leaves the unknown
-    states with positive probability), so ``A⁻¹ ≥ 0``. With the residual
-    ``r = rhs - A x`` and any ``v ≥ 0`` with ``A v ≥ σ 1`` (σ > 0), ``|A⁻¹ r| ≤ ‖r‖∞
-    A⁻¹ 1 ≤ ‖r‖∞ v / σ``. ``v`` is the LU's own solution of ``A v = 1`` (the expected
-    time to leave), and both ``A x`` and ``A v`` are evaluated by :func:`_apply_stably`
-    from the exit masses, not from the matrix the LU saw: so a block the chain leaves
-    with probability 1e-12, where ``I - jump`` is singular to rounding and the LU's
-    answer may be anything with a residual below 1e-12, fails this check, while a
-    well-conditioned block passes it with a bound near 1e-14.
+    states with positive probability), so ``A⁻¹ ≥ 0``. With the residual ``r = b - A x``
+    and any ``v ≥ 0`` with ``A v ≥ σ 1`` (σ > 0), ``|A⁻¹ r| ≤ ‖r‖∞ A⁻¹ 1 ≤ ‖r‖∞ v / σ``.
+    ``v`` is the LU's own solution of ``A v = 1`` (the expected time to leave), and
+    both ``A x`` and ``A v`` are evaluated by :func:`_apply_stably` from the exit
+    masses, not from the matrix the LU saw: so on a block the chain leaves with
+    probability 1e-12, where ``I - jump`` is singular to rounding and the LU's answer
+    may be anything with a residual below 1e-12, :meth:`certified` refuses it, while a
+    well-conditioned block passes with a bound near 1e-14. ``v`` and σ belong to the
+    block, not to ``b``: they are computed once.
+
+    Attributes:
+        classes: the block's strongly connected classes, once a solve needed them.
+        elimination: the block's state elimination, once a solve needed it.
     """
-    if not np.all(np.isfinite(x)):
-        return False
-    coo = jump.tocoo()
-    slack = (np.max(np.diff(jump.indptr), initial=0) + 4) * np.finfo(np.float64).eps
-    value, size = _apply_stably(coo, exit, x)
-    residual = np.max(np.abs(rhs - value) + slack * (size + np.abs(rhs)), initial=0.0)
-    v = lu.solve(np.ones(exit.size))
-    if not np.all(np.isfinite(v)) or np.any(v < 0):
-        return False
-    value, size = _apply_stably(coo, exit, v)
-    sigma = float(np.min(value - slack * size, initial=1.0))
-    if sigma <= 0.0:
-        return False
-    scale = max(1.0, float(np.max(np.abs(x), initial=0.0)))
-    return residual * float(np.max(v, initial=0.0)) / sigma <= CERTIFIED_TOL * scale
+
+    def __init__(self, jump: sp.csr_matrix, exit: np.ndarray) -> None:
+        self.jump, self.exit = jump, exit
+        self.classes: list[np.ndarray] | None = None
+        self.elimination: _Elimination | None = None
+        self._coo = jump.tocoo()
+        self._slack = (np.max(np.diff(jump.indptr), initial=0) + 4) * np.finfo(np.float64).eps
+        self._bound = np.inf  # max(v) / σ; inf where no v proves anything
+        try:
+            system = sp.csc_matrix(sp.identity(exit.size, format="csc") - jump)
+            self.lu: spla.SuperLU | None = spla.splu(system, permc_spec="MMD_AT_PLUS_A")
+        except RuntimeError:  # "Factor is exactly singular"
+            self.lu = None
+            return
+        v = self.lu.solve(np.ones(exit.size))
+        if not np.all(np.isfinite(v)) or np.any(v < 0):
+            return
+        value, size = _apply_stably(self._coo, exit, v)
+        sigma = float(np.min(value - self._slack * size, initial=1.0))
+        if sigma > 0.0:
+            self._bound = float(np.max(v, initial=0.0)) / sigma
+
+    def solve(self, b: np.ndarray) -> np.ndarray | None:
+        """The LU's answer for ``b`` when :meth:`certified` proves it, else None."""
+        if self.lu is None:
+            return None
+        x = self.lu.solve(b)
+        return x if self.certified(b, x) else None
+
+    def certified(self, b: np.ndarray, x: np.ndarray) -> bool:
+        """Whether ``x`` provably solves ``(I - jump) x = b`` to :data:`CERTIFIED_TOL`."""
+        if not np.isfinite(self._bound) or not np.all(np.isfinite(x)):
+            return False
+        value, size = _apply_stably(self._coo, self.exit, x)
+        residual = np.max(np.abs(b - value) + self._slack * (size + np.abs(b)), initial=0.0)
+        scale = max(1.0, float(np.max(np.abs(x), initial=0.0)))
+        return residual * self._bound <= CERTIFIED_TOL * scale
 
 
 def _strong_classes(jump: sp.csr_matrix) -> list[np.ndarray]:
@@ -244,44 +276,45 @@ def _solve_transient(chain: _Transient, rhs: np.ndarray) -> np.ndarray:
 
     The unknown states are split into the blocks of :func:`irl.block_lu.chain_blocks`
     (strongly connected classes in topological order, small ones merged) and solved
-    downstream first, each by sparse LU whose answer :func:`_certified` must prove
+    downstream first, each by sparse LU whose answer :class:`_Block` must prove
     accurate. A block that fails the proof is split into its strongly connected
     classes; a class that fails it too (the chain lingers in it and leaves it only
-    with negligible probability) is solved by state elimination (:func:`_eliminate`),
-    which is exact to rounding whatever the exit probabilities are.
+    with negligible probability) is solved by state elimination (:class:`_Elimination`),
+    which is exact to rounding whatever the exit probabilities are. Factorisations
+    are kept in ``chain.blocks`` for the next right-hand side.
     """
     n = rhs.size
     x = np.zeros(n)
     done = np.zeros(n, dtype=bool)
 
-    def solve(block: np.ndarray, *, split: bool) -> None:
-        rows = chain.jump[block]
-        outside = rows @ done.astype(np.float64)  # mass into solved states
-        b = rhs[block] + rows @ np.where(done, x, 0.0)
-        inner = rows[:, block].tocsr()
-        exit_mass = chain.exit[block] + outside
-        system = sp.csc_matrix(sp.identity(block.size, format="csc") - inner)
-        try:
-            lu = spla.splu(system, permc_spec="MMD_AT_PLUS_A")
-            guess = lu.solve(b)
-            ok = _certified(inner, exit_mass, b, guess, lu)
-        except RuntimeError:  # "Factor is exactly singular"
-            ok = False
-        if ok:
-            x[block] = guess
+    def solve(states: np.ndarray, *, split: bool) -> None:
+        rows = chain.jump[states]
+        b = rhs[states] + rows @ np.where(done, x, 0.0)
+        key = states.tobytes()
+        block = chain.blocks.get(key)
+        if block is None:  # downstream first: the same states are solved before each time
+            exit_mass = chain.exit[states] + rows @ done.astype(np.float64)
+            block = chain.blocks[key] = _Block(rows[:, states].tocsr(), exit_mass)
+        answer = block.solve(b)
+        if answer is not None:
+            x[states] = answer
         elif split:
-            for group in _strong_classes(inner):
-                solve(block[group], split=False)
+            if block.classes is None:
+                block.classes = _strong_classes(block.jump)
+            for group in block.classes:
+                solve(states[group], split=False)
             return
         else:
-            if block.size > STATE_ELIMINATION_MAX:
-                raise RuntimeError(
-                    f"the policy's chain lingers in a class of {block.size} states that it"
-                    " leaves only with negligible probability, too many for state"
-                    f" elimination (at most {STATE_ELIMINATION_MAX})"
-                )
-            x[block] = _eliminate(inner.toarray(), exit_mass, b)
-        done[block] = True
+            if block.elimination is None:
+                if states.size > STATE_ELIMINATION_MAX:
+                    raise RuntimeError(
+                        f"the policy's chain lingers in a class of {states.size} states that"
+                        " it leaves only with negligible probability, too many for state"
+                        f" elimination (at most {STATE_ELIMINATION_MAX})"
+                    )
+                block.elimination = _Elimination(block.jump.toarray(), block.exit)
+            x[states] = block.elimination.solve(b)
+        done[states] = True
 
     blocks = chain_blocks(chain.jump, min_states=0)
     if blocks is None:
@@ -293,51 +326,76 @@ def _solve_transient(chain: _Transient, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-def _eliminate(jump: np.ndarray, exit: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """``x = (I - jump)⁻¹ rhs`` by state elimination with sums of positives only.
+class _Elimination:
+    """``(I - jump) x = rhs`` by state elimination with sums of positives only.
 
     Grassmann–Taksar–Heyman style: states are eliminated last to first; the
     probability of leaving a state is the *sum* of its off-diagonal entries and its
     exit mass (never ``1 - P(x|x)``), so no step subtracts nearly equal numbers, and
-    the answer is exact to rounding however rarely a set of states is left.
+    the answer is exact to rounding however rarely a set of states is left. The
+    elimination is done once (it does not depend on the right-hand side); each
+    :meth:`solve` then costs one pass down and one back.
+
+    States go in reverse Cuthill–McKee order (any order is stable here; this one keeps
+    the fill inside a narrow envelope), and only that envelope is touched: ``first[k]``
+    is at most the lowest position of a nonzero in row k or column k left of the
+    diagonal, so pivot k updates the dense window [first[k], k)² and nothing else.
 
     Args:
         jump: ``(n, n)`` transitions among the block's states, no self-loops.
         exit: ``(n,)`` each row's probability of leaving the block; ``jump 1 + exit = 1``.
-        rhs: ``(n,)`` nonnegative right-hand side (for reach probabilities, the one-step
-            expected value of leaving the block).
-
-    Returns:
-        ``(n,)`` the solution ``x`` of ``(I - jump) x = rhs``.
     """
-    n = rhs.size
-    # eliminate in reverse Cuthill–McKee order (any order is stable here, this one keeps
-    # the fill near the chain's bandwidth) and update only the entries that change
-    order = csgraph.reverse_cuthill_mckee(sp.csr_matrix(jump), symmetric_mode=False)
-    # columns 0..n-1: the block's states; n: leaving the block; n+1: the right-hand side
-    P = np.zeros((n, n + 2))
-    P[:, :n] = jump[np.ix_(order, order)]
-    P[:, n] = exit[order]
-    P[:, n + 1] = rhs[order]
-    leave = np.zeros(n)
-    for k in range(n - 1, -1, -1):
-        row = P[k]
-        leave[k] = row[:k].sum() + row[n]  # to states still there or out, not to itself
-        if leave[k] <= 0.0:
-            raise RuntimeError("state elimination met a state that cannot be left")
-        rows = np.flatnonzero(P[:k, k])  # the states that move into k
-        if rows.size:
-            share = P[rows, k] / leave[k]
-            cols = np.flatnonzero(row[:k])
-            P[np.ix_(rows, cols)] += np.outer(share, row[cols])
-            P[rows, n:] += np.outer(share, row[n:])
-            P[rows, k] = 0.0
-    x = np.zeros(n)
-    for k in range(n):
-        x[k] = (P[k, :k] @ x[:k] + P[k, n + 1]) / leave[k]
-    out = np.empty(n)
-    out[order] = x
-    return out
+
+    def __init__(self, jump: np.ndarray, exit: np.ndarray) -> None:
+        n = exit.size
+        order = csgraph.reverse_cuthill_mckee(sp.csr_matrix(jump), symmetric_mode=False)
+        # columns 0..n-1: the block's states, n: leaving the block. After pivot k, row k
+        # left of k and column k above k are final: the two triangular factors
+        P = np.zeros((n, n + 1))
+        P[:, :n] = jump[np.ix_(order, order)]
+        P[:, n] = exit[order]
+        first = _envelope_start(P[:, :n])
+        leave = np.zeros(n)
+        for k in range(n - 1, -1, -1):
+            lo = int(first[k])
+            row = P[k]
+            leave[k] = row[lo:k].sum() + row[n]  # to states still there or out, not itself
+            if leave[k] <= 0.0:
+                raise RuntimeError("state elimination met a state that cannot be left")
+            if lo < k:
+                share = P[lo:k, k] / leave[k]  # the states that move into k
+                P[lo:k, lo:k] += np.outer(share, row[lo:k])
+                P[lo:k, n] += share * row[n]
+                np.minimum(first[lo:k], lo, out=first[lo:k])  # the fill stays inside
+        self._order, self._P, self._first, self._leave = order, P, first, leave
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``x`` for a nonnegative ``rhs`` (for reach probabilities, the one-step expected
+        value of leaving the block)."""
+        P, first, leave = self._P, self._first, self._leave
+        n = leave.size
+        b = np.asarray(rhs, dtype=np.float64)[self._order].copy()
+        for k in range(n - 1, 0, -1):  # what moving into k carries to the states before it
+            lo = int(first[k])
+            if lo < k:
+                b[lo:k] += P[lo:k, k] * (b[k] / leave[k])
+        x = np.zeros(n)
+        for k in range(n):
+            lo = int(first[k])
+            x[k] = (P[k, lo:k] @ x[lo:k] + b[k]) / leave[k]
+        out = np.empty(n)
+        out[self._order] = x
+        return out
+
+
+def _envelope_start(square: np.ndarray) -> np.ndarray:
+    """``first[k]``: the lowest position of a nonzero in row k or column k of ``square``
+    left of the diagonal (``k`` where there is none)."""
+    n = square.shape[0]
+    lower = np.tril(square != 0.0, k=-1)
+    upper = lower | np.triu(square != 0.0, k=1).T  # column k's entries above the diagonal
+    has = upper.any(axis=1)
+    return np.where(has, upper.argmax(axis=1), np.arange(n))
 
 
 def _transient_chain(chain: sp.csr_matrix, unknown: np.ndarray) -> _Transient:
@@ -362,24 +420,25 @@ def _transient_chain(chain: sp.csr_matrix, unknown: np.ndarray) -> _Transient:
         shape=(idx.size, idx.size),
     )
     exit = np.bincount(row[~inside], weights=data[~inside], minlength=idx.size) / leave
-    return _Transient(jump=jump, exit=exit, leave=leave)
+    return _Transient(states=idx, jump=jump, exit=exit, leave=leave)
 
 
-def _reach(product: Any, pi: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix, np.ndarray]:
-    """``y`` of (3.8), the policy's chain, and the mask of unknown states (neither
-    success nor known to fail)."""
+def _reach(product: Any, pi: np.ndarray) -> tuple[np.ndarray, sp.csr_matrix, _Transient | None]:
+    """``y`` of (3.8), the policy's chain, and its jump chain among the unknown states
+    (neither success nor known to fail; None when there are none), whose factorised
+    blocks the expected steps reuse."""
     success = np.asarray(product.success, dtype=bool)
     chain = _chain(product, pi)  # no edges out of absorbing states: they do not matter here
     reach = can_reach(chain, success)
     unknown = reach & ~success
     y = success.astype(np.float64)
-    if unknown.any():
-        transient = _transient_chain(chain, unknown)
-        into_success = chain[unknown][:, success]
-        leave = transient.leave
-        b = np.asarray(into_success.sum(axis=1)).ravel() / leave
-        y[unknown] = np.clip(_solve_transient(transient, b), 0.0, 1.0)
-    return y, chain, unknown
+    if not unknown.any():
+        return y, chain, None
+    transient = _transient_chain(chain, unknown)
+    into_success = chain[unknown][:, success]
+    b = np.asarray(into_success.sum(axis=1)).ravel() / transient.leave
+    y[unknown] = np.clip(_solve_transient(transient, b), 0.0, 1.0)
+    return y, chain, transient
 
 
 def task_performance(product: Any, policy: Any) -> tuple[np.ndarray, float]:
@@ -427,21 +486,19 @@ def expected_steps_to_success(product: Any, policy: Any) -> float:
     Returns:
         ``Σ_s ρ m / Σ_s ρ y`` at the initial product states; ``inf`` when L_φ = 0.
     """
-    y, chain, unknown = _reach(product, check_policy(product, policy))
-    return _expected_steps(product, y, chain, unknown)
+    y, _, transient = _reach(product, check_policy(product, policy))
+    return _expected_steps(product, y, transient)
 
 
-def _expected_steps(
-    product: Any, y: np.ndarray, chain: sp.csr_matrix, unknown: np.ndarray
-) -> float:
+def _expected_steps(product: Any, y: np.ndarray, transient: _Transient | None) -> float:
     """:func:`expected_steps_to_success` from what :func:`_reach` found."""
     initial = np.asarray(product.initial)
     l_phi = float(initial @ y)
     if l_phi <= 0.0:
         return float("inf")
     m = np.zeros(product.num_states)
-    if unknown.any():
-        transient = _transient_chain(chain, unknown)
+    if transient is not None:
+        unknown = transient.states
         m[unknown] = _solve_transient(transient, y[unknown] / transient.leave)
     return float(initial @ m) / l_phi
 
@@ -539,12 +596,12 @@ def score_policy(product: Any, policy: Any, horizon: int) -> PolicyScores:
     """
     _check_steps("horizon", horizon)
     pi = check_policy(product, policy)
-    y, chain, unknown = _reach(product, pi)
+    y, chain, transient = _reach(product, pi)
     return PolicyScores(
         l_phi=float(np.asarray(product.initial) @ y),
         within_horizon=_within(product, chain, horizon),
         greedy_l_phi=task_performance(product, greedy_policy(pi))[1],
-        expected_steps=_expected_steps(product, y, chain, unknown),
+        expected_steps=_expected_steps(product, y, transient),
         horizon=int(horizon),
     )
 

@@ -46,11 +46,13 @@ SCORES = ("within_horizon", "l_phi", "greedy_l_phi", "expected_steps")
 
 def learner_names() -> list[str]:
     """Every learner the suite can run: TODIRL with its default reward, TODIRL with each
-    named reward model of :data:`irl.models.REWARD_MODELS`, memoryless MaxEnt IRL and
-    memory-based behaviour cloning."""
+    other named reward model of :data:`irl.models.REWARD_MODELS`, memoryless MaxEnt IRL
+    and memory-based behaviour cloning."""
+    from irl import TODIRL
     from irl.models import REWARD_MODELS
 
-    return ["todirl", *(f"todirl[{name}]" for name in REWARD_MODELS), "maxent", "bc"]
+    others = [f"todirl[{name}]" for name in REWARD_MODELS if name != TODIRL.default_model]
+    return ["todirl", *others, "maxent", "bc"]
 
 
 @dataclass(frozen=True)
@@ -145,56 +147,93 @@ def _summary(runs: list[list[dict[str, Any]]], expert_within: float) -> dict[str
     }
 
 
-def _run_family(
-    family: Family, config: SuiteConfig, learners: list[str], say: Callable[[str], None]
-) -> dict[str, Any]:
-    trains = [family.train(i) for i in range(config.train_layouts)]  # before the tests
-    tests = [family.test(j) for j in range(config.test_layouts)]
+def _held_out(family: Family, config: SuiteConfig) -> tuple[list[Any], list[Any]]:
+    """The training layouts and the held-out ones (the training layouts first: held-out
+    draws that repeat one are skipped, so every unit of a family sees the same tests)."""
+    trains = [family.train(i) for i in range(config.train_layouts)]
+    return trains, [family.test(j) for j in range(config.test_layouts)]
+
+
+def _expert_scores(family: Family, tests: list[Any]) -> list[dict[str, Any]]:
     truth, horizon = family.truth, family.score_horizon
-    expert_scores = [
+    return [
         score_policy(p, expert_policy(p, truth, gamma=family.gamma), horizon).to_json()
         for p in tests
     ]
-    expert_within = float(np.mean([s["within_horizon"] for s in expert_scores]))
+
+
+def _run_layout(
+    family: Family,
+    i: int,
+    config: SuiteConfig,
+    learners: list[str],
+    say: Callable[[str], None],
+) -> dict[str, Any]:
+    """Every repetition of training layout ``i``: demonstrations, every learner's fit and
+    its scores on the held-out layouts (and the expert's scores, with layout 0)."""
+    trains, tests = _held_out(family, config)
+    train, horizon = trains[i], family.score_horizon
+    t0 = time.perf_counter()
+    expert = _expert_scores(family, tests) if i == 0 else None
     scores: dict[str, list[list[dict[str, Any]]]] = {name: [] for name in learners}
     fit_time: dict[str, list[float]] = {name: [] for name in learners}
-    runs = []
-    for i, train in enumerate(trains):
-        for r in range(config.repetitions):
-            demos = expert_demonstrations(
-                train,
-                family.demos,
-                seed=1000 * i + r,
-                reward=truth,
-                horizon=family.horizon,
-                gamma=family.gamma,
+    for r in range(config.repetitions):
+        demos = expert_demonstrations(
+            train,
+            family.demos,
+            seed=1000 * i + r,
+            reward=family.truth,
+            horizon=family.horizon,
+            gamma=family.gamma,
+        )
+        for name in learners:
+            start = time.perf_counter()
+            model = _make_learner(name, family, r)
+            _fit(model, name, train, demos, config)
+            fit_time[name].append(time.perf_counter() - start)
+            run = [score_policy(p, model.policy(p), horizon).to_json() for p in tests]
+            scores[name].append(run)
+            within = np.mean([s["within_horizon"] for s in run])
+            say(
+                f"{family.name}: layout {i}, repetition {r}, {name}: "
+                f"success within {horizon} = {within:.3f}"
             )
-            runs.append({"train_layout": i, "repetition": r})
-            for name in learners:
-                t0 = time.perf_counter()
-                model = _make_learner(name, family, r)
-                _fit(model, name, train, demos, config)
-                fit_time[name].append(time.perf_counter() - t0)
-                scores[name].append(
-                    [score_policy(p, model.policy(p), horizon).to_json() for p in tests]
-                )
-                run = scores[name][-1]
-                within = np.mean([s["within_horizon"] for s in run])
-                say(
-                    f"{family.name}: layout {i}, repetition {r}, {name}: success within "
-                    f"{horizon} = {within:.3f} (expert {expert_within:.3f})"
-                )
+    return {
+        "layout": i,
+        "train_states": int(train.num_states),
+        "test_states": [int(p.num_states) for p in tests],
+        "expert": expert,
+        "scores": scores,
+        "fit_time": fit_time,
+        "time_s": time.perf_counter() - t0,
+    }
+
+
+def _family_result(
+    family: Family, config: SuiteConfig, learners: list[str], parts: list[dict[str, Any]]
+) -> dict[str, Any]:
+    """One family's entry of ``results.json`` from its training layouts' parts."""
+    parts = sorted(parts, key=lambda part: part["layout"])
+    (expert_scores,) = [part["expert"] for part in parts if part["expert"] is not None]
+    expert_within = float(np.mean([s["within_horizon"] for s in expert_scores]))
+    runs = [
+        {"train_layout": part["layout"], "repetition": r}
+        for part in parts
+        for r in range(config.repetitions)
+    ]
+    scores = {name: [run for part in parts for run in part["scores"][name]] for name in learners}
+    fit_time = {name: [t for part in parts for t in part["fit_time"][name]] for name in learners}
     return {
         "description": family.description,
         "task": family.task_text,
         "horizon": family.horizon,
-        "test_horizon": horizon,
+        "test_horizon": family.score_horizon,
         "demos": family.demos,
         "gamma": family.gamma,
         "beta": family.truth.beta,
         "size_transfer": family.size_transfer,
-        "train_states": [int(p.num_states) for p in trains],
-        "test_states": [int(p.num_states) for p in tests],
+        "train_states": [part["train_states"] for part in parts],
+        "test_states": parts[0]["test_states"],
         "runs": runs,
         "expert": {"per_test": expert_scores, "within_horizon": expert_within},
         "learners": {
@@ -205,27 +244,26 @@ def _run_family(
             }
             for name in learners
         },
+        "time_s": float(sum(part["time_s"] for part in parts)),
     }
 
 
-def _timed_family(family: Family, config: SuiteConfig, learners: list[str]) -> dict[str, Any]:
+def _layout_job(name: str, i: int, config: SuiteConfig, learners: list[str]) -> dict[str, Any]:
+    """One (family, training layout) unit, in this process or a worker on one thread."""
+    import torch
+
+    if config.jobs > 1:
+        torch.set_num_threads(1)
+    (family,) = build_families([name], quick=config.quick)
+    return _run_layout(family, i, config, learners, _say(config))
+
+
+def _say(config: SuiteConfig) -> Callable[[str], None]:
     def say(line: str) -> None:
         if config.progress:
             print(line, file=sys.stderr, flush=True)
 
-    t0 = time.perf_counter()
-    result = _run_family(family, config, learners, say)
-    result["wall_time_s"] = time.perf_counter() - t0
-    return result
-
-
-def _family_job(name: str, config: SuiteConfig, learners: list[str]) -> dict[str, Any]:
-    """One family in a worker process (``jobs > 1``), on one thread."""
-    import torch
-
-    torch.set_num_threads(1)
-    (family,) = build_families([name], quick=config.quick)
-    return _timed_family(family, config, learners)
+    return say
 
 
 def _write_partial(out: Path, data: dict[str, Any], names: list[str], start: float) -> None:
@@ -289,20 +327,32 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
         "complete": False,
     }
     names = [family.name for family in fams]
-    if config.jobs > 1 and len(fams) > 1:
+    by_name = {family.name: family for family in fams}
+    # the units are (family, training layout), the size transfer (the largest products)
+    # first, so that the workers stay busy to the end; a family is written when its last
+    # unit is in
+    first = sorted(names, key=lambda n: by_name[n].size_transfer, reverse=True)
+    units = [(n, i) for n in first for i in range(config.train_layouts)]
+    parts: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
+
+    def collect(n: str, part: dict[str, Any]) -> None:
+        parts[n].append(part)
+        if len(parts[n]) == config.train_layouts:
+            data["families"][n] = _family_result(by_name[n], config, learners, parts[n])
+            _write_partial(out, data, names, start)
+
+    if config.jobs > 1 and len(units) > 1:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         context = multiprocessing.get_context("spawn")  # no forked torch or BLAS state
-        with ProcessPoolExecutor(min(config.jobs, len(fams)), mp_context=context) as pool:
-            futures = {pool.submit(_family_job, n, config, learners): n for n in names}
+        with ProcessPoolExecutor(min(config.jobs, len(units)), mp_context=context) as pool:
+            futures = {pool.submit(_layout_job, n, i, config, learners): n for n, i in units}
             for future in as_completed(futures):
-                data["families"][futures[future]] = future.result()
-                _write_partial(out, data, names, start)
-    else:
-        for family in fams:
-            data["families"][family.name] = _timed_family(family, config, learners)
-            _write_partial(out, data, names, start)
+                collect(futures[future], future.result())
+    else:  # in this process: each family's layouts are built once, for all its units
+        for n, i in units:
+            collect(n, _run_layout(by_name[n], i, config, learners, _say(config)))
     data["families"] = {n: data["families"][n] for n in names}
     data["complete"] = True
     data["wall_time_s"] = time.perf_counter() - start

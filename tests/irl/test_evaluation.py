@@ -402,20 +402,30 @@ def test_a_two_cycle_left_rarely_splits_its_exits_exactly(eps):
     assert l_phi == pytest.approx((1 - eps) / (2 - eps), rel=1e-9)
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.integers(1, 12), st.integers(0, 2**32 - 1))
-def test_state_elimination_agrees_with_a_dense_solve(n, seed):
-    from irl.evaluation import _eliminate
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.sampled_from([0.03, 0.1, 0.6]), st.integers(0, 2**32 - 1))
+def test_state_elimination_agrees_with_a_dense_solve(n, density, seed):
+    """Dense and sparse chains: a sparse one fills in only inside the elimination's
+    envelope, which the solver's windows must cover."""
+    from irl.evaluation import _Elimination
 
     rng = np.random.default_rng(seed)
-    raw = rng.random((n, n + 2)) * (rng.random((n, n + 2)) < 0.6)
+    raw = rng.random((n, n + 2)) * (rng.random((n, n + 2)) < density)
     raw[:, n] += 0.05  # every state can leave towards success
     raw[np.arange(n), np.arange(n)] = 0.0
     raw /= raw.sum(axis=1, keepdims=True)
     jump, rhs, loss = raw[:, :n], raw[:, n], raw[:, n + 1]
     expected = np.linalg.solve(np.eye(n) - jump, rhs)
-    got = _eliminate(jump, rhs + loss, rhs)
-    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+    elimination = _Elimination(jump, rhs + loss)
+    np.testing.assert_allclose(elimination.solve(rhs), expected, rtol=1e-10, atol=1e-12)
+    # the elimination does not depend on the right-hand side: a second one reuses it
+    other = rng.random(n)
+    np.testing.assert_allclose(
+        elimination.solve(other),
+        np.linalg.solve(np.eye(n) - jump, other),
+        rtol=1e-10,
+        atol=1e-12,
+    )
 
 
 # --- chains that linger in a multi-state class they leave with tiny probability ---
@@ -516,20 +526,16 @@ def test_without_a_failure_state_a_lingering_policy_still_finishes(eps):
 def test_the_certificate_refuses_an_lu_answer_with_a_tiny_residual():
     """x = 0 has residual eps on a ring left with probability eps; it must not pass."""
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
 
-    from irl.evaluation import _certified
+    from irl.evaluation import _Block
 
     n, eps = 5, 1e-13
-    jump = sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * (1 - eps))
-    exit_mass = np.full(n, eps)
-    lu = spla.splu(sp.csc_matrix(sp.identity(n) - jump))
-    assert not _certified(jump, exit_mass, exit_mass, np.zeros(n), lu)
+    block = _Block(sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * (1 - eps)), np.full(n, eps))
+    assert not block.certified(block.exit, np.zeros(n))
+    assert block.solve(block.exit) is None  # nor the LU's own answer there
     # a well-conditioned system passes with the LU's own answer
-    jump = sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * 0.5)
-    exit_mass = np.full(n, 0.5)
-    lu = spla.splu(sp.csc_matrix(sp.identity(n) - jump))
-    assert _certified(jump, exit_mass, exit_mass, lu.solve(exit_mass), lu)
+    block = _Block(sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * 0.5), np.full(n, 0.5))
+    np.testing.assert_allclose(block.solve(block.exit), np.ones(n), rtol=1e-14)
 
 
 def _ring(n: int, eps: float):

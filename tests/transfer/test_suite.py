@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -41,6 +42,24 @@ def test_quick_suite_from_the_cli(tmp_path) -> None:
     assert data["commit"] is None or len(data["commit"]) == 40
 
 
+@pytest.mark.slow
+def test_workers_give_the_scores_of_one_process(tmp_path) -> None:
+    """The units (family, training layout) run in workers in any order; the family they
+    make up is the one a single process makes, run for run."""
+    config = SuiteConfig.quick_run(
+        families=("labelled",), learners=("todirl",), train_layouts=2, progress=False
+    )
+    one = run_transfer(tmp_path / "one", config).data["families"]["labelled"]
+    two = run_transfer(tmp_path / "two", replace(config, jobs=2)).data["families"]["labelled"]
+    assert one["runs"] == two["runs"] == [
+        {"train_layout": 0, "repetition": 0},
+        {"train_layout": 1, "repetition": 0},
+    ]
+    assert one["train_states"] == two["train_states"]
+    assert one["expert"] == two["expert"]
+    assert one["learners"]["todirl"]["per_run"] == two["learners"]["todirl"]["per_run"]
+
+
 def test_unknown_names_are_refused(tmp_path) -> None:
     from todirl.cli import main
 
@@ -57,9 +76,15 @@ def test_unknown_names_are_refused(tmp_path) -> None:
 def test_learner_names_cover_every_reward_model() -> None:
     from irl.models import REWARD_MODELS
 
+    from irl import TODIRL
+
     names = learner_names()
     assert {"todirl", "maxent", "bc"} <= set(names)
-    assert all(f"todirl[{m}]" in names for m in REWARD_MODELS)
+    # the default reward model runs once, as "todirl"; every other one by its name
+    others = set(REWARD_MODELS) - {TODIRL.default_model}
+    assert {f"todirl[{m}]" for m in others} <= set(names)
+    assert f"todirl[{TODIRL.default_model}]" not in names
+    assert len(names) == len(set(names)) == len(REWARD_MODELS) + 2
 
 
 @pytest.mark.parametrize("name", sorted(FAMILIES))
