@@ -541,15 +541,22 @@ class StageLevelReward(nn.Module):
     first stage, and on held-out layouts the agent stepped into hazards.
     :func:`build_reward_model` sets ``w`` from the product's DFA and the engine's γ.
 
-    **Live levels share one level unless the data say otherwise.** A live stage's
-    level is a shared level plus a deviation of its own, ``ℓ_q = s + δ_q``, and
+    **Live levels share one level unless the data insist.** A live stage's level is a
+    shared level plus a deviation of its own, ``ℓ_q = s + δ_q``, and
     :meth:`parameter_groups` gives the deviations a weight decay (``level_decay``)
-    the shared level and the absorbing stages' levels do not have. Demonstrations
-    of one layout can leave a stage's level unconstrained (on a DoorKey layout the
-    log-likelihood was the same with the last stage at −13 and at −7.6 a step, the
-    others at −3); unpenalised, the fit drifted there, and on layouts where that
-    stage lasts longer the agent never entered it. The decay settles such a
-    direction at the shared level and leaves the levels the data do fix.
+    the shared level and the absorbing stages' levels do not have. The engine
+    minimises the mean negative log-likelihood per demonstrated step, so a decay λ
+    charges a stage whose reward deviates by ``d = c · δ_q`` a step ``λ d² / (2c²)``
+    nats per demonstrated step; the default ``λ = c²`` is a standard normal prior on
+    each deviation, in reward units, at every step: a stage gets its own level only
+    where that buys more likelihood at every step of the demonstrations than it
+    costs. Demonstrations of one layout say little about the levels of stages they
+    cross quickly: on a DoorKey layout whose key, door and goal lie close together
+    the fit with a weak decay (λ = 1) put the key-carrying stage 0.3 a step below
+    the first one — harmless there, but on a 16 × 16 layout, where that stage lasts
+    tens of steps, the agent learnt not to pick the key up. On layouts like the
+    training one the prior changes nothing measurable; it is what lets the reward
+    carry to layouts where the stages last longer (docs/reward-models.md).
 
     Args:
         feature_dim: d (the features are read past, not used).
@@ -559,7 +566,9 @@ class StageLevelReward(nn.Module):
         stage_weights: ``w``, one positive weight per DFA state (default all 1).
         absorbing: the DFA states whose product states absorb (their level is their
             own, not the shared level plus a deviation); default none.
-        level_decay: the weight decay of the live stages' deviations.
+        level_decay: the weight decay λ of the live stages' deviations (default
+            ``level_scale²``: a standard normal prior on each deviation of the reward,
+            per demonstrated step).
     """
 
     #: the engines evaluate it once per state (see the module docstring)
@@ -576,12 +585,14 @@ class StageLevelReward(nn.Module):
         level_scale: float = 30.0,
         stage_weights: Sequence[float] | None = None,
         absorbing: Sequence[int] = (),
-        level_decay: float = 1.0,
+        level_decay: float | None = None,
     ) -> None:
         super().__init__()
         _check_widths(feature_dim, num_dfa_states, num_actions, stages=True)
         if not level_scale > 0:
             raise ValueError(f"level_scale must be positive; got {level_scale}")
+        if level_decay is None:
+            level_decay = level_scale**2
         if not (isinstance(level_decay, int | float) and 0 <= level_decay < np.inf):
             raise ValueError(f"level_decay must be a finite number >= 0; got {level_decay!r}")
         weights = [1.0] * int(num_dfa_states) if stage_weights is None else list(stage_weights)
