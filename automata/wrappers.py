@@ -344,7 +344,8 @@ class TaskWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.failure_reward = float(failure_reward)
         self.unknown_labels = unknown_labels
         self._label_columns = LabelColumns(task, self.table, unknown_labels)
-        self._columns = self._label_columns.cache
+        # looked up with the label as it comes: an unhashable one (a set) raises TypeError
+        self._columns: dict[Any, int] = self._label_columns.cache
         Q = self.table.num_states
         self.observation_mode = observation
         self.observation_space = task_observation_space(env.observation_space, Q, observation)
