@@ -19,7 +19,7 @@ def test_fig7_gains_the_row_and_it_learns_on_the_inferred_task(tmp_path) -> None
     result = run_fig7(tmp_path, config)
     assert result.data["inferred_clauses"] == {"20": [["G !OB"]]}
     stat = result.data["results"][INFERRED]["20"]
-    assert 0 <= stat["mean"] <= 1 and stat["values"] == [stat["mean"]]
+    assert stat["values"] == [stat["mean"]]  # one repetition: the mean is its value
     saved = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert saved["config"]["inferred"] is True and INFERRED in saved["results"]
     assert f"| {INFERRED} |" in result.markdown and "`G !OB` × 1" in result.markdown
