@@ -89,26 +89,25 @@ class ChainPattern:
     @property
     def diagonal(self) -> np.ndarray:
         """(N,) the position of each ``(x, x)`` in :meth:`values`."""
-        self._place()
-        assert self._diagonal is not None
-        return self._diagonal
+        return self._place()[1]
 
-    def _place(self) -> None:
-        if self._slot is not None:
-            return
-        n = self.pattern.shape[0]
-        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(self.pattern.indptr))
-        keys = rows * n + self.pattern.indices  # sorted: the pattern is canonical
-        state = (self._entry // self._num_actions).astype(np.int64)
-        self._slot = np.searchsorted(keys, state * n + self._col)
-        self._diagonal = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+    def _place(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each live transition's slot in the values, and each ``(x, x)``'s."""
+        if self._slot is None or self._diagonal is None:
+            n = self.pattern.shape[0]
+            rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(self.pattern.indptr))
+            keys = rows * n + self.pattern.indices  # sorted: the pattern is canonical
+            state = (self._entry // self._num_actions).astype(np.int64)
+            self._slot = np.searchsorted(keys, state * n + self._col)
+            self._diagonal = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+        return self._slot, self._diagonal
 
     def values(self, policy: np.ndarray) -> np.ndarray:
         """P_π's values on :attr:`pattern` (``pattern.nnz``,): 0 on absorbing rows and
         on diagonal entries without a self-transition."""
-        self._place()
+        slot, _ = self._place()
         weights = policy.reshape(-1)[self._entry] * self._probability
-        return np.bincount(self._slot, weights=weights, minlength=self.pattern.nnz)
+        return np.bincount(slot, weights=weights, minlength=self.pattern.nnz)
 
     def matrix(self, policy: np.ndarray) -> sp.csr_matrix:
         """P_π on the pattern as a CSR matrix (stored zeros included)."""
