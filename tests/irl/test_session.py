@@ -138,10 +138,11 @@ def _flat(engine) -> np.ndarray:
     return np.concatenate([p.detach().numpy().ravel() for p in engine.model.parameters()])
 
 
-def test_a_step_on_two_products_follows_the_sum_of_their_gradients(two_layouts):
+@pytest.mark.parametrize("engine", [TODIRL, MaxEntIRL])
+def test_a_step_on_two_products_follows_the_sum_of_their_gradients(two_layouts, engine):
     (p1, c1), (p2, c2) = two_layouts
     lr = 1e-3
-    model = TODIRL(
+    model = engine(
         "seed",
         gamma=GAMMA,
         seed=0,
@@ -160,7 +161,7 @@ def test_a_step_on_two_products_follows_the_sum_of_their_gradients(two_layouts):
 
     def total(at: np.ndarray) -> float:
         """L_1 + L_2 at the weights ``at``, on an engine of its own."""
-        clone = TODIRL("seed", gamma=GAMMA, model_dtype="float64", progress=False)
+        clone = engine("seed", gamma=GAMMA, model_dtype="float64", progress=False)
         clone.model, clone.layout = copy.deepcopy(model.model), model.layout
         offset = 0
         for p in clone.model.parameters():
