@@ -7,8 +7,10 @@ a position), and inputs whose cost grew quadratically or exponentially.
 
 from __future__ import annotations
 
+import importlib
 import os
 import time
+from functools import partial
 
 import pytest
 from hypothesis import given, settings
@@ -101,12 +103,15 @@ def test_a_chain_word_counts_one_level_per_letter():
         spec.parse("X" * (MAX_NESTING + 10) + " a")
 
 
-def test_a_long_chain_of_or_is_refused_fast():
+def test_a_long_chain_of_or_is_refused_before_parsing(monkeypatch):
     formula = " | ".join(["a"] * 250_000)  # about 1 MB
-    start = time.perf_counter()
+
+    def no_parser(*args):
+        raise AssertionError("a formula over the limit reached the parser")
+
+    monkeypatch.setattr(importlib.import_module("spec.parse"), "_build_parser", no_parser)
     with pytest.raises(SpecError, match="too long") as info:
         spec.compile(formula)
-    assert time.perf_counter() - start < 1.0
     assert str(MAX_FORMULA_CHARS) in info.value.message
 
 
@@ -126,17 +131,33 @@ def test_a_file_too_large_is_refused_before_parsing():
 # ----------------------------------------------------------------------------- linear time
 
 
+def _cpu_seconds(work, repeat: int = 3) -> float:
+    """The least CPU time of ``repeat`` runs of ``work()`` (CPU, not wall: other load
+    on the machine does not count)."""
+    times = []
+    for _ in range(repeat):
+        start = time.process_time()
+        work()
+        times.append(time.process_time() - start)
+    return min(times)
+
+
 def test_shared_definitions_cost_their_size_not_their_unfolding():
-    # d0 unfolds to 2^24 atoms; walked as a tree this took minutes
-    lines = "".join(f"let d{i} = d{i + 1} & d{i + 1}\n" for i in range(24))
+    # d0 unfolds to 2^depth atoms; walked as a tree this took minutes at depth 24. The
+    # cost of depth 24 over depth 12 is 2 if it is linear in the definitions, 2^12 if in
+    # the unfolding: the bound 16 sits far from both
+    def text(depth: int, body: str) -> str:
+        lines = "".join(f"let d{i} = d{i + 1} & d{i + 1}\n" for i in range(depth))
+        return f"{lines}let d{depth} = a\ntask t = {body}\n"
+
     for body in ("F d0", "{d0}"):
-        start = time.perf_counter()
-        tasks = spec.loads(f"{lines}let d24 = a\ntask t = {body}\n")
-        assert time.perf_counter() - start < 10
+        tasks = spec.loads(text(24, body))
         assert tasks["t"].atoms == ("a",)
         assert tasks["t"].dfa.accepts([{"a"}])
         assert not tasks["t"].dfa.accepts([set()])
-    tree = spec.parse_file(f"{lines}let d24 = a\ntask t = d0\n").tasks[0].formula
+        small, large = (_cpu_seconds(partial(spec.loads, text(d, body))) for d in (12, 24))
+        assert large < 16 * small, (body, small, large)
+    tree = spec.parse_file(text(24, "d0")).tasks[0].formula
     assert ast.atoms_of(tree) == ("a",)
     assert ast.is_propositional(tree)
     assert ast.tree_size(tree) == 2**25 - 1
@@ -144,10 +165,15 @@ def test_shared_definitions_cost_their_size_not_their_unfolding():
 
 @pytest.mark.slow
 def test_ten_thousand_tasks_parse_in_linear_time():
-    text = "atoms a\n" + "".join(f"task t{i} = a\n" for i in range(10_000))
-    start = time.perf_counter()
+    # 4x the tasks costs 4x if linear, 16x if quadratic (the scans that took 17-27 s at
+    # 10 000 tasks): the bound 8 is the geometric middle
+    def text(n: int) -> str:
+        return "atoms a\n" + "".join(f"task t{i} = a\n" for i in range(n))
+
+    small, large = (_cpu_seconds(partial(parse_file, text(n)), 1) for n in (2_500, 10_000))
+    assert large < 8 * small, (small, large)
+    text = text(10_000)
     tree = parse_file(text)
-    assert time.perf_counter() - start < 15  # quadratic scans took 17-27 s
     assert len(tree.tasks) == 10_000
     with pytest.raises(spec.SpecError, match="task 't3' is defined twice") as info:
         parse_file(text + "task t3 = a\n")
