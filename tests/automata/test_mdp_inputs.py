@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -148,12 +148,18 @@ def test_lossless_conversions_are_still_accepted():
 
 
 def test_an_absurd_size_is_refused_at_once():
-    start = time.perf_counter()
-    with pytest.raises(MDPError, match="initial distribution has shape"):
-        FiniteMDP.from_sparse(10**10, 2, [0], [0], [0], [1.0], [1.0], [None])
-    with pytest.raises(MDPError, match="initial distribution has shape"):
-        FiniteMDP.from_successors(10**10, 2, lambda s, a: [(1.0, 0)], [1.0], [None])
-    assert time.perf_counter() - start < 1.0  # nothing of size S*A was built
+    # nothing of size S*A is built: 2·10^10 entries would be gigabytes even at one bit
+    # each, and the refusal allocates less than a megabyte
+    tracemalloc.start()
+    try:
+        with pytest.raises(MDPError, match="initial distribution has shape"):
+            FiniteMDP.from_sparse(10**10, 2, [0], [0], [0], [1.0], [1.0], [None])
+        with pytest.raises(MDPError, match="initial distribution has shape"):
+            FiniteMDP.from_successors(10**10, 2, lambda s, a: [(1.0, 0)], [1.0], [None])
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 2**20, peak
 
 
 @pytest.mark.parametrize("bad", [float("nan"), 2.5, "10", True, 0, -3], ids=repr)
