@@ -4,11 +4,14 @@ Grammar (``|`` binds weakest, then ``&``, then ``!``)::
 
     expr   := conj ( ("|" | "||") conj )*
     conj   := unary ( ("&" | "&&") unary )*
-    unary  := ("!" | "~") unary | "(" expr ")" | NAME | INT | "@" NAME
+    unary  := ("!" | "~") unary | "(" expr ")" | NAME | QUOTED | INT | "@" NAME
 
-What a NAME, INT or ``@alias`` means is up to the caller (``resolve``): atom
-names and ``true``/``false`` in JSON guards; AP indices, ``t``/``f`` and
-aliases in HOA labels. Errors carry the 1-based column of the offending token.
+What a NAME, QUOTED name (``"door open"``: any characters but ``"`` and a line
+break, as the task language's quoted atoms), INT or ``@alias`` means is up to the
+caller (``resolve``): atom names and ``true``/``false`` in JSON guards; AP indices,
+``t``/``f`` and aliases in HOA labels. Errors carry the 1-based column of the
+offending token. A flat run of ``|`` or ``&`` is combined in one balanced fold
+(:func:`~automata.guards.disjunction`), so ``0 | 1 | … | 999`` costs n steps, not n².
 """
 
 from __future__ import annotations
@@ -18,13 +21,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from automata._deep import deep
-from automata.guards import Guard
+from automata.guards import Guard, conjunction, disjunction
 
 __all__ = ["MAX_NESTING", "ExprError", "Token", "parse", "tokenize"]
 
 _TOKEN = re.compile(
     r"\s*(?:(?P<op>&&|\|\||[&|!~()])|(?P<alias>@[0-9A-Za-z_\-]+)"
-    r"|(?P<int>\d+)|(?P<name>[A-Za-z_][A-Za-z0-9_.']*)|(?P<bad>\S)|$)"
+    r"|(?P<int>\d+)|(?P<name>[A-Za-z_][A-Za-z0-9_.']*)|(?P<quoted>\"[^\"\n]*\")|(?P<bad>\S)|$)"
 )
 MAX_NESTING = 2_000
 """The deepest nesting of ``!`` and parentheses a formula may have."""
@@ -41,7 +44,8 @@ class ExprError(ValueError):
 
 @dataclass(frozen=True, slots=True)
 class Token:
-    """One token: its kind (``op``, ``alias``, ``int``, ``name``, ``end``), text, column."""
+    """One token: its kind (``op``, ``alias``, ``int``, ``name``, ``quoted``, ``end``), its
+    text (a ``quoted`` token's without the quotes), its column."""
 
     kind: str
     text: str
@@ -60,7 +64,9 @@ def tokenize(text: str) -> list[Token]:
         kind = m.lastgroup
         if kind == "bad":
             raise ExprError(f"unexpected character {m.group(kind)!r}", m.start(kind) + 1)
-        if kind is not None:
+        if kind == "quoted":
+            append(Token(kind, m.group(kind)[1:-1], m.start(kind) + 1))
+        elif kind is not None:
             append(Token(kind, m.group(kind), m.start(kind) + 1))
     tokens.append(Token("end", "", len(text) + 1))
     return tokens
@@ -74,7 +80,7 @@ def parse(text: str, resolve: Resolver) -> Guard:
 
     Args:
         text: the formula.
-        resolve: maps a ``name``, ``int`` or ``alias`` token to its guard; it
+        resolve: maps a ``name``, ``quoted``, ``int`` or ``alias`` token to its guard; it
             raises :class:`ExprError` for a token it does not know.
 
     Returns:
@@ -102,18 +108,18 @@ def _parse(text: str, resolve: Resolver) -> Guard:
         return tok
 
     def expr() -> Guard:
-        g = conj()
+        terms = [conj()]
         while peek().text in ("|", "||"):
             advance()
-            g = g | conj()
-        return g
+            terms.append(conj())
+        return terms[0] if len(terms) == 1 else disjunction(terms)
 
     def conj() -> Guard:
-        g = unary()
+        factors = [unary()]
         while peek().text in ("&", "&&"):
             advance()
-            g = g & unary()
-        return g
+            factors.append(unary())
+        return factors[0] if len(factors) == 1 else conjunction(factors)
 
     depth = 0
 
@@ -130,7 +136,7 @@ def _parse(text: str, resolve: Resolver) -> Guard:
             g = ~unary() if tok.text != "(" else _group(tok)
             depth -= 1
             return g
-        if tok.kind in ("name", "int", "alias"):
+        if tok.kind in ("name", "quoted", "int", "alias"):
             return resolve(tok)
         if tok.kind == "end":
             raise ExprError("expected a formula, found the end", tok.column)

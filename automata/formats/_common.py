@@ -9,9 +9,25 @@ from automata.dfa import DFA
 from automata.errors import AutomatonError, FormatError
 from automata.guards import FALSE, TRUE, Guard, exclusive_care
 
-ATOM_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.']*$")
+IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_.']*")
+"""An atom a formula may name bare; any other is written in quotes (``"door open"``)."""
 CONSTANTS = {"true": TRUE, "false": FALSE}
 MAX_FILE_BYTES = 256 << 20  # the largest DFA file read
+ATOM_RULE = "a non-empty name without '\"' or a line break, as the task language allows"
+
+
+def is_atom_name(name: str) -> bool:
+    """Whether ``name`` can be an atom: what the task language accepts, bare or in
+    quotes (docs/syntax-compatibility.md)."""
+    return bool(name) and '"' not in name and "\n" not in name
+
+
+def spelling(name: str) -> str:
+    """An atom as a guard formula writes it: bare if an identifier other than a
+    constant, else in quotes."""
+    bare = IDENTIFIER.fullmatch(name) is not None and name not in CONSTANTS
+    return name if bare else f'"{name}"'
+
 
 Rows = tuple[tuple[tuple[Guard, int], ...], ...]
 

@@ -12,12 +12,17 @@ alive="alive")`` writes Spot's encoding instead (and the property
 ``todirl-alive``: the last AP is the alive proposition, so that ``from_hoa``
 knows). Edges carry explicit labels over AP
 indices (``[0&!1]``, ``[t]``). An exclusive alphabet is written as labels
-that are exact on the at-most-one letters (so the automaton is
+that hold exactly on the edge's at-most-one letters (so the automaton is
 deterministic for any tool) plus the property ``todirl-exclusive``, which
 only todirl reads (HOA lets tools ignore properties they do not know; the
 header ``todirl-exclusive: t`` is read as well);
 a reader without it sees a DFA over all subsets of the atoms that rejects
-any letter with two atoms — the same language.
+any letter with two atoms — the same language. Those labels stay linear in
+the atoms: two aliases, ``@atmost1`` (at most one AP holds; written once, as
+a balanced split of the APs, n log n symbols) and ``@some`` (one AP holds),
+and per edge ``@atmost1 & (3 | 7)`` or ``@atmost1 & !(0 | 2)`` and the like,
+naming the fewer of the edge's atoms and the others. (Sums of products of the
+letters would take n² symbols per state: a 1 000-atom DFA ran for minutes.)
 
 ``from_hoa`` accepts: one start state; state-based acceptance in set 0, or
 transition-based marks (accepted iff the last edge is marked; states are then
@@ -35,7 +40,7 @@ from __future__ import annotations
 
 import re
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,7 +48,7 @@ from automata._boolexpr import ExprError, Token, parse
 from automata._deep import deep
 from automata.dfa import DFA, show_letter
 from automata.errors import FormatError
-from automata.formats._common import ATOM_NAME, CONSTANTS, build, care_of, clip
+from automata.formats._common import ATOM_RULE, build, care_of, clip, is_atom_name
 from automata.guards import FALSE, TRUE, Guard, disjunction
 
 __all__ = ["from_hoa", "to_hoa"]
@@ -89,76 +94,123 @@ def to_hoa(dfa: DFA, *, name: str | None = None, alive: str | None = None) -> st
             sink reached on ``!alive`` from the final states.
 
     Returns:
-        The HOA text; ``from_hoa`` reads it back to an equal DFA.
+        The HOA text; ``from_hoa`` reads it back to an equal DFA. Its size is
+        linear in the atoms for exclusive alphabets (see the module docstring).
 
     Raises:
-        ValueError: ``alive`` is one of the DFA's atoms.
+        ValueError: ``alive`` is one of the DFA's atoms, or not an atom name.
     """
-    if alive is not None and (alive in dfa.atoms or not ATOM_NAME.match(alive)):
+    if alive is not None and (alive in dfa.atoms or not is_atom_name(alive)):
         raise ValueError(
             f"alive proposition {alive!r} must be a new atom name, not one of {list(dfa.atoms)}"
         )
-    index = {a: i for i, a in enumerate(dfa.atoms)}
-    care = dfa.care
-    if alive is not None:
-        return _to_hoa_alive(dfa, name, alive, index)
-    lines = ["HOA: v1"]
-    if name is not None:
-        lines.append(f"name: {_hoa_string(name)}")
-    lines.append('tool: "todirl"')
-    lines.append(f"States: {dfa.num_states}")
-    lines.append(f"Start: {dfa.initial}")
-    lines.append(f"AP: {len(dfa.atoms)}" + "".join(" " + _hoa_string(a) for a in dfa.atoms))
-    lines.append("acc-name: Buchi")
-    lines.append("Acceptance: 1 Inf(0)")
-    props = "properties: trans-labels explicit-labels state-acc deterministic"
-    props += " todirl-exclusive" if dfa.exclusive else " complete"
-    lines.append(props)
-    lines.append("--BODY--")
-    for q in range(dfa.num_states):
-        head = f"State: {q}"
-        if dfa.descriptions is not None:
-            head += " " + _hoa_string(dfa.descriptions[q])
-        if q in dfa.accepting:
-            head += " {0}"
-        lines.append(head)
-        for guard, target in dfa.edges[q]:
-            lines.append(f"[{_hoa_label(guard & care, index)}] {target}")
-    lines.append("--END--")
-    return "\n".join(lines) + "\n"
-
-
-def _to_hoa_alive(dfa: DFA, name: str | None, alive: str, index: dict[str, int]) -> str:
     n, k = dfa.num_states, len(dfa.atoms)
+    aliases, label = _labels(dfa)
+    aps = (*dfa.atoms, alive) if alive is not None else dfa.atoms
+    props = ["trans-labels", "explicit-labels", "state-acc", "deterministic"]
+    if alive is not None:
+        props.append("todirl-alive")
+    if dfa.exclusive:
+        props.append("todirl-exclusive")
+    elif alive is None:
+        props.append("complete")
     lines = ["HOA: v1"]
     if name is not None:
         lines.append(f"name: {_hoa_string(name)}")
     lines += [
         'tool: "todirl"',
-        f"States: {n + 1}",
+        f"States: {n if alive is None else n + 1}",
         f"Start: {dfa.initial}",
-        f"AP: {k + 1}" + "".join(" " + _hoa_string(a) for a in (*dfa.atoms, alive)),
+        f"AP: {len(aps)}" + "".join(" " + _hoa_string(a) for a in aps),
+        *aliases,
         "acc-name: Buchi",
         "Acceptance: 1 Inf(0)",
-        "properties: trans-labels explicit-labels state-acc deterministic todirl-alive"
-        + (" todirl-exclusive" if dfa.exclusive else ""),
+        "properties: " + " ".join(props),
+        "--BODY--",
     ]
-    lines.append("--BODY--")
     for q in range(n):
         head = f"State: {q}"
         if dfa.descriptions is not None:
             head += " " + _hoa_string(dfa.descriptions[q])
+        if alive is None and q in dfa.accepting:
+            head += " {0}"
         lines.append(head)
         for guard, target in dfa.edges[q]:
-            label = _hoa_label(guard & dfa.care, index)
-            label = str(k) if label == "t" else f"({label}) & {k}"
-            lines.append(f"[{label}] {target}")
-        if q in dfa.accepting:
+            text = label(guard)
+            if alive is not None:  # Spot's encoding: every letter of the trace has alive
+                text = str(k) if text == "t" else f"({text}) & {k}"
+            lines.append(f"[{text}] {target}")
+        if alive is not None and q in dfa.accepting:
             lines.append(f"[!{k}] {n}")
-    lines.append(f'State: {n} "end of the trace" {{0}}')
-    lines.append(f"[!{k}] {n}")
+    if alive is not None:
+        lines.append(f'State: {n} "end of the trace" {{0}}')
+        lines.append(f"[!{k}] {n}")
     lines.append("--END--")
     return "\n".join(lines) + "\n"
+
+
+def _labels(dfa: DFA) -> tuple[list[str], Callable[[Guard], str]]:
+    """The ``Alias:`` headers and the edge-label writer of ``dfa``: sums of products
+    for a full alphabet, and for an exclusive one the aliases and edge labels of the
+    module docstring, whose size is linear in the atoms."""
+    index = {a: i for i, a in enumerate(dfa.atoms)}
+    if not dfa.exclusive:
+        return [], lambda guard: _hoa_label(guard, index)
+    if len(dfa.atoms) <= 1:  # every assignment is a letter: nothing to exclude
+        return [], lambda guard: _hoa_label(guard & dfa.care, index)
+    every = list(range(len(dfa.atoms)))
+    aliases = [f"Alias: @atmost1 {_at_most_one(every)}", f"Alias: @some {_any(every)}"]
+
+    def label(guard: Guard) -> str:
+        singles, none = _exclusive_letters(guard, dfa.atoms)
+        inside = sorted(index[a] for a in singles)
+        outside = sorted(set(every).difference(inside))
+        if not outside:  # every letter but perhaps the empty one
+            return "@atmost1" if none else "@atmost1 & @some"
+        if len(outside) <= len(inside) or not inside:  # name the atoms the edge excludes
+            return "@atmost1 & " + ("" if none else "@some & ") + f"!{_any(outside)}"
+        return "@atmost1 & " + _any([*(["!@some"] if none else []), *map(str, inside)])
+
+    return aliases, label
+
+
+def _exclusive_letters(guard: Guard, atoms: tuple[str, ...]) -> tuple[set[str], bool]:
+    """The atoms ``p`` such that the letter ``{p}`` satisfies ``guard``, and whether the
+    empty letter does. An atom outside the guard's support reads like the empty
+    letter, so only the support is tried one by one."""
+    none = guard.evaluate(frozenset())
+    support = guard.support
+    singles = {p for p in support if guard.evaluate(frozenset((p,)))}
+    if none:
+        singles.update(a for a in atoms if a not in support)
+    return singles, none
+
+
+def _any(terms: Sequence[int | str]) -> str:
+    """``(0 | 3 | 7)``: one of them holds (in parentheses when more than one)."""
+    text = " | ".join(map(str, terms))
+    return text if len(terms) == 1 else f"({text})"
+
+
+def _at_most_one(indices: Sequence[int]) -> str:
+    """At most one of the APs holds, split in halves: none of the low half and at
+    most one of the high, or the other way round (n log n symbols; the pairwise form
+    would be n²). Every part says "at most one of these, none of those", whose BDD
+    is linear in any variable order, so a reader builds it in n log n steps."""
+    if len(indices) <= 1:
+        return "t"
+    if len(indices) == 2:
+        return f"!({indices[0]} & {indices[1]})"
+    half = len(indices) // 2
+    low, high = indices[:half], indices[half:]
+
+    def none_and_one(none: Sequence[int], one: Sequence[int]) -> str:
+        rest = _at_most_one(one)
+        if rest == "t":
+            return f"!{_any(none)}"
+        return f"!{_any(none)} & " + (f"({rest})" if " | " in rest else rest)
+
+    return f"({none_and_one(low, high)}) | ({none_and_one(high, low)})"
 
 
 _HOA_TOKEN = re.compile(
@@ -354,8 +406,8 @@ class _HoaReader:
                     )
                 self.aps = [_unquote(v.text) for v in names]
                 for ap in self.aps:
-                    if not ATOM_NAME.match(ap) or ap in CONSTANTS:
-                        raise self.error(f"AP name {ap!r} is not a valid atom name", tok)
+                    if not is_atom_name(ap):
+                        raise self.error(f"AP name {ap!r} is not an atom name ({ATOM_RULE})", tok)
                 if len(set(self.aps)) != len(self.aps):
                     raise self.error("'AP:' lists a proposition twice", tok)
             elif name == "Alias":

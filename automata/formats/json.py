@@ -17,9 +17,12 @@ Schema (``to_json`` / ``from_json``)::
       ]
     }
 
-An edge's guard is either ``"guard"``, a formula over the atoms (``!``, ``&``,
-``|``, parentheses, ``true``, ``false``; written *exactly*, not simplified
-under the exclusive rule, so that reading it back gives the same guard), or
+An atom is any non-empty name without ``"`` or a line break, as in the task
+language. An edge's guard is either ``"guard"``, a formula over the atoms (``!``,
+``&``, ``|``, parentheses, ``true``, ``false``; an atom that is not an identifier,
+or is named ``true`` or ``false``, in double quotes: ``"door open" & !O1``; written
+*exactly*, not simplified under the exclusive rule, so that reading it back gives
+the same guard), or
 ``"cubes"``, a list of conjunctions, each an object ``{atom: polarity}``
 (``[]`` is false, ``[{}]`` is true). ``to_json(dfa, guards="cubes")`` writes
 the second form. Guards must be pairwise disjoint and cover every letter of
@@ -33,6 +36,7 @@ a half-built automaton.
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Mapping
 from typing import Any, Literal
 
@@ -40,7 +44,7 @@ from automata._boolexpr import ExprError, Token, parse
 from automata._deep import deep
 from automata.dfa import DFA
 from automata.errors import FormatError
-from automata.formats._common import ATOM_NAME, CONSTANTS, build, clip
+from automata.formats._common import ATOM_RULE, CONSTANTS, build, clip, is_atom_name, spelling
 from automata.guards import Guard
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "from_json", "to_json"]
@@ -71,7 +75,7 @@ def to_json(dfa: DFA, *, guards: Literal["formula", "cubes"] = "formula", indent
         edges: list[dict[str, Any]] = []
         for guard, target in dfa.edges[q]:
             if guards == "formula":
-                edges.append({"guard": guard.to_formula(atoms=dfa.atoms), "target": target})
+                edges.append({"guard": _formula(guard, dfa.atoms), "target": target})
             else:
                 edges.append({"cubes": _cubes_of(guard), "target": target})
         entry: dict[str, Any] = {}
@@ -89,6 +93,23 @@ def to_json(dfa: DFA, *, guards: Literal["formula", "cubes"] = "formula", indent
         "states": states,
     }
     return json.dumps(doc, indent=indent, ensure_ascii=False) + "\n"
+
+
+def _formula(guard: Guard, atoms: tuple[str, ...]) -> str:
+    """``guard`` as an exact formula, atoms that are not identifiers (or are named like
+    a constant) in quotes: ``!"door open" & O1``.
+
+    :meth:`Guard.to_formula` writes names as they are; for a guard over such atoms it
+    is given the same guard over variables spelled with their quotes (no atom
+    contains a quote, so none is spelled like another), rebuilt from its exact cover.
+    """
+    quoted = {a: spelling(a) for a in guard.support if spelling(a) != a}
+    if not quoted:
+        return guard.to_formula(atoms=atoms)
+    spelled = Guard.from_cubes(
+        [(quoted.get(name, name), polarity) for name, polarity in cube] for cube in guard.cover()
+    )
+    return spelled.to_formula(atoms=[quoted.get(a, a) for a in atoms])
 
 
 def _fail(message: str, file: str | None = None, line: int | None = None) -> FormatError:
@@ -109,9 +130,12 @@ def _json_guard(
         def resolve(tok: Token) -> Guard:
             if tok.kind == "name" and tok.text in CONSTANTS:
                 return CONSTANTS[tok.text]
-            if tok.kind == "name" and tok.text in known:
+            if tok.kind in ("name", "quoted") and tok.text in known:
                 return Guard.atom(tok.text)
-            raise ExprError(f"unknown atom {tok.text!r} (atoms: {', '.join(atoms)})", tok.column)
+            if tok.kind in ("name", "quoted"):
+                listed = ", ".join(map(spelling, atoms))
+                raise ExprError(f"unknown atom {tok.text!r} (atoms: {listed})", tok.column)
+            raise ExprError(f"unexpected {tok.text!r} in a guard", tok.column)
 
         try:
             return parse(text, resolve)
@@ -206,10 +230,10 @@ def _from_json(text: str, file: str | None) -> DFA:
     if not isinstance(atoms_raw, list) or not all(isinstance(a, str) for a in atoms_raw):
         raise _fail("'atoms' must be a list of strings", file)
     for a in atoms_raw:
-        if not ATOM_NAME.match(a) or a in CONSTANTS:
-            raise _fail(f"'atoms': {a!r} is not a valid atom name", file)
+        if not is_atom_name(a):
+            raise _fail(f"'atoms': {a!r} is not an atom name ({ATOM_RULE})", file)
     if len(set(atoms_raw)) != len(atoms_raw):
-        dup = sorted({a for a in atoms_raw if atoms_raw.count(a) > 1})
+        dup = sorted(a for a, times in Counter(atoms_raw).items() if times > 1)
         raise _fail(f"'atoms' lists {dup} more than once", file)
     atoms = tuple(atoms_raw)
     exclusive = doc["exclusive"]

@@ -1,0 +1,78 @@
+"""DFA file formats on wide exclusive alphabets: JSON and HOA, written and read back.
+
+Run: ``.venv/bin/python -m benchmarks formats``.
+
+The automaton is the seed-like ordered task ``F(a1 & F(a2 & F a3)) & G !b`` over
+``n`` exclusive atoms (the other atoms are distractors), 5 states for every ``n``;
+``exclusive atoms p0 … p999`` is a documented size. For each ``n`` it prints the
+seconds of ``to_hoa`` / ``from_hoa`` / ``to_json`` / ``from_json`` and the HOA
+text's size, and, as the baseline in the same run, the size and writing time of
+the sum-of-products labels HOA used to carry (every letter of an edge written
+out: n² symbols a state), for the sizes where that stays short. Ratios are
+against the smallest ``n``: linear growth doubles with ``n``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from automata import formats
+from automata.dfa import DFA
+from automata.formats.hoa import _hoa_label
+from automata.guards import TRUE, Guard
+
+SIZES = (125, 250, 500, 1000, 2000)
+BASELINE_UP_TO = 250  # the sum-of-products labels grow as n²: beyond this they take long
+
+
+def wide_ordered(n: int) -> DFA:
+    """``F(a1 & F(a2 & F a3)) & G !b`` over ``a1, a2, a3, b`` and ``n - 4`` distractors,
+    with the guards the compiler gives it (``a1``, ``b``, ``!a1 & !b``, ...)."""
+    atoms = ("a1", "a2", "a3", "b", *(f"p{i}" for i in range(n - 4)))
+    a = [Guard.atom(f"a{i + 1}") for i in range(3)]
+    b = Guard.atom("b")
+    rows = [((a[i], i + 1), (b, 4), (~a[i] & ~b, i)) for i in range(3)]
+    rows += [((TRUE, 3),), ((TRUE, 4),)]
+    return DFA(atoms, True, tuple(rows), frozenset({3}))
+
+
+def _seconds(fn: Callable[[], object]) -> tuple[float, object]:
+    start = time.perf_counter()
+    value = fn()
+    return time.perf_counter() - start, value
+
+
+def _sum_of_products_chars(dfa: DFA) -> int:
+    index = {a: i for i, a in enumerate(dfa.atoms)}
+    return sum(len(_hoa_label(guard & dfa.care, index)) for row in dfa.edges for guard, _ in row)
+
+
+def main() -> None:
+    print(
+        f"{'n':>6} {'to_hoa s':>9} {'from_hoa s':>11} {'to_json s':>10} {'from_json s':>12}"
+        f" {'HOA chars':>10} {'ratio':>6} {'SOP chars':>10} {'SOP s':>7}"
+    )
+    first: int | None = None
+    for n in SIZES:
+        dfa = wide_ordered(n)
+        t_write, hoa = _seconds(lambda dfa=dfa: formats.to_hoa(dfa))
+        t_read, back = _seconds(lambda hoa=hoa: formats.from_hoa(hoa))
+        t_jwrite, text = _seconds(lambda dfa=dfa: formats.to_json(dfa))
+        t_jread, jback = _seconds(lambda text=text: formats.from_json(text))
+        assert jback == dfa and back.num_states == dfa.num_states
+        size = len(hoa)  # type: ignore[arg-type]
+        first = first or size
+        baseline = ""
+        if n <= BASELINE_UP_TO:
+            t_sop, chars = _seconds(lambda dfa=dfa: _sum_of_products_chars(dfa))
+            baseline = f" {chars:>10} {t_sop:>7.2f}"
+        print(
+            f"{n:>6} {t_write:>9.3f} {t_read:>11.3f} {t_jwrite:>10.3f} {t_jread:>12.3f}"
+            f" {size:>10} {size / first:>6.1f}{baseline}",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
