@@ -104,6 +104,8 @@ class Engine:
         self._deriv: dict[tuple[int, int], int] = {}
         self._nullable: dict[int, bool] = {0: False, 1: True}
         self._rnonempty: dict[int, int] = {}
+        self._upto: dict[int, tuple[int, int]] = {}  # r{0,k} node -> (r, k) (Engine.regex)
+        self._tails: dict[int, tuple[tuple[int, ...], int, int] | None] = {}  # Engine._tail
         self._support: dict[int, int] = {}
         self._rfirst: dict[int, int] = {}
         self._nnf: dict[tuple[int, bool], tuple[ast.Formula, int]] = {}
@@ -235,7 +237,43 @@ class Engine:
             return 0
         if len(flat) == 1:
             return next(iter(flat))
+        if self._upto:
+            flat = self._drop_shorter_tails(flat)
         return self._rnode(R_UNION, tuple(sorted(flat)))
+
+    def _drop_shorter_tails(self, flat: set[int]) -> set[int]:
+        """``flat`` without the members ``x ; r{0,j}`` that a member ``x ; r{0,k}`` with
+        ``k > j`` contains (r{0,j} ⊆ r{0,k}). The derivatives of a bounded repetition
+        whose body can end in more than one place ((a?;b?){1000}) are unions of such
+        tails, one per place: without this they grow with the bound."""
+        best: dict[tuple[tuple[int, ...], int], tuple[int, int]] = {}
+        kept: set[int] = set()
+        for p in flat:
+            tail = self._tail(p)
+            if tail is None:
+                kept.add(p)
+                continue
+            prefix, body, bound = tail
+            known = best.get((prefix, body))
+            if known is None or known[1] < bound:
+                best[prefix, body] = (p, bound)
+        kept.update(p for p, _ in best.values())
+        return kept
+
+    def _tail(self, r: int) -> tuple[tuple[int, ...], int, int] | None:
+        """``(prefix, body, k)`` when ``r`` is ``prefix ; body{0,k}`` with ``body{0,k}`` one
+        of the unrolled repetitions (``Engine.regex``); None otherwise."""
+        done = self._tails.get(r)
+        if done is None and r not in self._tails:
+            upto = self._upto.get(r)
+            if upto is not None:
+                done = ((), *upto)
+            elif self.rkind[r] == R_CAT:
+                left, right = self.rargs[r]
+                rest = self._tail(right)
+                done = None if rest is None else ((left, *rest[0]), rest[1], rest[2])
+            self._tails[r] = done
+        return done
 
     def r_star(self, arg: int) -> int:
         if arg in (0, 1):
@@ -424,8 +462,10 @@ class Engine:
                 # r{low,high} = r ; ... ; r (low times) ; (ε | r ; (ε | r ; ...)) (high-low times)
                 tail = self.r_star(r) if high is None else 1
                 if high is not None:
-                    for _ in range(high - low):
+                    for k in range(1, high - low + 1):
                         tail = self.r_union([1, self.r_cat(r, tail)])
+                        self._upto.setdefault(tail, (r, k))  # tail = r{0,k}
+                        self._tails.pop(tail, None)
                 for _ in range(low):
                     tail = self.r_cat(r, tail)
                 return tail
