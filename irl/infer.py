@@ -578,8 +578,9 @@ def infer_clauses(
         seed: the rollouts' random seed.
 
     Returns:
-        The refinements scoring above ``threshold``, best first, none the same task on
-        this MDP as a better one.
+        The refinements scoring above ``threshold``, best first (those whose evidence is
+        only absence after all the others), none the same task on this MDP as one
+        before it.
 
     Raises:
         DemonstrationsError: demonstrations that do not belong to ``mdp``.
@@ -672,11 +673,15 @@ def _report(
     threshold: float,
     chosen_clauses: Mapping[str, Clause],
 ) -> list[Refinement]:
-    """The refinements above the threshold, best first, compiled, one per task on this MDP."""
+    """The refinements above the threshold, compiled, one per task on this MDP.
+
+    Best first, except that refinements whose evidence is only absence come after all
+    the others: a clause the demonstrations could hardly have broken must not win.
+    """
     kept: list[Refinement] = []
-    for ref in sorted(found, key=lambda r: -r.score):
+    for ref in sorted(found, key=lambda r: (r.evidence.only_absence, -r.score)):
         if ref.score <= threshold:
-            break
+            continue
         if any(equivalent_on(mdp, ref.task, other.task) is None for other in kept):
             continue
         compiled = _refined_task(task, [chosen_clauses[c] for c in ref.clauses])

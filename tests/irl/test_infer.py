@@ -91,6 +91,7 @@ def test_the_left_out_safety_clause_comes_back(mdp: FiniteMDP, demos: Demonstrat
         equivalent(spec.compile(top.formula, atoms=ATOMS, exclusive=True).dfa, top.task.dfa) is None
     )
     assert [r.score for r in found] == sorted((r.score for r in found), reverse=True)
+    assert not any(r.evidence.only_absence for r in found)
 
 
 def test_plain_state_trajectories_say_the_same(mdp: FiniteMDP, demos: Demonstrations) -> None:
@@ -134,6 +135,30 @@ def test_evidence_that_is_only_absence_is_flagged_and_does_not_win() -> None:
     rare = by_clause[("G !rare",)]
     assert rare.evidence.only_absence and rare.evidence.expected_violations < 1
     assert rare.score < 0 < rare.evidence.prior
+    flags = [r.evidence.only_absence for r in found]
+    assert flags == sorted(flags)  # evidence that is only absence is ranked last
+
+
+def test_the_prior_is_normalised_over_the_candidates() -> None:
+    """C = Σ (λ|c| + log Z) + k log 2, Z = Σ_candidates e^(−λ|c|): written out by hand."""
+    import math
+
+    from irl.infer import prior_charge
+
+    clauses = {c.text: c for c in candidate_clauses(task("F goal"))}
+    safety, precedence = clauses["G !bad"], clauses["!bad U goal"]
+    assert (safety.size, precedence.size) == (3, 4)
+    two = [safety, precedence]
+    z = math.exp(-3 * 1.5) + math.exp(-4 * 1.5)
+    assert prior_charge([safety], two, 1.5) == pytest.approx(4.5 + math.log(z) + math.log(2))
+    assert prior_charge(two, two, 1.5) == pytest.approx(10.5 + 2 * math.log(z) + 2 * math.log(2))
+    # one candidate: the clause is certain once one is added; only the odds of adding it
+    assert prior_charge([safety], [safety], 1.5) == pytest.approx(math.log(2))
+    # more candidates, a larger charge for the same clause
+    every = list(clauses.values())
+    assert prior_charge([safety], every, 1.5) > prior_charge([safety], two, 1.5)
+    with pytest.raises(ValueError, match="one of the candidates"):
+        prior_charge([precedence], [safety], 1.5)
 
 
 # --------------------------------------------------------------------------- candidates
@@ -246,7 +271,8 @@ def test_every_refinement_is_a_refinement_with_its_evidence_recounted(
         tolerance=0.9, rollouts=20, refit=2,
     )  # fmt: skip
     assume(found)  # (hypothesis fails the test if this rarely holds: no vacuous passes)
-    assert [r.score for r in found] == sorted((r.score for r in found), reverse=True)
+    ranks = [(r.evidence.only_absence, -r.score) for r in found]
+    assert ranks == sorted(ranks)  # best first, only-absence evidence last
     for ref in found:
         assert includes(given_task.dfa, ref.task.dfa)  # only ever stronger
         assert ref.evidence.violated_by == reference_broken(given_task, ref.task, mdp, demos)
