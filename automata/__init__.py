@@ -10,7 +10,14 @@ from importlib import import_module
 from typing import TYPE_CHECKING, Any
 
 from automata.dfa import DFA
-from automata.errors import AutomatonError, FormatError, LabelError, MDPError, SpecError
+from automata.errors import (
+    AutomatonError,
+    FormatError,
+    LabelError,
+    MDPError,
+    SpecError,
+    TodirlError,
+)
 from automata.guards import FALSE, TRUE, Guard, exclusive_care
 from automata.minimize import minimize
 
@@ -78,6 +85,7 @@ __all__ = [
     "MDPError",
     "ProductMDP",
     "SpecError",
+    "TodirlError",
     "complement",
     "difference",
     "equivalent",

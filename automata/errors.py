@@ -1,14 +1,38 @@
-"""Errors of the automata layer, and the root of every user-input error.
+"""The root of every todirl error, its located input-error branch, and the automata
+layer's own errors.
 
+Hierarchy (``todirl.Error`` is :class:`TodirlError`)::
+
+    TodirlError                      every error todirl raises on purpose
+    ├── SpecError (ValueError)       a mistake in what a user wrote, located: file,
+    │   │                            line, column and the line with a caret
+    │   ├── LabelError, FormatError  (here); spec.errors' task-language errors
+    ├── AutomatonError (ValueError)  a DFA built from inconsistent parts (state, edge)
+    ├── MDPError (ValueError)        an MDP given with wrong shapes or probabilities
+    ├── RenderError (RuntimeError)   automata.render: ``dot`` failed or is missing
+    ├── LayoutError (ValueError)     gridworld.layouts, irl.models
+    ├── DemonstrationsError, CheckpointError (ValueError)   irl.demos, irl.checkpoint
+
+The root lives in ``automata``, the lowest layer, so that ``spec``, ``irl`` and
+``gridworld`` can subclass it without importing one another; each class keeps
+its builtin base, so ``except ValueError`` (or ``RuntimeError``) still catches
+it. The command line catches :class:`TodirlError` once: one line, exit 2.
 ``SpecError`` lives here (not in ``spec``) because ``automata`` also reads what
 users write — traces, DFA files in JSON or HOA — and must not import ``spec``.
-``spec`` re-exports it and adds subclasses for the task language.
 """
 
 from __future__ import annotations
 
 
-class SpecError(ValueError):
+class TodirlError(Exception):
+    """The root of every error todirl raises on purpose (``todirl.Error``).
+
+    Anything else escaping a todirl function — a ``TypeError`` from the
+    standard library, say — is a bug to report, not a mistake in the input.
+    """
+
+
+class SpecError(TodirlError, ValueError):
     """A mistake in something a user wrote: a task file, a trace, a DFA file.
 
     Args:
@@ -76,7 +100,7 @@ class FormatError(SpecError):
     """A DFA file (JSON, HOA) that does not describe a valid automaton."""
 
 
-class AutomatonError(ValueError):
+class AutomatonError(TodirlError, ValueError):
     """A DFA built from inconsistent parts (overlapping or missing guards, bad targets).
 
     Args:
@@ -91,5 +115,5 @@ class AutomatonError(ValueError):
         super().__init__(message)
 
 
-class MDPError(ValueError):
+class MDPError(TodirlError, ValueError):
     """An MDP given with wrong shapes, probabilities that are not distributions, or bad labels."""

@@ -43,6 +43,7 @@ from pathlib import Path
 
 from automata.atomic import write_atomic
 from automata.dfa import DFA
+from automata.errors import TodirlError
 
 __all__ = ["FORMATS", "DotNotFoundError", "RenderError", "edge_labels", "render", "to_dot"]
 
@@ -53,7 +54,7 @@ _INSTALL_HINT = (
 )
 
 
-class RenderError(RuntimeError):
+class RenderError(TodirlError, RuntimeError):
     """``dot`` failed to render a picture (its message is included)."""
 
 

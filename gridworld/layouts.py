@@ -22,6 +22,7 @@ from functools import cache
 
 import numpy as np
 
+from automata.errors import TodirlError
 from gridworld.grid import OBJECT_COLOUR, Category, Cell, Colour, TemporalGridWorld
 
 GRID_SIZE: tuple[int, int] = (12, 12)
@@ -51,7 +52,7 @@ _PLUS = ((-1, 0), (0, -1), (0, 0), (0, 1), (1, 0))
 _DIAGONALS = ((-1, -1), (-1, 1), (1, -1), (1, 1))
 
 
-class LayoutError(ValueError):
+class LayoutError(TodirlError, ValueError):
     """Placed objects and obstacles that do not give the intended categories."""
 
 

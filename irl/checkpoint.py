@@ -48,6 +48,7 @@ from torch.nn.modules.module import (
 )
 
 from automata.atomic import atomic_writer
+from automata.errors import TodirlError
 
 try:
     import fcntl
@@ -71,7 +72,7 @@ CHECKPOINT_VERSION = 2
 _READS_VERSIONS = (1, 2)  # version 1: no checksum
 
 
-class CheckpointError(ValueError):
+class CheckpointError(TodirlError, ValueError):
     """A checkpoint file that cannot be read, or does not fit what it is loaded into."""
 
 

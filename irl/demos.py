@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from automata.atomic import atomic_writer
+from automata.errors import TodirlError
 from automata.npz import read_npz
 from irl.evaluation import can_reach, check_policy, policy_chain
 
@@ -28,7 +29,7 @@ FORMAT_VERSION = 1
 """Version number written into saved demonstration files."""
 
 
-class DemonstrationsError(ValueError):
+class DemonstrationsError(TodirlError, ValueError):
     """Demonstrations that are inconsistent, or a file that does not hold valid ones."""
 
 

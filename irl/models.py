@@ -29,6 +29,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from automata.errors import TodirlError
+
 __all__ = [
     "MODEL_CLASSES",
     "REWARD_MODELS",
@@ -50,7 +52,7 @@ __all__ = [
 ]
 
 
-class LayoutError(ValueError):
+class LayoutError(TodirlError, ValueError):
     """A product whose features, DFA or actions do not match what a model was trained on."""
 
 

@@ -6,8 +6,10 @@ the command bodies). Only ``spec`` and ``automata`` are imported at start-up,
 so ``todirl compile`` starts fast.
 
 Exit codes: 0 ok; 1 a negative answer (trace rejected, automata not
-equivalent, ``diff`` found a difference); 2 a mistake in the input (the
-``SpecError`` message: a task file, trace, DFA file) or in the command line.
+equivalent, ``diff`` found a difference); 2 a mistake in the input or in the
+command line: every todirl error (``todirl.Error``: a task file, a trace, a DFA
+file, an MDP, a checkpoint, ...) of any command is caught once, by the command
+group, and printed as ``Error: ...``.
 """
 
 from __future__ import annotations
@@ -24,9 +26,9 @@ import click
 
 from automata import formats, ops
 from automata.dfa import DFA
-from automata.errors import MDPError, SpecError
+from automata.errors import SpecError, TodirlError
 from automata.render import FORMATS as PICTURE_FORMATS
-from automata.render import RenderError, render
+from automata.render import render
 from todirl.commands import UserError
 from todirl.commands.demo import demo
 from todirl.commands.experiment import experiment
@@ -77,18 +79,15 @@ def _warning_printer(fallback: Callable[..., None]) -> Callable[..., None]:
 
 
 def _run(action: Callable[[], bool]) -> None:
-    """Run a command body: map user errors to exit 2 and negative answers to exit 1;
-    the task language's warnings go to stderr as ``Warning: ...``."""
+    """Run a command body: a file the system refuses is exit 2 (todirl's own errors are
+    the command group's), a negative answer exit 1, a reader gone quiet; the task
+    language's warnings go to stderr as ``Warning: ...``."""
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _warning_printer(warnings.showwarning)
             # shown whatever -W says (SpecWarning is a UserWarning; spec loads lazily)
             warnings.simplefilter("default", UserWarning)
             ok = action()
-    except (SpecError, MDPError) as err:
-        raise _fail(str(err)) from None
-    except RenderError as err:
-        raise _fail(str(err)) from None
     except BrokenPipeError:
         _quiet_broken_pipe()
     except OSError as err:
@@ -213,7 +212,21 @@ def summary(loaded: Loaded, *, states: bool = False) -> str:
 # --------------------------------------------------------------------------- the group
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+class _Commands(click.Group):
+    """The command group: a todirl error escaping any command (``todirl.Error``, the
+    root of them all) becomes one ``Error: ...`` line and exit 2."""
+
+    def invoke(self, ctx: click.Context) -> object:
+        try:
+            return super().invoke(ctx)
+        except TodirlError as err:
+            raise _fail(str(err)) from None
+
+
+@click.group(
+    cls=_Commands,
+    context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
+)
 @click.version_option(package_name="todirl", message="todirl %(version)s")
 def main() -> None:
     """todirl: task-oriented deep inverse reinforcement learning.

@@ -161,9 +161,8 @@ def infer(
       todirl infer grid.task -t incomplete --mdp train.npz --demos demos.npz --write new
     """
     import spec
-    from automata.errors import MDPError, SpecError
     from automata.mdp import FiniteMDP
-    from irl.demos import Demonstrations, DemonstrationsError
+    from irl.demos import Demonstrations
     from irl.infer import infer_clauses
 
     if out is not None and write != "new":
@@ -197,7 +196,7 @@ def infer(
                 raise UserError(f"--pick {pick}: only {len(found)} refinement(s) proposed")
             target, name = write_refinement(taskfile, task, found[pick - 1], mode=write, out=out)
             click.echo(f"wrote task {name} to {target}")
-    except (SpecError, MDPError, DemonstrationsError, FileExistsError) as err:
+    except FileExistsError as err:  # todirl errors: the command group prints them
         raise UserError(str(err)) from None
     except OSError as err:
         raise UserError(f"{err.filename or ''}: {err.strerror or err}".lstrip(": ")) from None
