@@ -7,8 +7,9 @@ language section states them:
 
 - a formula nests at most ``MAX_NESTING`` operators deep (``a & b & … & z`` is one
   level per ``&``; parentheses alone add none);
-- a formula given as a string (``spec.compile``, ``spec.parse``) has at most
-  ``MAX_FORMULA_CHARS`` characters, and a task file at most ``MAX_FILE_BYTES`` bytes;
+- a formula given as a string (``spec.compile``, ``spec.parse``), and a ``let`` or
+  ``task`` statement of a task file (comments aside), has at most ``MAX_FORMULA_CHARS``
+  characters, and a task file at most ``MAX_FILE_BYTES`` bytes;
 - a task file is a regular file (a FIFO or a device would block or never end);
 - repetition bounds ``r{m,n}`` are at most ``spec.parse.MAX_REPEAT``.
 """
@@ -16,6 +17,7 @@ language section states them:
 from __future__ import annotations
 
 import os
+import re
 
 from lark import Token, Tree
 
@@ -38,10 +40,13 @@ MAX_FILE_BYTES = 4 << 20
 
 def check_text_size(text: str, file: str | None, whole_file: bool) -> None:
     """Refuse a formula over ``MAX_FORMULA_CHARS`` characters or a file's text over
-    ``MAX_FILE_BYTES`` (before parsing: Lark reads about 100 000 tokens a second).
+    ``MAX_FILE_BYTES``, or a file with a ``let`` or ``task`` statement over
+    ``MAX_FORMULA_CHARS`` characters besides its comments (before parsing: Lark reads
+    about 100 000 tokens a second, so a 1 MB formula in a file took 9 s to refuse).
 
     Raises:
-        SpecError: the text is too long, with both sizes.
+        SpecError: the text is too long, with both sizes (a statement: with its line,
+            column and source line).
     """
     if whole_file:
         if len(text) > MAX_FILE_BYTES:  # characters: at least one byte each
@@ -50,11 +55,52 @@ def check_text_size(text: str, file: str | None, whole_file: bool) -> None:
                 f"{MAX_FILE_BYTES} bytes",
                 file=file,
             )
+        if len(text) > MAX_FORMULA_CHARS:  # else no statement can be too long
+            _check_statement_sizes(text, file)
     elif len(text) > MAX_FORMULA_CHARS:
         raise SpecError(
             f"the formula is too long: {len(text)} characters, at most {MAX_FORMULA_CHARS}",
             file=file,
         )
+
+
+# What starts a statement, as Lark's lexer sees it: strings and comments first, so that
+# a keyword inside them starts nothing. Over-eager splits (a keyword where the grammar
+# would reject it) only make the pieces shorter: the file then goes to Lark as before.
+_STATEMENT_START = re.compile(
+    r'"[^"\n]*"|#[^\n]*|(?<![A-Za-z0-9_.])(exclusive|atoms|let|task|label|ignore|syntax)'
+    r"(?![A-Za-z0-9_.])"
+)
+
+
+def _check_statement_sizes(text: str, file: str | None) -> None:
+    """Refuse the first ``let`` or ``task`` statement over ``MAX_FORMULA_CHARS``
+    characters, comments not counted (one pass over the text, no parsing)."""
+    start, keyword, comments = 0, None, 0
+
+    def check(end: int) -> None:
+        if keyword in ("let", "task") and end - start - comments > MAX_FORMULA_CHARS:
+            line = text.count("\n", 0, start) + 1
+            line_start = text.rfind("\n", 0, start) + 1
+            line_end = text.find("\n", start)
+            raise SpecError(
+                f"the {keyword} statement is too long: {end - start - comments} characters "
+                f"(comments aside), at most {MAX_FORMULA_CHARS} for a formula "
+                "(spec.limits.MAX_FORMULA_CHARS; split it into 'let' definitions)",
+                file=file,
+                line=line,
+                column=start - line_start + 1,
+                source_line=text[line_start : line_end if line_end >= 0 else len(text)],
+            )
+
+    for match in _STATEMENT_START.finditer(text):
+        if match.group(1) is None:
+            if match.group(0).startswith("#"):
+                comments += match.end() - match.start()
+            continue
+        check(match.start())
+        start, keyword, comments = match.start(), match.group(1), 0
+    check(len(text))
 
 
 def check_nesting(tree: Tree, text: str, file: str | None) -> None:

@@ -115,6 +115,46 @@ def test_a_long_chain_of_or_is_refused_before_parsing(monkeypatch):
     assert str(MAX_FORMULA_CHARS) in info.value.message
 
 
+def test_a_long_formula_in_a_file_is_refused_before_parsing(monkeypatch):
+    # 9 s of Lark before the nesting check refused it; now one scan of the text
+    formula = " | ".join(["a"] * 250_000)  # about 1 MB
+    text = f"atoms a  # {'task ' * 30_000}\nlet b = a\n  task t = {formula}\ntask u = a\n"
+
+    def no_parser(*args):
+        raise AssertionError("a statement over the limit reached the parser")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(importlib.import_module("spec.parse"), "_build_parser", no_parser)
+        with pytest.raises(SpecError, match="task statement is too long") as info:
+            spec.loads(text, file="big.task")
+        with pytest.raises(SpecError, match="let statement is too long") as let_info:
+            spec.loads(f"let d = {formula}\ntask t = d")
+    err = info.value
+    assert (err.file, err.line, err.column) == ("big.task", 3, 3)
+    assert str(MAX_FORMULA_CHARS) in err.message and "MAX_FORMULA_CHARS" in err.message
+    assert err.source_line is not None and err.source_line.startswith("  task t = a | a")
+    assert let_info.value.line == 1
+
+
+def test_statements_are_measured_one_by_one_comments_and_strings_aside():
+    # many statements, a long comment inside one, keywords inside strings and comments:
+    # together far over the limit, each under it
+    comment = "# " + "task let " * (MAX_FORMULA_CHARS // 9 + 10)
+    many = "".join(f"task t{i} = F a{i % 7}\n" for i in range(MAX_FORMULA_CHARS // 12))
+    atoms = 'atoms a0 a1 a2 a3 a4 a5 a6 "task let"'
+    text = f'{atoms}\ntask long = F a0 {comment}\n & F "task let"\n{many}'
+    assert len(text) > 2 * MAX_FORMULA_CHARS
+    tasks = spec.loads(text)
+    assert tasks["long"].dfa.accepts([{"a0"}, {"task let"}])
+    assert not tasks["long"].dfa.accepts([{"a0"}])
+    # just over the limit: refused; just under: read
+    statement = "task t = F a" + " " * (MAX_FORMULA_CHARS - 12)
+    assert len(statement) == MAX_FORMULA_CHARS
+    assert spec.loads(statement)["t"].atoms == ("a",)
+    with pytest.raises(SpecError, match="too long"):
+        spec.loads(statement + " ")
+
+
 def test_a_chain_of_or_in_a_file_is_nested_too_deeply_with_its_line():
     text = "task t = " + " | ".join(["a"] * (MAX_NESTING + 100))
     with pytest.raises(TaskSyntaxError, match="nested too deeply") as info:
