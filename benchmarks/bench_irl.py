@@ -8,8 +8,10 @@ Usage: ``python -m benchmarks irl`` (720 to 50 000 states) or
 For each product size it reports seconds per training step of
 
 * the engine (``TODIRL``: warm-started soft VI, one adjoint solve, one backward
-  pass), the mean over steps 2..k of a short training run, and the first (cold)
-  step; with ``--eval-every k`` the steps include the evaluation of L_φ on the
+  pass): the first (cold) step, then the mean of steps 2..k (a second ``fit``
+  that continues on the same product) in seconds and in the process's CPU
+  seconds (on a busy host the steadier measure for comparing two engines);
+  with ``--eval-every k`` the steps include the evaluation of L_φ on the
   training product every k steps, as ``fit`` does by default (k = 10);
 * baseline (a): autograd through an unrolled soft value iteration to the same
   tolerance (:func:`irl.adjoint.unrolled_log_likelihood`), one cold step, only
@@ -115,6 +117,7 @@ class Row:
     states: int
     engine_step: float
     engine_cold: float
+    engine_cpu: float
     vi_iters: float
     engine_peak_mb: float
     unrolled_step: float | None
@@ -191,7 +194,10 @@ def bench_size(
         model_dtype=model_dtype,
         vi_tol=1e-8 if dtype == "float64" else 1e-5,
     )
-    history = engine.fit(prod, counts, iterations=steps)
+    cold = engine.fit(prod, counts, iterations=1)  # the first step (and the set-up)
+    cpu = time.process_time()
+    history = engine.fit(prod, counts, iterations=max(steps - 1, 1))  # warm: continues
+    cpu = (time.process_time() - cpu) / history.steps
     times = np.diff([0.0, *history.wall_time])
     engine_peak = _peak(device, base)
     unrolled = unrolled_iters = unrolled_peak = None
@@ -229,9 +235,10 @@ def bench_size(
     return Row(
         target=target,
         states=prod.num_states,
-        engine_step=float(np.mean(times[1:])) if len(times) > 1 else float(times[0]),
-        engine_cold=float(times[0]),
-        vi_iters=float(np.mean(history.vi_iterations[1:])),
+        engine_step=float(np.mean(times)),
+        engine_cold=float(cold.wall_time[0]),
+        engine_cpu=cpu,
+        vi_iters=float(np.mean(history.vi_iterations)),
         engine_peak_mb=engine_peak,
         unrolled_step=unrolled,
         unrolled_iters=unrolled_iters,
@@ -271,7 +278,8 @@ def main(argv: list[str] | None = None) -> None:
         f"diagonal blocks have up to {LU_MAX_STATES} states)"
     )
     print(
-        f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'VI it':>6} {'peak MB':>8} "
+        f"{'target':>8} {'N':>8} {'step s':>9} {'cold s':>8} {'cpu s':>8} {'VI it':>6} "
+        f"{'peak MB':>8} "
         f"{'unrolled s':>11} {'unr it':>7} {'unr MB':>8} {'speed-up':>9}"
     )
     for target in (int(x) for x in args.sizes.split(",")):
@@ -292,6 +300,7 @@ def main(argv: list[str] | None = None) -> None:
         ratio = "-" if row.unrolled_step is None else f"{row.unrolled_step / row.engine_step:.0f}x"
         print(
             f"{row.target:>8} {row.states:>8} {row.engine_step:>9.4f} {row.engine_cold:>8.3f} "
+            f"{row.engine_cpu:>8.4f} "
             f"{row.vi_iters:>6.0f} {row.engine_peak_mb:>8.0f} {unr:>11} {unr_it:>7} "
             f"{unr_mb:>8} {ratio:>9}",
             flush=True,
