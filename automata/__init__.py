@@ -3,7 +3,9 @@
 The DFA core is imported eagerly; the MDP layer (scipy), the operations, the
 formats and the renderer on first use, so that ``import automata`` — and with
 it ``todirl compile`` — stays fast. (The MDP × task product lives in
-``automata.product_mdp``, so that ``automata.product`` is only ever the function.)
+``automata.product_mdp``, so that ``automata.product`` is only ever the function;
+the DFA × DFA one is ``automata.ops.synchronous_product``. ``automata.minimize`` is
+the module: minimise with ``automata.minimize.minimize(dfa)``.)
 """
 
 from importlib import import_module
@@ -19,7 +21,6 @@ from automata.errors import (
     TodirlError,
 )
 from automata.guards import FALSE, TRUE, Guard, exclusive_care
-from automata.minimize import minimize
 
 if TYPE_CHECKING:
     from automata.formats import from_hoa, from_json, to_hoa, to_json, to_networkx
@@ -95,7 +96,6 @@ __all__ = [
     "includes",
     "intersection",
     "is_empty",
-    "minimize",
     "product",
     "shortest_accepted",
     "symmetric_difference",

@@ -1,7 +1,8 @@
 """Boolean operations, emptiness, inclusion and equivalence of DFAs — all by one product.
 
 Every binary operation here is the same breadth-first search over the reachable
-pairs of states of two DFAs (:func:`product`); intersection, union, difference
+pairs of states of two DFAs (:func:`synchronous_product`; the MDP × task product is
+:func:`automata.product`, another function); intersection, union, difference
 and symmetric difference differ only in the acceptance test applied to a pair.
 Complement is the difference from the language of all non-empty traces.
 Results are minimized with :func:`automata.minimize.minimize`.
@@ -61,9 +62,9 @@ __all__ = [
     "includes",
     "intersection",
     "is_empty",
-    "product",
     "shortest_accepted",
     "symmetric_difference",
+    "synchronous_product",
     "union",
     "universal",
 ]
@@ -121,7 +122,7 @@ def _read_edges(dfa: DFA, care: Guard) -> tuple[tuple[tuple[Guard, int | None], 
 # --------------------------------------------------------------------------- the product
 
 
-def product(a: DFA, b: DFA, accept: AcceptTest, *, minimal: bool = True) -> DFA:
+def synchronous_product(a: DFA, b: DFA, accept: AcceptTest, *, minimal: bool = True) -> DFA:
     """The product of two DFAs: one breadth-first search over reachable pairs.
 
     States of the result are the pairs ``(p, q)`` reachable from the pair of
@@ -215,22 +216,22 @@ def universal(atoms: tuple[str, ...], exclusive: bool = False) -> DFA:
 
 def intersection(a: DFA, b: DFA) -> DFA:
     """L(a) ∩ L(b), minimized, over the aligned alphabet."""
-    return product(a, b, lambda x, y: x and y)
+    return synchronous_product(a, b, lambda x, y: x and y)
 
 
 def union(a: DFA, b: DFA) -> DFA:
     """L(a) ∪ L(b), minimized, over the aligned alphabet."""
-    return product(a, b, lambda x, y: x or y)
+    return synchronous_product(a, b, lambda x, y: x or y)
 
 
 def difference(a: DFA, b: DFA) -> DFA:
     """L(a) \\ L(b), minimized, over the aligned alphabet."""
-    return product(a, b, lambda x, y: x and not y)
+    return synchronous_product(a, b, lambda x, y: x and not y)
 
 
 def symmetric_difference(a: DFA, b: DFA) -> DFA:
     """The traces accepted by exactly one of ``a`` and ``b``, minimized."""
-    return product(a, b, lambda x, y: x != y)
+    return synchronous_product(a, b, lambda x, y: x != y)
 
 
 def complement(a: DFA) -> DFA:
@@ -319,7 +320,7 @@ def equivalent(a: DFA, b: DFA) -> Trace | None:
         exactly one of them (found by breadth-first search on the raw product,
         so no shorter distinguishing trace exists).
     """
-    return shortest_accepted(product(a, b, lambda x, y: x != y, minimal=False))
+    return shortest_accepted(synchronous_product(a, b, lambda x, y: x != y, minimal=False))
 
 
 def equivalent_on(
@@ -517,6 +518,10 @@ def diff(a: DFA, b: DFA) -> DiffSummary:
     return DiffSummary(
         states_a=minimize(a).num_states,
         states_b=minimize(b).num_states,
-        only_a=shortest_accepted(product(a, b, lambda x, y: x and not y, minimal=False)),
-        only_b=shortest_accepted(product(a, b, lambda x, y: y and not x, minimal=False)),
+        only_a=shortest_accepted(
+            synchronous_product(a, b, lambda x, y: x and not y, minimal=False)
+        ),
+        only_b=shortest_accepted(
+            synchronous_product(a, b, lambda x, y: y and not x, minimal=False)
+        ),
     )

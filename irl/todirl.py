@@ -668,7 +668,7 @@ class _MaxEntEngine:
                 history.adjoint_iterations.append(sum(r.adjoint_iterations for r in results))
                 history.wall_time.append(time.perf_counter() - start)
                 if o.eval_every and (step % o.eval_every == 0 or step == iterations):
-                    scores = [self.task_performance(p) for p, _ in pairs]
+                    scores = [self.task_performance(p)[1] for p, _ in pairs]
                     history.task_performance.append((step, float(np.mean(scores))))
                 bar.update(1)
                 bar.set_postfix(L_D=f"{value:.4g}", refresh=False)
@@ -833,12 +833,12 @@ class _MaxEntEngine:
             )
         return self._lift(product, session.view, result.policy.cpu().numpy())
 
-    def task_performance(self, product: Any, kind: str = "soft") -> float:
-        """L_φ (3.9) of ``policy(product, kind)`` on ``product`` (``irl.task_performance``)."""
+    def task_performance(self, product: Any, kind: str = "soft") -> tuple[np.ndarray, float]:
+        """``irl.task_performance`` of ``policy(product, kind)``: the same ``(y, L_φ)``,
+        the probabilities (3.8) of finishing from each product state and L_φ (3.9)."""
         from irl.evaluation import task_performance
 
-        _, l_phi = task_performance(product, self.policy(product, kind))
-        return float(l_phi)
+        return task_performance(product, self.policy(product, kind))
 
     # ---------------------------------------------------------- checkpoints
 

@@ -199,7 +199,7 @@ def test_two_layouts_train_together_each_on_its_own_session(two_layouts, spies):
     # the recorded L_φ is the mean over the training products
     steps = [s for s, _ in history.task_performance]
     assert steps == [20, 40]
-    mean = np.mean([model.task_performance(p) for p in (p1, p2)])
+    mean = np.mean([model.task_performance(p)[1] for p in (p1, p2)])
     assert history.task_performance[-1][1] == pytest.approx(mean, abs=1e-9)
 
 

@@ -45,7 +45,8 @@ def test_fit_reaches_the_experts_task_performance(setting, fitted):
     model, history = fitted
     assert expert_lphi > 0.99  # the expert does the task
     # stated bound: the learned MaxEnt policy's L_φ is within 0.02 of the expert's
-    learned = model.task_performance(prod)
+    y, learned = model.task_performance(prod)
+    np.testing.assert_allclose(y, task_performance(prod, model.policy(prod))[0], atol=1e-9)
     assert learned >= expert_lphi - 0.02
     assert history.task_performance[-1] == (80, pytest.approx(learned, abs=1e-9))
     # and the fit improved the likelihood substantially from the initial network
