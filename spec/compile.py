@@ -163,10 +163,15 @@ def _compile(
     edges: list[tuple[tuple[Guard, int], ...]] = []
     atom_guards = [Guard.atom(a) for a in atoms]
     prog = engine.prog
+    levels = [1]  # sizes of the breadth-first levels found so far (level 0: the initial state)
+    level_end = 1  # where the last of them ends in ``states``
     q = 0
     while q < len(states):
         if progress is not None and q and not q % PROGRESS_EVERY:
             progress(q, len(states))
+        if q == level_end:
+            levels.append(len(states) - level_end)
+            level_end = len(states)
         formula_id = states[q] >> 1
         by_target: list[tuple[int, Any]]  # (successor, letter index or guard)
         if exclusive:
@@ -182,8 +187,8 @@ def _compile(
                 target = len(states)
                 if target >= max_states:
                     raise StateLimitError(
-                        f"the automaton has more than {max_states} states ({q} explored, "
-                        f"each leading to {len(states) / (q + 1):.1f} on average); "
+                        f"the automaton has more than {max_states} states "
+                        f"({_growth_estimate(q, levels, len(states) - level_end)}); "
                         "simplify the formula or raise max_states"
                     )
                 number[res] = target
@@ -213,6 +218,38 @@ def _compile(
             small.atoms, small.exclusive, small.edges, small.accepting, 0, descriptions, small.traps
         )
     return small
+
+
+GROWTH_LEVELS = 3  # the state-limit estimate extrapolates this many levels, at the
+# growth of as many last levels
+
+
+def _growth_estimate(explored: int, levels: list[int], partial: int) -> str:
+    """How far the breadth-first search got when it hit the state limit, and what its
+    levels' growth predicts: the states of the levels found so far and ``GROWTH_LEVELS``
+    more at the rate of the last ``GROWTH_LEVELS`` (geometric mean). A rate well over 1
+    is a blow-up (raising max_states buys few levels); about 1, a long chain (the states
+    grow with the depth only).
+
+    Args:
+        explored: the states whose successors were computed.
+        levels: the sizes of the levels found in full (level 0: the initial state).
+        partial: the states of the next level found before the limit was hit.
+    """
+    span = min(GROWTH_LEVELS, len(levels) - 1)
+    if span == 0:  # its successors come from one symbolic step, found before the limit
+        return f"the initial state alone has more than {partial} successors"
+    found = sum(levels) + partial
+    last, first = levels[-1], levels[-1 - span]
+    rate = (last / first) ** (1 / span)
+    estimate = sum(levels) + sum(last * rate**j for j in range(1, GROWTH_LEVELS + 1))
+    about = f"{estimate:.0f}" if estimate < 1e6 else f"{estimate:.1e}"
+    return (
+        f"{explored} explored, each leading to {found / (explored + 1):.1f} on average; "
+        f"breadth-first level {len(levels) - 1} holds {last} (x{rate:.2f} a level over the "
+        f"last {span}): at that rate about {about} states by level "
+        f"{len(levels) - 1 + GROWTH_LEVELS}"
+    )
 
 
 def _exclusive_successors(

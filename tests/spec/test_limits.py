@@ -275,8 +275,22 @@ def test_progress_is_reported_while_a_large_automaton_is_explored():
     assert seen == ["t"]
 
 
-def test_the_state_limit_error_says_how_far_it_got():
-    with pytest.raises(spec.SpecError, match=r"more than 50 states \(\d+ explored, each leading"):
+def test_the_state_limit_error_says_how_far_it_got_and_estimates_the_rest():
+    # exclusive F a & F b & F c & F d: level k holds the C(4, k) sets of atoms seen. At 8
+    # states: levels 1, 4 found (x4 a level), so 1 + 4 + 4·4 + 4·16 + 4·64 = 341 by level 4
+    with pytest.raises(spec.SpecError) as info:
+        spec.compile("F a & F b & F c & F d", exclusive=True, max_states=8)
+    assert info.value.message.startswith("the automaton has more than 8 states (")
+    assert "breadth-first level 1 holds 4 (x4.00 a level over the last 1)" in info.value.message
+    assert "about 341 states by level 4" in info.value.message
+    # a chain grows with its depth only: x1.00, and the estimate is the states so far + 3
+    with pytest.raises(
+        spec.SpecError,
+        match=r"x1\.00 a level over the last 3\): at that rate "
+        r"about 1003 states by level 1002",
+    ):
+        spec.compile("X " * 1_500 + "a", max_states=1_000)
+    with pytest.raises(spec.SpecError, match="the initial state alone has more than 49 successors"):
         spec.compile("F a & F b & F c & F d & F e & F f", max_states=50)
 
 
