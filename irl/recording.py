@@ -13,12 +13,20 @@ When a product is given, every recorded step is checked to be one of its
 transitions — ``(s_t, q_t) --a_t--> (s_{t+1}, q_{t+1})`` with positive
 probability — so an environment whose layout, labels or dynamics differ from
 the enumerated MDP's is caught at the step where they part.
+
+A person is :func:`keyboard_policy`: where a display is present it reads key
+presses from a pygame window, as MiniGrid's own manual control does (arrow
+keys, space, page up/down; escape or closing the window ends the recording);
+without one it falls back to a line prompt. A policy ends a recording early by
+raising :class:`StopRecording`: :func:`record` keeps the episodes finished so far.
 """
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -27,41 +35,172 @@ from irl.demos import Demonstrations, DemonstrationsError
 Policy = Callable[[Any], Any]
 """Maps an observation (the wrapped env's) to an action."""
 
-__all__ = ["MINIGRID_KEYS", "Policy", "keyboard_policy", "record"]
+__all__ = [
+    "MINIGRID_KEYS",
+    "MINIGRID_PYGAME_KEYS",
+    "Policy",
+    "StopRecording",
+    "has_display",
+    "keyboard_policy",
+    "record",
+]
 
 MINIGRID_KEYS = {"a": 0, "d": 1, "w": 2, "p": 3, "o": 4, "t": 5}
-"""Keys for MiniGrid's actions (env numbers): turn left, turn right, forward, pick up,
-drop (``o``), toggle; :func:`keyboard_policy` maps them onto the MDP's actions."""
+"""Line-prompt keys for MiniGrid's actions (env numbers): turn left, turn right,
+forward, pick up, drop (``o``), toggle; :func:`keyboard_policy` maps them onto the
+MDP's actions."""
+
+MINIGRID_PYGAME_KEYS = {
+    "left": 0,
+    "right": 1,
+    "up": 2,
+    "page up": 3,
+    "pageup": 3,
+    "tab": 3,
+    "page down": 4,
+    "pagedown": 4,
+    "left shift": 4,
+    "space": 5,
+    "return": 6,
+    "enter": 6,
+}
+"""MiniGrid's manual-control keys (pygame key names) for its actions: arrows turn
+and go forward, page up / tab pick up, page down / left shift drop, space toggles,
+return is "done". SDL 2 names the keys "page up", "page down" and "return"; MiniGrid's
+own spellings ("pageup", "pagedown", "enter") are kept beside them."""
+
+KeyMode = Literal["auto", "keys", "line"]
+
+
+class StopRecording(Exception):
+    """Raised by a policy to end a recording; :func:`record` keeps the finished episodes."""
+
+
+def has_display() -> bool:
+    """Whether a window can take key presses here: on Linux and the BSDs an X or Wayland
+    display (``DISPLAY`` / ``WAYLAND_DISPLAY``), unless SDL is told to draw nowhere
+    (``SDL_VIDEODRIVER`` dummy or offscreen); macOS and Windows always have one."""
+    if os.environ.get("SDL_VIDEODRIVER", "") in ("dummy", "offscreen"):
+        return False
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _usable(keys: Mapping[str, int], actions: Sequence[int] | None) -> dict[str, int]:
+    """key -> MDP action, for the keys whose environment action the MDP has."""
+    to_mdp = {a: i for i, a in enumerate(actions)} if actions is not None else None
+    return {k: (a if to_mdp is None else to_mdp[a]) for k, a in keys.items()
+            if to_mdp is None or a in to_mdp}  # fmt: skip
+
+
+def _pygame() -> Any:
+    try:
+        import pygame
+    except ImportError as err:
+        raise ImportError(
+            'key presses are read with pygame: pip install "todirl[minigrid]" (MiniGrid '
+            "brings pygame-ce), or use keyboard_policy(mode='line')"
+        ) from err
+    return pygame
 
 
 def keyboard_policy(
-    keys: Mapping[str, int] = MINIGRID_KEYS,
+    keys: Mapping[str, int] | None = None,
     *,
     actions: Sequence[int] | None = None,
+    mode: KeyMode = "auto",
+    env: Any = None,
     read: Callable[[str], str] = input,
+    wait: Callable[[], Any] | None = None,
 ) -> Policy:
-    """A person as a policy: each step reads a key (a line) and returns its action.
+    """A person as a policy: each step waits for a key and returns its action.
 
     Args:
-        keys: key -> environment action (default: :data:`MINIGRID_KEYS`).
+        keys: key -> environment action. Default: :data:`MINIGRID_PYGAME_KEYS` for key
+            presses, :data:`MINIGRID_KEYS` for the line prompt.
         actions: the MDP's actions as environment actions (MDP action i is
             ``actions[i]``, e.g. ``automata.minigrid.DEFAULT_ACTIONS``); None when
             they are the same numbers. Keys whose action the MDP lacks are refused.
+        mode: ``"keys"`` reads key presses from a pygame window (MiniGrid's manual
+            control; an env made with ``render_mode="human"`` draws its own, else a
+            small one opens); ``"line"`` reads a line per step from ``read``;
+            ``"auto"`` (default) is ``"keys"`` where :func:`has_display` and pygame
+            imports, ``"line"`` otherwise (a headless machine, a notebook on a server).
+        env: with ``"keys"``, rendered before each wait, so the person sees the state.
         read: reads one line given a prompt (``input`` by default; tests pass their own).
+        wait: with ``"keys"``, returns the next pygame event (``pygame.event.wait`` by
+            default; tests pass their own).
 
     Returns:
-        ``policy(obs) -> action``; an unknown key asks again.
+        ``policy(obs) -> action``. An unknown key is ignored (asks again). Escape,
+        closing the window, or the end of the line input raises :class:`StopRecording`.
+
+    Raises:
+        ValueError: an unknown mode, or ``"keys"`` where there is no display.
+        ImportError: ``"keys"`` without pygame.
     """
-    to_mdp = {a: i for i, a in enumerate(actions)} if actions is not None else None
-    usable = {k: (a if to_mdp is None else to_mdp[a]) for k, a in keys.items()
-              if to_mdp is None or a in to_mdp}  # fmt: skip
+    if mode not in ("auto", "keys", "line"):
+        raise ValueError(f"mode must be 'auto', 'keys' or 'line', got {mode!r}")
+    if mode == "auto":
+        mode = "keys" if has_display() and _pygame_importable() else "line"
+    if mode == "keys":
+        if wait is None and not has_display():
+            raise ValueError(
+                "mode='keys' needs a display (DISPLAY or WAYLAND_DISPLAY is unset, or "
+                "SDL_VIDEODRIVER draws nowhere); use mode='line' for a line prompt"
+            )
+        usable = _usable(MINIGRID_PYGAME_KEYS if keys is None else keys, actions)
+        return _key_policy(usable, env, wait)
+    usable = _usable(MINIGRID_KEYS if keys is None else keys, actions)
     prompt = "action [" + " ".join(sorted(usable)) + "]> "
 
     def policy(obs: Any) -> int:
         while True:
-            key = read(prompt).strip()
+            try:
+                key = read(prompt).strip()
+            except EOFError:  # ^D: the person is done
+                raise StopRecording from None
             if key in usable:
                 return usable[key]
+
+    return policy
+
+
+def _pygame_importable() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("pygame") is not None
+
+
+def _key_policy(usable: dict[str, int], env: Any, wait: Callable[[], Any] | None) -> Policy:
+    """The ``"keys"`` mode of :func:`keyboard_policy`: pygame key names -> MDP actions."""
+    pygame = _pygame()
+    next_event = pygame.event.wait if wait is None else wait
+
+    def window() -> None:
+        """A window for the key presses, when the env did not open one."""
+        if not pygame.display.get_init():
+            pygame.display.init()
+        if pygame.display.get_surface() is None:
+            pygame.display.set_mode((420, 40))
+        pygame.display.set_caption("todirl recording: " + " ".join(sorted(usable)) + ", esc")
+
+    def policy(obs: Any) -> int:
+        if env is not None:
+            env.render()
+        window()
+        while True:
+            event = next_event()
+            if event.type == pygame.QUIT:
+                raise StopRecording
+            if event.type != pygame.KEYDOWN:
+                continue
+            name = pygame.key.name(event.key)
+            if name == "escape":
+                raise StopRecording
+            if name in usable:
+                return usable[name]
 
     return policy
 
@@ -119,7 +258,9 @@ def record(
             step must be one of its transitions.
 
     Returns:
-        The demonstrations: per episode, ``s_0..s_T``, ``q_0..q_T`` and ``a_0..a_{T-1}``.
+        The demonstrations: per episode, ``s_0..s_T``, ``q_0..q_T`` and ``a_0..a_{T-1}``;
+        fewer than ``episodes`` when the policy raised :class:`StopRecording` (the
+        episode it stopped in is dropped).
 
     Raises:
         TypeError: no TaskWrapper in ``env``.
@@ -143,13 +284,16 @@ def record(
         s_list, q_list = [state_index(env)], [_task_state(env)]
         a_list: list[int] = []
         done = bool(absorbing[q_list[0]])  # an absorbing start takes no action (T = 0)
-        while not done and (max_steps is None or len(a_list) < max_steps):
-            action = policy(obs)
-            obs, _, terminated, truncated, _ = env.step(action)
-            a_list.append(int(action))
-            s_list.append(state_index(env))
-            q_list.append(_task_state(env))
-            done = terminated or truncated or bool(absorbing[q_list[-1]])
+        try:
+            while not done and (max_steps is None or len(a_list) < max_steps):
+                action = policy(obs)
+                obs, _, terminated, truncated, _ = env.step(action)
+                a_list.append(int(action))
+                s_list.append(state_index(env))
+                q_list.append(_task_state(env))
+                done = terminated or truncated or bool(absorbing[q_list[-1]])
+        except StopRecording:
+            break  # this episode is unfinished: dropped
         mdp_states.append(np.asarray(s_list, dtype=np.int64))
         dfa_states.append(np.asarray(q_list, dtype=np.int64))
         actions.append(np.asarray(a_list, dtype=np.int64))

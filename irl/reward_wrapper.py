@@ -472,13 +472,14 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
     One forward pass per step over the sub-environments (on ``device``); obs(s) is
     read from each sub-environment in this process, so the vector env must be a
     ``gymnasium.vector.SyncVectorEnv`` in the default (next-step) autoreset mode.
-    Sub-environments that autoreset in a step earn 0 there. Arguments as
-    :class:`RewardWrapper`; ``infos["learned_reward"]`` is ``(n,)``.
+    Sub-environments that autoreset in a step earn 0 there. Arguments (``form``
+    included) as :class:`RewardWrapper`; ``infos["learned_reward"]`` is ``(n,)``.
 
     Raises:
         TypeError: not a SyncVectorEnv, or (other than a TaskVectorEnv) sub-environments
             without a TaskWrapper.
-        ValueError: another autoreset mode.
+        ValueError: another autoreset mode, or ``form="progress"`` with a model that
+            reads the action.
         LayoutError: the model does not fit the environments.
     """
 

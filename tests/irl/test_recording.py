@@ -190,14 +190,135 @@ def test_keyboard_policy_records_a_person() -> None:
         prompts.append(prompt)
         return next(presses)
 
-    policy = keyboard_policy(keys, actions=(0, 2, 3), read=read)  # the MDP lacks "down"
+    policy = keyboard_policy(keys, actions=(0, 2, 3), mode="line", read=read)  # no "down"
     assert prompts == [] and policy(None) == 1  # "x" asked again, then "d": right = 1
     assert prompts[0] == "action [a d w]> "
     labels = labels_of(LAKE)
     mdp = from_gymnasium(gym.make("FrozenLake-v1", desc=LAKE), labels=lambda s: labels[s])
-    person = keyboard_policy({"d": 2, "s": 1}, read=lambda prompt: next(moves))
+    person = keyboard_policy({"d": 2, "s": 1}, mode="line", read=lambda prompt: next(moves))
     moves = iter(["d", "d", "s", "s"])  # right, right, down, down: key, then the goal
     demos = record(wrapped(slippery=False), person, state_index=lambda e: int(e.unwrapped.s),
                    episodes=1, seed=0, product=product(mdp, task()))  # fmt: skip
     assert demos.actions[0].tolist() == [2, 2, 1, 1]
     assert int(demos.dfa_states[0][-1]) in task().dfa.accepting
+
+
+def test_has_display_reads_the_environment(monkeypatch) -> None:
+    from irl.recording import has_display
+
+    monkeypatch.setattr("sys.platform", "linux")
+    for name in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER"):
+        monkeypatch.delenv(name, raising=False)
+    assert not has_display()
+    monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")
+    assert has_display()
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # SDL draws nowhere: no window to type in
+    assert not has_display()
+    monkeypatch.setattr("sys.platform", "darwin")
+    monkeypatch.delenv("SDL_VIDEODRIVER")
+    monkeypatch.delenv("WAYLAND_DISPLAY")
+    assert has_display()
+
+
+def test_headless_falls_back_to_the_line_prompt(monkeypatch) -> None:
+    """No display: mode='auto' reads lines (MiniGrid's letters by default), ^D stops;
+    mode='keys' says to use mode='line'."""
+    from irl.recording import StopRecording, keyboard_policy
+
+    monkeypatch.setattr("sys.platform", "linux")
+    for name in ("DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    lines = iter(["w", "left", "t"])
+    prompts: list[str] = []
+
+    def read(prompt: str) -> str:
+        prompts.append(prompt)
+        try:
+            return next(lines)
+        except StopIteration:
+            raise EOFError from None
+
+    policy = keyboard_policy(read=read)
+    assert policy(None) == 2  # w: forward
+    assert policy(None) == 5  # "left" is a key name, not a line key: asked again; t: toggle
+    assert prompts[0] == "action [a d o p t w]> " and len(prompts) == 3
+    with pytest.raises(StopRecording):
+        policy(None)
+    with pytest.raises(ValueError, match="mode='line'"):
+        keyboard_policy(mode="keys")
+    with pytest.raises(ValueError, match="mode must be"):
+        keyboard_policy(mode="mouse")
+
+
+@pytest.fixture
+def pygame_events(monkeypatch):
+    """pygame with SDL drawing nowhere: real key events, posted by the test."""
+    pygame = pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
+    pygame.display.init()
+    yield pygame
+    pygame.display.quit()
+
+
+def test_key_presses_map_to_the_mdp_actions(pygame_events) -> None:
+    """MiniGrid's manual-control keys, read from pygame's event queue: arrows, page up,
+    space; a key the MDP lacks (drop) and other events are skipped; escape and closing
+    the window stop the recording. The env is rendered before each wait."""
+    from automata.minigrid import DEFAULT_ACTIONS
+    from irl.recording import MINIGRID_PYGAME_KEYS, StopRecording, keyboard_policy
+
+    pygame = pygame_events
+    renders: list[int] = []
+
+    class Shown:
+        def render(self) -> None:
+            renders.append(1)
+
+    def wait():
+        event = pygame.event.wait(2000)
+        assert event.type != pygame.NOEVENT, "the policy waited for a key that was pressed"
+        return event
+
+    policy = keyboard_policy(actions=DEFAULT_ACTIONS, mode="keys", env=Shown(), wait=wait)
+    to_mdp = {a: i for i, a in enumerate(DEFAULT_ACTIONS)}
+    assert 4 not in to_mdp  # the MDP has no drop
+    presses = [
+        (pygame.K_PAGEDOWN, None),  # drop: not an MDP action, skipped
+        (pygame.K_x, None),  # not a key of MiniGrid's
+        (pygame.K_UP, "up"),
+        (pygame.K_LEFT, "left"),
+        (pygame.K_RIGHT, "right"),
+        (pygame.K_PAGEUP, "page up"),
+        (pygame.K_TAB, "tab"),
+        (pygame.K_SPACE, "space"),
+    ]
+    for key, _ in presses:
+        pygame.event.post(pygame.event.Event(pygame.KEYUP, key=key))  # a release: ignored
+        pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key))
+    got = [policy(None) for _ in range(6)]
+    assert got == [to_mdp[MINIGRID_PYGAME_KEYS[name]] for _, name in presses[2:]]
+    assert len(renders) == 6
+    pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+    with pytest.raises(StopRecording):
+        policy(None)
+    pygame.event.post(pygame.event.Event(pygame.QUIT))
+    with pytest.raises(StopRecording):
+        policy(None)
+
+
+def test_stopping_keeps_the_finished_episodes() -> None:
+    """A person who stops in the second episode: the first is kept, the second dropped."""
+    from irl.recording import keyboard_policy
+
+    moves = iter(["d", "d", "s", "s", "d"])  # the first episode reaches the goal
+
+    def read(prompt: str) -> str:
+        try:
+            return next(moves)
+        except StopIteration:
+            raise EOFError from None
+
+    person = keyboard_policy({"d": 2, "s": 1}, mode="line", read=read)
+    demos = record(wrapped(slippery=False), person, state_index=lambda e: int(e.unwrapped.s),
+                   episodes=3, seed=0)  # fmt: skip
+    assert [a.tolist() for a in demos.actions] == [[2, 2, 1, 1]]
