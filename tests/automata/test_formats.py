@@ -424,6 +424,7 @@ def test_hoa_header_form_of_the_exclusive_marker_is_read_too() -> None:
     assert from_hoa(text) == d
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None)
 @given(d=described_dfas(), alive=st.booleans())
 def test_an_independent_hoa_parser_reads_our_output(d: DFA, alive: bool) -> None:

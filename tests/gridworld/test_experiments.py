@@ -43,12 +43,14 @@ def strip_times(data: dict) -> dict:
     return data
 
 
+# run_fig6 runs the whole experiment (tiny): the tests that read it are marked slow
 @pytest.fixture(scope="module")
 def fig6_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("fig6")
     return out, run_fig6(out, tiny_fig6())
 
 
+@pytest.mark.slow
 def test_fig6_writes_everything(fig6_run) -> None:
     out, _ = fig6_run
     for name in (
@@ -79,12 +81,14 @@ def test_fig6_writes_everything(fig6_run) -> None:
     assert "| TODIRL |" in (out / "results.md").read_text()
 
 
+@pytest.mark.slow
 def test_fig6_repeats_exactly(fig6_run, tmp_path) -> None:
     _, first = fig6_run
     second = run_fig6(tmp_path, tiny_fig6())
     assert strip_times(first.data) == strip_times(second.data)
 
 
+@pytest.mark.slow
 def test_saved_models_reproduce_the_recorded_test_scores(fig6_run) -> None:
     """Repetition 0's saved models, loaded, score the test grid exactly as results.json says."""
     out, result = fig6_run
@@ -101,6 +105,7 @@ def test_saved_models_reproduce_the_recorded_test_scores(fig6_run) -> None:
         assert lphi == pytest.approx(recorded, abs=1e-9), name
 
 
+@pytest.mark.slow
 def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     out, _ = fig6_run
     tasks = load_tasks()
@@ -140,6 +145,7 @@ def test_cli_experiment_rejects_bad_counts(tmp_path) -> None:
     assert result.exit_code == 2 and "comma-separated integers" in result.output
 
 
+@pytest.mark.slow
 def test_demo_tiny(tmp_path) -> None:
     from gridworld.demo import run_demo
 
