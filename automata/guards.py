@@ -605,6 +605,30 @@ def first_letters_of(guards: Iterable[Guard], atoms: Sequence[str]) -> dict[Guar
     return {g: memo[g._node] if g._node in memo else go(g._node) for g in guards}
 
 
+@_deep_retry
+def exclusive_letters_of(guards: Iterable[Guard], atoms: Sequence[str]) -> dict[Guard, int]:
+    """The letters of an exclusive alphabet on which each guard holds, as a bit mask:
+    bit 0 is the empty letter, bit ``i + 1`` the letter ``{atoms[i]}`` (the order of
+    ``DFA.letters()``). Letters with two atoms are not letters there and count for
+    nothing. Per node: the low branch's letters but the node's own atom's, which holds
+    iff the high branch holds on the empty letter (its bit 0)."""
+    bit = {_var_index(name): 2 << i for i, name in enumerate(atoms)}
+    memo: dict[int, int] = {0: 0, 1: (2 << len(atoms)) - 1}
+
+    def go(node: int) -> int:
+        b = bit.get(_VAR[node])
+        if b is None:
+            raise ValueError(f"atom {_NAMES[_VAR[node]]!r} of the guard is not among {list(atoms)}")
+        lo, hi = _LO[node], _HI[node]
+        low = memo[lo] if lo in memo else go(lo)
+        high = memo[hi] if hi in memo else go(hi)  # bit 0: every atom below false
+        out = (low & ~b) | (b if high & 1 else 0)
+        memo[node] = out
+        return out
+
+    return {g: memo[g._node] if g._node in memo else go(g._node) for g in guards}
+
+
 def _bits(atoms: Sequence[str]) -> dict[int, int]:
     """Variable index -> bit of its atom in ``atoms`` (cached per atom tuple)."""
     key = tuple(atoms)

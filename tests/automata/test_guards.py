@@ -18,6 +18,7 @@ from automata.guards import (
     conjunction,
     disjunction,
     exclusive_care,
+    exclusive_letters_of,
     first_letters_of,
 )
 
@@ -92,6 +93,10 @@ def test_guard_agrees_with_direct_evaluation(f):
         assert first == min(
             sum(1 << i for i, a in enumerate(order) if a in x) for x in ALL_LETTERS if g.evaluate(x)
         )
+    order = ATOMS[::-1]
+    exclusive = [frozenset(), *(frozenset({a}) for a in order)]  # bit k: exclusive[k]
+    mask = exclusive_letters_of([g], order)[g]
+    assert mask == sum(1 << k for k, x in enumerate(exclusive) if value(f, x))
     picked = g.pick()
     assert (picked is None) == (not any(truth))
     if picked is not None:

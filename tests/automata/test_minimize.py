@@ -7,7 +7,7 @@ import random
 from hypothesis import given, settings
 
 from automata.dfa import DFA
-from automata.minimize import minimize, reachable_states
+from automata.minimize import minimize, minimize_with_origins, reachable_states
 from tests.automata._random_dfas import all_traces, dfas
 
 MAX_LEN = 5
@@ -86,27 +86,38 @@ def test_symbolic_refinement_on_a_large_alphabet_agrees():
     assert small.accepts([{"p0"}, {"p5"}]) and not small.accepts([{"p1"}])
 
 
-@settings(max_examples=60, deadline=None)
-@given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
-def test_the_three_refinements_agree(dfa):
-    """Plain-Python, numpy-table and symbolic refinement give the same partition."""
-    from automata.minimize import _refine_small, _refine_symbolic, _refine_table, _tabulate
-
-    states = reachable_states(dfa)
-    guards = {g for q in states for g, _ in dfa.edges[q]}
+def residual_classes(dfa: DFA, states: list[int]) -> list[list[int]]:
+    """States grouped by their residual language, by brute force: two states of an
+    n-state DFA with different languages differ on a trace of fewer than n letters."""
     letters = dfa.letters()
-    rows = {g: tuple(g.evaluate(x) for x in letters) for g in guards}
+    traces = [(), *all_traces(letters, max(len(states) - 1, 0))]
 
-    def partition(block):
-        groups = {}
-        for q, b in block.items():
-            groups.setdefault(b, set()).add(q)
-        return sorted(map(sorted, groups.values()))
+    def accepts_from(q, trace):
+        for x in trace:
+            q = dfa.step(q, x)
+        return q in dfa.accepting
 
-    small = partition(_refine_small(dfa, states, rows))
-    table = partition(_refine_table(dfa, states, _tabulate(dfa, states, guards)[0]))
-    symbolic = partition(_refine_symbolic(dfa, states))
-    assert small == table == symbolic
+    groups: dict[tuple, list[int]] = {}
+    for q in states:
+        groups.setdefault(tuple(accepts_from(q, t) for t in traces), []).append(q)
+    return sorted(sorted(g) for g in groups.values())
+
+
+@settings(max_examples=150, deadline=None)
+@given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
+def test_refinement_finds_exactly_the_equivalence_classes(dfa):
+    """Hopcroft's blocks are the residual-language classes (exclusive alphabets read
+    their guards as letter masks, others as BDD nodes: both drawn here)."""
+    states = reachable_states(dfa)
+    small, origins = minimize_with_origins(dfa)
+    classes = residual_classes(dfa, states)
+    assert small.num_states == len(classes)
+    # each result state stands for one class, its first state in breadth-first order
+    order = {q: k for k, q in enumerate(states)}
+    assert sorted(origins, key=order.__getitem__) == sorted(
+        (min(c, key=order.__getitem__) for c in classes), key=order.__getitem__
+    )
+    assert language(small) == language(dfa)
 
 
 @settings(max_examples=60, deadline=None)
@@ -117,40 +128,31 @@ def test_the_trap_is_numbered_last(dfa):
         assert small.traps == frozenset({small.num_states - 1})
 
 
-@settings(max_examples=60, deadline=None)
-@given(dfas(atoms=("a", "b", "c"), max_states=6, any_initial=True))
-def test_tabulated_and_symbolic_first_letters_number_alike(dfa):
-    """The first letters read off the table's paths order successors as the guards' do."""
-    from automata.minimize import _first_letters, _quotient, _refine_symbolic, _tabulate
-
-    states = reachable_states(dfa)
-    guards = {g for q in states for g, _ in dfa.edges[q]}
-    block = _refine_symbolic(dfa, states)
-    first = _first_letters(dfa, guards)
-    by_guards = _quotient(dfa, states, block, lambda q: [first[g] for g, _ in dfa.edges[q]])
-    by_table = _quotient(dfa, states, block, _tabulate(dfa, states, guards)[1].__getitem__)
-    assert by_table == by_guards
-
-
 @settings(max_examples=30, deadline=None)
-@given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
-def test_table_refinement_survives_hash_collisions(dfa):
-    """With every row hashed alike, the rounds fall back to comparing rows: same partition."""
+@given(dfas(atoms=("a", "b", "c"), exclusive=True, max_states=6, any_initial=True))
+def test_letter_table_refinement_survives_hash_collisions(dfa):
+    """With every row hashed alike, Moore's rounds fall back to grouping rows: the
+    same blocks as Hopcroft's on guards."""
     import importlib
 
     import numpy as np
 
-    module = importlib.import_module("automata.minimize")  # the package's name is the function
+    from automata.guards import exclusive_letters_of, node_of, node_or
 
+    module = importlib.import_module("automata.minimize")  # the package's name is the function
     states = reachable_states(dfa)
     guards = {g for q in states for g, _ in dfa.edges[q]}
-    table = module._tabulate(dfa, states, guards)[0]
+    masks = exclusive_letters_of(guards, dfa.atoms)
     real = module._row_weights
     module._row_weights = lambda width: np.zeros(width, dtype=np.uint64)
     try:
-        colliding = module._refine_table(dfa, states, table)
+        colliding = module.refine_letters(dfa, states, masks)
     finally:
         module._row_weights = real
+    # Hopcroft on guards restricted to the letters of the alphabet
+    care = dfa.care
+    labels = {g: node_of(g & care) for g in guards}
+    hopcroft = module.refine(dfa, states, labels, node_or)
 
     def partition(block):
         groups = {}
@@ -158,4 +160,4 @@ def test_table_refinement_survives_hash_collisions(dfa):
             groups.setdefault(b, set()).add(q)
         return sorted(map(sorted, groups.values()))
 
-    assert partition(colliding) == partition(module._refine_symbolic(dfa, states))
+    assert partition(colliding) == partition(hopcroft) == residual_classes(dfa, states)
