@@ -13,8 +13,8 @@ Partition refinement, chosen by the alphabet, not by size:
 
 These replaced three refinements chosen by size constants (Hopcroft's on a
 small table, Moore's on a numpy table for up to 12 atoms, Moore's on guards):
-in one run over the automata of ``python -m benchmarks spec`` the pair was as
-fast or faster on every family.
+in one run over the automata of ``python -m benchmarks spec`` the pair was
+faster on the large families (F-conj, G p1 & F, declare) and on a par elsewhere.
 
 The result is numbered in breadth-first order from the initial state (which is
 0), edges of a state sorted by target, so equal languages give identical DFAs

@@ -7,7 +7,9 @@ includes a dummy initial state, so we print MONA − 1, and MONA accepts the
 empty trace for G/WX/R formulas where we never do: there we compare with the
 minimal DFA of our language plus the empty trace)
 and ltlf2dfa's ``to_dfa()`` (what its users call: MONA plus DOT through sympy).
-``ratio`` is their seconds over ours (> 1: we are faster).
+``ratio`` is their seconds over ours (> 1: we are faster). Seconds are CPU
+seconds (ours: this process's; MONA's and ltlf2dfa's: theirs, children
+included), so that the ratio holds on a shared, loaded machine too.
 
 Run: ``python -m benchmarks spec`` (``BENCH_SPEC_QUICK=1`` for a short run).
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 import os
 import random
 import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -112,12 +115,18 @@ def random_formula(rng: random.Random, depth: int, atoms: tuple[str, ...]) -> st
 # ----------------------------------------------------------------------------- runners
 
 
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished children so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def ours(formula: str, exclusive: bool = False, repeat: int = 3) -> tuple[DFA, float]:
     best = float("inf")
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         task = spec.compile(formula, exclusive=exclusive)
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return task.dfa, best
 
 
@@ -142,7 +151,7 @@ def mona(formula: str) -> tuple[int | None, float | None, bool]:
         handle.write(program)
         path = handle.name
     try:
-        start = time.perf_counter()
+        start = _children_cpu()
         out = subprocess.run(
             ["mona", "-q", "-u", "-w", path],
             capture_output=True,
@@ -150,7 +159,7 @@ def mona(formula: str) -> tuple[int | None, float | None, bool]:
             timeout=MONA_TIMEOUT,
             check=False,
         ).stdout
-        seconds = time.perf_counter() - start
+        seconds = _children_cpu() - start
     except subprocess.TimeoutExpired:
         return None, float("inf"), False
     finally:
@@ -177,9 +186,9 @@ def ltlf2dfa(formula: str) -> float | None:
         from ltlf2dfa.parser.ltlf import LTLfParser
     except ImportError:
         return None
-    start = time.perf_counter()
+    start = time.process_time() + _children_cpu()
     LTLfParser()(formula).to_dfa()
-    return time.perf_counter() - start
+    return time.process_time() + _children_cpu() - start
 
 
 # ----------------------------------------------------------------------------- table
@@ -233,6 +242,7 @@ def row(
         "same": same,
         "mona_seconds": m_seconds,
         "ltlf2dfa_seconds": l_seconds,
+        "ratio": ratio,
     }
 
 
@@ -279,6 +289,12 @@ def main() -> None:
             f"{1000 * small_times[-1]:.2f} ms in-process"
         )
     print(f"formulas whose count differs from MONA's (ε taken into account): {mismatches}")
+    behind = [
+        f"{r['name']} {r['n']} ({r['ratio']:.2f}x)"
+        for r in rows
+        if r["name"] != "random" and r["ratio"] is not None and r["ratio"] < 1
+    ]
+    print(f"families where MONA is faster: {', '.join(behind) if behind else 'none'}")
     start = time.perf_counter()
     subprocess.run(
         [sys.executable, "-c", "import spec; spec.load('examples/tasks/temporal_gridworld.task')"],

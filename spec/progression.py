@@ -777,24 +777,41 @@ class Engine:
         leaf = self.psym_leaf(self.var_leaf[self.bvar[u]])
         hi = self._psym(self.bhi[u])
         lo = self._psym(self.blo[u])
-        canon, add = self.canon, _add
+        canon, add, band = self.canon, _add, self.band
         acc: dict[int, tuple[int, int, int, int]] = {}
         for gl, pl, nl, rl in leaf:
             if rl in (RES_TRUE, RES_FALSE):
+                # the branch's results are canonical already (canon is idempotent)
                 for g2, p2, n2, r2 in hi if rl == RES_TRUE else lo:
                     if pl & n2 or nl & p2:
                         continue
                     g = node_and(gl, g2)
                     if g:
-                        add(acc, canon(r2), g, pl | p2, nl | n2)
+                        old = acc.get(r2)
+                        if old is None:
+                            acc[r2] = (g, pl | p2, nl | n2, r2)
+                        else:
+                            acc[r2] = (
+                                node_or(old[0], g),
+                                old[1] & (pl | p2),
+                                old[2] & (nl | n2),
+                                r2,
+                            )
                 continue
             if lo is _FALSE_PARTITION:  # u = leaf & hi
+                x, strong = rl >> 1, rl & 1
                 for gh, ph, nh, rh in hi:
                     if pl & nh or nl & ph:
                         continue
                     g = node_and(gl, gh)
-                    if g:
-                        add(acc, canon(self._and_res(rl, rh)), g, pl | ph, nl | nh)
+                    if g:  # the results' conjunction, as _and_res
+                        add(
+                            acc,
+                            canon((band(x, rh >> 1) << 1) | ((strong | rh) & 1)),
+                            g,
+                            pl | ph,
+                            nl | nh,
+                        )
                 continue
             for gh, ph, nh, rh in hi:
                 if pl & nh or nl & ph:
