@@ -76,7 +76,8 @@ def _pack(names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def save_mdp(mdp: FiniteMDP, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
-    """Writes ``mdp`` to an ``.npz`` file, atomically (see :meth:`FiniteMDP.save`)."""
+    """Writes ``mdp`` to an ``.npz`` file, atomically (see :meth:`FiniteMDP.save`); the
+    temporaries that killed saves of ``path`` left are removed (``atomic_writer``)."""
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")

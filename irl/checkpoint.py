@@ -22,9 +22,8 @@ What a file may not do, whatever it holds:
   on torch's ``meta`` device first and compares its weight shapes with the file's.
 
 Saving refuses to replace a file unless ``overwrite=True`` (as
-``Demonstrations.save``), and removes the temporary files an interrupted save of
-the same target left behind (:func:`automata.atomic.atomic_writer` names them
-``.NAME.XXXXXXXX.tmp``; one still being written is locked and kept).
+``Demonstrations.save``), and removes the temporary files a killed save of the
+same target left behind (:func:`automata.atomic.atomic_writer`, as every save).
 """
 
 from __future__ import annotations
@@ -33,7 +32,6 @@ import contextlib
 import hashlib
 import json
 import os
-import re
 import warnings
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
@@ -50,11 +48,6 @@ from torch.nn.modules.module import (
 from automata.atomic import atomic_writer
 from automata.errors import TodirlError
 
-try:
-    import fcntl
-except ImportError:  # no advisory locks (Windows): stale temporaries are then left alone
-    fcntl = None  # type: ignore[assignment]
-
 __all__ = [
     "CHECKPOINT_FORMAT",
     "CHECKPOINT_VERSION",
@@ -62,7 +55,6 @@ __all__ = [
     "build_model",
     "load_checkpoint",
     "model_class",
-    "remove_stale_temporaries",
     "save_checkpoint",
     "weights_digest",
 ]
@@ -120,7 +112,6 @@ def save_checkpoint(
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
-    remove_stale_temporaries(path)
     weights = {k: v.detach().cpu().clone() for k, v in state_dict.items()}
     text = json.dumps(config, sort_keys=True)
     payload = {
@@ -131,44 +122,9 @@ def save_checkpoint(
         "state_dict": weights,
         "sha256": weights_digest(kind, text, weights),
     }
-    with atomic_writer(path) as handle:
-        if fcntl is not None:  # in use: not stale for another save
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
+    with atomic_writer(path) as handle:  # removes what killed saves of path left
         torch.save(payload, handle)
     return path
-
-
-def remove_stale_temporaries(path: Path) -> list[Path]:
-    """Deletes the temporary files that interrupted saves of ``path`` left behind.
-
-    Only names :func:`automata.atomic.atomic_writer` makes for this target
-    (``.NAME.`` + 8 characters of :func:`tempfile.mkstemp` + ``.tmp``) are
-    considered, and only those no process holds locked (a save locks its
-    temporary file while it writes; a killed one's lock is gone). A save that
-    has created its temporary but not yet locked it (microseconds) could lose it
-    to a concurrent save of the same target; it then fails loudly in
-    ``os.replace``, never writes a wrong file. Without ``fcntl`` nothing is removed.
-
-    Returns:
-        The files removed.
-    """
-    pattern = re.compile(re.escape(f".{path.name}.") + r"[a-z0-9_]{8}\.tmp")
-    removed: list[Path] = []
-    if fcntl is None:  # a live save cannot be told from a dead one
-        return removed
-    try:
-        candidates = [p for p in path.parent.iterdir() if pattern.fullmatch(p.name)]
-    except FileNotFoundError:  # the folder does not exist yet
-        return removed
-    for candidate in candidates:
-        try:
-            with open(candidate, "rb") as handle:
-                fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-                candidate.unlink()
-        except (BlockingIOError, FileNotFoundError):  # being written, or already gone
-            continue
-        removed.append(candidate)
-    return removed
 
 
 def load_checkpoint(

@@ -155,8 +155,10 @@ class Demonstrations:
         """Writes the demonstrations to an ``.npz`` file, atomically.
 
         The file is written to a temporary file beside ``path`` and moved into
-        place with :func:`os.replace`, so a crash never leaves half a file. An
-        existing file is never replaced silently: pass ``overwrite=True``.
+        place with :func:`os.replace`, so a crash never leaves half a file, and the
+        temporaries that killed saves of ``path`` left are removed
+        (:func:`automata.atomic.atomic_writer`). An existing file is never replaced
+        silently: pass ``overwrite=True``.
 
         Args:
             path: the file to write (written exactly there; no suffix is added).
