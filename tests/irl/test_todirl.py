@@ -41,7 +41,7 @@ def fitted(setting):
 
 
 def test_fit_reaches_the_experts_task_performance(setting, fitted):
-    prod, _, expert_lphi, _ = setting
+    prod, demos, expert_lphi, expert = setting
     model, history = fitted
     assert expert_lphi > 0.99  # the expert does the task
     # stated bound: the learned MaxEnt policy's L_φ is within 0.02 of the expert's
@@ -49,8 +49,15 @@ def test_fit_reaches_the_experts_task_performance(setting, fitted):
     np.testing.assert_allclose(y, task_performance(prod, model.policy(prod))[0], atol=1e-9)
     assert learned >= expert_lphi - 0.02
     assert history.task_performance[-1] == (80, pytest.approx(learned, abs=1e-9))
-    # and the fit improved the likelihood substantially from the initial network
-    assert history.log_likelihood[-1] > history.log_likelihood[0] + 500
+    # the likelihood reaches that of the policy that drew the demonstrations, to 10^-4
+    # nats per decision: the expert's reward (a step cost, a success and a failure value:
+    # functions of the DFA state) is one the default model expresses, so the maximum
+    # likelihood is at least the expert's
+    counts = demos.counts(prod)
+    taken = counts > 0
+    expert_ll = float((counts[taken] * np.log(expert[taken])).sum())
+    assert history.log_likelihood[-1] >= expert_ll - 1e-4 * counts.sum()
+    assert history.log_likelihood[0] < expert_ll - 0.01 * counts.sum()  # it had to climb
 
 
 def test_history_records_every_step(fitted):
