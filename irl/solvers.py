@@ -29,6 +29,7 @@ uniform (it is never used: the chain stops there).
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import warnings
 from collections.abc import Callable, Iterator
@@ -422,6 +423,18 @@ class ChainSystem:
         self._lu = self._plan.factor(self.matrix_data(policy))
         self.factorizations += 1
         return self._lu
+
+    def fork(self, *, with_lu: bool = True) -> ChainSystem:
+        """A system on the same pattern and factorisation plan (worked out here if it
+        was not yet), starting from this one's LU (``with_lu``) or from none, whose
+        later factorisations do not change this one: a solve on it leaves this system
+        as it was, so solves that start from it are repeatable."""
+        if self._plan is None:
+            self._plan = FactorPlan(self._pattern, self._blocks)
+        twin = copy.copy(self)  # shares the arrays, the pattern and the plan: never mutated
+        if not with_lu:
+            twin._lu = None
+        return twin
 
     def lu(self, policy: np.ndarray) -> BlockTriangularLU:
         """The kept LU, factorising at ``policy`` when there is none yet."""

@@ -803,7 +803,8 @@ class _MaxEntEngine:
         with self._threads(problem):
             with torch.no_grad():
                 _, _, r, terminal = _evaluate_reward(model, problem)
-            if kind == "soft":  # from the session's last Q, on its LU
+            if kind == "soft":  # from the last training step's Q and LU, if any
+                cache = _solve_cache(session)
                 result = soft_bellman(
                     problem.mdp,
                     r,
@@ -813,9 +814,9 @@ class _MaxEntEngine:
                     max_iter=o.vi_max_iter,
                     q_init=session.warm.get("q"),
                     method=o.vi_method,
-                    cache=session.cache,
+                    cache=cache,
                 )
-                session.warm["q"] = result.q
+                _keep_system(session, cache)
             else:
                 result = hard_bellman(
                     problem.mdp,
@@ -976,6 +977,27 @@ def _rebuild_model(
     else:
         build = functools.partial(rebuild_reward_model, where, args)
     return build_model(path, build, state, args=args, where=where, input_width=input_width)
+
+
+def _solve_cache(session: _Session) -> dict[str, Any]:
+    """The cache of one policy solve on ``session``: a fork of its ChainSystem, or
+    empty where it has none yet (see :func:`_keep_system`).
+
+    The solve starts from the session's LU (the last training step's) and leaves it
+    as it was, so a policy is the same however often it is asked for, and the
+    evaluations during ``fit`` do not change the training.
+    """
+    system = session.cache.get("chain")
+    return {} if system is None else {"chain": system.fork()}
+
+
+def _keep_system(session: _Session, cache: dict[str, Any]) -> None:
+    """Keep the system a solve built in ``cache``, without its LU, for the session's
+    next solves: its pattern and factorisation plan are worked out once per product,
+    and every solve still starts from the same state."""
+    system = cache.get("chain")
+    if system is not None and "chain" not in session.cache:
+        session.cache["chain"] = system.fork(with_lu=False)
 
 
 def _training_pairs(product: Any, demos: Any) -> list[tuple[Any, Any]]:

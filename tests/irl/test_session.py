@@ -27,21 +27,31 @@ def setting():
 
 @pytest.fixture
 def spies(monkeypatch):
-    """Counts LU factorisations (FactorPlan.factor) and ChainSystems built."""
+    """Counts LU factorisations (FactorPlan.factor), factorisation plans (the symbolic
+    analysis of a product's pattern) and ChainSystems built."""
     from irl import block_lu, solvers
 
-    seen = {"factorisations": 0, "systems": []}
-    factor, init = block_lu.FactorPlan.factor, solvers.ChainSystem.__init__
+    seen = {"factorisations": 0, "plans": 0, "systems": []}
+    factor, plan, init = (
+        block_lu.FactorPlan.factor,
+        block_lu.FactorPlan.__init__,
+        solvers.ChainSystem.__init__,
+    )
 
     def counting_factor(self, data):
         seen["factorisations"] += 1
         return factor(self, data)
+
+    def counting_plan(self, *args, **kwargs):
+        seen["plans"] += 1
+        plan(self, *args, **kwargs)
 
     def counting_init(self, *args, **kwargs):
         seen["systems"].append(self)
         init(self, *args, **kwargs)
 
     monkeypatch.setattr(block_lu.FactorPlan, "factor", counting_factor)
+    monkeypatch.setattr(block_lu.FactorPlan, "__init__", counting_plan)
     monkeypatch.setattr(solvers.ChainSystem, "__init__", counting_init)
     return seen
 
@@ -51,30 +61,46 @@ def test_fit_with_evaluations_keeps_one_lu_for_the_whole_run(setting, spies):
     model = TODIRL(gamma=GAMMA, seed=0, eval_every=10, progress=False)
     history = model.fit(prod, counts, iterations=30)
     assert [s for s, _ in history.task_performance] == [10, 20, 30]
-    # the evaluations solve their soft VI on the training LU: one ChainSystem, and
-    # every factorisation is one of its own (before: a new system per evaluation and
-    # another for the step after it)
-    assert len(spies["systems"]) == 1
-    assert spies["factorisations"] == spies["systems"][0].factorizations > 0
-    # the policy solved at the current weights from its own last Q needs no new LU
-    model.policy(prod)
-    before = spies["factorisations"]
+    # the evaluations solve their soft VI from the training LU: one ChainSystem and one
+    # factorisation plan for the whole run (before: a new system and plan for every
+    # evaluation and another for the step after it)
+    assert len(spies["systems"]) == 1 and spies["plans"] == 1
+    assert spies["systems"][0].factorizations > 0
+    # a policy is the same however often it is asked for: each solve starts from the
+    # session's LU and leaves it as it was
+    counts_before = spies["factorisations"]
+    first = model.policy(prod)
+    made = spies["factorisations"] - counts_before
     again = model.policy(prod)
-    assert spies["factorisations"] == before and len(spies["systems"]) == 1
-    np.testing.assert_allclose(again, model.policy(prod), atol=1e-9)
+    assert spies["factorisations"] - counts_before == 2 * made
+    np.testing.assert_array_equal(again, first)
     # and reward / task_performance on the training product build nothing new either
     model.reward(prod)
     model.task_performance(prod)
-    assert len(spies["systems"]) == 1
+    assert len(spies["systems"]) == 1 and spies["plans"] == 1
 
 
-def test_evaluations_do_not_change_the_training_beyond_the_solver_tolerance(setting):
+def test_a_transfer_target_is_analysed_once_and_solved_repeatably(setting, spies):
+    prod, counts = setting
+    model = TODIRL(gamma=GAMMA, seed=0, eval_every=0, progress=False)
+    model.fit(prod, counts, iterations=3)
+    other = task_product(6, seed=3, gamma=GAMMA)
+    spies["systems"].clear()
+    spies["plans"] = 0
+    policies = [model.policy(other) for _ in range(3)]
+    assert len(spies["systems"]) == 1 and spies["plans"] == 1
+    np.testing.assert_array_equal(policies[1], policies[0])
+    np.testing.assert_array_equal(policies[2], policies[0])
+
+
+def test_evaluations_do_not_change_the_training(setting):
     prod, counts = setting
     runs = []
     for every in (0, 5):
         model = TODIRL(gamma=GAMMA, seed=0, eval_every=every, progress=False)
-        runs.append(model.fit(prod, counts, iterations=15).log_likelihood)
-    np.testing.assert_allclose(runs[1], runs[0], rtol=1e-9)
+        history = model.fit(prod, counts, iterations=15)
+        runs.append((history.log_likelihood, history.vi_iterations))
+    assert runs[1] == runs[0]  # bitwise: the evaluations leave the session as it was
 
 
 @pytest.mark.parametrize("engine", [TODIRL, MaxEntIRL])
