@@ -347,9 +347,9 @@ def test_a_save_killed_midway_is_cleaned_up_by_the_next(tmp_path, fitted):
     assert [p.name for p in tmp_path.iterdir()] == ["m.pt"]
 
 
-def test_a_count_of_heads_in_the_file_cannot_make_the_build_run_long(tmp_path, prod_and_counts):
-    import time
-
+def test_a_count_of_heads_in_the_file_cannot_make_the_build_run_long(
+    tmp_path, prod_and_counts, monkeypatch
+):
     prod, counts = prod_and_counts
     model = TODIRL("stagewise", gamma=0.9, eval_every=0, progress=False, hidden=(4,))
     model.fit(prod, counts, iterations=1)
@@ -359,7 +359,16 @@ def test_a_count_of_heads_in_the_file_cannot_make_the_build_run_long(tmp_path, p
         config["layout"]["num_dfa_states"] = 10**5
 
     path = _rewrite(tmp_path, model.save(tmp_path / "s.pt"), "heads.pt", many_heads)
-    start = time.perf_counter()
+    built = 0
+    module_init = torch.nn.Module.__init__
+
+    def counting_init(self, *args, **kwargs):
+        nonlocal built
+        built += 1
+        module_init(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.nn.Module, "__init__", counting_init)
     with pytest.raises(CheckpointError, match=r"registers more than \d+ modules.*16 weight"):
         TODIRL.load(path)
-    assert time.perf_counter() - start < 5  # not one module per head on the meta device
+    # refused within its budget: far fewer modules than the 10^5 heads the file asks for
+    assert built < 1_000, built
