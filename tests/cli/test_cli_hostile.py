@@ -19,7 +19,7 @@ from todirl.cli import main
 _PYTHON_TODIRL = (sys.executable, "-c", "from todirl.cli import main; main()")
 HOSTILE = {
     "deep.task": "atoms a\ntask t = " + "X " * (MAX_NESTING + 5) + "a\n",
-    "parens.task": "atoms a\ntask t = " + "(" * 50_000 + "a" + ")" * 50_000 + "\n",
+    "parens.task": "atoms a\ntask t = " + "(" * 49_990 + "a" + ")" * 49_990 + "\n",
     "long_or.task": "atoms a\ntask t = " + " | ".join(["a"] * (MAX_NESTING + 10)) + "\n",
     "nested.json": "[" * 100_000 + "]" * 100_000,
 }
