@@ -20,7 +20,7 @@ import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import click
 
@@ -36,11 +36,13 @@ from todirl.commands.infer import infer
 from todirl.traces import format_trace, parse_trace
 
 if TYPE_CHECKING:  # spec loads lark: imported only when a .task file is read
+    from spec.parse import Syntax
     from spec.task import Task
 
 __all__ = ["main"]
 
 OUTPUT_SUFFIXES = (*PICTURE_FORMATS, "json", "hoa")
+SYNTAX_CHOICES = ("todirl", "spot", "ltlf2dfa")  # spec.parse.SYNTAXES, without loading lark
 Letter = frozenset[str]
 
 
@@ -119,8 +121,9 @@ class Loaded:
     path: Path | None = None
 
 
-def _task_file(path: Path) -> dict[str, Task]:
-    """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily).
+def _task_file(path: Path, syntax: str | None = None) -> dict[str, Task]:
+    """The tasks of a ``.task`` file by name, in file order (``spec`` loads lark: lazily),
+    its formulas read in ``syntax`` (None: todirl's) unless the file names its own.
 
     On a terminal, a task whose automaton takes a while (thousands of states) shows
     how far the exploration has got, on one line of stderr that is cleared after."""
@@ -135,19 +138,22 @@ def _task_file(path: Path) -> dict[str, Task]:
         )
 
     try:
-        return dict(load_tasks(path, progress=progress if sys.stderr.isatty() else None))
+        shown_progress = progress if sys.stderr.isatty() else None
+        how = cast("Syntax", syntax or "todirl")
+        return dict(load_tasks(path, progress=shown_progress, syntax=how))
     finally:
         if shown:
             click.echo("\r\033[K", nl=False, err=True)  # clear the progress line
 
 
-def load(path: Path, task: str | None, option: str = "--task") -> Loaded:
+def load(path: Path, task: str | None, option: str = "--task", syntax: str | None = None) -> Loaded:
     """Read one automaton: a task of a ``.task`` file, or a ``.json`` / ``.hoa`` DFA.
 
     Args:
         path: the file.
         task: the task's name; may be left out when the file has one task.
         option: the command-line option that names the task (for messages).
+        syntax: how a ``.task`` file's formulas read (``--syntax``; None: todirl's).
 
     Raises:
         SpecError: the file is not valid, or the task is unknown or ambiguous.
@@ -158,7 +164,7 @@ def load(path: Path, task: str | None, option: str = "--task") -> Loaded:
             raise SpecError(f"{option} names a task of a .task file; {path} is a {suffix} DFA")
         dfa = formats.load(path)
         return Loaded(dfa, str(path), None, dfa.letter)
-    tasks = _task_file(path)
+    tasks = _task_file(path, syntax)
     if task is None:
         if len(tasks) != 1:
             raise SpecError(
@@ -242,6 +248,14 @@ def main() -> None:
 
 
 _FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
+_SYNTAX = click.option(
+    "--syntax",
+    type=click.Choice(SYNTAX_CHOICES),
+    default=None,
+    help="How the formulas of a .task file read: todirl (the default), or the "
+    "conventions of spot or ltlf2dfa, for formulas pasted from those tools "
+    "(docs/syntax-compatibility.md). A file's own 'syntax' statement wins.",
+)
 
 
 @main.command(name="compile", short_help="Compile a task; print a summary; draw or save its DFA.")
@@ -268,8 +282,14 @@ _FILE = click.Path(exists=True, dir_okay=False, path_type=Path)
     help="List each state with the residual formula it stands for (what is still "
     "to be done), and show it in the picture.",
 )
+@_SYNTAX
 def compile_command(
-    file: Path, task: str | None, output: Path | None, hide_traps: bool, descriptions: bool
+    file: Path,
+    task: str | None,
+    output: Path | None,
+    hide_traps: bool,
+    descriptions: bool,
+    syntax: str | None,
 ) -> None:
     """Compile a task to its minimal DFA, print a summary, and save or draw it.
 
@@ -294,7 +314,7 @@ def compile_command(
                     f"use one of {', '.join('.' + s for s in OUTPUT_SUFFIXES)}",
                     param_hint="'-o' / '--output'",
                 )
-        loaded = load(file, task)
+        loaded = load(file, task, syntax=syntax)
         click.echo(summary(loaded, states=descriptions))
         if output is None:
             return True
@@ -323,7 +343,8 @@ def compile_command(
     metavar="TRACE",
     help='The labels of the visited states, e.g. "O1; {}; O2; O3".',
 )
-def check_command(file: Path, task: str | None, trace_text: str) -> None:
+@_SYNTAX
+def check_command(file: Path, task: str | None, trace_text: str, syntax: str | None) -> None:
     """Run a trace through a task's DFA: accepted or rejected, and the states visited.
 
     TRACE lists one letter per step (the label of each visited state, the
@@ -342,7 +363,7 @@ def check_command(file: Path, task: str | None, trace_text: str) -> None:
     """
 
     def action() -> bool:
-        loaded = load(file, task)
+        loaded = load(file, task, syntax=syntax)
         dfa = loaded.dfa
         trace = parse_trace(trace_text, lambda names: loaded.letter(names))
         states = dfa.run(trace)
@@ -369,7 +390,10 @@ def check_command(file: Path, task: str | None, trace_text: str) -> None:
 @click.argument("file_b", type=_FILE)
 @click.option("--task-a", metavar="NAME", help="The task of FILE_A.")
 @click.option("--task-b", metavar="NAME", help="The task of FILE_B.")
-def equiv_command(file_a: Path, file_b: Path, task_a: str | None, task_b: str | None) -> None:
+@_SYNTAX
+def equiv_command(
+    file_a: Path, file_b: Path, task_a: str | None, task_b: str | None, syntax: str | None
+) -> None:
     """Whether two automata accept the same traces; if not, a shortest trace that tells them apart.
 
     FILE_A and FILE_B are .task files (pick the task with --task-a/--task-b
@@ -386,7 +410,8 @@ def equiv_command(file_a: Path, file_b: Path, task_a: str | None, task_b: str | 
     """
 
     def action() -> bool:
-        a, b = load(file_a, task_a, "--task-a"), load(file_b, task_b, "--task-b")
+        a = load(file_a, task_a, "--task-a", syntax)
+        b = load(file_b, task_b, "--task-b", syntax)
         trace = ops.equivalent(a.dfa, b.dfa)
         if trace is None:
             click.echo(f"equivalent: {a.label} and {b.label} accept the same traces")
@@ -429,7 +454,10 @@ def _accepts(dfa: DFA, trace: list[Letter]) -> bool:
     "or its position: --drop 2), a let name (--drop safe) or any sub-formula "
     "(replaced by true).",
 )
-def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None) -> None:
+@_SYNTAX
+def diff_command(
+    files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None, syntax: str | None
+) -> None:
     """What changes between two versions of a task: sizes and one shortest trace each way.
 
     \b
@@ -446,7 +474,7 @@ def diff_command(files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | No
     """
 
     def action() -> bool:
-        a, b = _diff_operands(files, tasks, drop)
+        a, b = _diff_operands(files, tasks, drop, syntax)
         s = ops.diff(a.dfa, b.dfa)
         atoms, _ = ops.align(a.dfa, b.dfa)
         width = max(len(a.label), len(b.label))
@@ -473,7 +501,7 @@ def _trace_or_none(trace: list[Letter] | None, atoms: tuple[str, ...]) -> str:
 
 
 def _diff_operands(
-    files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None
+    files: tuple[Path, ...], tasks: tuple[str, ...], drop: str | None, syntax: str | None
 ) -> tuple[Loaded, Loaded]:
     if len(files) > 2:
         raise click.UsageError("give one FILE (with two --task, or --drop) or two FILEs")
@@ -485,17 +513,17 @@ def _diff_operands(
                 "--drop compares one task with itself minus a conjunct: "
                 "give one FILE and at most one --task"
             )
-        a = load(files[0], tasks[0] if tasks else None)
+        a = load(files[0], tasks[0] if tasks else None, syntax=syntax)
         return a, _dropped(a, drop)
     if len(files) == 1:
         if len(tasks) != 2:
             raise click.UsageError(
                 "with one FILE, name two tasks (--task A --task B) or use --drop"
             )
-        return load(files[0], tasks[0]), load(files[0], tasks[1])
+        return load(files[0], tasks[0], syntax=syntax), load(files[0], tasks[1], syntax=syntax)
     task_a = tasks[0] if tasks else None
     task_b = tasks[-1] if tasks else None
-    return load(files[0], task_a), load(files[1], task_b)
+    return load(files[0], task_a, syntax=syntax), load(files[1], task_b, syntax=syntax)
 
 
 def _dropped(a: Loaded, conjunct: str) -> Loaded:
@@ -505,7 +533,8 @@ def _dropped(a: Loaded, conjunct: str) -> Loaded:
     from spec.parse import parse_file, read_text
 
     text = read_text(a.path.read_bytes(), str(a.path))
-    definitions = {d.name: d.formula for d in parse_file(text, str(a.path)).definitions}
+    tree = parse_file(text, str(a.path), syntax=a.task.syntax)  # the file's, or --syntax
+    definitions = {d.name: d.formula for d in tree.definitions}
     which: str | int = int(conjunct) if conjunct.strip().isdigit() else conjunct
     edited = drop_conjunct(a.task, which, definitions=definitions)
     prefix = a.label.rsplit(":", 1)[0]
