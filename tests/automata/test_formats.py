@@ -5,6 +5,9 @@ from __future__ import annotations
 import json
 import os
 import time
+import tracemalloc
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import pytest
 from hypothesis import given, settings
@@ -474,13 +477,27 @@ def test_deeply_parenthesised_guards_within_the_limit_read():
 def test_the_guard_tokenizer_is_linear():
     resolve = {"a": Guard.atom("a")}.__getitem__
     short, long = "a | " * 10_000 + "a", "a | " * 80_000 + "a"
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: other load on the machine does not count
     assert parse(short, lambda tok: resolve(tok.text)) is Guard.atom("a")
-    small = time.perf_counter() - start
-    start = time.perf_counter()
+    small = time.process_time() - start
+    start = time.process_time()
     assert parse(long, lambda tok: resolve(tok.text)) is Guard.atom("a")
-    large = time.perf_counter() - start
-    assert large < 30 * small + 0.5  # 8x the text; text[pos:] copies made it 64x
+    large = time.process_time() - start
+    # 8x the text costs 8x if linear; text[pos:] copies made it 64x: 30 is between
+    assert large < 30 * small + 0.5
+
+
+@contextmanager
+def _peak_memory() -> Iterator[list[int]]:
+    """The peak of Python's and numpy's allocations inside the block, in bytes (``[peak]``,
+    filled on exit)."""
+    peak = [0]
+    tracemalloc.start()
+    try:
+        yield peak
+        peak[0] = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
 
 
 @pytest.mark.parametrize(
@@ -493,13 +510,13 @@ def test_the_guard_tokenizer_is_linear():
 )
 def test_hoa_counts_are_not_trusted_before_the_states_are_read(edit, words):
     text = to_hoa(_small_dfa()).replace(*edit)
-    start = time.perf_counter()
-    if words is None:
-        assert from_hoa(text).num_states == 3
-    else:
-        with pytest.raises(FormatError, match=words):
-            from_hoa(text)
-    assert time.perf_counter() - start < 2
+    with _peak_memory() as peak:
+        if words is None:
+            assert from_hoa(text).num_states == 3
+        else:
+            with pytest.raises(FormatError, match=words):
+                from_hoa(text)
+    assert peak[0] < 2**20, peak  # nothing sized by the count: 10^8 states would be GBs
 
 
 def test_hoa_state_and_start_numbers_of_a_billion_are_refused_at_once():
@@ -508,10 +525,9 @@ def test_hoa_state_and_start_numbers_of_a_billion_are_refused_at_once():
         base.replace("Start: 0", "Start: 1000000000"),
         base.replace("State: 2", "State: 1000000000"),
     ):
-        start = time.perf_counter()
-        with pytest.raises(FormatError, match="1000000001 states"):
+        with _peak_memory() as peak, pytest.raises(FormatError, match="1000000001 states"):
             from_hoa(text)
-        assert time.perf_counter() - start < 2
+        assert peak[0] < 2**20, peak  # nothing sized by the number
 
 
 def test_hoa_labels_nested_past_the_limit_are_format_errors():
