@@ -85,7 +85,9 @@ def test_transition_frequencies_match_the_kernel() -> None:
             want[idx[to]] = p
         np.testing.assert_allclose(seen, want, atol=0.015)
     assert set(np.unique(xs)) == set(range(5))
-    # every trajectory ends absorbed: success fraction near y0 = 10/13
+    # every trajectory ends absorbed: success fraction near y0 = 10/13, to 5 standard
+    # deviations of a mean of 20 000 Bernoulli(10/13) draws (sqrt(p(1-p)/n) = 0.003);
+    # the frequencies above rest on at least 10 000 visits each, so 0.015 is >= 3 sd
     last = np.array([x[-1] for x in per_traj])
     assert abs(prod.success[last].mean() - 10 / 13) < 0.015
 
