@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from automata.errors import MDPError
-from automata.mdp import FiniteMDP, LabelLike, normalize_label
+from automata.mdp import DEFAULT_GAMMA, FiniteMDP, LabelLike, normalize_label
 
 ToyTextP = Mapping[int, Mapping[int, Sequence[tuple[float, int, float, bool]]]]
 """A toy-text table: ``P[s][a]`` lists ``(probability, next_state, reward, terminated)``."""
@@ -90,7 +90,7 @@ def from_gymnasium(
     *,
     labels: Sequence[LabelLike] | Callable[[int], LabelLike] | None = None,
     initial: Any = None,
-    gamma: float = 0.99,
+    gamma: float = DEFAULT_GAMMA,
     terminal: Literal["absorb", "keep"] = "absorb",
     features: Any = None,
     **kwargs: Any,
@@ -294,7 +294,7 @@ def enumerate_env(
     initial: Mapping[Any, float] | None = None,
     seed: int | None = None,
     reset: bool = True,
-    gamma: float = 0.99,
+    gamma: float = DEFAULT_GAMMA,
     max_states: int = 1_000_000,
     stochastic: Literal["error", "sample"] = "error",
     samples: int = 1,

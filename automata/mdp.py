@@ -43,6 +43,12 @@ LabelLike = str | Iterable[str] | None
 PROB_TOL = 1e-6
 """Absolute tolerance on row sums and on the sum of the initial distribution."""
 
+DEFAULT_GAMMA = 0.95
+"""The one default discount: of an MDP (and so of its products, whose ``gamma`` every
+solver takes unless given one), of the environment adapters, and of the learners
+(``irl.TODIRL``); the seed chapter's value. A learner's own ``gamma`` is the one it
+solves with."""
+
 _MAX_LISTED = 5  # how many bad rows an error message lists before "and k more"
 
 
@@ -338,7 +344,7 @@ class FiniteMDP:
     transitions: sp.csr_matrix  # indexed as transitions[s * A + a, s']
     initial: np.ndarray  # (S,) rho
     labels: tuple[Label, ...]  # (S,) event names per state
-    gamma: float = 0.99
+    gamma: float = DEFAULT_GAMMA
     features: np.ndarray | None = None  # (S, d) obs(s)
     feature_shape: tuple[int, ...] | None = None
     state_names: tuple[str, ...] | None = None
@@ -475,7 +481,7 @@ class FiniteMDP:
         transitions: Any,
         initial: Any,
         labels: Sequence[LabelLike],
-        gamma: float = 0.99,
+        gamma: float = DEFAULT_GAMMA,
         features: Any = None,
         **kwargs: Any,
     ) -> FiniteMDP:
@@ -522,7 +528,7 @@ class FiniteMDP:
         probability: Any,
         initial: Any,
         labels: Sequence[LabelLike],
-        gamma: float = 0.99,
+        gamma: float = DEFAULT_GAMMA,
         features: Any = None,
         **kwargs: Any,
     ) -> FiniteMDP:
@@ -587,7 +593,7 @@ class FiniteMDP:
         successors: Callable[[int, int], Iterable[tuple[float, int]]],
         initial: Any,
         labels: Sequence[LabelLike],
-        gamma: float = 0.99,
+        gamma: float = DEFAULT_GAMMA,
         features: Any = None,
         **kwargs: Any,
     ) -> FiniteMDP:
@@ -657,4 +663,4 @@ def _pairs(result: Any, s: int, a: int, num_states: int) -> Iterable[tuple[float
         yield float(p), int(nxt)
 
 
-__all__ = ["PROB_TOL", "FiniteMDP", "Label", "LabelLike", "normalize_label"]
+__all__ = ["DEFAULT_GAMMA", "PROB_TOL", "FiniteMDP", "Label", "LabelLike", "normalize_label"]

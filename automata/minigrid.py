@@ -74,7 +74,7 @@ import numpy as np
 
 from automata.envs import enumerate_env
 from automata.errors import MDPError
-from automata.mdp import FiniteMDP, Label
+from automata.mdp import DEFAULT_GAMMA, FiniteMDP, Label
 from automata.minigrid_features import (
     NUM_CHANNELS,
     egocentric,
@@ -554,7 +554,7 @@ def enumerate_minigrid(
     start: Start = "reset",
     seed: int | None = None,
     actions: Sequence[int] = DEFAULT_ACTIONS,
-    gamma: float = 0.99,
+    gamma: float = DEFAULT_GAMMA,
     max_states: int = 1_000_000,
     snapshot: Literal["fields", "deepcopy"] = "fields",
     progress: bool | Callable[[int, int], None] = False,

@@ -36,6 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from automata.mdp import DEFAULT_GAMMA
 from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
 from irl.checkpoint import (
     CheckpointError,
@@ -431,7 +432,7 @@ class _MaxEntEngine:
     def __init__(
         self,
         reward_model: nn.Module | str | None = None,
-        gamma: float = 0.95,
+        gamma: float = DEFAULT_GAMMA,
         seed: int = 0,
         **options: Any,
     ) -> None:
