@@ -1,5 +1,6 @@
-"""What the DFA readers share: atom names, guard constants, messages, and building
-the DFA with its errors mapped to where the reader found them."""
+"""What the DFA readers and writers share: atom names and their spelling in guard
+formulas, the guard constants, messages, and building the DFA (whose constructor is
+the one check of the rows) with its error turned into the file's."""
 
 from __future__ import annotations
 
