@@ -33,6 +33,11 @@ def markdown(data: dict[str, Any]) -> str:
         "runs of the mean over held-out layouts (min over runs); expected steps: the "
         "median over layouts.",
     ]
+    if "cpu_time_s" in data:
+        lines[-1] += (
+            f" Run time {data['wall_time_s']:.0f} s with {c['jobs']} worker(s), "
+            f"{data['cpu_time_s']:.0f} s of CPU."
+        )
     for name, fam in data["families"].items():
         expert = fam["expert"]["per_test"]
         mean = {k: sum(s[k] for s in expert) / len(expert) for k in ("l_phi", "greedy_l_phi")}

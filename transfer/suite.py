@@ -173,7 +173,7 @@ def _run_layout(
     its scores on the held-out layouts (and the expert's scores, with layout 0)."""
     trains, tests = _held_out(family, config)
     train, horizon = trains[i], family.score_horizon
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     expert = _expert_scores(family, tests) if i == 0 else None
     scores: dict[str, list[list[dict[str, Any]]]] = {name: [] for name in learners}
     fit_time: dict[str, list[float]] = {name: [] for name in learners}
@@ -206,6 +206,7 @@ def _run_layout(
         "scores": scores,
         "fit_time": fit_time,
         "time_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - cpu0,
     }
 
 
@@ -244,7 +245,10 @@ def _family_result(
             }
             for name in learners
         },
+        # the units' own times (wall and CPU, layouts built included); the CPU time
+        # does not depend on what else the machine runs
         "time_s": float(sum(part["time_s"] for part in parts)),
+        "cpu_time_s": float(sum(part["cpu_s"] for part in parts)),
     }
 
 
@@ -356,6 +360,7 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
     data["families"] = {n: data["families"][n] for n in names}
     data["complete"] = True
     data["wall_time_s"] = time.perf_counter() - start
+    data["cpu_time_s"] = sum(fam["cpu_time_s"] for fam in data["families"].values())
     from transfer.report import markdown, plot
 
     text = markdown(data)
