@@ -90,9 +90,10 @@ def _guard(node: int) -> Guard:
 # So the manager is compacted to the nodes of the live guards, at a moment when no
 # caller holds bare node ids (outside every `holding_nodes` section), once it has
 # doubled since the last compaction.
-MIN_COLLECT_SIZE = 1 << 16
-"""Nodes plus memo entries below which the manager is never compacted (a compaction
-costs a pass over the tables; under this size it would cost more than it frees)."""
+MIN_COLLECT_SIZE = 1 << 18
+"""Nodes plus memo entries below which the manager is never compacted: tens of MB at
+most, and enough for the guards of a large task (``F p1 & … & F p10``) to survive
+from one compilation of it to the next instead of being rebuilt each time."""
 
 _holding = 0
 _next_collect = MIN_COLLECT_SIZE
