@@ -16,11 +16,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TypeVar
 
 from automata import formats
-from automata.dfa import DFA
+from automata.dfa import DFA, Edge
 from automata.formats.hoa import _hoa_label
 from automata.guards import TRUE, Guard
+
+X = TypeVar("X")
+Y = TypeVar("Y")
 
 SIZES = (125, 250, 500, 1000, 2000)
 BASELINE_UP_TO = 250  # the sum-of-products labels grow as n²: beyond this they take long
@@ -32,14 +36,14 @@ def wide_ordered(n: int) -> DFA:
     atoms = ("a1", "a2", "a3", "b", *(f"p{i}" for i in range(n - 4)))
     a = [Guard.atom(f"a{i + 1}") for i in range(3)]
     b = Guard.atom("b")
-    rows = [((a[i], i + 1), (b, 4), (~a[i] & ~b, i)) for i in range(3)]
+    rows: list[tuple[Edge, ...]] = [((a[i], i + 1), (b, 4), (~a[i] & ~b, i)) for i in range(3)]
     rows += [((TRUE, 3),), ((TRUE, 4),)]
     return DFA(atoms, True, tuple(rows), frozenset({3}))
 
 
-def _seconds(fn: Callable[[], object]) -> tuple[float, object]:
+def _seconds(fn: Callable[[X], Y], arg: X) -> tuple[float, Y]:
     start = time.perf_counter()
-    value = fn()
+    value = fn(arg)
     return time.perf_counter() - start, value
 
 
@@ -56,16 +60,16 @@ def main() -> None:
     first: int | None = None
     for n in SIZES:
         dfa = wide_ordered(n)
-        t_write, hoa = _seconds(lambda dfa=dfa: formats.to_hoa(dfa))
-        t_read, back = _seconds(lambda hoa=hoa: formats.from_hoa(hoa))
-        t_jwrite, text = _seconds(lambda dfa=dfa: formats.to_json(dfa))
-        t_jread, jback = _seconds(lambda text=text: formats.from_json(text))
+        t_write, hoa = _seconds(formats.to_hoa, dfa)
+        t_read, back = _seconds(formats.from_hoa, hoa)
+        t_jwrite, text = _seconds(formats.to_json, dfa)
+        t_jread, jback = _seconds(formats.from_json, text)
         assert jback == dfa and back.num_states == dfa.num_states
-        size = len(hoa)  # type: ignore[arg-type]
+        size = len(hoa)
         first = first or size
         baseline = ""
         if n <= BASELINE_UP_TO:
-            t_sop, chars = _seconds(lambda dfa=dfa: _sum_of_products_chars(dfa))
+            t_sop, chars = _seconds(_sum_of_products_chars, dfa)
             baseline = f" {chars:>10} {t_sop:>7.2f}"
         print(
             f"{n:>6} {t_write:>9.3f} {t_read:>11.3f} {t_jwrite:>10.3f} {t_jread:>12.3f}"
