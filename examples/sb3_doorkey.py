@@ -61,7 +61,7 @@ class Options:
     eval_episodes: int = 10  # greedy-policy episodes on held-out layouts after training
     max_steps: int = 100  # episode limit (MiniGrid's own is 10 * size^2)
     gamma: float = 0.95  # discount of TODIRL and of PPO (the return R_θ was learned for)
-    rewards: str = "learned,sparse"  # which rewards to train PPO with, comma-separated
+    rewards: str = "learned,sparse"  # PPO's rewards, comma-separated: learned, sparse, task
     plan_layouts: int = 3  # held-out layouts of train_size on which R_θ is planned with
     normalize: int = 0  # 1: PPO sees rewards scaled by a running std (SB3's VecNormalize)
     form: str = "progress"  # how the learned reward is paid: "progress" or "reward" (see below)
@@ -203,7 +203,8 @@ def mdp_actions(env: Any) -> Any:
 
 
 def make_env(opts: Options, task: Any, reward: str, engine: Any) -> Any:
-    """DoorKey of ``opts.size``, task-wrapped, paying the learned or MiniGrid's sparse reward."""
+    """DoorKey of ``opts.size``, task-wrapped, paying the learned reward, MiniGrid's sparse
+    reward (``1 − 0.9 · steps / max_steps`` at the goal) or the task's (1 on success)."""
     import gymnasium as gym
 
     from automata.minigrid import label_function
@@ -340,9 +341,9 @@ def main(opts: Options) -> dict[str, Any]:
     task = spec.compile(FORMULA, atoms=ATOMS)
     t0 = time.perf_counter()
     chosen = [r.strip() for r in opts.rewards.split(",")]
-    unknown = sorted(set(chosen) - {"learned", "sparse"})
+    unknown = sorted(set(chosen) - {"learned", "sparse", "task"})
     if unknown:
-        raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse")
+        raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse, task")
     engine = None
     if "learned" in chosen:
         engine, spread = learn_reward(opts, task)
