@@ -128,21 +128,25 @@ def refine(
         for i, label in into.items():
             touched.setdefault(block[i], {}).setdefault(label, []).append(i)
         for b, by_label in touched.items():
-            parts: list[list[int] | set[int]] = list(by_label.values())
+            parts = list(by_label.values())
             whole = members[b]
-            inside = sum(map(len, parts))
-            if inside == len(whole) and len(parts) == 1:
+            rest = len(whole) - sum(map(len, parts))  # states reading nothing into S
+            if not rest and len(parts) == 1:
                 continue
-            if inside < len(whole):  # the states reading nothing into S
-                rest = set(whole)
+            largest = max(parts, key=len)
+            if rest >= len(largest):  # the untouched states keep b: O(touched) work
+                moved = parts
                 for part in parts:
-                    rest.difference_update(part)
-                parts.append(rest)
-            largest = max(range(len(parts)), key=lambda k: len(parts[k]))
-            for k, part in enumerate(parts):
-                if k == largest:
-                    members[b] = set(part)
-                    continue
+                    whole.difference_update(part)
+            else:  # the largest part keeps b; the rest is no larger than the parts
+                moved = [part for part in parts if part is not largest]
+                if rest:
+                    untouched = set(whole)
+                    for part in parts:
+                        untouched.difference_update(part)
+                    moved.append(untouched)
+                members[b] = set(largest)
+            for part in moved:
                 new = len(members)
                 members.append(set(part))
                 for i in part:
