@@ -14,8 +14,9 @@ best round is one that ran unpreempted):
    ``TaskVectorEnv`` (labels per sub-env, the rest batched), per sub-env per
    step; and the batched DFA step alone (``DFATable.step``).
 3. The learned reward (``irl.RewardWrapper``, one forward of the seed's
-   2 x 80 MLP per step; ``VectorRewardWrapper`` on a ``TaskVectorEnv``, one
-   batched forward for 64) beside the step time of FrozenLake itself.
+   2 x 80 MLP per step, or TODIRL's default, a level per DFA state, looked up;
+   ``VectorRewardWrapper`` on a ``TaskVectorEnv``, one batched forward for 64)
+   beside the step time of FrozenLake itself.
 
 The envs compared in a section take turns within each round (the best round
 of each is kept), so that a busy host slows them alike.
@@ -114,8 +115,8 @@ def _row(
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=2_000)
-    parser.add_argument("--repeats", type=int, default=40)
+    parser.add_argument("--steps", type=int, default=500)
+    parser.add_argument("--repeats", type=int, default=200)
     opts = parser.parse_args(argv if argv is not None else [])
 
     import gymnasium as gym
@@ -218,8 +219,11 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     )
     prod = product(mdp, task)
     uniform = np.full((prod.num_states, prod.num_actions), 0.25)
+    demos = sample_demonstrations(prod, uniform, 10, horizon=20)
     engine = TODIRL("seed", gamma=0.9, seed=0)
-    engine.fit(prod, sample_demonstrations(prod, uniform, 10, horizon=20), 2, progress=False)
+    engine.fit(prod, demos, 2, progress=False)
+    levels = TODIRL(gamma=0.9, seed=0)  # the default: a level per DFA state, looked up
+    levels.fit(prod, demos, 2, progress=False)
 
     def lake() -> Any:
         return gym.make("FrozenLake-v1", desc=desc).unwrapped
@@ -230,7 +234,8 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     def features(u: Any) -> np.ndarray:
         return eye[u.s]
 
-    steps = max(opts.steps // 4, 500)
+    steps = max(opts.steps // 4, 100)
+    repeats = max(opts.repeats // 10, 5)  # a learned-reward step costs ~100 raw ones
     actions = rng.integers(4, size=steps).tolist()
     single = _best_interleaved(
         {
@@ -239,14 +244,18 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
             "+ RewardWrapper (one row per step, CPU)": RewardWrapper(
                 task_lake(), engine, features=features
             ),
+            "+ RewardWrapper, TODIRL's default (a level per q)": RewardWrapper(
+                task_lake(), levels, features=features
+            ),
         },
         actions,
-        opts.repeats,
+        repeats,
     )
     _row("FrozenLake 4x4 step", single["FrozenLake 4x4 step"])
     _row("+ TaskWrapper", single["+ TaskWrapper"], single["FrozenLake 4x4 step"])
-    name = "+ RewardWrapper (one row per step, CPU)"
-    _row(name, single[name], single["+ TaskWrapper"])
+    for name in ("+ RewardWrapper (one row per step, CPU)",
+                 "+ RewardWrapper, TODIRL's default (a level per q)"):  # fmt: skip
+        _row(name, single[name], single["+ TaskWrapper"])
     vsteps = max(steps // VECTOR, 10)
     vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]
     vector = _best_interleaved(
@@ -259,7 +268,7 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
             ),
         },
         vactions,
-        opts.repeats,
+        repeats,
     )
     _row(f"TaskVectorEnv of {VECTOR} lakes, per sub-env", vector["lakes"], per=VECTOR)
     _row("+ VectorRewardWrapper (one batched forward), per sub-env", vector["rewards"],
