@@ -5,10 +5,14 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 from automata.dfa import DFA
 from automata.errors import LabelError
 from spec import ast
+
+if TYPE_CHECKING:
+    from spec.parse import Syntax
 
 __all__ = ["Task"]
 
@@ -41,7 +45,7 @@ class Task:
     labeling: Mapping[str, frozenset[str]] = field(default_factory=dict)
     ignore_unknown: bool = False
     formula: ast.Formula | None = field(default=None, compare=False)
-    syntax: str = "todirl"
+    syntax: Syntax = "todirl"
 
     def __post_init__(self) -> None:
         labeling = MappingProxyType({str(k): frozenset(v) for k, v in self.labeling.items()})
