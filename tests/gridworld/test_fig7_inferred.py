@@ -62,3 +62,28 @@ def test_success_absorbs_keeps_the_task_on_the_grid_and_forgets_what_follows() -
     assert equivalent(task.dfa, sink.dfa) == [{"O1"}, {"O2"}, {"O3"}, {"OB"}]
     (done,) = sink.dfa.accepting
     assert sink.dfa.step(done, {"OB"}) == done  # after acceptance OB no longer fails
+
+
+def test_the_documented_row_is_the_results_file() -> None:
+    """docs/inference.md's Fig. 7 table is docs/results/fig7-inferred/results.json's, to 3
+    decimals, and the gaps to the complete DFA it states are the file's."""
+    from pathlib import Path
+
+    from gridworld.experiments import _fmt
+
+    root = Path(__file__).resolve().parents[2]
+    data = json.loads((root / "docs/results/fig7-inferred/results.json").read_text("utf-8"))
+    page = (root / "docs/inference.md").read_text(encoding="utf-8")
+    section = page.split("## Fig. 7 with inferred clauses")[1].split("\n## ")[0]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "---" not in line]
+    rows = rows[1:]  # the header
+    results, counts = data["results"], [str(n) for n in data["config"]["demo_counts"]]
+    assert [row.split("|")[1].strip() for row in rows] == counts
+    for row, n in zip(rows, counts, strict=True):
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        expected = [_fmt(results[v][n]) for v in ("complete DFA", "incomplete DFA", INFERRED)]
+        assert cells[1:4] == expected, row
+        found = [" & ".join(c) for c in data["inferred_clauses"][n]]
+        assert cells[4] == f"`{found[0]}` × {len(found)}" and len(set(found)) == 1, row
+    gaps = [results["complete DFA"][n]["mean"] - results[INFERRED][n]["mean"] for n in counts]
+    assert "(gaps " + ", ".join(f"{g:.3f}" for g in gaps) + ")" in " ".join(section.split())
