@@ -136,6 +136,9 @@ def can_reach(chain: sp.csr_matrix, targets: np.ndarray) -> np.ndarray:
 #: expected time) that an LU solution must be certified to before it is returned
 CERTIFIED_TOL = 1e-10
 
+REFINEMENT_STEPS = 4
+"""Iterative refinements of an LU answer before a block falls back to elimination."""
+
 STATE_ELIMINATION_MAX = 3000
 """Largest strongly connected class solved by state elimination when the LU's answer
 cannot be certified."""
@@ -216,20 +219,38 @@ class _Block:
         except RuntimeError:  # "Factor is exactly singular"
             self.lu = None
             return
-        v = self.lu.solve(np.ones(exit.size))
-        if not np.all(np.isfinite(v)) or np.any(v < 0):
-            return
-        value, size = _apply_stably(self._coo, exit, v)
-        sigma = float(np.min(value - self._slack * size, initial=1.0))
-        if sigma > 0.0:
-            self._bound = float(np.max(v, initial=0.0)) / sigma
+        ones = np.ones(exit.size)
+        v = self.lu.solve(ones)
+        for step in range(REFINEMENT_STEPS + 1):
+            if not np.all(np.isfinite(v)):
+                return
+            value, size = _apply_stably(self._coo, exit, v)
+            sigma = float(np.min(value - self._slack * size, initial=1.0))
+            if sigma > 0.0 and not np.any(v < 0):
+                self._bound = float(np.max(v, initial=0.0)) / sigma
+                return
+            if step < REFINEMENT_STEPS:
+                v = v + self.lu.solve(ones - value)
 
     def solve(self, b: np.ndarray) -> np.ndarray | None:
-        """The LU's answer for ``b`` when :meth:`certified` proves it, else None."""
-        if self.lu is None:
+        """The LU's answer for ``b`` when :meth:`certified` proves it, else None.
+
+        The answer is refined (``x ← x + LU⁻¹ (b − A x)``, ``A x`` evaluated stably)
+        up to :data:`REFINEMENT_STEPS` times: where the chain leaves the block with
+        probability 1e-12 the LU's factors are accurate to about 1e-4 only, and each
+        refinement gains that much again; where it leaves with probability 1e-17 no
+        refinement converges and the caller eliminates.
+        """
+        if self.lu is None or not np.isfinite(self._bound):
             return None
         x = self.lu.solve(b)
-        return x if self.certified(b, x) else None
+        for step in range(REFINEMENT_STEPS + 1):
+            if self.certified(b, x):
+                return x
+            if step < REFINEMENT_STEPS:
+                value, _ = _apply_stably(self._coo, self.exit, x)
+                x = x + self.lu.solve(b - value)
+        return None
 
     def certified(self, b: np.ndarray, x: np.ndarray) -> bool:
         """Whether ``x`` provably solves ``(I - jump) x = b`` to :data:`CERTIFIED_TOL`."""

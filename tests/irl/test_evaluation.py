@@ -532,10 +532,34 @@ def test_the_certificate_refuses_an_lu_answer_with_a_tiny_residual():
     n, eps = 5, 1e-13
     block = _Block(sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * (1 - eps)), np.full(n, eps))
     assert not block.certified(block.exit, np.zeros(n))
-    assert block.solve(block.exit) is None  # nor the LU's own answer there
+    # what the block does certify there is the true answer (every state leaves: y = 1)
+    np.testing.assert_allclose(block.solve(block.exit), np.ones(n), rtol=1e-9)
     # a well-conditioned system passes with the LU's own answer
     block = _Block(sp.csr_matrix(np.roll(np.eye(n), 1, axis=1) * 0.5), np.full(n, 0.5))
     np.testing.assert_allclose(block.solve(block.exit), np.ones(n), rtol=1e-14)
+
+
+@pytest.mark.parametrize("eps", [1e-8, 1e-12, 1e-14])
+def test_refined_lu_answers_are_certified_on_a_class_left_rarely(eps):
+    """A strongly connected class of 200 states left w.p. eps from every state: the plain
+    LU answer fails the proof, four stable refinements pass it, and the answer is the
+    exact one (every state leaves, so y = 1)."""
+    import scipy.sparse as sp
+
+    import irl.evaluation as ev
+
+    n = 200
+    jump = sp.random(n, n, density=0.03, random_state=1, format="csr")
+    jump.setdiag(0)
+    jump.eliminate_zeros()
+    jump = jump + sp.csr_matrix(np.roll(np.eye(n), 1, axis=1))  # a ring: one class
+    jump = sp.csr_matrix(jump.multiply(1 / np.asarray(jump.sum(axis=1))).multiply(1 - eps))
+    block = ev._Block(jump, np.full(n, eps))
+    answer = block.solve(np.full(n, eps))
+    assert answer is not None
+    np.testing.assert_allclose(answer, np.ones(n), rtol=1e-9)
+    plain = block.lu.solve(np.full(n, eps))
+    assert not block.certified(np.full(n, eps), plain)
 
 
 def _ring(n: int, eps: float):
