@@ -166,6 +166,7 @@ def _doorkey_family(name: str, description: str, train_size: int, test_size: int
         demos=20,
         gamma=gamma,
         size_transfer=larger,
+        training=f"doorkey-{train_size}",  # the held-out size does not change the training
     )
 
 

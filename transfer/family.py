@@ -40,6 +40,10 @@ class Family:
         gamma: the discount of the products and the learners.
         size_transfer: the held-out layouts are larger than the training ones (reported,
             not held to the transfer target).
+        training: families with the same ``training`` name train on the same layouts
+            with the same demonstrations, truth and discount (the suite fits each
+            learner once for all of them and scores it on each one's held-out
+            layouts); None: this family trains alone.
     """
 
     name: str
@@ -53,6 +57,7 @@ class Family:
     demos: int = 20
     gamma: float = 0.95
     size_transfer: bool = False
+    training: str | None = None
     _trains: dict[int, Any] = field(default_factory=dict, repr=False)
     _tests: list[Any] = field(default_factory=list, repr=False)
     _draws: int = field(default=0, repr=False)

@@ -16,12 +16,13 @@ the commit and the command), ``results.md`` (one table per family) and
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shlex
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -162,52 +163,76 @@ def _expert_scores(family: Family, tests: list[Any]) -> list[dict[str, Any]]:
     ]
 
 
+@contextlib.contextmanager
+def _charged(clock: list[float]) -> Iterator[None]:
+    """Adds the block's wall and CPU seconds to ``clock`` (a [wall, cpu] pair)."""
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        yield
+    finally:
+        clock[0] += time.perf_counter() - t0
+        clock[1] += time.process_time() - cpu0
+
+
 def _run_layout(
-    family: Family,
+    group: list[Family],
     i: int,
     config: SuiteConfig,
     learners: list[str],
     say: Callable[[str], None],
-) -> dict[str, Any]:
-    """Every repetition of training layout ``i``: demonstrations, every learner's fit and
-    its scores on the held-out layouts (and the expert's scores, with layout 0)."""
-    trains, tests = _held_out(family, config)
-    train, horizon = trains[i], family.score_horizon
-    t0, cpu0 = time.perf_counter(), time.process_time()
-    expert = _expert_scores(family, tests) if i == 0 else None
-    scores: dict[str, list[list[dict[str, Any]]]] = {name: [] for name in learners}
-    fit_time: dict[str, list[float]] = {name: [] for name in learners}
+) -> dict[str, dict[str, Any]]:
+    """Every repetition of training layout ``i`` of a group of families that train alike
+    (:attr:`Family.training`): demonstrations, every learner's fit (once for the group)
+    and its scores on each family's held-out layouts (and the expert's, with layout 0).
+
+    Returns one part per family, by name. Each part's CPU and wall times are its own
+    scoring, layouts and expert; the fits count in the first family's."""
+    first = group[0]
+    held_out = {family.name: _held_out(family, config) for family in group}
+    train = held_out[first.name][0][i]
+    clock: dict[str, list[float]] = {family.name: [0.0, 0.0] for family in group}
+    parts: dict[str, dict[str, Any]] = {}
+    for family in group:
+        tests = held_out[family.name][1]
+        with _charged(clock[family.name]):
+            expert = _expert_scores(family, tests) if i == 0 else None
+        parts[family.name] = {
+            "layout": i,
+            "train_states": int(train.num_states),
+            "test_states": [int(p.num_states) for p in tests],
+            "expert": expert,
+            "scores": {name: [] for name in learners},
+            "fit_time": {name: [] for name in learners},
+        }
     for r in range(config.repetitions):
         demos = expert_demonstrations(
             train,
-            family.demos,
+            first.demos,
             seed=1000 * i + r,
-            reward=family.truth,
-            horizon=family.horizon,
-            gamma=family.gamma,
+            reward=first.truth,
+            horizon=first.horizon,
+            gamma=first.gamma,
         )
         for name in learners:
             start = time.perf_counter()
-            model = _make_learner(name, family, r)
-            _fit(model, name, train, demos, config)
-            fit_time[name].append(time.perf_counter() - start)
-            run = [score_policy(p, model.policy(p), horizon).to_json() for p in tests]
-            scores[name].append(run)
-            within = np.mean([s["within_horizon"] for s in run])
-            say(
-                f"{family.name}: layout {i}, repetition {r}, {name}: "
-                f"success within {horizon} = {within:.3f}"
-            )
-    return {
-        "layout": i,
-        "train_states": int(train.num_states),
-        "test_states": [int(p.num_states) for p in tests],
-        "expert": expert,
-        "scores": scores,
-        "fit_time": fit_time,
-        "time_s": time.perf_counter() - t0,
-        "cpu_s": time.process_time() - cpu0,
-    }
+            with _charged(clock[first.name]):
+                model = _make_learner(name, first, r)
+                _fit(model, name, train, demos, config)
+            seconds = time.perf_counter() - start
+            for family in group:
+                tests, horizon = held_out[family.name][1], family.score_horizon
+                with _charged(clock[family.name]):
+                    run = [score_policy(p, model.policy(p), horizon).to_json() for p in tests]
+                parts[family.name]["scores"][name].append(run)
+                parts[family.name]["fit_time"][name].append(seconds)
+                within = np.mean([s["within_horizon"] for s in run])
+                say(
+                    f"{family.name}: layout {i}, repetition {r}, {name}: "
+                    f"success within {horizon} = {within:.3f}"
+                )
+    for family in group:
+        parts[family.name]["time_s"], parts[family.name]["cpu_s"] = clock[family.name]
+    return parts
 
 
 def _family_result(
@@ -252,14 +277,16 @@ def _family_result(
     }
 
 
-def _layout_job(name: str, i: int, config: SuiteConfig, learners: list[str]) -> dict[str, Any]:
-    """One (family, training layout) unit, in this process or a worker on one thread."""
+def _layout_job(
+    names: list[str], i: int, config: SuiteConfig, learners: list[str]
+) -> dict[str, dict[str, Any]]:
+    """One unit (a group of families that train alike, training layout ``i``) in a worker
+    process, on one thread."""
     import torch
 
-    if config.jobs > 1:
-        torch.set_num_threads(1)
-    (family,) = build_families([name], quick=config.quick)
-    return _run_layout(family, i, config, learners, _say(config))
+    torch.set_num_threads(1)
+    group = build_families(names, quick=config.quick)
+    return _run_layout(group, i, config, learners, _say(config))
 
 
 def _say(config: SuiteConfig) -> Callable[[str], None]:
@@ -332,18 +359,21 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
     }
     names = [family.name for family in fams]
     by_name = {family.name: family for family in fams}
-    # the units are (family, training layout), the size transfer (the largest products)
-    # first, so that the workers stay busy to the end; a family is written when its last
-    # unit is in
-    first = sorted(names, key=lambda n: by_name[n].size_transfer, reverse=True)
-    units = [(n, i) for n in first for i in range(config.train_layouts)]
+    # families that train alike are fitted once (Family.training); the units are (such a
+    # group, training layout), the size transfer (the largest products) first, so that
+    # the workers stay busy to the end; a family is written when its last unit is in
+    groups: dict[str, list[str]] = {}
+    for family in sorted(fams, key=lambda f: not f.size_transfer):
+        groups.setdefault(family.training or family.name, []).append(family.name)
+    units = [(group, i) for group in groups.values() for i in range(config.train_layouts)]
     parts: dict[str, list[dict[str, Any]]] = {n: [] for n in names}
 
-    def collect(n: str, part: dict[str, Any]) -> None:
-        parts[n].append(part)
-        if len(parts[n]) == config.train_layouts:
-            data["families"][n] = _family_result(by_name[n], config, learners, parts[n])
-            _write_partial(out, data, names, start)
+    def collect(found: dict[str, dict[str, Any]]) -> None:
+        for n, part in found.items():
+            parts[n].append(part)
+            if len(parts[n]) == config.train_layouts:
+                data["families"][n] = _family_result(by_name[n], config, learners, parts[n])
+                _write_partial(out, data, names, start)
 
     if config.jobs > 1 and len(units) > 1:
         import multiprocessing
@@ -351,12 +381,12 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
 
         context = multiprocessing.get_context("spawn")  # no forked torch or BLAS state
         with ProcessPoolExecutor(min(config.jobs, len(units)), mp_context=context) as pool:
-            futures = {pool.submit(_layout_job, n, i, config, learners): n for n, i in units}
+            futures = [pool.submit(_layout_job, group, i, config, learners) for group, i in units]
             for future in as_completed(futures):
-                collect(futures[future], future.result())
+                collect(future.result())
     else:  # in this process: each family's layouts are built once, for all its units
-        for n, i in units:
-            collect(n, _run_layout(by_name[n], i, config, learners, _say(config)))
+        for group, i in units:
+            collect(_run_layout([by_name[n] for n in group], i, config, learners, _say(config)))
     data["families"] = {n: data["families"][n] for n in names}
     data["complete"] = True
     data["wall_time_s"] = time.perf_counter() - start

@@ -51,13 +51,41 @@ def test_workers_give_the_scores_of_one_process(tmp_path) -> None:
     )
     one = run_transfer(tmp_path / "one", config).data["families"]["labelled"]
     two = run_transfer(tmp_path / "two", replace(config, jobs=2)).data["families"]["labelled"]
-    assert one["runs"] == two["runs"] == [
-        {"train_layout": 0, "repetition": 0},
-        {"train_layout": 1, "repetition": 0},
-    ]
+    assert (
+        one["runs"]
+        == two["runs"]
+        == [
+            {"train_layout": 0, "repetition": 0},
+            {"train_layout": 1, "repetition": 0},
+        ]
+    )
     assert one["train_states"] == two["train_states"]
     assert one["expert"] == two["expert"]
     assert one["learners"]["todirl"]["per_run"] == two["learners"]["todirl"]["per_run"]
+
+
+@pytest.mark.slow
+def test_families_that_train_alike_are_fitted_once(tmp_path, monkeypatch) -> None:
+    """DoorKey and its size transfer train on the same layouts with the same
+    demonstrations: one fit per run serves both, and each family scores what it scores
+    when it runs alone."""
+    pytest.importorskip("minigrid")
+    import transfer.suite as suite
+
+    fits = []
+    real_fit = suite._fit
+    monkeypatch.setattr(suite, "_fit", lambda *args: fits.append(args[1]) or real_fit(*args))
+    config = SuiteConfig.quick_run(
+        families=("doorkey", "doorkey-size"), learners=("todirl", "maxent"), progress=False
+    )
+    both = run_transfer(tmp_path / "both", config).data["families"]
+    assert sorted(fits) == ["maxent", "todirl"]  # one training layout, one repetition
+    alone = run_transfer(tmp_path / "alone", replace(config, families=("doorkey-size",)))
+    size = alone.data["families"]["doorkey-size"]
+    for name in ("todirl", "maxent"):
+        shared = both["doorkey-size"]["learners"][name]["per_run"]
+        assert shared == size["learners"][name]["per_run"]
+    assert both["doorkey-size"]["test_states"] != both["doorkey"]["test_states"]
 
 
 def test_unknown_names_are_refused(tmp_path) -> None:
@@ -74,9 +102,8 @@ def test_unknown_names_are_refused(tmp_path) -> None:
 
 
 def test_learner_names_cover_every_reward_model() -> None:
-    from irl.models import REWARD_MODELS
-
     from irl import TODIRL
+    from irl.models import REWARD_MODELS
 
     names = learner_names()
     assert {"todirl", "maxent", "bc"} <= set(names)
