@@ -452,6 +452,12 @@ class Engine:
                 return self.r_union([self.regex(left), self.regex(right)])
             case ast.Star(arg):
                 return self.r_star(self.regex(arg))
+            case ast.Repeat(ast.Repeat(inner, 1, None), low, high) if high != 0:
+                # k >= low blocks of x+ are the words x^j, j >= low: (x+){m,n} = x{m,} and
+                # (x+){0,n} = x* (unrolled, (O1+){1000} took 8 s)
+                if low == 0:
+                    return self.r_star(self.regex(inner))
+                return self.regex(ast.Repeat(inner, low, None))
             case ast.Repeat(arg, low, high):
                 r = self.regex(arg)
                 if self.nullable(r):
@@ -910,17 +916,38 @@ class Engine:
             else:
                 done = self._merge(first)
         elif kind == R_UNION:
-            done = ((1, 0, 0, 0),)
-            for a in args:
-                done = self._combine(
-                    done, self.dsym(a), lambda x, y: self.r_union([x, y]), canon=False
-                )
+            done = self._union_dsym(args)
         else:  # R_STAR
             done = self._merge(
                 tuple((g, p, n, self.r_cat(d, r)) for g, p, n, d in self.dsym(args[0]))
             )
         self._dsym[r] = done
         return done
+
+    def _union_dsym(self, members: tuple[int, ...]) -> Partition:
+        """The derivatives of a union: its members' partitions combined, each part's
+        derivatives kept as a linked list (``(d, rest)``) and unioned once at the end.
+        Folding ``r_union`` member by member rebuilt a growing union at every step: cubic
+        time on the long unions that a bounded repetition's derivatives are."""
+        parts: list[tuple[int, int, int, Any]] = [(1, 0, 0, None)]
+        for member in members:
+            split = []
+            for g1, p1, n1, rest in parts:
+                for g2, p2, n2, d in self.dsym(member):
+                    if p1 & n2 or n1 & p2:
+                        continue
+                    g = node_and(g1, g2)
+                    if g:
+                        split.append((g, p1 | p2, n1 | n2, (d, rest) if d else rest))
+            parts = split
+        done = []
+        for g, p, n, rest in parts:
+            derivatives = []
+            while rest is not None:
+                derivatives.append(rest[0])
+                rest = rest[1]
+            done.append((g, p, n, self.r_union(derivatives)))
+        return self._merge(tuple(done))
 
     @staticmethod
     def _merge(parts: Partition) -> Partition:

@@ -38,8 +38,8 @@ def _regex_table_size(formula: str, monkeypatch: pytest.MonkeyPatch) -> int:
 
 @pytest.mark.parametrize(
     "template",
-    ["{(a?){N}}", "{(a?;b?){N}}", "{(a;b?|b){0,N}}", "{((a|b)?){N,N}}"],
-    ids=["a-optional", "two-optional", "optional-inside", "union-optional"],
+    ["{(a?){N}}", "{(a?;b?){N}}", "{(a;b?|b){0,N}}", "{((a|b)?){N,N}}", "{(a+){N}}"],
+    ids=["a-optional", "two-optional", "optional-inside", "union-optional", "plus"],
 )
 def test_repetitions_of_an_optional_body_grow_linearly(template, monkeypatch):
     # unrolled over a body that matches the empty word, each derivative was a union of
@@ -72,6 +72,7 @@ _BODIES = st.recursive(
         st.builds(lambda x, y: (f"({x[0]}|{y[0]})", f"(?:{x[1]}|{y[1]})"), inner, inner),
         st.builds(lambda x: (f"({x[0]})?", f"(?:{x[1]})?"), inner),
         st.builds(lambda x: (f"({x[0]})*", f"(?:{x[1]})*"), inner),
+        st.builds(lambda x: (f"({x[0]})+", f"(?:{x[1]})+"), inner),
     ),
     max_leaves=4,
 )
