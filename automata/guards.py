@@ -464,7 +464,7 @@ class Guard:
             return "true"
         rank = {name: i for i, name in enumerate(atoms)} if atoms is not None else {}
 
-        def key(name: str) -> tuple[int, int]:
+        def key(name: str) -> tuple[int, str]:
             return (rank.get(name, len(rank)), name)
 
         def sop(cover: list[Cube]) -> tuple[int, str]:

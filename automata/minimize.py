@@ -24,7 +24,7 @@ whatever the input numbering was.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Collection, Hashable
 from typing import TYPE_CHECKING
 
 from automata._deep import deep
@@ -112,8 +112,8 @@ def refine(
     accepting = {i for i, q in enumerate(states) if q in dfa.accepting}
     members: list[set[int]] = [part for part in (accepting, set(range(n)) - accepting) if part]
     block = [0] * n
-    for b, part in enumerate(members):
-        for i in part:
+    for b, initial in enumerate(members):
+        for i in initial:
             block[i] = b
     # Every state reads all letters into the whole set (the DFA is complete), so the
     # smaller initial block is the only splitter needed to start with.
@@ -128,12 +128,13 @@ def refine(
         for i, label in into.items():
             touched.setdefault(block[i], {}).setdefault(label, []).append(i)
         for b, by_label in touched.items():
-            parts = list(by_label.values())
+            parts: list[Collection[int]] = list(by_label.values())
             whole = members[b]
             rest = len(whole) - sum(map(len, parts))  # states reading nothing into S
             if not rest and len(parts) == 1:
                 continue
             largest = max(parts, key=len)
+            moved: list[Collection[int]]
             if rest >= len(largest):  # the untouched states keep b: O(touched) work
                 moved = parts
                 for part in parts:
