@@ -871,10 +871,10 @@ class Engine:
         else:  # MATCH / NMATCH: one result per derivative
             positive = kind == MATCH
             acc: dict[int, tuple[int, int, int, int]] = {}
-            for g, p, n, d in self.dsym(args[0]):
+            for h, p, n, d in self.dsym(args[0]):
                 weak = self.nullable(d) == positive
                 r = (self.bdd(self.mk_match(d, positive)) << 1) | (0 if weak else 1)
-                _add(acc, r, g, p, n)
+                _add(acc, r, h, p, n)
             done = tuple(acc.values())
         self._psym_leaf[t] = done
         return done
