@@ -39,9 +39,10 @@ bench: setup
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mona; fi
 	$(PY) -m benchmarks
 
-lint: setup
+lint: setup   # ruff on the whole tree; mypy on the packages ([tool.mypy] files)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
 
 docs: setup   # the docs pages and the API reference from the docstrings, into site/
 	$(VENV)/bin/mkdocs build --strict
