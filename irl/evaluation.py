@@ -381,8 +381,12 @@ class _Elimination:
             lo = int(first[k])
             row = P[k]
             leave[k] = row[lo:k].sum() + row[n]  # to states still there or out, not itself
-            if leave[k] <= 0.0:
-                raise RuntimeError("state elimination met a state that cannot be left")
+            if leave[k] <= 0.0:  # it can (it reaches success), with less than 1e-308
+                raise RuntimeError(
+                    "state elimination met a state the policy leaves with a probability"
+                    " below the floating-point range (it lingers there for more than"
+                    " 1e308 steps); its L_φ is not computable in float64"
+                )
             if lo < k:
                 share = P[lo:k, k] / leave[k]  # the states that move into k
                 P[lo:k, lo:k] += np.outer(share, row[lo:k])
@@ -398,8 +402,8 @@ class _Elimination:
         b = np.asarray(rhs, dtype=np.float64)[self._order].copy()
         for k in range(n - 1, 0, -1):  # what moving into k carries to the states before it
             lo = int(first[k])
-            if lo < k:
-                b[lo:k] += P[lo:k, k] * (b[k] / leave[k])
+            if lo < k:  # the same products as the elimination's, in the same order
+                b[lo:k] += (P[lo:k, k] / leave[k]) * b[k]
         x = np.zeros(n)
         for k in range(n):
             lo = int(first[k])

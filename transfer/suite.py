@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from irl.evaluation import score_policy
+from irl.evaluation import score_policy, success_within
 from irl.ground_truth import expert_demonstrations, expert_policy
 from transfer.families import families as build_families
 from transfer.family import Family
@@ -134,8 +134,11 @@ def _summary(runs: list[list[dict[str, Any]]], expert_within: float) -> dict[str
     for key in SCORES:
         values = []
         for run in runs:
-            vals = [s[key] if s[key] is not None else np.inf for s in run]
-            values.append(float(np.median(vals) if key == "expected_steps" else np.mean(vals)))
+            if key == "expected_steps":  # None: never (or not computable: lingers > 1e308)
+                values.append(float(np.median([np.inf if s[key] is None else s[key] for s in run])))
+            else:  # None: not computable (see _scores); the mean of the others
+                known = [s[key] for s in run if s[key] is not None]
+                values.append(float(np.mean(known)) if known else float("nan"))
         per_run[key] = values
     within = np.array(per_run["within_horizon"])
     ratio = within / expert_within if expert_within > 0 else np.full(within.size, np.nan)
@@ -153,6 +156,23 @@ def _held_out(family: Family, config: SuiteConfig) -> tuple[list[Any], list[Any]
     draws that repeat one are skipped, so every unit of a family sees the same tests)."""
     trains = [family.train(i) for i in range(config.train_layouts)]
     return trains, [family.test(j) for j in range(config.test_layouts)]
+
+
+def _scores(product: Any, policy: Any, horizon: int) -> dict[str, Any]:
+    """:func:`irl.evaluation.score_policy` as JSON; where the exact solve cannot be done in
+    float64 (a policy that lingers for more than 1e308 steps), success within the horizon
+    (which needs no solve) with the other scores None and the reason under ``"error"``."""
+    try:
+        return score_policy(product, policy, horizon).to_json()
+    except RuntimeError as err:
+        return {
+            "l_phi": None,
+            "within_horizon": success_within(product, policy, horizon),
+            "greedy_l_phi": None,
+            "expected_steps": None,
+            "horizon": int(horizon),
+            "error": str(err),
+        }
 
 
 def _expert_scores(family: Family, tests: list[Any]) -> list[dict[str, Any]]:
@@ -222,7 +242,7 @@ def _run_layout(
             for family in group:
                 tests, horizon = held_out[family.name][1], family.score_horizon
                 with _charged(clock[family.name]):
-                    run = [score_policy(p, model.policy(p), horizon).to_json() for p in tests]
+                    run = [_scores(p, model.policy(p), horizon) for p in tests]
                 parts[family.name]["scores"][name].append(run)
                 parts[family.name]["fit_time"][name].append(seconds)
                 within = np.mean([s["within_horizon"] for s in run])

@@ -88,6 +88,34 @@ def test_families_that_train_alike_are_fitted_once(tmp_path, monkeypatch) -> Non
     assert both["doorkey-size"]["test_states"] != both["doorkey"]["test_states"]
 
 
+def test_a_score_float64_cannot_give_is_recorded_not_fatal(monkeypatch) -> None:
+    """A policy that lingers beyond float64's range makes the exact solve raise; the suite
+    keeps success within the horizon (no solve needed), records the reason, and the
+    summaries average the scores that exist."""
+    import transfer.suite as suite
+    from irl.evaluation import success_within
+
+    (family,) = families(["labelled"], quick=True)
+    product = family.test(0)
+    policy = np.full((product.num_states, product.num_actions), 1 / product.num_actions)
+
+    def lingers(*args):
+        raise RuntimeError("below the floating-point range")
+
+    monkeypatch.setattr(suite, "score_policy", lingers)
+    scores = suite._scores(product, policy, family.horizon)
+    assert scores["within_horizon"] == success_within(product, policy, family.horizon)
+    assert scores["l_phi"] is None and scores["expected_steps"] is None
+    assert "floating-point" in scores["error"]
+    known = {"l_phi": 0.5, "within_horizon": 0.25, "greedy_l_phi": 1.0, "expected_steps": 0.0}
+    summary = suite._summary([[scores, {**known, "horizon": family.horizon}]], 0.5)
+    assert summary["mean"]["l_phi"] == 0.5  # the one score that exists
+    assert summary["mean"]["within_horizon"] == pytest.approx((scores["within_horizon"] + 0.25) / 2)
+    assert summary["mean"]["expected_steps"] == np.inf  # median of (∞, 0): ∞
+    # a start that is already a success takes 0 steps, not ∞
+    assert suite._summary([[known, known]], 0.5)["mean"]["expected_steps"] == 0.0
+
+
 def test_unknown_names_are_refused(tmp_path) -> None:
     from todirl.cli import main
 
