@@ -402,8 +402,12 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
         context = multiprocessing.get_context("spawn")  # no forked torch or BLAS state
         with ProcessPoolExecutor(min(config.jobs, len(units)), mp_context=context) as pool:
             futures = [pool.submit(_layout_job, group, i, config, learners) for group, i in units]
-            for future in as_completed(futures):
-                collect(future.result())
+            try:
+                for future in as_completed(futures):
+                    collect(future.result())
+            except BaseException:  # fail now, not after every queued unit has run
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
     else:  # in this process: each family's layouts are built once, for all its units
         for group, i in units:
             collect(_run_layout([by_name[n] for n in group], i, config, learners, _say(config)))
