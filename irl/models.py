@@ -556,9 +556,10 @@ class StageLevelReward(nn.Module):
     cross quickly: on a DoorKey layout whose key, door and goal lie close together
     the fit with a weak decay (λ = 1) put the key-carrying stage 0.3 a step below
     the first one — harmless there, but on a 16 × 16 layout, where that stage lasts
-    tens of steps, the agent learnt not to pick the key up. On layouts like the
-    training one the prior changes nothing measurable; it is what lets the reward
-    carry to layouts where the stages last longer (docs/reward-models.md).
+    tens of steps, the agent learnt not to pick the key up. The prior costs where
+    the truth's stages do differ (a little success on two of the transfer suite's
+    families) and is what lets the reward carry to layouts where the stages last
+    longer (docs/reward-models.md, "A prior on the stages' levels").
 
     Args:
         feature_dim: d (the features are read past, not used).
