@@ -80,9 +80,17 @@ def expected_reward(fitted, s, q, a, s2, q2) -> float:
 def test_single_env_pays_the_product_reward(fitted) -> None:
     engine, prod, _ = fitted
     env = RewardWrapper(lake_env(), engine, features=lake_features)
-    rng = np.random.default_rng(0)
-    steps = ends = 0
-    for episode in range(30):
+    steps, last = _play_and_check(env, fitted, episodes=30, seed=0)
+    ends = sum(bool(prod.absorbing[prod.index_of(s, q)]) for s, q in last)
+    assert steps > 50 and ends > 10
+
+
+def _play_and_check(env, fitted, *, episodes: int, seed: int) -> tuple[int, list[tuple[int, int]]]:
+    """Random play; every step's reward (and ``info["learned_reward"]``) must be TODIRL's
+    r_t of that transition. Returns the steps taken and each episode's last (s, q)."""
+    rng = np.random.default_rng(seed)
+    steps, last = 0, []
+    for episode in range(episodes):
         obs, _ = env.reset(seed=episode)
         done = False
         while not done:
@@ -94,8 +102,8 @@ def test_single_env_pays_the_product_reward(fitted) -> None:
             assert info["learned_reward"] == reward
             steps += 1
             done = terminated or truncated
-        ends += bool(prod.absorbing[prod.index_of(s2, q2)])
-    assert steps > 50 and ends > 10
+        last.append((s2, q2))
+    return steps, last
 
 
 def test_sum_mode_adds_the_task_reward(fitted) -> None:
@@ -310,19 +318,7 @@ def test_both_paths_pay_the_product_reward(fitted_models, model: str) -> None:
     fitted = fitted_models[model]
     env = RewardWrapper(lake_env(), fitted[0], features=lake_features)
     assert (env.learned.by_stage is not None) == (model == "levels")
-    rng = np.random.default_rng(4)
-    steps = 0
-    for episode in range(10):
-        obs, _ = env.reset(seed=episode)
-        done = False
-        while not done:
-            a = int(rng.integers(4))
-            s, q = int(obs["observation"]), int(obs["task_state"])
-            obs, reward, terminated, truncated, _ = env.step(a)
-            s2, q2 = int(obs["observation"]), int(obs["task_state"])
-            assert reward == pytest.approx(expected_reward(fitted, s, q, a, s2, q2), abs=1e-5)
-            steps += 1
-            done = terminated or truncated
+    steps, _ = _play_and_check(env, fitted, episodes=10, seed=4)
     assert steps > 20
 
 
