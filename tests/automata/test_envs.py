@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections import deque
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pytest
@@ -98,7 +98,7 @@ def test_from_gymnasium_taxi() -> None:
 
 def _toy(entry: object, *, row: object = None) -> dict:
     """TOY_P with P[1][0] replaced by ``[entry]`` (or P[1] by ``row``)."""
-    P = {s: dict(actions) for s, actions in TOY_P.items()}
+    P: dict[int, object] = {s: dict(actions) for s, actions in TOY_P.items()}
     P[1] = row if row is not None else {0: [entry], 1: TOY_P[1][1]}
     return P
 
@@ -150,7 +150,10 @@ def test_docstring_examples() -> None:
 
 # --- enumerate_env ---------------------------------------------------------------
 
-gym = pytest.importorskip("gymnasium")
+if TYPE_CHECKING:
+    import gymnasium as gym
+else:
+    gym = pytest.importorskip("gymnasium")
 
 
 class KeyCorridor(gym.Env):
@@ -161,11 +164,11 @@ class KeyCorridor(gym.Env):
     the enumerator must absorb cell 3 instead. ``render`` counts its calls.
     """
 
-    metadata: ClassVar[dict] = {"render_modes": ["human"]}
-    action_space = gym.spaces.Discrete(3)
+    action_space: gym.spaces.Space[Any] = gym.spaces.Discrete(3)
     observation_space = gym.spaces.Discrete(8)
 
     def __init__(self, render_mode: str | None = None) -> None:
+        self.metadata = {"render_modes": ["human"]}
         self.render_mode = render_mode
         self.renders = 0
 
@@ -252,8 +255,8 @@ def assert_same_mdp(got: FiniteMDP, want: FiniteMDP) -> None:
         np.testing.assert_array_equal(got.features, want.features)
 
 
-def enumerate_corridor(env: gym.Env, **options) -> FiniteMDP:
-    defaults = dict(
+def enumerate_corridor(env: gym.Env, **options: Any) -> FiniteMDP:
+    defaults: dict[str, Any] = dict(
         key=corridor_key,
         restore=corridor_restore,
         labels=corridor_label,
@@ -276,10 +279,12 @@ def test_enumerate_env_removes_the_time_limit_and_keeps_rendering_off() -> None:
     # with a limit of one step, an episode never reaches the key: the search must ignore it
     env = gym.wrappers.TimeLimit(KeyCorridor(render_mode="human"), max_episode_steps=1)
     assert_same_mdp(enumerate_corridor(env), corridor_expected())
-    assert env.unwrapped.renders == 0 and env.unwrapped.render_mode == "human"
+    corridor = env.unwrapped
+    assert isinstance(corridor, KeyCorridor)
+    assert corridor.renders == 0 and corridor.render_mode == "human"
     env.reset()
     env.step(1)
-    assert env.unwrapped.renders == 1  # rendering is back on after the search
+    assert corridor.renders == 1  # rendering is back on after the search
 
 
 def test_enumerate_env_ignores_truncation_reported_by_the_env() -> None:
@@ -294,6 +299,7 @@ def test_enumerate_env_ignores_truncation_reported_by_the_env() -> None:
 def test_enumerate_env_initial_snapshots() -> None:
     mdp = enumerate_corridor(KeyCorridor(), initial={(2, True): 0.25, (0, False): 0.75})
     # states are found from both starts: (2,T) first, then (0,F)
+    assert mdp.state_names is not None
     assert mdp.state_names[:2] == ("(2, True)", "(0, False)")
     np.testing.assert_array_equal(mdp.initial[:2], [0.25, 0.75])
     assert mdp.initial[2:].sum() == 0 and mdp.num_states == 8
@@ -417,6 +423,7 @@ def test_state_index_follows_a_rollout() -> None:
         nxt, _ = mdp.successors(s, action)
         s = state_index(mdp, env, key=corridor_key)
         assert [s] == nxt.tolist()
+    assert mdp.state_names is not None
     assert mdp.state_names[s] == "(3, True)" and mdp.labels[s] == {"key", "goal"}
     env.cell = 7
     with pytest.raises(MDPError, match=r"the env's state '\(7, True\)' is not a state"):
@@ -504,12 +511,13 @@ def test_enumerate_env_agrees_with_the_p_table_on_frozenlake() -> None:
     # FrozenLake's step samples from P with env.np_random even when P is deterministic:
     # refused by default, exact with one sample per (s, a) when it is deterministic
     lake = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=False)
-    options = dict(key=lambda e: int(e.s), restore=lambda e, s: setattr(e, "s", s),
+    options: dict[str, Any] = dict(key=lambda e: int(e.s), restore=lambda e, s: setattr(e, "s", s),
                    labels=lambda e: None, seed=0)  # fmt: skip
     with pytest.raises(MDPError, match=r"draws from env\.np_random"):
         enumerate_env(lake, **options)
     walked = enumerate_env(lake, **options, stochastic="sample")
     table = from_gymnasium(lake)
+    assert walked.state_names is not None
     order = [int(name) for name in walked.state_names]
     want = table.to_dense()[np.ix_(order, range(4), order)]
     np.testing.assert_array_equal(walked.to_dense(), want)
@@ -517,6 +525,7 @@ def test_enumerate_env_agrees_with_the_p_table_on_frozenlake() -> None:
     slippery = gym.make("FrozenLake-v1", map_name="4x4", is_slippery=True)
     estimate = enumerate_env(slippery, **options, stochastic="sample", samples=1500)
     exact = from_gymnasium(slippery).to_dense()
+    assert estimate.state_names is not None
     order = [int(name) for name in estimate.state_names]
     np.testing.assert_allclose(
         estimate.to_dense(), exact[np.ix_(order, range(4), order)], atol=0.04
