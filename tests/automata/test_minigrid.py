@@ -6,6 +6,7 @@ import copy
 import re
 from collections import deque
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from automata.minigrid import (  # noqa: E402
     DEFAULT_ACTIONS,
     NUM_CHANNELS,
     Layout,
+    Snapshot,
     egocentric,
     enumerate_minigrid,
     full_view,
@@ -109,7 +111,9 @@ def test_doorkey_state_count_matches_the_phases(size: int, seed: int) -> None:
 
 def test_fields_and_deepcopy_snapshots_enumerate_the_same_mdp() -> None:
     # with "drop", keys move around the room: the snapshot has to follow them
-    options = dict(labels=DOORKEY_LABELS, seed=2, view=5, actions=(0, 1, 2, 3, 4, 5))
+    options: dict[str, Any] = dict(
+        labels=DOORKEY_LABELS, seed=2, view=5, actions=(0, 1, 2, 3, 4, 5)
+    )
     fast = enumerate_minigrid(doorkey(5), **options)
     slow = enumerate_minigrid(doorkey(5), snapshot="deepcopy", **options)
     assert fast.num_states == slow.num_states > 62
@@ -126,7 +130,7 @@ def test_key_and_restore_agree_with_scans_and_deep_copies_on_random_rollouts() -
     env = doorkey(6)
     env.reset(seed=4)
     layout = Layout(env)
-    saved = []
+    saved: list[tuple[Snapshot, DoorKeyEnv, object]] = []
     for _ in random_rollout(env, rng, 400):
         if env.grid is not layout._grid and env.step_count == 0:
             layout = Layout(env)  # a new episode: a new layout
@@ -158,15 +162,17 @@ def test_key_and_restore_agree_with_scans_and_deep_copies_on_random_rollouts() -
 
 def shortest_actions(mdp, start: int, goal: set[int]) -> list[int]:
     """Breadth-first search over the MDP's (deterministic) transitions."""
-    parent = {start: None}
+    parent: dict[int, tuple[int, int] | None] = {start: None}
     todo = deque([start])
     while todo:
         s = todo.popleft()
         if s in goal:
             path = []
-            while parent[s] is not None:
-                s, a = parent[s]
+            step = parent[s]
+            while step is not None:
+                s, a = step
                 path.append(a)
+                step = parent[s]
             return path[::-1]
         for a in range(mdp.num_actions):
             (nxt,), _ = mdp.successors(s, a)
@@ -180,6 +186,7 @@ def shortest_actions(mdp, start: int, goal: set[int]) -> list[int]:
 def test_key_door_goal_rollout_follows_the_mdp_step_by_step(size: int, seed: int) -> None:
     env = doorkey(size)
     mdp = enumerate_minigrid(env, labels=DOORKEY_LABELS, seed=seed)
+    assert mdp.features is not None
     task = spec.compile(TASK, atoms=["carrying_key", "door_open", "at_goal"])
     prod = automata.product(mdp, task, unknown_labels="ignore")
     goal = {s for s in range(mdp.num_states) if "at_goal" in mdp.labels[s]}
@@ -203,7 +210,7 @@ def test_key_door_goal_rollout_follows_the_mdp_step_by_step(size: int, seed: int
         x = product_state(prod, live, prod.state_of(int(x_next))[1])
         assert x == x_next
         seen.append(mdp.labels[s])
-    assert terminated and reward > 0
+    assert terminated and float(reward) > 0
     assert prod.success[x]
     first = {n: next(i for i, lab in enumerate(seen) if n in lab) for n in task.dfa.atoms}
     assert first["carrying_key"] < first["door_open"] < first["at_goal"] == len(plan) - 1
@@ -247,8 +254,8 @@ def test_egocentric_views_see_through_walls_when_asked() -> None:
     env.reset(seed=0)
     layout = Layout(env)
     snap = layout.key(env)
-    image = egocentric(layout.encodings([snap]), *np.array([snap[:3]]).T, 7,
-                       np.array([[-1, -1]]), True)  # fmt: skip
+    x, y, d = np.array([snap[:3]]).T
+    image = egocentric(layout.encodings([snap]), x, y, d, 7, np.array([[-1, -1]]), True)
     np.testing.assert_array_equal(image[0], env.gen_obs()["image"])
     assert (image[0, :, :, 0] != 0).all()  # nothing unseen
 
@@ -273,6 +280,7 @@ def test_full_grid_features_have_the_grid_shape() -> None:
     env = doorkey(6)
     mdp = enumerate_minigrid(env, labels=["at_goal"], seed=0, view="full")
     assert mdp.feature_shape == (NUM_CHANNELS, 6, 6)
+    assert mdp.features is not None
     assert mdp.features.shape == (mdp.num_states, NUM_CHANNELS * 36)
     env.reset(seed=0)
     obs = FullyObsWrapper(env).observation(env.gen_obs())["image"]
@@ -328,17 +336,19 @@ def test_start_in_the_agents_room_spreads_rho_over_cells_and_directions() -> Non
         (x, y) for x in range(1, door_x) for y in range(1, 7) if env.grid.get(x, y) is None
     ]
     support = np.flatnonzero(mdp.initial)
+    assert mdp.state_names is not None
     assert support.size == 4 * len(empty_left)
     np.testing.assert_allclose(mdp.initial[support], 1 / support.size)
     poses = {tuple(int(v) for v in mdp.state_names[s].split("agent (")[1].split(")")[0].split(","))
              for s in support}  # fmt: skip
     assert poses == set(empty_left)
     explicit = enumerate_minigrid(env, labels=[], seed=0, view=None, start={(1, 1, 0): 1.0})
+    assert explicit.state_names is not None
     assert explicit.state_names[0].split(": ")[1].startswith("agent (1,1) right")
     with pytest.raises(MDPError, match="not a free cell"):
         enumerate_minigrid(env, labels=[], seed=0, view=None, start={(0, 0, 0): 1.0})
     with pytest.raises(MDPError, match="start must be"):
-        enumerate_minigrid(env, labels=[], seed=0, view=None, start="everywhere")
+        enumerate_minigrid(env, labels=[], seed=0, view=None, start="everywhere")  # type: ignore[arg-type]  # not a Start, on purpose
     with pytest.raises(MDPError, match="deepcopy' starts from the reset state only"):
         enumerate_minigrid(env, labels=[], seed=0, start="room", snapshot="deepcopy")
 
@@ -346,7 +356,7 @@ def test_start_in_the_agents_room_spreads_rho_over_cells_and_directions() -> Non
 def test_bad_views_and_envs() -> None:
     for view in [4, 0, True, "ego"]:
         with pytest.raises(MDPError, match="view must be an odd number"):
-            enumerate_minigrid(doorkey(5), view=view)
+            enumerate_minigrid(doorkey(5), view=view)  # type: ignore[arg-type]  # bad views, on purpose
     with pytest.raises(MDPError, match="not a MiniGrid env"):
         enumerate_minigrid(gym.make("CartPole-v1"))
 
@@ -410,7 +420,8 @@ def test_memory_env_needs_memory_and_runs_end_to_end() -> None:
 
     # a shortest successful plan on the product, replayed in the env with the DFA run by hand
     start = int(np.flatnonzero(prod.initial)[0])
-    parent, todo = {start: None}, deque([start])
+    parent: dict[int, tuple[int, int] | None] = {start: None}
+    todo = deque([start])
     while todo:
         x = todo.popleft()
         if prod.success[x]:
@@ -421,9 +432,11 @@ def test_memory_env_needs_memory_and_runs_end_to_end() -> None:
                 parent[int(y)] = (x, a)
                 todo.append(int(y))
     plan = []
-    while parent[x] is not None:
-        x, a = parent[x]
+    step = parent[x]
+    while step is not None:
+        x, a = step
         plan.append(a)
+        step = parent[x]
     plan.reverse()
     env.reset(seed=4)
     label = label_function(LABELS)
