@@ -311,31 +311,13 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
     plt.close(fig)
 
 
-def _commit() -> str | None:
-    """The checkout's commit (with ``+dirty`` when files differ from it), None outside git."""
-    import subprocess
-
-    root = Path(__file__).resolve().parent.parent
-
-    def git(*args: str) -> str:
-        return subprocess.run(
-            ["git", "-C", str(root), *args], capture_output=True, text=True, check=True
-        ).stdout.strip()
-
-    try:
-        head = git("rev-parse", "HEAD")
-        dirty = git("status", "--porcelain", "--", "examples", "irl", "automata")
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return head + ("+dirty" if dirty else "")
-
-
 def main(opts: Options) -> dict[str, Any]:
     import_rl()
     import torch
 
     import spec
     from automata.atomic import write_atomic
+    from automata.provenance import source_commit
 
     torch.set_num_threads(1)
     task = spec.compile(FORMULA, atoms=ATOMS)
@@ -352,7 +334,7 @@ def main(opts: Options) -> dict[str, Any]:
             print(f"the learned reward is scaled by 1/{spread:.1f} (the spread of Φ)")
     results: dict[str, Any] = {
         "command": " ".join(["python", "examples/sb3_doorkey.py", *sys.argv[1:]]),
-        "commit": _commit(),
+        "commit": source_commit(),
         "options": dataclasses.asdict(opts),
         "runs": {},
     }

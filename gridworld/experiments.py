@@ -1,5 +1,6 @@
 """The seed's grid-world experiments: Fig. 6 (TODIRL vs the baselines) and Fig. 7 (data,
-an incomplete DFA, a 5×5 reward input), with results JSON, a markdown table and plots.
+an incomplete DFA, a 5×5 reward input), with results JSON, a markdown table and plots;
+both results files record the commit and the command that made them (``automata.provenance``).
 
 Protocol (``docs/gridworld.md`` says why for each choice):
 
@@ -26,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from automata.atomic import write_atomic
+from automata.provenance import command_line, source_commit
 from gridworld.evaluation import mean_ci95, relabel_demonstrations, transfer_policy
 from gridworld.layouts import random_test_grid, training_grid
 from gridworld.tasks import gridworld_tasks
@@ -61,6 +63,16 @@ def _json_default(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def _provenance() -> dict[str, str | None]:
+    """The commit and command line a results file records (``automata.provenance``)."""
+    return {"commit": source_commit(), "command": command_line()}
+
+
+def _provenance_line(data: dict[str, Any]) -> str:
+    commit = data.get("commit") or "unknown (not a git checkout)"
+    return f"Commit `{commit}`, command `{data.get('command')}`."
 
 
 def _stat(values: Sequence[float]) -> dict[str, Any]:
@@ -257,6 +269,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    provenance = _provenance()
     world = World(s, config.test_grids)
     train = world.product("train")
     tests = world.tests()
@@ -338,6 +351,7 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
     data = {
         "experiment": "fig6",
         "config": asdict(config),
+        **provenance,
         "expert": expert,
         "methods": methods,
         "test_grid_seeds": [TEST_GRID_SEED + i for i in range(config.test_grids)],
@@ -358,6 +372,8 @@ def _fig6_markdown(data: dict[str, Any]) -> str:
     lines = [
         f"### Fig. 6 — {c['demos']} demonstrations, {c['seeds']} repetitions, "
         f"{c['test_grids']} test grids",
+        "",
+        _provenance_line(data),
         "",
         "| agent | training L_φ (final) | test L_φ (mean ± 95 % CI) "
         f"| test success within {c['setting']['horizon']} steps | fit time (s) |",
@@ -562,6 +578,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
+    provenance = _provenance()
     world = World(s, config.test_grids)
     variants = [*VARIANTS, INFERRED] if config.inferred else list(VARIANTS)
     scores: dict[str, dict[int, list[float]]] = {v: {} for v in variants}
@@ -609,6 +626,7 @@ def run_fig7(out: Path | str, config: Fig7Config | None = None) -> ExperimentRes
     data = {
         "experiment": "fig7",
         "config": asdict(config),
+        **provenance,
         "results": results,
         "results_within_horizon": results_within,
         **({"inferred_clauses": inferred} if config.inferred else {}),
@@ -630,6 +648,8 @@ def _fig7_markdown(data: dict[str, Any]) -> str:
     lines = [
         f"### Fig. 7 — TODIRL test L_φ (mean ± 95 % CI over {c['seeds']} repetitions, "
         f"{c['test_grids']} test grids)",
+        "",
+        _provenance_line(data),
         "",
         "| variant | " + " | ".join(f"{n} demos" for n in counts) + " |",
         "|---|" + "---|" * len(counts),

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import shlex
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -29,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from automata.provenance import command_line, source_commit
 from irl.evaluation import score_policy, success_within
 from irl.ground_truth import expert_demonstrations, expert_policy
 from transfer.families import families as build_families
@@ -326,20 +325,6 @@ def _write_partial(out: Path, data: dict[str, Any], names: list[str], start: flo
     write_text(out / "results.json", json.dumps(ordered, indent=1) + "\n")
 
 
-def _commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            cwd=Path(__file__).resolve().parent,
-        )
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return out.stdout.strip() or None
-
-
 @dataclass
 class SuiteResult:
     """What :func:`run_transfer` wrote and found."""
@@ -371,8 +356,8 @@ def run_transfer(out: Path | str, config: SuiteConfig | None = None) -> SuiteRes
         "experiment": "transfer",
         "config": asdict(config),
         "learners": learners,
-        "commit": _commit(),
-        "command": shlex.join(sys.argv),
+        "commit": source_commit(),
+        "command": command_line(),
         "families": {},
         "targets": {"mean": MEAN_TARGET, "min": MIN_TARGET},
         "complete": False,

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import shlex
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -136,6 +139,24 @@ def test_fig7_tiny(tmp_path) -> None:
             assert len(stat["values"]) == 1
             assert stat["mean"] == pytest.approx(np.mean(stat["values"]))
     assert set(result.data["results_within_horizon"]) == set(results)
+    head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode == 0:  # the run records the commit it ran at, in both files
+        assert result.data["commit"].removesuffix("+dirty") == head.stdout.strip()
+        assert f"Commit `{result.data['commit']}`" in (tmp_path / "results.md").read_text()
+    assert result.data["command"] == shlex.join(sys.argv)
+    assert json.loads((tmp_path / "results.json").read_text())["command"] == shlex.join(sys.argv)
+
+
+def test_cli_fig7_no_inferred_leaves_the_inferred_row_out(tmp_path, monkeypatch) -> None:
+    import gridworld.experiments
+    from todirl.commands.experiment import experiment
+
+    given: list[Fig7Config] = []
+    monkeypatch.setattr(gridworld.experiments, "run_fig7", lambda out, config: given.append(config))
+    args = ["fig7", "--out", str(tmp_path), "--demos", "4"]
+    CliRunner().invoke(experiment, [*args, "--no-inferred"])
+    CliRunner().invoke(experiment, args)
+    assert [config.inferred for config in given] == [False, True]
 
 
 def test_cli_experiment_rejects_bad_counts(tmp_path) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -39,7 +40,8 @@ def test_quick_suite_from_the_cli(tmp_path) -> None:
         assert res["summary"]["mean"]["within_horizon"] == pytest.approx(mean)
         expert = fam["expert"]["within_horizon"]
         assert res["summary"]["ratio_to_expert"]["mean"] == pytest.approx(mean / expert)
-    assert data["commit"] is None or len(data["commit"]) == 40
+    assert data["commit"] is None or re.fullmatch(r"[0-9a-f]{40}(\+dirty)?", data["commit"])
+    assert data["command"]
 
 
 @pytest.mark.slow

@@ -105,11 +105,24 @@ def fig6(
     default=None,
     help="TODIRL iterations (default: 150, quick: 20).",
 )
+@click.option(
+    "--inferred/--no-inferred",
+    default=True,
+    show_default=True,
+    help="Add the row 'incomplete DFA + inferred clauses' (the slowest of the four).",
+)
 @click.option("--quick", is_flag=True, help="A small, fast run (smoke test).")
 def fig7(
-    out: Path, seeds: int, demo_counts: str, test_grids: int, iterations: int | None, quick: bool
+    out: Path,
+    seeds: int,
+    demo_counts: str,
+    test_grids: int,
+    iterations: int | None,
+    inferred: bool,
+    quick: bool,
 ) -> None:
-    """Fig. 7: test L_phi against the number of demonstrations (complete / incomplete / 5x5)."""
+    """Fig. 7: test L_phi against the number of demonstrations (complete / incomplete / 5x5,
+    and the incomplete DFA refined by inferred clauses)."""
     from gridworld.experiments import Fig7Config, run_fig7
 
     try:
@@ -123,7 +136,12 @@ def fig7(
             f"expected positive integers, got {demo_counts!r}", param_hint="--demos"
         )
     config = Fig7Config.make(
-        seeds=seeds, demo_counts=counts, test_grids=test_grids, iterations=iterations, quick=quick
+        seeds=seeds,
+        demo_counts=counts,
+        test_grids=test_grids,
+        iterations=iterations,
+        quick=quick,
+        inferred=inferred,
     )
     result = run_fig7(out, config)
     click.echo(result.summary())
