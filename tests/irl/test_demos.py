@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -139,7 +141,7 @@ def test_load_errors(tmp_path) -> None:
     np.savez(tmp_path / "partial.npz", offsets=np.array([0, 1]))
     with pytest.raises(DemonstrationsError, match=r"missing arrays \['actions'"):
         Demonstrations.load(tmp_path / "partial.npz")
-    good = dict(
+    good: dict[str, Any] = dict(  # Any: np.savez(**good) also meets allow_pickle: bool
         format_version=np.int64(1),
         offsets=np.array([0, 2]),
         mdp_states=np.array([0, 1]),
@@ -161,18 +163,19 @@ def test_load_errors(tmp_path) -> None:
 
 def test_construction_errors_and_foreign_pairs() -> None:
     with pytest.raises(DemonstrationsError, match="hold \\(1, 0, 1\\) trajectories"):
-        Demonstrations(([0],), (), ([],))
+        Demonstrations((np.array([0]),), (), (np.array([]),))
     with pytest.raises(
         DemonstrationsError, match="trajectory 0 has 2 MDP states, 2 DFA states and 2"
     ):
-        Demonstrations(([0, 1],), ([0, 1],), ([0, 0],))
+        Demonstrations((np.array([0, 1]),), (np.array([0, 1]),), (np.array([0, 0]),))
     with pytest.raises(DemonstrationsError, match="must be integers"):
-        Demonstrations(([0.5],), ([0],), ([],))
+        Demonstrations((np.array([0.5]),), (np.array([0]),), (np.array([]),))
     prod = product(three_state_mdp(), a_then_b())
-    foreign = Demonstrations(([0, 1],), ([0, 0],), ([0],))  # (1, q0) is unreachable
+    # (1, q0) is unreachable
+    foreign = Demonstrations((np.array([0, 1]),), (np.array([0, 0]),), (np.array([0]),))
     with pytest.raises(DemonstrationsError, match=r"step 1: \(s=1, q=0\) is not a state"):
         foreign.counts(prod)
-    bad_action = Demonstrations(([0, 1],), ([0, 1],), ([5],))
+    bad_action = Demonstrations((np.array([0, 1]),), (np.array([0, 1]),), (np.array([5]),))
     with pytest.raises(DemonstrationsError, match="action 5 is out of range"):
         bad_action.counts(prod)
     path = [prod.index_of(0, 0), prod.index_of(1, 1), prod.index_of(2, 2)]
@@ -288,7 +291,7 @@ def test_bit_flips_are_refused_or_change_nothing(tmp_path, saved_demos) -> None:
     assert refused > 200  # most bytes are compressed data, guarded by the CRC
 
 
-GOOD_ARRAYS = dict(
+GOOD_ARRAYS: dict[str, Any] = dict(  # Any: np.savez(**...) also meets allow_pickle: bool
     format_version=np.int64(1),
     offsets=np.array([0, 2]),
     mdp_states=np.array([0, 1]),
@@ -367,7 +370,8 @@ DEMO_GARBAGE = st.one_of(
 @settings(max_examples=300, derandomize=True, deadline=None)
 @given(data=st.data())
 def test_fuzz_demonstrations_construction_raises_only_demonstrations_error(data) -> None:
-    fields = {"mdp_states": ([0, 1],), "dfa_states": ([0, 1],), "actions": ([0],)}
+    # garbage on purpose: whatever hypothesis draws, of any type
+    fields: dict[str, Any] = {"mdp_states": ([0, 1],), "dfa_states": ([0, 1],), "actions": ([0],)}
     for name in data.draw(st.sets(st.sampled_from(sorted(fields)), min_size=1)):
         fields[name] = data.draw(DEMO_GARBAGE, label=name)
     try:
