@@ -3,6 +3,8 @@ factory, the registry checkpoints rebuild from, and round trips through TODIRL."
 
 from __future__ import annotations
 
+from typing import Any, Protocol, runtime_checkable
+
 import numpy as np
 import pytest
 import torch
@@ -26,6 +28,13 @@ from ._grid import task_product
 LAYOUT = FeatureLayout(feature_dim=3, num_dfa_states=3, num_actions=4)
 
 
+@runtime_checkable
+class _Rebuildable(Protocol):
+    """What every network of the registry defines (:func:`rebuild_reward_model` reads it)."""
+
+    def checkpoint_args(self) -> dict[str, Any]: ...
+
+
 def _rows(layout: FeatureLayout, n: int, seed: int = 0) -> torch.Tensor:
     """n rows obs ⊕ onehot(q) ⊕ onehot(a) of ``layout``, random obs, q and a."""
     gen = torch.Generator().manual_seed(seed)
@@ -39,9 +48,9 @@ def _rows(layout: FeatureLayout, n: int, seed: int = 0) -> torch.Tensor:
     return torch.cat(parts, dim=1)
 
 
-def _relu_mlp(layers: torch.nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+def _relu_mlp(layers: torch.nn.Module, x: torch.Tensor) -> torch.Tensor:
     """relu(W_k … relu(W_1 x + b_1) …) + b, written out from the Linear weights."""
-    linears = [m for m in layers if isinstance(m, torch.nn.Linear)]
+    linears = [m for m in layers.children() if isinstance(m, torch.nn.Linear)]
     for i, lin in enumerate(linears):
         x = x @ lin.weight.T + lin.bias
         if i < len(linears) - 1:
@@ -53,7 +62,11 @@ def _grads(model: torch.nn.Module, f, x: torch.Tensor, upstream: torch.Tensor):
     model.zero_grad()
     r = f(x)
     (upstream * r).sum().backward()
-    return r.detach(), [p.grad.clone() for p in model.parameters()]
+    grads = []
+    for p in model.parameters():
+        assert p.grad is not None
+        grads.append(p.grad.clone())
+    return r.detach(), grads
 
 
 def _assert_same_values_and_grads(model: torch.nn.Module, reference, x: torch.Tensor) -> None:
@@ -94,6 +107,7 @@ def test_state_only_network_reads_obs_and_q_only() -> None:
 def test_memoryless_state_only_network_reads_obs_alone() -> None:
     layout = FeatureLayout(feature_dim=3, num_dfa_states=0, num_actions=4)
     model = build_reward_model("state", layout, hidden=(6,), seed=1).double()
+    assert isinstance(model, StateOnlyRewardMLP)
     x = _rows(layout, 5)
     _assert_same_values_and_grads(model, lambda x: _relu_mlp(model.net, x[:, :3]), x)
     with pytest.raises(ValueError, match="positive number of DFA states"):
@@ -151,6 +165,7 @@ def test_factory_is_seeded_and_the_registry_rebuilds_every_network(name: str) ->
     # a checkpoint's class name and checkpoint_args() rebuild the same network
     cls = type(model).__name__
     assert MODEL_CLASSES[cls] is REWARD_MODELS[name]
+    assert isinstance(model, _Rebuildable)
     rebuilt = rebuild_reward_model(cls, model.checkpoint_args()).double()
     rebuilt.load_state_dict(model.state_dict())
     torch.testing.assert_close(rebuilt(x), model(x))
@@ -189,11 +204,12 @@ def test_a_named_network_is_built_from_the_engines_layout(prod_and_counts) -> No
     prod, counts = prod_and_counts
     memoryless = MaxEntIRL("state", gamma=0.9, hidden=(8,), eval_every=0, progress=False)
     memoryless.fit(prod, counts, iterations=1)
+    assert memoryless.model is not None
     assert memoryless.model.num_dfa_states == 0  # the memoryless input has no DFA part
     with pytest.raises(ValueError, match="unknown reward model 'mlp'"):
         TODIRL("mlp")
     with pytest.raises(TypeError, match=r"torch\.nn\.Module or the name"):
-        TODIRL(3)
+        TODIRL(3)  # type: ignore[arg-type]  # neither a module nor a name, on purpose
 
 
 def test_level_cost_network_is_its_stage_level_minus_a_softplus_cost() -> None:
@@ -303,6 +319,7 @@ def test_absorbing_stages_weigh_their_level_forever() -> None:
     prod = product(task_grid(5, seed=0, gamma=0.9), dfa)
     model = TODIRL(gamma=0.9, eval_every=0, progress=False)
     model.log_likelihood_and_gradient(prod, _demos_of(prod))
+    assert isinstance(model.model, StageLevelReward)
     np.testing.assert_allclose(model.model.stage_weights.numpy(), weights)
     assert model.model.checkpoint_args()["stage_weights"] == pytest.approx(weights)
     with pytest.raises(ValueError, match="positive finite"):
