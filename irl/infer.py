@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import permutations
 from typing import Any
@@ -517,6 +517,70 @@ class _Scorer:
 # --------------------------------------------------------------------------- search
 
 
+@dataclass(frozen=True, slots=True)
+class _Node:
+    """A refinement in the beam search: its score, added clauses, DFA, fit and evidence
+    (``None`` for the given task, the root)."""
+
+    score: float
+    clauses: tuple[Any, ...]
+    dfa: Any
+    fit: Any
+    evidence: Evidence | None
+
+
+def _beam_search(
+    root: _Node,
+    clauses: Sequence[Any],
+    screen: Callable[[_Node, Any], tuple[Any, float, Any] | None],
+    score: Callable[[_Node, Any, Any], _Node | None],
+    *,
+    rounds: int,
+    beam_width: int,
+    refit: int,
+) -> list[_Node]:
+    """Every refinement the beam search scores, in the order first scored.
+
+    Each round extends every node of the beam by every clause it does not hold yet:
+    ``screen(parent, clause)`` gives ``(key, bound, payload)`` — ``key`` names the
+    conjunction's language, ``bound`` ranks it under this parent — or ``None`` when the
+    conjunction is dropped; the ``refit`` best of the parent's are scored,
+    ``score(parent, clause, payload)`` (``None``: not a refinement worth keeping). A
+    conjunction is scored once whichever parent reaches it first, but it is screened
+    and judged under every parent that reaches it: it enters the next beam (the
+    ``beam_width`` best) when its score beats that parent's, a clause paying for itself.
+
+    A key screened under one parent is not thereby closed to another: whether it is
+    among a parent's ``refit`` best depends on that parent's other extensions.
+    """
+    scored: dict[Any, _Node | None] = {}
+    beam = [root]
+    for _ in range(rounds):
+        grown: dict[Any, _Node] = {}
+        for parent in beam:
+            screened: dict[Any, tuple[float, Any, Any]] = {}
+            for clause in clauses:
+                if clause in parent.clauses:
+                    continue
+                result = screen(parent, clause)
+                if result is None:
+                    continue
+                key, bound, payload = result
+                if key not in screened:  # two clauses may give the same conjunction
+                    screened[key] = (bound, clause, payload)
+            best = sorted(screened.items(), key=lambda item: -item[1][0])[:refit]
+            for key, (_, clause, payload) in best:
+                if key not in scored:
+                    scored[key] = score(parent, clause, payload)
+                node = scored[key]
+                if node is not None and node.score > parent.score:
+                    grown[key] = node  # one node per key, whichever parent it beats
+        if not grown:
+            break
+        beam = sorted(grown.values(), key=lambda node: -node.score)[:beam_width]
+    return [node for node in scored.values() if node is not None]
+
+
 def _refined_task(task: Any, clauses: Sequence[Clause], dfa: Any | None = None) -> Any:
     """The given task and the clauses as a ``spec.Task``: compiled, or with ``dfa`` as given."""
     from spec import ast
@@ -614,55 +678,51 @@ def infer_clauses(
     sim_lengths = np.array([s.size for s in sampled.mdp_states])
     sim_cut = scorer._cut(task.dfa, scorer.run(task.dfa, sim), sim_lengths)
 
-    found: list[Refinement] = []
-    seen: set[tuple[Any, Any]] = {(task.dfa.edges, task.dfa.accepting)}
-    beam: list[tuple[float, list[Clause], Any, _Fit]] = [(0.0, [], task.dfa, base)]
-    for _ in range(max_clauses):
-        grown: list[tuple[float, list[Clause], Any, _Fit]] = []
-        for parent_score, chosen, current, current_fit in beam:
-            screened = []
-            for clause in clauses:
-                if clause in chosen or includes(clause.dfa, current):
-                    continue
-                dfa = intersection(current, clause.dfa)
-                if (dfa.edges, dfa.accepting) in seen:
-                    continue  # reached by another order of the same clauses, or the same task
-                seen.add((dfa.edges, dfa.accepting))
-                broken = int(scorer.violations(dfa, runs.states, scorer.cut).sum())
-                if broken > tolerance * n:
-                    continue
-                reading = dataclasses.replace(task, dfa=dfa)
-                product = automata.product(mdp, reading)
-                bound = scorer.fit(product, dfa, beta=current_fit.beta)
-                screened.append((bound.log_likelihood, clause, dfa, reading, product, broken))
-            screened.sort(key=lambda item: -item[0])
-            before = dataclasses.replace(task, dfa=current)
-            for _, clause, dfa, reading, product, broken in screened[:refit]:
-                if equivalent_on(mdp, before, reading) is None:
-                    continue  # the same task on this MDP: nothing to learn from it
-                fit = scorer.fit(product, dfa)
-                added = [*chosen, clause]
-                prior = prior_charge(added, clauses, lam)
-                gain = fit.log_likelihood - base.log_likelihood
-                expected = n * float(scorer.violations(dfa, sim, sim_cut).mean())
-                evidence = Evidence(
-                    gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip
-                )
-                score = gain - prior
-                found.append(
-                    Refinement(
-                        _refined_task(task, added, dfa),
-                        "",
-                        tuple(c.text for c in added),
-                        score,
-                        evidence,
-                    )
-                )
-                if score > parent_score:  # a clause that does not pay for itself ends a path
-                    grown.append((score, added, dfa, fit))
-        if not grown:
-            break
-        beam = sorted(grown, key=lambda item: -item[0])[:beam_width]
+    def screen(parent: _Node, clause: Clause) -> tuple[Any, float, Any] | None:
+        if includes(clause.dfa, parent.dfa):
+            return None  # the parent implies it: nothing added
+        dfa = intersection(parent.dfa, clause.dfa)
+        broken = int(scorer.violations(dfa, runs.states, scorer.cut).sum())
+        if broken > tolerance * n:
+            return None
+        reading = dataclasses.replace(task, dfa=dfa)
+        product = automata.product(mdp, reading)
+        bound = scorer.fit(product, dfa, beta=parent.fit.beta)
+        return (dfa.edges, dfa.accepting), bound.log_likelihood, (dfa, reading, product, broken)
+
+    def score(parent: _Node, clause: Clause, payload: Any) -> _Node | None:
+        dfa, reading, product, broken = payload
+        if equivalent_on(mdp, dataclasses.replace(task, dfa=parent.dfa), reading) is None:
+            return None  # the same task on this MDP: nothing to learn from it
+        fit = scorer.fit(product, dfa)
+        added = (*parent.clauses, clause)
+        prior = prior_charge(added, clauses, lam)
+        gain = fit.log_likelihood - base.log_likelihood
+        expected = n * float(scorer.violations(dfa, sim, sim_cut).mean())
+        evidence = Evidence(gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip)
+        return _Node(gain - prior, added, dfa, fit, evidence)
+
+    root = _Node(0.0, (), task.dfa, base, None)
+    nodes = _beam_search(
+        root,
+        clauses,
+        screen,
+        score,
+        rounds=max_clauses,
+        beam_width=beam_width,
+        refit=refit,
+    )
+    found = [
+        Refinement(
+            _refined_task(task, node.clauses, node.dfa),
+            "",
+            tuple(c.text for c in node.clauses),
+            node.score,
+            node.evidence,
+        )
+        for node in nodes
+        if node.evidence is not None
+    ]
     return _report(mdp, task, found, threshold, chosen_clauses={c.text: c for c in clauses})
 
 

@@ -306,3 +306,51 @@ def test_gridworld_incomplete_task_gets_never_ob_back(gridworld) -> None:
 def test_gridworld_complete_task_gets_nothing(gridworld) -> None:
     world, mdp, tasks = gridworld
     assert infer_clauses(mdp, tasks["complete"], world.demos(20, 0)) == []
+
+
+# --------------------------------------------------------------------------- search
+
+
+def _toy_search(
+    scores: dict[frozenset[str], float], bounds: dict[tuple[str, str], float], **options: int
+) -> dict[frozenset[str], float]:
+    """The beam search on clauses "a" to "d" whose conjunctions score as ``scores`` says
+    (0 if not listed); ``bounds[(parent, clause)]`` ranks a conjunction under a parent
+    (default: its score). Returns the score of every conjunction scored."""
+    from irl.infer import _beam_search, _Node
+
+    def screen(parent, clause):
+        key = frozenset({*parent.clauses, clause})
+        name = "".join(sorted(parent.clauses))
+        return key, bounds.get((name, clause), scores.get(key, 0.0)), None
+
+    def score(parent, clause, payload):
+        key = frozenset({*parent.clauses, clause})
+        return _Node(scores.get(key, 0.0), (*parent.clauses, clause), key, None, None)
+
+    root = _Node(0.0, (), frozenset(), None, None)
+    nodes = _beam_search(root, ["a", "b", "c", "d"], screen, score, **options)
+    return {frozenset(node.clauses): node.score for node in nodes}
+
+
+def test_a_conjunction_screened_out_under_one_parent_is_screened_under_the_next() -> None:
+    """Under parent a, a & c and a & d rank above a & b and only two are refitted; under
+    parent b, b & a ranks first. It must be scored there: being passed over under a says
+    nothing of its rank under b (the search used to mark it seen and never score it)."""
+    f = frozenset
+    scores = {f("a"): 10.0, f("b"): 9.0, f("c"): 1.0, f("ab"): 30.0, f("ac"): 11.0}
+    bounds = {("a", "c"): 12.0, ("a", "d"): 11.0, ("a", "b"): 5.0}  # a's β misjudges a & b
+    found = _toy_search(scores, bounds, rounds=2, beam_width=2, refit=2)
+    assert found[f("ab")] == 30.0
+    assert max(found, key=found.get) == f("ab")
+
+
+def test_a_conjunction_enters_the_beam_under_every_parent_it_beats() -> None:
+    """a & b is scored under a (where it does not beat a's 40) and again judged under b
+    (where it beats 9): it continues to the next round, where a & b & c is found."""
+    f = frozenset
+    scores = {f("a"): 40.0, f("b"): 9.0, f("ab"): 20.0, f("abc"): 50.0}
+    found = _toy_search(scores, {}, rounds=3, beam_width=2, refit=3)
+    assert found[f("abc")] == 50.0
+    # each conjunction is scored once, whichever parent reaches it first
+    assert len(found) == len(set(found))
