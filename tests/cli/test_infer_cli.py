@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from click.testing import CliRunner
+from click.testing import CliRunner, Result
 
 import spec
 from automata.mdp import FiniteMDP
@@ -31,7 +31,7 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return paths
 
 
-def run(task_file: Path, files: dict[str, Path], *extra: str, mdp: str = "mdp") -> object:
+def run(task_file: Path, files: dict[str, Path], *extra: str, mdp: str = "mdp") -> Result:
     args = ["infer", str(task_file), "--task", "given", "--mdp", str(files[mdp])]
     args += ["--demos", str(files["demos"]), "--max-clauses", "1", *extra]
     return CliRunner().invoke(main, args)
