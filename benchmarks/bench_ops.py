@@ -22,6 +22,7 @@ import time
 from collections.abc import Callable
 from functools import reduce
 from pathlib import Path
+from typing import TypeVar
 
 from automata import formats, ops
 from automata.dfa import DFA
@@ -47,13 +48,42 @@ def _ordered(k: int) -> DFA:
     return DFA.from_table(table, [k], atoms, exclusive=True)
 
 
-def _time(fn: Callable[[], object], repeat: int = 3) -> tuple[float, object]:
-    best, result = float("inf"), None
-    for _ in range(repeat):
+T = TypeVar("T")
+
+
+def _time(fn: Callable[[], T], repeat: int = 3) -> tuple[float, T]:
+    """The least wall time over ``repeat`` (>= 1) calls of ``fn()``, and the last result."""
+    times = []
+    for _ in range(max(repeat, 1)):
         t0 = time.perf_counter()
         result = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, result
+        times.append(time.perf_counter() - t0)
+    return min(times), result
+
+
+def _conjunction_row(k: int) -> DFA:
+    """Prints the row of ``F a1 & ... & F ak``; returns the conjunction."""
+    atoms = tuple(f"a{i}" for i in range(k))
+    parts = [_eventually(a, atoms) for a in atoms]
+    t_int, conj = _time(lambda: reduce(ops.intersection, parts), repeat=1)
+    other = reduce(ops.intersection, reversed(parts))
+    missing = reduce(ops.intersection, parts[:-1])
+    t_eq, same = _time(lambda: ops.equivalent(conj, other), repeat=1)
+    t_ne, witness = _time(lambda: ops.equivalent(conj, missing), repeat=1)
+    assert same is None and witness is not None
+    print(
+        f"{k:>3} {conj.num_states:>7} {t_int:>12.3f} {t_eq:>11.3f} {t_ne:>11.3f} {len(witness):>11}"
+    )
+    return conj
+
+
+def _ordered_row(k: int) -> None:
+    """Prints the row of the ordered task with k steps."""
+    d = _ordered(k)
+    t_c, c = _time(lambda: ops.complement(d))
+    t_e, r = _time(lambda: ops.equivalent(d, ops.complement(c)))
+    assert r is None
+    print(f"{k:>3} {d.num_states:>7} {t_c:>13.4f} {t_e:>9.4f}")
 
 
 def main() -> None:
@@ -62,32 +92,13 @@ def main() -> None:
         f"{'k':>3} {'states':>7} {'intersect s':>12} {'equiv(=) s':>11} {'equiv(≠) s':>11} "
         f"{'witness len':>11}"
     )
-    biggest = None
-    for k in (4, 6, 8):
-        atoms = tuple(f"a{i}" for i in range(k))
-        parts = [_eventually(a, atoms) for a in atoms]
-        t_int, conj = _time(lambda parts=parts: reduce(ops.intersection, parts), repeat=1)
-        other = reduce(ops.intersection, reversed(parts))
-        missing = reduce(ops.intersection, parts[:-1])
-        t_eq, same = _time(lambda conj=conj, other=other: ops.equivalent(conj, other), repeat=1)
-        t_ne, witness = _time(lambda conj=conj, m=missing: ops.equivalent(conj, m), repeat=1)
-        assert same is None and witness is not None
-        print(
-            f"{k:>3} {conj.num_states:>7} {t_int:>12.3f} {t_eq:>11.3f} {t_ne:>11.3f} "
-            f"{len(witness):>11}"
-        )
-        biggest = conj
+    biggest = [_conjunction_row(k) for k in (4, 6, 8)][-1]
 
     print("\nordered task F(a1 & F(a2 & ... F ak)) & G !b (exclusive), complement + equivalence")
     print(f"{'k':>3} {'states':>7} {'complement s':>13} {'equiv s':>9}")
     for k in (5, 20, 80):
-        d = _ordered(k)
-        t_c, c = _time(lambda d=d: ops.complement(d))
-        t_e, r = _time(lambda d=d, c=c: ops.equivalent(d, ops.complement(c)))
-        assert r is None
-        print(f"{k:>3} {d.num_states:>7} {t_c:>13.4f} {t_e:>9.4f}")
+        _ordered_row(k)
 
-    assert biggest is not None
     t_json, _ = _time(lambda: formats.from_json(formats.to_json(biggest)))
     t_hoa, _ = _time(lambda: formats.from_hoa(formats.to_hoa(biggest)))
     t_dot, _ = _time(lambda: to_dot(biggest))
