@@ -23,23 +23,29 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
+from typing import TypeVar
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 DOORKEY_LABELS = ("carrying_key", "door_open", "at_goal")
 
 
-def best_time(run, repeats: int) -> tuple[float, object]:
-    """The least CPU time of this process over ``repeats`` calls of ``run()``, and its result.
+T = TypeVar("T")
+
+
+def best_time(run: Callable[[], T], repeats: int) -> tuple[float, T]:
+    """The least CPU time of this process over ``repeats`` (>= 1) calls of ``run()``, and
+    the last result.
 
     CPU time rather than wall time: on a shared machine it is what one core spends.
     """
-    best, out = float("inf"), None
-    for _ in range(repeats):
+    times = []
+    for _ in range(max(repeats, 1)):
         start = time.process_time()
         out = run()
-        best = min(best, time.process_time() - start)
-    return best, out
+        times.append(time.process_time() - start)
+    return min(times), out
 
 
 def enumerate_case(name: str, make, labels, repeats: int) -> dict:

@@ -207,6 +207,7 @@ def bench_size(
             torch.cuda.reset_peak_memory_stats()
         base = _rss_mb()
         model = engine.model
+        assert model is not None  # fitted above
         layout = FeatureLayout.of(prod)
         start = time.perf_counter()
         mdp = product_to_torch(prod, device=device, dtype=engine.options.torch_dtype)

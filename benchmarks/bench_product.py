@@ -45,7 +45,7 @@ def grid_mdp(n: int, slip: float = 0.1):
     a_idx = np.tile(np.repeat(np.arange(4), 4), S)
     nxt = target[:, np.tile(np.arange(4), 4)].ravel()
     p = np.tile(prob.ravel(), S)
-    labels = [frozenset()] * S
+    labels: list[frozenset[str]] = [frozenset()] * S
     for name, (i, j) in {"O1": (n // 10, 7 * n // 10), "O2": (7 * n // 10, n // 10),
                          "O3": (9 * n // 10, 9 * n // 10)}.items():  # fmt: skip
         labels[i * n + j] = frozenset({name})

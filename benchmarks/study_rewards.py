@@ -42,6 +42,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -126,7 +127,7 @@ def slippery_mdp(
     n = side * side
     names = ("a", "b", "c", "c", "c", "c") + ("m",) * mud
     placed = rng.choice(n, size=len(names), replace=False)
-    labels = [frozenset()] * n
+    labels: list[frozenset[str]] = [frozenset()] * n
     for name, cell in zip(names, placed, strict=True):
         labels[int(cell)] = frozenset((name,))
     rows, cols = np.divmod(np.arange(n), side)
@@ -219,19 +220,23 @@ def doorkey_mdp(size: int, seed: int, *, gamma: float = 0.95) -> FiniteMDP:
     import gymnasium as gym
     import minigrid  # noqa: F401  (registers the envs)
     from minigrid.core.world_object import Key
+    from minigrid.minigrid_env import MiniGridEnv
 
     from automata.envs import enumerate_env
 
     env = gym.make(f"MiniGrid-DoorKey-{size}x{size}-v0")
     env.reset(seed=seed)
     u = env.unwrapped
+    assert isinstance(u, MiniGridEnv)
     where = {}
     for i in range(u.width):
         for j in range(u.height):
             cell = u.grid.get(i, j)
             if cell is not None and cell.type in ("key", "door", "goal"):
                 where[cell.type] = (i, j)
-    colour = u.grid.get(*where["key"]).color
+    key_cell = u.grid.get(*where["key"])
+    assert key_cell is not None  # found above
+    colour = key_cell.color
 
     def key(e: Any) -> tuple:
         door = e.grid.get(*where["door"])
@@ -343,7 +348,7 @@ FAMILIES: dict[str, Callable[[int], Family]] = {
     "doorkey": doorkey_family,
     "doorkey-8to16": lambda t: doorkey_family(t, test_size=16),
     **{
-        f"suite:{name}": (lambda t, name=name: suite_family(name, t))
+        f"suite:{name}": partial(suite_family, name)
         for name in ("gridworld", "labelled", "slippery", "doorkey", "colours", "doorkey-size")
     },
 }
@@ -381,12 +386,13 @@ class SharedObs(nn.Module):
     def __init__(self, layout: FeatureLayout, seed: int) -> None:
         super().__init__()
         self.d = layout.feature_dim
+        self.num_actions = layout.num_actions
         self.net = build_reward_model(
             "state", FeatureLayout(layout.feature_dim, 0, layout.num_actions), seed=seed
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([x[..., : self.d], x[..., -self.net.num_actions :]], -1))
+        return self.net(torch.cat([x[..., : self.d], x[..., -self.num_actions :]], -1))
 
 
 class Cost(nn.Module):
@@ -616,7 +622,9 @@ def true_return(family: Family, product: Any, policy: np.ndarray) -> float:
     return float(np.asarray(product.initial) @ spla.spsolve(lhs.tocsc(), rhs))
 
 
-def expert_scores(family: Family) -> dict[str, float]:
+def expert_scores(family: Family) -> dict[str, Any]:
+    """The expert's mean success within the horizon and mean L_φ over the test layouts
+    (floats), and its true return on each layout (a list: the regret is per layout)."""
     within, l_phi, value = [], [], []
     for p in family.tests:
         pi = family.expert(p)
