@@ -87,20 +87,14 @@ def chain_blocks(
     rank = count - 1 - labels  # topological: sources first
     order = np.argsort(rank, kind="stable")
     sizes = np.bincount(rank, minlength=count)
-    bounds = [0]
-    size = 0  # states in the block being filled
-    large = False  # it holds a large component
-    for comp_size in sizes.tolist():
-        big = comp_size >= min_block
-        if size and (big or large):
-            bounds.append(bounds[-1] + size)
-            size, large = 0, False
-        size += comp_size
-        large = large or big
-    bounds.append(n)
-    if len(bounds) == 2:
+    # a large component is a block of its own; runs of small ones between them are one
+    # block each: a block starts at every component that is large or follows a large one
+    big = sizes >= min_block
+    starts = np.flatnonzero(big[1:] | big[:-1]) + 1
+    if starts.size == 0:
         return None
-    return ChainBlocks(order=order, bounds=tuple(bounds))
+    ends = np.cumsum(sizes)
+    return ChainBlocks(order=order, bounds=(0, *ends[starts - 1].tolist(), n))
 
 
 def diagonal_lu(matrix: sp.spmatrix, *, ordered: bool = False) -> spla.SuperLU:

@@ -262,34 +262,16 @@ class _Block:
         return residual * self._bound <= CERTIFIED_TOL * scale
 
 
-def _strong_classes(jump: sp.csr_matrix) -> list[np.ndarray]:
-    """The chain's strongly connected classes, downstream first (a class only leads to
-    classes listed before it), with runs of single states merged into one group (a
-    group of single states is triangular: the LU solves it by substitution)."""
-    count, labels = csgraph.connected_components(jump, directed=True, connection="strong")
-    src = np.repeat(np.arange(jump.shape[0]), np.diff(jump.indptr))
-    cross = labels[src] != labels[jump.indices]
-    # scipy numbers the classes so that every edge between two leads to a smaller label
-    # (block_lu.chain_blocks relies on the same numbering); refuse anything else
-    if not bool(np.all(labels[src[cross]] > labels[jump.indices[cross]])):
-        raise RuntimeError("strongly connected classes are not numbered downstream first")
-    order = np.argsort(labels, kind="stable")
-    sizes = np.bincount(labels, minlength=count)
-    groups: list[np.ndarray] = []
-    start, singles = 0, 0
-    for size in sizes.tolist():
-        if size == 1:
-            singles += 1
-            continue
-        if singles:
-            groups.append(order[start : start + singles])
-            start += singles
-            singles = 0
-        groups.append(order[start : start + size])
-        start += size
-    if singles:
-        groups.append(order[start : start + singles])
-    return groups
+def _downstream_first(jump: sp.csr_matrix, min_block: int | None = None) -> list[np.ndarray]:
+    """The blocks of :func:`irl.block_lu.chain_blocks` (strongly connected classes in
+    topological order, classes under ``min_block`` states merged), downstream first: a
+    block only leads to blocks listed before it. All the states are one block where
+    ``chain_blocks`` finds no split."""
+    blocks = chain_blocks(jump, min_block=min_block, min_states=0)
+    if blocks is None:
+        return [np.arange(jump.shape[0])]
+    bounds = blocks.bounds
+    return [blocks.order[bounds[i] : bounds[i + 1]] for i in range(len(bounds) - 2, -1, -1)]
 
 
 def _solve_transient(chain: _Transient, rhs: np.ndarray) -> np.ndarray:
@@ -320,8 +302,9 @@ def _solve_transient(chain: _Transient, rhs: np.ndarray) -> np.ndarray:
         if answer is not None:
             x[states] = answer
         elif split:
-            if block.classes is None:
-                block.classes = _strong_classes(block.jump)
+            if block.classes is None:  # each class alone; runs of single states are
+                # triangular (the LU solves them by substitution), so they stay together
+                block.classes = _downstream_first(block.jump, min_block=2)
             for group in block.classes:
                 solve(states[group], split=False)
             return
@@ -337,13 +320,8 @@ def _solve_transient(chain: _Transient, rhs: np.ndarray) -> np.ndarray:
             x[states] = block.elimination.solve(b)
         done[states] = True
 
-    blocks = chain_blocks(chain.jump, min_states=0)
-    if blocks is None:
-        solve(np.arange(n), split=True)
-    else:
-        bounds = blocks.bounds
-        for i in range(len(bounds) - 2, -1, -1):  # sources first in that order: reverse
-            solve(blocks.order[bounds[i] : bounds[i + 1]], split=True)
+    for states in _downstream_first(chain.jump):
+        solve(states, split=True)
     return x
 
 

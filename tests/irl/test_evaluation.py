@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -640,3 +641,42 @@ def test_score_policy_sees_dawdling_that_l_phi_does_not():
     assert scores.greedy_l_phi == 0.0  # the greedy policy never leaves the ring
     assert scores.expected_steps == pytest.approx(1e9, rel=1e-6)
     assert scores.to_json()["horizon"] == 50
+
+
+def test_the_split_of_a_block_is_its_classes_downstream_first() -> None:
+    """A hand-drawn chain: 0 → {1 ⇄ 2} → 3 → 4 → {5 ⇄ 6}. Each class of several states
+    alone, the run of single states 3, 4 together (triangular), downstream first."""
+    from irl.evaluation import _downstream_first
+
+    edges = [(0, 1), (1, 2), (2, 1), (2, 3), (3, 4), (4, 5), (5, 6), (6, 5)]
+    rows, cols = zip(*edges, strict=True)
+    jump = sp.csr_matrix((np.full(len(edges), 0.5), (rows, cols)), shape=(7, 7))
+    groups = [sorted(g.tolist()) for g in _downstream_first(jump, min_block=2)]
+    assert groups == [[5, 6], [3, 4], [1, 2], [0]]
+
+
+@given(st.integers(2, 40), st.floats(0.02, 0.3), st.integers(0, 2**31 - 1))
+@settings(max_examples=60, deadline=None)
+def test_the_split_agrees_with_networkx_classes(n: int, density: float, seed: int) -> None:
+    """On random graphs: the groups partition the states; a group of several states is
+    one strongly connected class (networkx's, an independent algorithm) or a set of
+    single-state classes; every edge leaving a group leads to a group listed before it."""
+    import networkx as nx
+
+    from irl.evaluation import _downstream_first
+
+    rng = np.random.default_rng(seed)
+    dense = (rng.random((n, n)) < density) * 0.1
+    jump = sp.csr_matrix(dense)
+    groups = _downstream_first(jump, min_block=2)
+    position = np.empty(n, dtype=int)
+    for i, group in enumerate(groups):
+        position[group] = i
+    assert sorted(np.concatenate(groups).tolist()) == list(range(n))
+    classes = [frozenset(c) for c in nx.strongly_connected_components(nx.DiGraph(dense > 0))]
+    singles = {next(iter(c)) for c in classes if len(c) == 1}
+    for group in groups:
+        members = frozenset(group.tolist())
+        assert members in classes or members <= singles, members
+    src, dst = jump.nonzero()
+    assert np.all(position[dst] <= position[src])
