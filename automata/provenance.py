@@ -35,7 +35,8 @@ def source_commit() -> str | None:
 
     try:
         head = git("rev-parse", "HEAD")
-        dirty = git("status", "--porcelain", "--untracked-files=no", "--", *SOURCES)
+        # the working tree against HEAD itself, not through an index that may be stale
+        dirty = git("diff", "--name-only", "HEAD", "--", *SOURCES)
     except (OSError, subprocess.CalledProcessError):
         return None
     return (head + ("+dirty" if dirty else "")) or None
