@@ -94,7 +94,9 @@ def random_dfa(rng: np.random.Generator, Q: int, atoms: list[str]) -> DFA:
     letters = [
         frozenset(a for i, a in enumerate(atoms) if m >> i & 1) for m in range(2 ** len(atoms))
     ]
-    table = [{letter: int(rng.integers(Q)) for letter in letters} for _ in range(Q - 1)]
+    table: list[dict[frozenset[str] | str, int]] = [
+        {letter: int(rng.integers(Q)) for letter in letters} for _ in range(Q - 1)
+    ]
     table.append({"else": Q - 1})
     accepting = [q for q in range(Q - 1) if rng.random() < 0.3] or [Q - 2]
     return DFA.from_table(table, accepting=accepting, atoms=atoms)
@@ -104,7 +106,9 @@ def naive_product(mdp: FiniteMDP, dfa: DFA) -> dict[tuple[int, int], dict[int, d
     """Reference product by plain Python BFS: ``{(s, q): {a: {(s', q'): p}}}``."""
     dense = mdp.to_dense()
     stop = set(dfa.accepting) | set(dfa.traps)
-    start = {(s, dfa.step(dfa.initial, mdp.labels[s])) for s in np.flatnonzero(mdp.initial > 0)}
+    start = {
+        (int(s), dfa.step(dfa.initial, mdp.labels[s])) for s in np.flatnonzero(mdp.initial > 0)
+    }
     out: dict[tuple[int, int], dict[int, dict]] = {}
     queue = deque(sorted(start))
     seen = set(start)

@@ -29,7 +29,7 @@ def task_grid(
     if objects is None:
         middle = side * (side // 2) + side // 2
         objects = {"O1": [side - 1], "O2": [side * (side - 1)], "OB": [middle]}
-    labels = [frozenset()] * base.num_states
+    labels: list[frozenset[str]] = [frozenset()] * base.num_states
     for name, cells in objects.items():
         for c in cells:
             labels[c] = frozenset((name,))

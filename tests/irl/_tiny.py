@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -19,7 +19,7 @@ class TinyProduct:
     features: np.ndarray  # (N, d)
     states: np.ndarray  # (N, 2) = (s, q)
     num_dfa_states: int
-    initial: np.ndarray = field(default=None)  # type: ignore[assignment]
+    initial: np.ndarray | None = None  # None: all mass on state 0 (set in __post_init__)
     gamma: float = 0.9
 
     def __post_init__(self) -> None:
