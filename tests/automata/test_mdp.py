@@ -95,6 +95,7 @@ def test_features_and_names() -> None:
         action_names=["stay", "go"],
     )
     assert mdp.num_features == 4 and mdp.feature_shape == (2, 2)
+    assert mdp.features is not None
     with pytest.raises(ValueError):
         mdp.features[0, 0] = 1.0
     assert mdp.state_names == ("x", "y", "z")
@@ -155,8 +156,9 @@ def test_negative_and_nan_probabilities_named() -> None:
 
 
 def test_sparse_matrix_shape_mismatch_names_both_sides() -> None:
+    labels = tuple(map(normalize_label, LABELS))
     with pytest.raises(MDPError, match=r"shape \(5, 3\), expected \(S\*A, S\) = \(6, 3\)"):
-        FiniteMDP(3, 2, sp.csr_matrix(np.eye(3)[[0, 1, 2, 0, 1]]), RHO, tuple(LABELS))
+        FiniteMDP(3, 2, sp.csr_matrix(np.eye(3)[[0, 1, 2, 0, 1]]), RHO, labels)
 
 
 def test_from_sparse_errors() -> None:
@@ -172,7 +174,7 @@ def test_from_successors_errors() -> None:
     with pytest.raises(MDPError, match=r"successors\(0, 0\) names next state 9"):
         FiniteMDP.from_successors(2, 1, lambda s, a: [(1.0, 9)], [1, 0], [None, None])
     with pytest.raises(MDPError, match="pairs"):
-        FiniteMDP.from_successors(2, 1, lambda s, a: [1.0], [1, 0], [None, None])
+        FiniteMDP.from_successors(2, 1, lambda s, a: [1.0], [1, 0], [None, None])  # type: ignore[list-item]  # not pairs, on purpose
 
 
 def test_normalize_label() -> None:

@@ -83,8 +83,9 @@ def successors(fn=lambda s, a: [(1.0, 1)], **change):
         (lambda: dense(state_names=5), "state_names must be a sequence of 2 names, got 5"),
         (lambda: dense(gamma="0.9"), r"gamma must be a number in \(0, 1\], got '0.9'"),
         (lambda: dense(gamma=1j), r"gamma must be a number in \(0, 1\]"),
-        (lambda: FiniteMDP(2, 1, "abc", RHO, LABELS), "transitions must hold numbers"),
-        (lambda: FiniteMDP(2, 1, [[1, object()]], RHO, LABELS), "dtype object"),
+        # straight to the constructor, which takes arrays: hostile on purpose
+        (lambda: FiniteMDP(2, 1, "abc", RHO, LABELS), "transitions must hold numbers"),  # type: ignore[arg-type]
+        (lambda: FiniteMDP(2, 1, [[1, object()]], RHO, LABELS), "dtype object"),  # type: ignore[arg-type]
         (lambda: sparse(num_states=-1), "num_states must be a positive integer, got -1"),
         (lambda: sparse(num_states=2.5), "num_states must be a positive integer, got 2.5"),
         (lambda: sparse(num_states="3"), "num_states must be a positive integer, got '3'"),
@@ -188,7 +189,7 @@ GARBAGE = st.one_of(
     st.lists(st.one_of(st.integers(-1, 3), st.floats(-1, 2), st.none(), st.text(max_size=2))),
     st.lists(st.lists(st.one_of(st.floats(-1, 2), st.just(float("nan"))), max_size=3), max_size=3),
     hnp.arrays(
-        dtype=st.sampled_from([np.float64, np.int64, np.complex128, np.bool_, np.dtype("U2")]),
+        dtype=st.sampled_from([np.dtype(t) for t in ("f8", "i8", "c16", "?", "U2")]),
         shape=hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=3),
     ),
     st.dictionaries(st.text(max_size=2), st.integers(), max_size=2),

@@ -24,7 +24,7 @@ def _same(a: FiniteMDP, b: FiniteMDP) -> bool:
         and np.array_equal(a.initial, b.initial)
         and a.labels == b.labels
         and (a.features is None) == (b.features is None)
-        and (a.features is None or np.array_equal(a.features, b.features))
+        and (a.features is None or b.features is None or np.array_equal(a.features, b.features))
         and a.feature_shape == b.feature_shape
         and a.state_names == b.state_names
         and a.action_names == b.action_names
