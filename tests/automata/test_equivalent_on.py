@@ -94,7 +94,7 @@ def test_unknown_labels_follow_the_products_policy() -> None:
     with pytest.warns(UserWarning, match="'c'"):
         assert equivalent_on(mdp, F_A, F_A_SAFE, unknown_labels="warn") is None
     with pytest.raises(ValueError, match="unknown_labels"):
-        equivalent_on(mdp, F_A, F_A_SAFE, unknown_labels="drop")
+        equivalent_on(mdp, F_A, F_A_SAFE, unknown_labels="drop")  # type: ignore[arg-type]  # not a policy, on purpose
 
 
 # --------------------------------------------------------------------------- brute force
@@ -125,10 +125,10 @@ def brute_disagreements(
     dense = mdp.to_dense()
     found: set[tuple[frozenset[str], ...]] = set()
     # a run: (last MDP state, trace, state of x, state of y, stopped)
-    level = []
-    for s in np.flatnonzero(mdp.initial > 0):
-        lab = mdp.labels[s]
-        level.append((int(s), (lab,), ref_step(x, x.initial, lab), ref_step(y, y.initial, lab)))
+    level: list[tuple[int, tuple[frozenset[str], ...], int | None, int | None]] = []
+    for s0 in np.flatnonzero(mdp.initial > 0):
+        lab = mdp.labels[s0]
+        level.append((int(s0), (lab,), ref_step(x, x.initial, lab), ref_step(y, y.initial, lab)))
     for _ in range(max_len):
         nxt = []
         for s, trace, p, q in level:
@@ -174,5 +174,6 @@ def test_on_an_mdp_that_makes_every_trace_it_is_equivalence(x: DFA, y: DFA) -> N
     witness = equivalent_on(mdp, x, y, absorbing=False)
     assert (witness is None) == (expected is None)
     if witness is not None:
+        assert expected is not None
         assert len(witness) == len(expected)  # both shortest
         assert x.accepts(witness) != y.accepts(witness)
