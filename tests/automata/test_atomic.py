@@ -63,9 +63,11 @@ def _kill_midway(script: str, target: Path) -> None:
 
 def _save_again(kind: str, target: Path) -> None:
     if kind == "demonstrations":
+        import numpy as np
+
         from irl.demos import Demonstrations
 
-        Demonstrations(([0, 1],), ([0, 0],), ([1],)).save(target)
+        Demonstrations((np.array([0, 1]),), (np.array([0, 0]),), (np.array([1]),)).save(target)
         assert Demonstrations.load(target).actions[0].tolist() == [1]
     elif kind == "mdp":
         from automata.mdp import FiniteMDP

@@ -98,7 +98,8 @@ def test_equivalent_gives_a_shortest_distinguishing_trace(pair: tuple[DFA, DFA])
         assert ops.equivalent(b, a) is None
         return
     # it really distinguishes ...
-    qa, qb = a.initial, b.initial
+    qa: int | None = a.initial
+    qb: int | None = b.initial
     for x in trace:
         qa, qb = ref_step(a, qa, x), ref_step(b, qb, x)
     assert (qa in a.accepting) != (qb in b.accepting)

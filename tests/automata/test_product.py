@@ -198,6 +198,7 @@ def test_matches_naive_product(seed: int) -> None:
     A = mdp.num_actions
     for (s, q), rows in ref.items():
         x = prod.index_of(s, q)
+        assert x is not None
         for a, row in rows.items():
             got = {prod.state_of(int(x2)): T[x * A + a, x2] for x2 in np.flatnonzero(T[x * A + a])}
             assert got == pytest.approx(row)
@@ -222,7 +223,7 @@ def test_large_grid_is_vectorised() -> None:
     )
     rho = np.zeros(S)
     rho[0] = 1.0
-    labels = [frozenset()] * S
+    labels: list[frozenset[str]] = [frozenset()] * S
     labels[S - 1] = frozenset({"b"})
     labels[n - 1] = frozenset({"a"})
     mdp = FiniteMDP.from_sparse(

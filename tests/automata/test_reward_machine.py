@@ -123,9 +123,9 @@ def test_reader_gets_the_same_machine(formula: str, exclusive: bool, seed: int) 
 
 
 def test_multi_letter_atoms_and_a_file(tmp_path) -> None:
-    task = spec.loads((__import__("pathlib").Path(__file__).parents[2] / "examples" / "tasks" /
-                       "temporal_gridworld.task").read_text())  # fmt: skip
-    task = next(iter(task.values()))
+    tasks = spec.loads((__import__("pathlib").Path(__file__).parents[2] / "examples" / "tasks" /
+                        "temporal_gridworld.task").read_text())  # fmt: skip
+    task = next(iter(tasks.values()))
     path = write_reward_machine(task, tmp_path / "rm" / "t1.txt", success_reward=2.5)
     text = path.read_text()
     assert text.splitlines()[0] == "0 # initial state"
