@@ -23,7 +23,7 @@ from tests.automata._random_dfas import all_letters, dfas, language
 TRICKY = ["door open", "true", "false", "t", "f", "0", "a\\b", "x & y", "!z", "@a", "é", " "]
 atom_names = st.one_of(
     st.sampled_from(TRICKY),
-    st.text(st.characters(blacklist_characters='"\n', blacklist_categories=("Cs",)), min_size=1),
+    st.text(st.characters(exclude_characters='"\n', exclude_categories=["Cs"]), min_size=1),
 )
 
 

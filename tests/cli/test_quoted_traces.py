@@ -40,7 +40,7 @@ def test_bad_names_are_label_errors(text, words):
 
 
 NAMES = st.text(
-    alphabet=st.characters(blacklist_characters='"\n\r', blacklist_categories=("Cs",)),
+    alphabet=st.characters(exclude_characters='"\n\r', exclude_categories=["Cs"]),
     min_size=1,
     max_size=6,
 ).filter(lambda s: s.strip() == s)
