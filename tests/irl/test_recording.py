@@ -2,19 +2,24 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pytest
 
-gym = pytest.importorskip("gymnasium")
+if TYPE_CHECKING:
+    import gymnasium as gym
+else:
+    gym = pytest.importorskip("gymnasium")
 
-import spec  # noqa: E402
-from automata import product  # noqa: E402
-from automata.envs import enumerate_env, from_gymnasium  # noqa: E402
-from automata.envs import state_index as env_state_index  # noqa: E402
-from automata.wrappers import TaskWrapper  # noqa: E402
-from irl import hard_value_iteration  # noqa: E402
-from irl.demos import DemonstrationsError  # noqa: E402
-from irl.recording import record  # noqa: E402
+import spec
+from automata import product
+from automata.envs import enumerate_env, from_gymnasium
+from automata.envs import state_index as env_state_index
+from automata.wrappers import TaskWrapper
+from irl import hard_value_iteration
+from irl.demos import DemonstrationsError
+from irl.recording import record
 
 TASK = """
 exclusive atoms key goal hole
@@ -97,6 +102,7 @@ def test_with_enumerate_env_and_its_state_index() -> None:
         env, key=key, restore=restore, labels=lambda u: labels[u.s], stochastic="sample"
     )
     prod = product(mdp, task())
+    assert mdp.state_names is not None
     demos = record(
         wrapped(slippery=False),
         greedy(prod, {int(name): s for s, name in enumerate(mdp.state_names)}.__getitem__),
@@ -247,7 +253,7 @@ def test_headless_falls_back_to_the_line_prompt(monkeypatch) -> None:
     with pytest.raises(ValueError, match="mode='line'"):
         keyboard_policy(mode="keys")
     with pytest.raises(ValueError, match="mode must be"):
-        keyboard_policy(mode="mouse")
+        keyboard_policy(mode="mouse")  # type: ignore[arg-type]  # not a mode, on purpose
 
 
 @pytest.fixture
@@ -282,9 +288,11 @@ def test_key_presses_map_to_the_mdp_actions(pygame_events) -> None:
     policy = keyboard_policy(actions=DEFAULT_ACTIONS, mode="keys", env=Shown(), wait=wait)
     to_mdp = {a: i for i, a in enumerate(DEFAULT_ACTIONS)}
     assert 4 not in to_mdp  # the MDP has no drop
+    skipped = [
+        pygame.K_PAGEDOWN,  # drop: not an MDP action, skipped
+        pygame.K_x,  # not a key of MiniGrid's
+    ]
     presses = [
-        (pygame.K_PAGEDOWN, None),  # drop: not an MDP action, skipped
-        (pygame.K_x, None),  # not a key of MiniGrid's
         (pygame.K_UP, "up"),
         (pygame.K_LEFT, "left"),
         (pygame.K_RIGHT, "right"),
@@ -292,11 +300,11 @@ def test_key_presses_map_to_the_mdp_actions(pygame_events) -> None:
         (pygame.K_TAB, "tab"),
         (pygame.K_SPACE, "space"),
     ]
-    for key, _ in presses:
+    for key in [*skipped, *(key for key, _ in presses)]:
         pygame.event.post(pygame.event.Event(pygame.KEYUP, key=key))  # a release: ignored
         pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key))
     got = [policy(None) for _ in range(6)]
-    assert got == [to_mdp[MINIGRID_PYGAME_KEYS[name]] for _, name in presses[2:]]
+    assert got == [to_mdp[MINIGRID_PYGAME_KEYS[name]] for _, name in presses]
     assert len(renders) == 6
     pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
     with pytest.raises(StopRecording):
