@@ -177,6 +177,7 @@ class TestMDP:
         grid = TemporalGridWorld.from_colors(rows)
         mdp = grid.to_mdp(k=3, gamma=0.9)
         assert (mdp.num_states, mdp.num_actions) == (25, 4)
+        assert mdp.features is not None
         assert mdp.feature_shape == (5, 3, 3) and mdp.features.shape == (25, 45)
         assert mdp.gamma == 0.9
         dense = mdp.transitions.toarray()

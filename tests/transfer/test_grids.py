@@ -49,7 +49,8 @@ def test_mdp_starts_on_empty_cells_and_carries_labels() -> None:
     assert mdp.labels[1] == frozenset({"a"}) and mdp.labels[5] == frozenset({"h"})
     np.testing.assert_allclose(mdp.initial, [0.25, 0, 0.25, 0.25, 0.25, 0])
     assert mdp.feature_shape == (3, 3, 3)
-    assert corner_grid(0.1).to_mdp(features="cell").features.shape == (6, 6)
+    cell_features = corner_grid(0.1).to_mdp(features="cell").features
+    assert cell_features is not None and cell_features.shape == (6, 6)
     with pytest.raises(ValueError, match="'window' or 'cell'"):
         corner_grid(0.1).to_mdp(features="pixels")
 
@@ -72,5 +73,6 @@ def test_random_layouts_keep_free_cells_connected(seed: int, size: int, hazards:
     assert (cells == "a").sum() == 1 and (cells == "b").sum() == 1
     assert (cells == "h").sum() == hazards
     free = cells != "h"
-    start = tuple(int(v) for v in np.argwhere(cells == "a")[0])
+    row, col = np.argwhere(cells == "a")[0]
+    start = (int(row), int(col))
     assert _reachable(free, start)[free].all()
