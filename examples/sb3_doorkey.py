@@ -17,7 +17,11 @@ The loop of docs/runtime.md end to end:
    γ(Φ(x') − Φ(x)), the same discounted return as R_θ, paid when the stage's
    value changes; ``--form reward`` pays R_θ itself) and divided by what the
    whole task is worth in it (``--scale -1``), so that success is worth about 1
-   as in MiniGrid's own reward (docs/runtime.md, "stable-baselines3");
+   as in MiniGrid's own reward; ``--potential stage`` (default) adds
+   potential-based shaping γΨ(q') − Ψ(q) by each DFA state's mean soft value on
+   the training layout (``irl.shaping.stage_potential``), which rises with the
+   task's progress whatever the fitted stage levels are and keeps the optimal
+   policies (docs/runtime.md, "stable-baselines3");
 3. it prints how well R_θ transfers when the dynamics are known (its soft
    policy's success within the episode limit on held-out enumerated layouts),
    the success rate (the task accepted) against environment steps,
@@ -66,6 +70,7 @@ class Options:
     normalize: int = 0  # 1: PPO sees rewards scaled by a running std (SB3's VecNormalize)
     form: str = "progress"  # how the learned reward is paid: "progress" or "reward" (see below)
     scale: float = -1.0  # learned reward x scale; -1: 1 / (spread of Φ on the training layout)
+    potential: str = "stage"  # shaping of the learned reward: "stage" (irl.shaping) or "none"
     out: str = "out/sb3_doorkey"
 
 
@@ -103,20 +108,22 @@ def image_features(image: np.ndarray) -> np.ndarray:
     return np.asarray(onehot(image[None])[0], dtype=np.float32).reshape(-1)
 
 
-def learn_reward(opts: Options, task: Any) -> tuple[Any, float]:
+def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
     """TODIRL on one enumerated DoorKey layout, from the ground truth's expert demonstrations.
 
-    Returns the engine and the spread of Φ (max − min over the training product's
+    Returns the engine, the spread of Φ (max − min over the training product's
     states; Φ(x) = R_θ(x) / (1 − γ) live, R_θ^term(x) absorbing, the value of
     receiving x's reward forever): what the whole task is worth in R_θ's units,
     which ``--scale -1`` divides by so that it is worth about 1, as MiniGrid's
-    sparse reward is."""
+    sparse reward is — and the stage potential Ψ (None with ``--potential none``):
+    each DFA state's mean soft value over the states the demonstrations visit."""
     import gymnasium as gym
 
     from automata import product
     from automata.minigrid import enumerate_minigrid, state_index
     from irl import TODIRL
     from irl.ground_truth import expert_demonstrations
+    from irl.shaping import stage_potential
 
     env = gym.make(f"MiniGrid-DoorKey-{opts.train_size}x{opts.train_size}-v0")
     mdp = enumerate_minigrid(env, labels=ATOMS, view=7, start="room", seed=opts.train_seed)
@@ -134,7 +141,13 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float]:
     print(f"TODIRL: {prod.num_states} product states on DoorKey-{opts.train_size} "
           f"layout {opts.train_seed}, {len(demos)} demonstrations, "
           f"{opts.irl_iterations} steps; mean Φ by DFA state {by_stage}")  # fmt: skip
-    return engine, float(phi.max() - phi.min())
+    potential = None
+    if opts.potential == "stage":
+        potential = stage_potential(engine, prod, demos)
+        shown = ", ".join(f"{v:.1f} ({s})" for v, s in zip(potential.values, potential.sources,
+                                                             strict=True))  # fmt: skip
+        print(f"stage potential Ψ by DFA state: {shown}")
+    return engine, float(phi.max() - phi.min()), potential
 
 
 def planning_check(opts: Options, task: Any, engine: Any) -> list[dict[str, float]]:
@@ -202,7 +215,7 @@ def mdp_actions(env: Any) -> Any:
     return MDPActions(env)
 
 
-def make_env(opts: Options, task: Any, reward: str, engine: Any) -> Any:
+def make_env(opts: Options, task: Any, reward: str, engine: Any, potential: Any = None) -> Any:
     """DoorKey of ``opts.size``, task-wrapped, paying the learned reward, MiniGrid's sparse
     reward (``1 − 0.9 · steps / max_steps`` at the goal) or the task's (1 on success)."""
     import gymnasium as gym
@@ -221,28 +234,33 @@ def make_env(opts: Options, task: Any, reward: str, engine: Any) -> Any:
         reward="env" if reward == "sparse" else "task",
     )
     if reward == "learned":
-        env = RewardWrapper(env, engine, features=lambda _: viewed.last, form=opts.form)
+        env = RewardWrapper(
+            env, engine, features=lambda _: viewed.last, form=opts.form, potential=potential
+        )
         if opts.scale:
             env = gym.wrappers.TransformReward(env, lambda r: opts.scale * r)
     return env
 
 
-def train(opts: Options, task: Any, reward: str, engine: Any, seed: int) -> dict[str, Any]:
+def train(
+    opts: Options, task: Any, reward: str, engine: Any, seed: int, potential: Any = None
+) -> dict[str, Any]:
     """One PPO run; returns (step, accepted) per finished episode and the greedy evaluation."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    episodes: list[tuple[int, bool]] = []
+    episodes: list[tuple[int, bool, int]] = []
 
     class Successes(BaseCallback):
         def _on_step(self) -> bool:
             for done, info in zip(self.locals["dones"], self.locals["infos"], strict=True):
                 if done:
-                    episodes.append((self.num_timesteps, bool(info["accepted"])))
+                    stage = int(info["task_state"])
+                    episodes.append((self.num_timesteps, bool(info["accepted"]), stage))
             return True
 
-    env = DummyVecEnv([lambda: make_env(opts, task, reward, engine)])
+    env = DummyVecEnv([lambda: make_env(opts, task, reward, engine, potential)])
     if opts.normalize:
         env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=opts.gamma)
     model = PPO(
@@ -269,7 +287,7 @@ def train(opts: Options, task: Any, reward: str, engine: Any, seed: int) -> dict
     return {"episodes": episodes, "held_out_success": wins / max(opts.eval_episodes, 1)}
 
 
-def success_curve(episodes: list[tuple[int, bool]], steps: int, bins: int = 8) -> list[float]:
+def success_curve(episodes: list[tuple[int, bool, int]], steps: int, bins: int = 8) -> list[float]:
     """Success rate of the episodes that ended in each of ``bins`` equal step ranges."""
     edges = np.linspace(0, steps, bins + 1)
     ends = np.array([e[0] for e in episodes], dtype=float)
@@ -279,6 +297,24 @@ def success_curve(episodes: list[tuple[int, bool]], steps: int, bins: int = 8) -
         inside = (ends > lo) & (ends <= hi)
         out.append(float(won[inside].mean()) if inside.any() else float("nan"))
     return out
+
+
+def task_order(task: Any) -> list[int]:
+    """The DFA states in the task's order: no key, key, door open, success."""
+    dfa = task.dfa
+    q_key = dfa.step(dfa.initial, frozenset({"carrying_key"}))
+    q_door = dfa.step(q_key, frozenset({"carrying_key", "door_open"}))
+    return [dfa.initial, q_key, q_door, dfa.step(q_door, frozenset({"at_goal"}))]
+
+
+def stages_reached(
+    episodes: list[tuple[int, bool, int]], steps: int, order: list[int]
+) -> list[float]:
+    """Of the episodes that ended in the last eighth of the run, the share that had reached
+    at least the key, the door and success (by the DFA state they ended in)."""
+    last = [e for e in episodes if e[0] > steps * 7 / 8]
+    rank = [order.index(e[2]) for e in last]
+    return [float(np.mean([r >= k for r in rank])) if rank else float("nan") for k in (1, 2, 3)]
 
 
 def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
@@ -296,7 +332,10 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
         with warnings.catch_warnings():  # a step range where no run finished an episode
             warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(curves, axis=0)
-        name = f"learned reward, {opts.form} form" if reward == "learned" else f"{reward} reward"
+        name = f"{reward} reward"
+        if reward == "learned":
+            shaped = ", stage potential" if opts.potential == "stage" else ""
+            name = f"learned reward, {opts.form} form{shaped}"
         (line,) = ax.plot(centres, mean, marker="o", label=f"{name} ({len(runs)} seeds)")
         for curve in curves:  # each seed, thin
             ax.plot(centres, curve, color=line.get_color(), alpha=0.25, linewidth=0.8)
@@ -326,9 +365,11 @@ def main(opts: Options) -> dict[str, Any]:
     unknown = sorted(set(chosen) - {"learned", "sparse", "task"})
     if unknown:
         raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse, task")
-    engine = None
+    if opts.potential not in ("stage", "none"):
+        raise SystemExit(f"--potential must be 'stage' or 'none', got {opts.potential!r}")
+    engine = potential = None
     if "learned" in chosen:
-        engine, spread = learn_reward(opts, task)
+        engine, spread, potential = learn_reward(opts, task)
         if opts.scale < 0:
             opts = dataclasses.replace(opts, scale=1.0 / spread)
             print(f"the learned reward is scaled by 1/{spread:.1f} (the spread of Φ)")
@@ -340,19 +381,24 @@ def main(opts: Options) -> dict[str, Any]:
     }
     if engine is not None:
         results["planning"] = planning_check(opts, task, engine)
+    if potential is not None:
+        results["potential"] = potential.to_json()
     for reward in chosen:
         runs = []
         for seed in range(opts.first_seed, opts.first_seed + opts.seeds):
-            run = train(opts, task, reward, engine, seed)
+            run = train(opts, task, reward, engine, seed, potential)
             run["curve"] = success_curve(run["episodes"], opts.steps)
+            run["reached"] = stages_reached(run["episodes"], opts.steps, task_order(task))
             runs.append(run)
             curve = " ".join("  -  " if np.isnan(v) else f"{v:5.2f}" for v in run["curve"])
             print(f"{reward:>7s} seed {seed}: success by eighth of {opts.steps} steps: {curve};"
-                  f" greedy on held-out layouts {run['held_out_success']:.2f}")  # fmt: skip
+                  f" greedy on held-out layouts {run['held_out_success']:.2f}; last eighth's"
+                  " episodes reached key, door, goal: "
+                  + " ".join(f"{v:.2f}" for v in run["reached"]))  # fmt: skip
         results["runs"][reward] = runs
     out = Path(opts.out)
     for run in (r for runs in results["runs"].values() for r in runs):
-        run["episodes"] = [[int(s), bool(w)] for s, w in run["episodes"]]
+        run["episodes"] = [[int(s), bool(w), int(q)] for s, w, q in run["episodes"]]
     write_atomic(out / "results.json", json.dumps(results, indent=1))
     plot(results, opts, out / "success.png")
     print(f"wrote {out / 'results.json'} and {out / 'success.png'} "

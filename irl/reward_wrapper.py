@@ -26,7 +26,20 @@ policy). A learned reward is identified only up to such rewrites; this one
 pays nothing while the stage's value stays put and the change of value when
 it moves, so a learner's credit for a subgoal arrives on the step that reaches
 it instead of as a small change of the per-step rate over all later steps
-(docs/runtime.md, "stable-baselines3").
+(docs/runtime.md, "stable-baselines3"). The progress form is potential-based
+shaping of r_t with the potential R_θ(x)/(1 − γ) on live x and 0 on absorbing x:
+it tells the learner what the fitted stage levels say, and nothing where they
+are nearly equal.
+
+``potential=Ψ``, a per-DFA-state potential (:func:`irl.shaping.stage_potential`:
+each stage's mean soft value on the training product, 0 on absorbing states),
+adds potential-based shaping to either form (a model that reads the action too):
+
+    r^Ψ_t = r_t + γ Ψ(q_{t+1}) − Ψ(q_t)      (r'_t in place of r_t in the progress form)
+
+— along any episode that ends absorbed the return gains exactly ``−Ψ(q_0)``,
+so the optimal policies stay r_t's (Ng et al. 1999; irl/shaping.py), and the
+stage values rise with the task's progress whatever its levels are.
 
 :class:`VectorRewardWrapper` does the same for a ``SyncVectorEnv`` of task
 wrappers with one batched forward pass per step, on CPU or GPU.
@@ -56,6 +69,7 @@ except ImportError as err:  # pragma: no cover - the gym extra is part of the de
 from automata.atomic import write_atomic
 from automata.wrappers import DFATable, TaskVectorEnv, TaskWrapper
 from irl.models import FeatureLayout, LayoutError, StageLevelReward, state_inputs
+from irl.shaping import StagePotential
 
 FeatureFn = Callable[[Any], np.ndarray]
 """Maps the unwrapped environment to obs(s) of its current state, shape (d,)."""
@@ -249,16 +263,23 @@ class LearnedReward:
 
 
 class _Exported(torch.nn.Module):
-    """forward(obs (B, d) float, q (B,) int64, action (B,) int64; -1: terminal) -> (B,)."""
+    """forward(obs (B, d) float, q (B,) int64, action (B,) int64; -1: terminal) -> (B,);
+    buffers ``potential`` (|Q|,) float64 and ``gamma`` () float64 (see export_reward)."""
 
     q_ids: torch.Tensor
     a_ids: torch.Tensor
+    potential: torch.Tensor
+    gamma: torch.Tensor
 
-    def __init__(self, model: torch.nn.Module, layout: FeatureLayout) -> None:
+    def __init__(
+        self, model: torch.nn.Module, layout: FeatureLayout, potential: np.ndarray, gamma: float
+    ) -> None:
         super().__init__()
         self.model = model
         self.register_buffer("q_ids", torch.arange(layout.num_dfa_states))
         self.register_buffer("a_ids", torch.arange(layout.num_actions))
+        self.register_buffer("potential", torch.tensor(potential, dtype=torch.float64))
+        self.register_buffer("gamma", torch.tensor(gamma, dtype=torch.float64))
 
     def forward(self, obs: torch.Tensor, q: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         dtype = obs.dtype
@@ -267,7 +288,9 @@ class _Exported(torch.nn.Module):
         return self.model(torch.cat([obs, onehot_q, onehot_a], dim=1)).reshape(-1)
 
 
-def export_reward(engine: Any, path: str | os.PathLike[str]) -> Path:
+def export_reward(
+    engine: Any, path: str | os.PathLike[str], *, potential: StagePotential | None = None
+) -> Path:
     """Saves the learned reward as a TorchScript function of (observation, q, action).
 
     The file loads with ``torch.jit.load(path)`` alone — no todirl code — and
@@ -277,15 +300,31 @@ def export_reward(engine: Any, path: str | os.PathLike[str]) -> Path:
     model without q in its input (MaxEntIRL) is refused. Written atomically
     (docs/CONTRACTS.md, "Writing files").
 
+    The module also carries, as buffers, ``f.gamma`` (the engine's γ) and
+    ``f.potential`` (|Q|,) float64: the shaping potential Ψ (zeros without
+    ``potential``; 0 on absorbing states either way). What
+    ``RewardWrapper(..., potential=Ψ)`` pays for a step ``(obs, q) --a--> (obs', q')``
+    from a live q is then, without todirl,
+
+        r = f(obs, q, a) + γ f(obs', q', −1) [q' absorbs] + γ potential[q'] − potential[q]
+
+    (q' absorbs: an accepting state or a trap of the task's DFA).
+
     Raises:
         RuntimeError: the engine is not fitted.
-        ValueError: the model's input has no DFA state.
+        ValueError: the model's input has no DFA state, or ``potential``'s γ differs.
+        LayoutError: ``potential`` has another number of DFA states.
     """
     learned = LearnedReward(engine, device="cpu")
     layout = learned.layout
     if not layout.num_dfa_states:
         raise ValueError("this model's input has no DFA state (MaxEntIRL): export needs TODIRL")
-    module = _Exported(learned.model, layout).eval()
+    if potential is None:
+        values = np.zeros(layout.num_dfa_states)
+    else:
+        _check_potential(potential, learned, potential.absorbing)
+        values = np.asarray(potential.values)
+    module = _Exported(learned.model, layout, values, learned.gamma).eval()
     b = 2
     example = (
         torch.zeros(b, layout.feature_dim, dtype=learned.dtype),
@@ -359,15 +398,41 @@ def _num_actions(space: Any) -> int:
     return int(space.n)
 
 
-def _check_form(form: str, learned: LearnedReward) -> RewardForm:
+def _check_form(
+    form: str, learned: LearnedReward, potential: StagePotential | None, table: DFATable
+) -> RewardForm:
     if form not in ("reward", "progress"):
         raise ValueError(f"form must be 'reward' or 'progress', got {form!r}")
     if form == "progress" and not learned.state_only:
         raise ValueError(
             f"form='progress' needs a reward of the state alone; {type(learned.model).__name__}"
-            " reads the action (use form='reward')"
+            " reads the action (use form='reward'; potential= shapes either form)"
         )
+    if potential is not None:
+        _check_potential(potential, learned, table.absorbing)
     return form  # type: ignore[return-value]
+
+
+def _check_potential(
+    potential: StagePotential, learned: LearnedReward, absorbing: np.ndarray
+) -> None:
+    if not isinstance(potential, StagePotential):
+        raise TypeError(
+            f"potential must be an irl.shaping.StagePotential, got {type(potential).__name__}"
+        )
+    if potential.num_dfa_states != learned.layout.num_dfa_states or not np.array_equal(
+        potential.absorbing, absorbing
+    ):
+        raise LayoutError(
+            f"the potential is for a DFA of {potential.num_dfa_states} states absorbing at "
+            f"{np.flatnonzero(potential.absorbing).tolist()}; the task's has {absorbing.size}, "
+            f"absorbing at {np.flatnonzero(absorbing).tolist()}"
+        )
+    if potential.gamma != learned.gamma:
+        raise ValueError(
+            f"the potential was computed under γ = {potential.gamma}, the reward's γ is "
+            f"{learned.gamma}: shaping keeps the optimal policies only under one γ"
+        )
 
 
 def _combine(mode: RewardCombine, env_reward: Any, learned: Any) -> Any:
@@ -385,6 +450,8 @@ class RewardWrapper(gym.Wrapper):
         device: where the network runs (default: the engine's).
         form: ``"reward"`` (default) pays r_t, ``"progress"`` the same return as the
             change of value r'_t (module docstring; a reward of the state alone only).
+        potential: Ψ (:func:`irl.shaping.stage_potential`): adds ``γ Ψ(q') − Ψ(q)``
+            to every step of either form (module docstring); None: no shaping.
 
     ``info["learned_reward"]`` holds the learned part of each step's reward.
 
@@ -392,8 +459,9 @@ class RewardWrapper(gym.Wrapper):
         LayoutError: the model's features, actions or DFA do not fit this environment —
             at construction, or at the first reset when obs(s) cannot be computed before
             one.
-        ValueError: an unknown option, or ``form="progress"`` with a model that reads
-            the action.
+        ValueError: an unknown option, ``form="progress"`` with a model that reads
+            the action, or a potential computed under another γ.
+        LayoutError (potential): a potential of another DFA.
     """
 
     def __init__(
@@ -405,13 +473,15 @@ class RewardWrapper(gym.Wrapper):
         reward: RewardCombine = "learned",
         device: torch.device | str | None = None,
         form: RewardForm = "reward",
+        potential: StagePotential | None = None,
     ) -> None:
         super().__init__(task_env)
         if reward not in ("learned", "sum"):
             raise ValueError(f"reward must be 'learned' or 'sum', got {reward!r}")
         self.task_wrapper = _task_wrapper(task_env)
         self.learned = LearnedReward(model, device=device)
-        self.form = _check_form(form, self.learned)
+        self.form = _check_form(form, self.learned, potential, self.task_wrapper.table)
+        self.potential = potential
         self.features = features
         self.combine = reward
         self._num_actions = _num_actions(task_env.action_space)
@@ -460,6 +530,8 @@ class RewardWrapper(gym.Wrapper):
                     np.array([q2]),
                 )[0]
             )  # fmt: skip
+        if self.potential is not None:  # 0 on leaving an absorbing state: Ψ is 0 there
+            learned += float(self.potential.shaping(q, q2))
         self._paid = self._paid or bool(table.absorbing[q2])
         self._feat, self._q = feat2, q2
         info["learned_reward"] = learned
@@ -472,14 +544,15 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
     One forward pass per step over the sub-environments (on ``device``); obs(s) is
     read from each sub-environment in this process, so the vector env must be a
     ``gymnasium.vector.SyncVectorEnv`` in the default (next-step) autoreset mode.
-    Sub-environments that autoreset in a step earn 0 there. Arguments (``form``
-    included) as :class:`RewardWrapper`; ``infos["learned_reward"]`` is ``(n,)``.
+    Sub-environments that autoreset in a step earn 0 there. Arguments (``form`` and
+    ``potential`` included) as :class:`RewardWrapper`; ``infos["learned_reward"]``
+    is ``(n,)``.
 
     Raises:
         TypeError: not a SyncVectorEnv, or (other than a TaskVectorEnv) sub-environments
             without a TaskWrapper.
-        ValueError: another autoreset mode, or ``form="progress"`` with a model that
-            reads the action.
+        ValueError: another autoreset mode, or a form and potential
+            :class:`RewardWrapper` refuses.
         LayoutError: the model does not fit the environments.
     """
 
@@ -492,6 +565,7 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
         reward: RewardCombine = "learned",
         device: torch.device | str | None = None,
         form: RewardForm = "reward",
+        potential: StagePotential | None = None,
     ) -> None:
         super().__init__(env)
         if reward not in ("learned", "sum"):
@@ -515,7 +589,8 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
                 raise ValueError("the sub-environments' task wrappers run different DFAs")
             self.table = tables[0]
         self.learned = LearnedReward(model, device=device)
-        self.form = _check_form(form, self.learned)
+        self.form = _check_form(form, self.learned, potential, self.table)
+        self.potential = potential
         self.features = features
         self.combine = reward
         self.learned.check(self.table, _num_actions(base.single_action_space), None)
@@ -554,6 +629,8 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
             learned = self.learned.step_rewards(
                 self.table, self._feat, q, np.asarray(actions), feats, q2
             )
+        if self.potential is not None:
+            learned += self.potential.shaping(q, q2)
         learned[self._reset_next] = 0.0  # these sub-environments were reset, not stepped
         self._feat, self._q = feats, q2
         self._reset_next = np.logical_or(terminated, truncated)

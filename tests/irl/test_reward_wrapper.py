@@ -23,6 +23,7 @@ from irl.reward_wrapper import (  # noqa: E402
     VectorRewardWrapper,
     relabel,
 )
+from irl.shaping import StagePotential, stage_potential  # noqa: E402
 
 TASK = """
 exclusive atoms key goal hole
@@ -65,6 +66,16 @@ def fitted():
     engine = TODIRL(gamma=0.9, seed=0, lr=0.02)
     engine.fit(prod, demos, iterations=15, progress=False)
     return engine, prod, (engine.reward(prod), engine.terminal_reward(prod))
+
+
+def fitted_demos(fitted):
+    """The fixture's demonstrations again (the same seed on the same product)."""
+    _, prod, _ = fitted
+    N, A = prod.num_states, prod.num_actions
+    _, _, expert = hard_value_iteration(
+        prod, np.zeros((N, A)), 0.9, terminal=prod.success.astype(float)
+    )
+    return sample_demonstrations(prod, expert, 20, horizon=30, seed=0)
 
 
 def expected_reward(fitted, s, q, a, s2, q2) -> float:
@@ -238,7 +249,8 @@ def test_relabel_under_every_dfa_state(fitted) -> None:
 
 
 def test_exported_reward_loads_without_todirl(fitted, tmp_path) -> None:
-    """The TorchScript file is evaluated in a fresh process that never imports irl."""
+    """The TorchScript file is evaluated in a fresh process that never imports irl; it
+    carries the shaping potential and γ."""
     import json
     import subprocess
     import sys
@@ -246,7 +258,8 @@ def test_exported_reward_loads_without_todirl(fitted, tmp_path) -> None:
     from irl.reward_wrapper import export_reward
 
     engine, prod, (reward, terminal) = fitted
-    path = export_reward(engine, tmp_path / "reward.pt")
+    shaping = stage_potential(engine, prod, fitted_demos(fitted))
+    path = export_reward(engine, tmp_path / "reward.pt", potential=shaping)
     s, q = prod.states[:, 0], prod.states[:, 1]
     A = prod.num_actions
     code = f"""
@@ -257,11 +270,13 @@ q = torch.tensor({q.tolist()})
 rows = [f(obs, q, torch.full_like(q, a)).tolist() for a in range({A})]
 rows.append(f(obs, q, torch.full_like(q, -1)).tolist())
 loaded = sorted(m.split(".")[0] for m in sys.modules)
-print(json.dumps({{"rows": rows, "irl": "irl" in loaded, "automata": "automata" in loaded}}))
+print(json.dumps({{"rows": rows, "irl": "irl" in loaded, "automata": "automata" in loaded,
+                  "potential": f.potential.tolist(), "gamma": float(f.gamma)}}))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     got = json.loads(out.stdout)
     assert not got["irl"] and not got["automata"]
+    assert got["potential"] == shaping.values.tolist() and got["gamma"] == engine.gamma
     rows = np.array(got["rows"])
     assert np.allclose(rows[:A].T, reward, atol=1e-5)
     absorbing = prod.absorbing
@@ -387,3 +402,96 @@ def test_progress_form_on_vectors_and_its_refusals(fitted_models) -> None:
                       form="progress")  # fmt: skip
     with pytest.raises(ValueError, match="form must be"):
         RewardWrapper(lake_env(), engine, features=lake_features, form="shaped")
+
+
+@pytest.mark.parametrize("model", ["levels", "seed"])
+def test_potential_shapes_either_form_and_keeps_the_return(fitted_models, model: str) -> None:
+    """potential=Ψ adds γΨ(q') − Ψ(q) to every step (of r_t, and of r'_t where the model
+    allows the progress form), and an episode that ends absorbed gains exactly −Ψ(q_0)."""
+    fitted = fitted_models[model]
+    engine, prod, _ = fitted
+    psi = stage_potential(engine, prod, fitted_demos(fitted))
+    assert psi.values[0] != psi.values[1]  # two live stages with their own values
+    gamma = engine.gamma
+    envs = {"plain": RewardWrapper(lake_env(), engine, features=lake_features)}
+    envs["shaped"] = RewardWrapper(lake_env(), engine, features=lake_features, potential=psi)
+    if model == "levels":
+        envs["progress"] = RewardWrapper(
+            lake_env(), engine, features=lake_features, form="progress", potential=psi
+        )
+    rng = np.random.default_rng(8)
+    ended = 0
+    for episode in range(40):
+        obs = {k: env.reset(seed=episode)[0] for k, env in envs.items()}["plain"]
+        s0, q0 = int(obs["observation"]), int(obs["task_state"])
+        returns = dict.fromkeys(envs, 0.0)
+        for t in range(100):
+            a = int(rng.integers(4))
+            s, q = int(obs["observation"]), int(obs["task_state"])
+            steps = {k: env.step(a) for k, env in envs.items()}
+            obs, r, terminated, truncated, _ = steps["plain"]
+            s2, q2 = int(obs["observation"]), int(obs["task_state"])
+            shaping = gamma * psi.values[q2] - psi.values[q]
+            expected = {"plain": r, "shaped": r + shaping}
+            if "progress" in envs:
+                expected["progress"] = (
+                    gamma * (potential(fitted, s2, q2) - potential(fitted, s, q)) + shaping
+                )
+            for k, (_, r_k, term_k, _, info) in steps.items():
+                assert term_k == terminated and info["learned_reward"] == r_k
+                assert r_k == pytest.approx(expected[k], rel=1e-6, abs=1e-4)
+                returns[k] += gamma**t * r_k
+            if terminated or truncated:
+                break
+        if terminated:
+            ended += 1
+            gap = returns["plain"] - psi.values[q0]
+            assert returns["shaped"] == pytest.approx(gap, abs=1e-3)
+            if "progress" in envs:
+                progress_gap = gap - potential(fitted, s0, q0)
+                assert returns["progress"] == pytest.approx(progress_gap, abs=1e-3)
+    assert ended > 10
+
+
+def test_vector_wrapper_adds_the_same_shaping(fitted) -> None:
+    engine, prod, _ = fitted
+    psi = stage_potential(engine, prod, fitted_demos(fitted))
+    n = 4
+    plain = VectorRewardWrapper(
+        gym.vector.SyncVectorEnv([lake_env] * n), engine, features=lake_features
+    )
+    shaped = VectorRewardWrapper(
+        gym.vector.SyncVectorEnv([lake_env] * n), engine, features=lake_features, potential=psi
+    )
+    obs, _ = plain.reset(seed=3)
+    shaped.reset(seed=3)
+    rng = np.random.default_rng(9)
+    just_done = np.zeros(n, dtype=bool)
+    ends = 0
+    for _ in range(60):
+        a = rng.integers(4, size=n)
+        q = obs["task_state"].copy()
+        obs, r, term, trunc, _ = plain.step(a)
+        _, r_s, term_s, _, _ = shaped.step(a)
+        assert np.array_equal(term, term_s)
+        extra = engine.gamma * psi.values[obs["task_state"]] - psi.values[q]
+        assert np.allclose(r_s, np.where(just_done, 0.0, r + extra), atol=1e-9)
+        just_done = term | trunc
+        ends += int(just_done.sum())
+    assert ends > 3  # autoresets were crossed
+
+
+def test_a_potential_that_does_not_fit_is_refused(fitted) -> None:
+    engine, prod, _ = fitted
+    psi = stage_potential(engine, prod, fitted_demos(fitted))
+    other = StagePotential(np.zeros(3), ("absorbing",) * 3, np.ones(3, dtype=bool), 0.9)
+    with pytest.raises(LayoutError, match="DFA of 3 states"):
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=other)
+    moved = StagePotential(psi.values[[0, 2, 1, 3]], psi.sources, psi.absorbing[[0, 2, 1, 3]], 0.9)
+    with pytest.raises(LayoutError, match="absorbing at"):
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=moved)
+    discounted = StagePotential(psi.values, psi.sources, psi.absorbing, 0.5)
+    with pytest.raises(ValueError, match="one γ"):
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=discounted)
+    with pytest.raises(TypeError, match="StagePotential"):
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=psi.values)

@@ -1,0 +1,271 @@
+"""irl.shaping: the stage potential against a reference computed here (dense soft value
+iteration, occupancy by power series, weighted means by loops over the demonstrations),
+every fallback rule, and potential-based shaping keeping the optimal policies exactly."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+gym = pytest.importorskip("gymnasium")
+
+import spec  # noqa: E402
+from automata import product  # noqa: E402
+from automata.envs import from_gymnasium  # noqa: E402
+from irl import (  # noqa: E402
+    TODIRL,
+    Demonstrations,
+    hard_value_iteration,
+    sample_demonstrations,
+    soft_value_iteration,
+)
+from irl.shaping import StagePotential, stage_potential  # noqa: E402
+
+torch.set_num_threads(1)
+
+TASK = """
+exclusive atoms key goal hole
+label "H" -> hole
+label "G" -> goal
+ignore "S", "F"
+task key_then_goal = (!goal U key) & F goal & G !hole
+"""
+LAKE = ["SFF", "FHF", "FFG"]
+CELLS = "".join(LAKE)
+GAMMA = 0.9
+
+
+def lake_product(key: int | None = 1):
+    """The 3×3 slippery lake × "key, then goal, never a hole": DFA states 0 (no key yet),
+    1 (key), 2 (success), 3 (hole); ``key=None`` puts no key on the layout."""
+    task = spec.loads(TASK)["key_then_goal"]
+    labels = [frozenset({c, "key"} if s == key else {c}) for s, c in enumerate(CELLS)]
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+    mdp = from_gymnasium(env, labels=lambda s: labels[s], features=np.eye(9), gamma=GAMMA)
+    return product(mdp, task)
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    prod = lake_product()
+    n, a = prod.num_states, prod.num_actions
+    _, _, expert = hard_value_iteration(prod, np.zeros((n, a)), GAMMA, terminal=prod.success * 1.0)
+    demos = sample_demonstrations(prod, expert, 20, horizon=30, seed=0)
+    engine = TODIRL(gamma=GAMMA, seed=0, lr=0.02)
+    engine.fit(prod, demos, iterations=15, progress=False)
+    return engine, prod, demos
+
+
+def dense(prod) -> np.ndarray:
+    """P as a dense (N, A, N) array."""
+    return prod.transitions.toarray().reshape(prod.num_states, prod.num_actions, -1)
+
+
+def reference_soft(engine, prod) -> tuple[np.ndarray, np.ndarray]:
+    """V and π by plain soft value iteration (3.4)–(3.5), 3 000 dense sweeps."""
+    r, term = engine.reward(prod), engine.terminal_reward(prod)
+    p, live = dense(prod), ~prod.absorbing
+    v = np.where(live, 0.0, term)
+    for _ in range(3000):
+        q = r + GAMMA * p @ v
+        v = np.where(live, np.log(np.exp(q).sum(axis=1)), term)
+    q = r + GAMMA * p @ v
+    return v, np.exp(q - v[:, None])
+
+
+def reference_occupancy(prod, pi: np.ndarray) -> np.ndarray:
+    """Σ_t γ^t μ_t from prod.initial, the chain stopped on absorbing states (power series)."""
+    chain = np.einsum("xa,xay->xy", pi, dense(prod))
+    chain[prod.absorbing] = 0.0
+    mu, total = prod.initial.astype(float), np.zeros(prod.num_states)
+    for t in range(3000):
+        total += GAMMA**t * mu
+        mu = mu @ chain
+    return total
+
+
+def weighted_stage_means(prod, v, weights) -> dict[int, float]:
+    out = {}
+    for q in np.unique(prod.states[:, 1]):
+        on = (prod.states[:, 1] == q) & ~prod.absorbing
+        if on.any() and weights[on].sum() > 0:
+            out[int(q)] = float((weights[on] * v[on]).sum() / weights[on].sum())
+    return out
+
+
+def test_potential_is_the_demonstrations_mean_soft_value(fitted) -> None:
+    engine, prod, demos = fitted
+    v, _ = reference_soft(engine, prod)
+    visits = np.zeros(prod.num_states)
+    for s_row, q_row in zip(demos.mdp_states, demos.dfa_states, strict=True):
+        for s, q in zip(s_row[:-1], q_row[:-1], strict=True):  # the states acted in
+            visits[prod.index_of(int(s), int(q))] += 1
+    expected = weighted_stage_means(prod, v, visits)
+    potential = stage_potential(engine, prod, demos)
+    assert potential.sources == ("demonstrations", "demonstrations", "absorbing", "absorbing")
+    assert potential.values[[2, 3]].tolist() == [0.0, 0.0]
+    assert potential.values[:2] == pytest.approx([expected[0], expected[1]], abs=1e-6)
+    assert potential.gamma == GAMMA and potential.absorbing.tolist() == [0, 0, 1, 1]
+
+
+def test_policy_weights_are_the_soft_policys_occupancy(fitted) -> None:
+    engine, prod, _ = fitted
+    v, pi = reference_soft(engine, prod)
+    expected = weighted_stage_means(prod, v, reference_occupancy(prod, pi))
+    potential = stage_potential(engine, prod, weights="policy")
+    assert potential.sources[:2] == ("policy", "policy")
+    assert potential.values[:2] == pytest.approx([expected[0], expected[1]], abs=1e-6)
+
+
+def test_each_fallback_rule(fitted) -> None:
+    engine, prod, _ = fitted
+    v, pi = reference_soft(engine, prod)
+    # demonstrations that never pick the key up: stage 1 falls back to the policy
+    stay = Demonstrations([np.array([0, 3, 6])], [np.array([0, 0, 0])], [np.array([1, 1])])
+    mixed = stage_potential(engine, prod, stay)
+    assert mixed.sources[:2] == ("demonstrations", "policy")
+    x = [prod.index_of(0, 0), prod.index_of(3, 0)]
+    assert mixed.values[0] == pytest.approx(v[x].mean(), abs=1e-6)
+    by_policy = weighted_stage_means(prod, v, reference_occupancy(prod, pi))
+    assert mixed.values[1] == pytest.approx(by_policy[1], abs=1e-6)
+    # starting with the key: no policy reaches stage 0, its states' plain mean is used
+    start = prod.index_of(1, 1)
+    keyed = dataclasses.replace(prod, initial=np.eye(prod.num_states)[start])
+    plain = stage_potential(engine, keyed, weights="policy")
+    assert plain.sources[:2] == ("states", "policy")
+    on0 = prod.states[:, 1] == 0
+    assert plain.values[0] == pytest.approx(v[on0].mean(), abs=1e-6)
+    # a layout without a key: stage 1 is in no training product, it gets the lowest
+    bare = lake_product(key=None)
+    unseen = stage_potential(engine, bare, weights="policy")
+    assert unseen.sources == ("policy", "unseen", "absorbing", "absorbing")
+    assert unseen.values[1] == unseen.values[0]
+
+
+def test_several_products_pool_their_weights(fitted) -> None:
+    engine, prod, demos = fitted
+    bare = lake_product(key=None)
+    bare_demos = Demonstrations([np.array([0, 1, 2])], [np.array([0, 0, 0])], [np.array([2, 2])])
+    pooled = stage_potential(engine, [(prod, demos), (bare, bare_demos)])
+    v, _ = reference_soft(engine, prod)
+    v_bare, _ = reference_soft(engine, bare)
+    sums = counts = 0.0
+    for p, d, val in ((prod, demos, v), (bare, bare_demos, v_bare)):
+        n = d.counts(p).sum(axis=1)
+        on = p.states[:, 1] == 0
+        sums, counts = sums + (n[on] * val[on]).sum(), counts + n[on].sum()
+    assert pooled.values[0] == pytest.approx(sums / counts, abs=1e-6)
+    assert pooled.values[1] == stage_potential(engine, prod, demos).values[1]  # prod's alone
+
+
+def shaped_reward(prod, r: np.ndarray, psi: np.ndarray) -> np.ndarray:
+    """R(x, a) + γ E[Ψ(x')] − Ψ(x), Ψ(x) = ψ_q on live x and 0 on absorbing x."""
+    on_state = np.where(prod.absorbing, 0.0, psi[prod.states[:, 1]])
+    return r + GAMMA * dense(prod) @ on_state - on_state[:, None]
+
+
+@pytest.mark.parametrize("which", ["stage", "random"])
+def test_shaping_keeps_the_optimal_policies(fitted, which: str) -> None:
+    """With the product's own dynamics: Q^Ψ = Q − Ψ(x) (hard and soft), the greedy and the
+    soft policies are the same, for the stage potential and for an arbitrary one."""
+    engine, prod, demos = fitted
+    r, term = engine.reward(prod), engine.terminal_reward(prod)
+    if which == "stage":
+        psi = np.asarray(stage_potential(engine, prod, demos).values)
+    else:
+        psi = np.random.default_rng(3).normal(scale=20.0, size=4) * [1, 1, 0, 0]
+    shaped = shaped_reward(prod, r, psi)
+    on_state = np.where(prod.absorbing, 0.0, psi[prod.states[:, 1]])
+    live = ~prod.absorbing
+    for solve in (hard_value_iteration, soft_value_iteration):
+        q, v, pi = solve(prod, r, GAMMA, terminal=term, tol=1e-12)
+        q_s, v_s, pi_s = solve(prod, shaped, GAMMA, terminal=term, tol=1e-12)
+        assert np.allclose(q_s[live], (q - on_state[:, None])[live], atol=1e-8)
+        assert np.allclose(v_s, v - on_state, atol=1e-8)
+        assert np.allclose(pi_s, pi, atol=1e-8)
+
+
+def test_shaped_return_of_every_path_telescopes(fitted) -> None:
+    """Every path of up to 4 steps from the start: Σ γ^t F_t = γ^T Ψ(q_T) − Ψ(q_0), with F
+    from StagePotential.shaping and the path enumerated over the product's transitions."""
+    engine, prod, demos = fitted
+    potential = stage_potential(engine, prod, demos)
+    p = prod.transitions
+    a_count = prod.num_actions
+    paths = [[prod.index_of(0, 0)]]
+    checked = ended = 0
+    for _ in range(4):
+        longer = []
+        for path in paths:
+            x = path[-1]
+            if prod.absorbing[x]:
+                continue
+            for a in range(a_count):
+                row = p[x * a_count + a]
+                longer.extend([*path, int(y)] for y in row.indices)
+        paths = longer
+        for path in paths:
+            q = prod.states[path, 1]
+            f = potential.shaping(q[:-1], q[1:])
+            total = sum(GAMMA**t * f[t] for t in range(len(f)))
+            psi = potential.values
+            assert abs(total - (GAMMA ** (len(path) - 1) * psi[q[-1]] - psi[q[0]])) < 1e-9
+            checked += 1
+            ended += bool(prod.absorbing[path[-1]])  # there the sum is −Ψ(q_0)
+    assert checked > 1000 and ended > 100
+
+
+def test_potential_values_are_checked_and_round_trip(fitted) -> None:
+    engine, prod, demos = fitted
+    potential = stage_potential(engine, prod, demos)
+    again = StagePotential.from_json(potential.to_json())
+    assert np.array_equal(again.values, potential.values)
+    assert again.sources == potential.sources and again.gamma == potential.gamma
+    with pytest.raises(ValueError, match="absorbing DFA state 2"):
+        StagePotential(np.array([1.0, 2.0, 3.0, 0.0]), ("policy",) * 4, potential.absorbing, 0.9)
+    with pytest.raises(ValueError, match="one value, one source"):
+        StagePotential(np.zeros(3), ("policy",) * 4, potential.absorbing, 0.9)
+    with pytest.raises(ValueError, match="finite"):
+        StagePotential(np.array([np.nan, 0, 0, 0]), ("policy",) * 4, potential.absorbing, 0.9)
+    with pytest.raises(ValueError, match="keys"):
+        StagePotential.from_json({"values": [0.0]})
+    with pytest.raises(ValueError, match="weights must be"):
+        stage_potential(engine, prod, demos, weights="expert")
+    with pytest.raises(ValueError, match="no demonstrations"):
+        stage_potential(engine, prod)
+    with pytest.raises(ValueError, match="read-only"):
+        potential.values[0] = 1.0
+
+
+@pytest.mark.slow
+def test_doorkey_potential_rises_with_progress_where_the_levels_do_not() -> None:
+    """The fit of examples/sb3_doorkey.py (DoorKey-5, layout 0, 60 expert demonstrations, 60
+    steps): TODIRL's default puts the live stages' levels within a few percent of each other,
+    the stage potential rises from no key to key to door open."""
+    pytest.importorskip("minigrid")
+    from automata.minigrid import enumerate_minigrid
+    from irl.ground_truth import expert_demonstrations
+
+    atoms = ("carrying_key", "door_open", "at_goal")
+    task = spec.compile("F (carrying_key & F (door_open & F at_goal))", atoms=atoms)
+    env = gym.make("MiniGrid-DoorKey-5x5-v0")
+    mdp = enumerate_minigrid(env, labels=atoms, view=7, start="room", seed=0)
+    prod = product(mdp, task)
+    demos = expert_demonstrations(prod, 60, seed=0, horizon=100)
+    engine = TODIRL(gamma=0.95, seed=0, lr=0.01)
+    engine.fit(prod, demos, 60, progress=False)
+    dfa = task.dfa
+    q0 = dfa.initial
+    q_key = dfa.step(q0, frozenset({"carrying_key"}))
+    q_door = dfa.step(q_key, frozenset({"carrying_key", "door_open"}))
+    order = [q0, q_key, q_door]
+    assert len(set(order)) == 3 and not any(q in dfa.accepting for q in order)
+    levels = engine.reward(prod).max(axis=1)
+    by_stage = [levels[prod.states[:, 1] == q].mean() for q in order]
+    assert np.ptp(by_stage) < 0.1 * abs(np.mean(by_stage))  # nearly one level
+    psi = stage_potential(engine, prod, demos).values[order]
+    assert psi[0] < psi[1] < psi[2]
+    assert min(np.diff(psi)) > 1.0  # steps a learner can see, in reward units
