@@ -123,6 +123,30 @@ def _is_real(value: Any) -> bool:
     return _is_int(value) or isinstance(value, float | np.floating)
 
 
+def check_gamma(gamma: Any) -> float:
+    """The discount as a float, checked: a real number in ``[0, 1)``.
+
+    One rule for every holder of a γ — an MDP (the default of its products' solvers),
+    the soft value iteration and the adjoint solve, the learners, the ground truth.
+    γ < 1 because the soft Bellman equations (3.4) and their adjoint (3.6) have a
+    unique solution only then: a soft policy gives every action positive probability,
+    so at γ = 1 a product whose chain can stay among live states forever has no
+    finite values. L_φ (3.9) is undiscounted and does not use γ (docs/semantics.md,
+    Semantics 6), so nothing needs γ = 1; γ = 0 is a myopic learner.
+
+    Raises:
+        MDPError: (a ``ValueError``) ``gamma`` is not a real number, or outside ``[0, 1)``.
+    """
+    if not _is_real(gamma):
+        raise MDPError(f"gamma must be a number in [0, 1), got {gamma!r}")
+    if not 0.0 <= float(gamma) < 1.0:
+        raise MDPError(
+            f"gamma must be in [0, 1), got {gamma}: the soft Bellman equations need γ < 1"
+            " (L_φ is undiscounted and needs no γ = 1)"
+        )
+    return float(gamma)
+
+
 def _count(name: str, value: Any) -> int:
     """A positive integer (a number of states or actions); not a bool, float or string."""
     if not _is_int(value) or value < 1:
@@ -320,7 +344,7 @@ class FiniteMDP:
             ``P(. | s, a)`` and sums to 1. Canonical (sorted indices, no duplicates).
         initial: the initial distribution rho, shape ``(S,)``, float64, sums to 1.
         labels: ``labels[s]`` is the frozenset of event names that hold in ``s``.
-        gamma: the discount factor, in ``(0, 1]``.
+        gamma: the discount factor, in ``[0, 1)`` (:func:`check_gamma` says why).
         features: observation features ``obs(s)``, shape ``(S, d)`` float64, or None.
         feature_shape: how one feature row reshapes (e.g. ``(5, 3, 3)`` =
             channels x k x k), product equal to ``d``; None for flat features.
@@ -359,12 +383,7 @@ class FiniteMDP:
         # the O(S) checks first, so that a wrong S is named before anything of size S*A
         set_(self, "initial", _check_initial(self.initial, S))
         set_(self, "labels", _normalize_labels(self.labels, S))
-        gamma = self.gamma
-        if not _is_real(gamma):
-            raise MDPError(f"gamma must be a number in (0, 1], got {gamma!r}")
-        if not 0.0 < float(gamma) <= 1.0:
-            raise MDPError(f"gamma must be in (0, 1], got {gamma}")
-        set_(self, "gamma", float(gamma))
+        set_(self, "gamma", check_gamma(self.gamma))
 
         matrix = _as_csr(self.transitions, S, A)
         _check_row_sums(matrix, A)
@@ -663,4 +682,12 @@ def _pairs(result: Any, s: int, a: int, num_states: int) -> Iterable[tuple[float
         yield float(p), int(nxt)
 
 
-__all__ = ["DEFAULT_GAMMA", "PROB_TOL", "FiniteMDP", "Label", "LabelLike", "normalize_label"]
+__all__ = [
+    "DEFAULT_GAMMA",
+    "PROB_TOL",
+    "FiniteMDP",
+    "Label",
+    "LabelLike",
+    "check_gamma",
+    "normalize_label",
+]

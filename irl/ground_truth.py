@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from automata.mdp import check_gamma
+
 __all__ = ["StageCostReward", "distance_to_acceptance", "expert_demonstrations", "expert_policy"]
 
 
@@ -92,8 +94,7 @@ class StageCostReward:
             ``reward[x, a]``, 0 on absorbing rows — and (N,).
         """
         gamma = product.gamma if gamma is None else gamma
-        if not 0 <= gamma < 1:
-            raise ValueError(f"gamma must lie in [0, 1); got {gamma}")
+        gamma = check_gamma(gamma)
         dist = distance_to_acceptance(product.dfa)
         finite = dist[np.isfinite(dist)]
         penalty = self.failure if self.failure is not None else (1 + finite.max()) / (1 - gamma)

@@ -40,6 +40,7 @@ import numpy as np
 import scipy.sparse as sp
 import torch
 
+from automata.mdp import check_gamma
 from irl.block_lu import BlockTriangularLU, FactorPlan, chain_blocks
 from irl.chain import ChainPattern, policy_chain, stopped_policy
 
@@ -298,8 +299,7 @@ def _value_iteration(
     soft: bool,
 ) -> tuple[torch.Tensor, torch.Tensor, int, float, bool]:
     reward, terminal = _check_inputs(mdp, reward, terminal)
-    if not 0.0 <= gamma < 1.0:
-        raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+    gamma = check_gamma(gamma)
     if tol <= 0:
         raise ValueError(f"tol must be positive, got {tol}")
     n, a = mdp.num_states, mdp.num_actions
@@ -676,8 +676,7 @@ def soft_bellman(
         )
     elif method in ("newton", "inexact-newton"):
         reward, terminal_t = _check_inputs(mdp, reward, terminal)
-        if not 0.0 <= gamma < 1.0:
-            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        gamma = check_gamma(gamma)
         if q_init is not None and tuple(q_init.shape) != (mdp.num_states, mdp.num_actions):
             raise ValueError(
                 f"q_init has shape {tuple(q_init.shape)}, "
@@ -779,8 +778,7 @@ def _run_public(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     dev = torch.device(device) if device is not None else torch.device("cpu")
     mdp = product_to_torch(product, device=dev, dtype=dtype)
-    if gamma is None:
-        gamma = float(product.gamma)
+    gamma = check_gamma(product.gamma if gamma is None else gamma)
     r = _as_tensor(reward, "reward", dev, dtype)
     if r is None:
         raise ValueError("reward is required: an (N, A) or (N,) array")
@@ -788,12 +786,10 @@ def _run_public(
     q0 = _as_tensor(q_init, "q_init", dev, dtype)
     if soft:
         result = soft_bellman(
-            mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0, method=method
+            mdp, r, gamma, terminal=t, tol=tol, max_iter=max_iter, q_init=q0, method=method
         )
     else:
-        result = hard_bellman(
-            mdp, r, float(gamma), terminal=t, tol=tol, max_iter=max_iter, q_init=q0
-        )
+        result = hard_bellman(mdp, r, gamma, terminal=t, tol=tol, max_iter=max_iter, q_init=q0)
     if not result.converged:
         warnings.warn(
             f"{'soft' if soft else 'hard'} value iteration did not converge in {max_iter} "
@@ -843,7 +839,8 @@ def soft_value_iteration(
         policy is uniform on absorbing states.
 
     Raises:
-        ValueError: on bad shapes, NaN/inf input or gamma outside [0, 1).
+        ValueError: on bad shapes, NaN/inf input or gamma outside [0, 1) (an
+            ``MDPError``, from :func:`automata.mdp.check_gamma`).
     """
     return _run_public(
         product,

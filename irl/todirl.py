@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from automata.mdp import DEFAULT_GAMMA
+from automata.mdp import DEFAULT_GAMMA, check_gamma
 from irl.adjoint import adjoint_solve, likelihood_residual, log_likelihood
 from irl.checkpoint import (
     CheckpointError,
@@ -436,8 +436,7 @@ class _MaxEntEngine:
         seed: int = 0,
         **options: Any,
     ) -> None:
-        if not 0.0 <= float(gamma) < 1.0:
-            raise ValueError(f"gamma must be in [0, 1), got {gamma}")
+        gamma = check_gamma(gamma)
         if isinstance(reward_model, str) and reward_model not in REWARD_MODELS:
             raise ValueError(
                 f"unknown reward model {reward_model!r}; expected one of {sorted(REWARD_MODELS)}"

@@ -113,8 +113,10 @@ def test_features_and_names() -> None:
         pytest.param({"labels": [None, None]}, "got 2 labels, expected 3", id="labels-length"),
         pytest.param({"labels": [None, 3, None]}, "label of state 1", id="label-not-str"),
         pytest.param({"labels": [None, [1], None]}, "state 1 contains 1", id="label-item"),
-        pytest.param({"gamma": 1.5}, r"gamma must be in \(0, 1\]", id="gamma-big"),
-        pytest.param({"gamma": 0.0}, r"gamma must be in \(0, 1\]", id="gamma-zero"),
+        pytest.param({"gamma": 1.5}, r"gamma must be in \[0, 1\)", id="gamma-big"),
+        pytest.param({"gamma": 1.0}, r"gamma must be in \[0, 1\)", id="gamma-one"),
+        pytest.param({"gamma": -0.1}, r"gamma must be in \[0, 1\)", id="gamma-negative"),
+        pytest.param({"gamma": float("nan")}, r"gamma must be in \[0, 1\)", id="gamma-nan"),
         pytest.param({"features": np.zeros((2, 4))}, r"features have shape \(2, 4\)", id="feat"),
         pytest.param(
             {"features": np.zeros((3, 4)), "feature_shape": (3, 3)}, "has 9 entries", id="fshape"

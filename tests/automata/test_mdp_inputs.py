@@ -81,8 +81,8 @@ def successors(fn=lambda s, a: [(1.0, 1)], **change):
         ),
         (lambda: dense(action_names="ab"), "action_names must be a sequence of 2 names, got the"),
         (lambda: dense(state_names=5), "state_names must be a sequence of 2 names, got 5"),
-        (lambda: dense(gamma="0.9"), r"gamma must be a number in \(0, 1\], got '0.9'"),
-        (lambda: dense(gamma=1j), r"gamma must be a number in \(0, 1\]"),
+        (lambda: dense(gamma="0.9"), r"gamma must be a number in \[0, 1\), got '0.9'"),
+        (lambda: dense(gamma=1j), r"gamma must be a number in \[0, 1\)"),
         # straight to the constructor, which takes arrays: hostile on purpose
         (lambda: FiniteMDP(2, 1, "abc", RHO, LABELS), "transitions must hold numbers"),  # type: ignore[arg-type]
         (lambda: FiniteMDP(2, 1, [[1, object()]], RHO, LABELS), "dtype object"),  # type: ignore[arg-type]
@@ -143,7 +143,7 @@ def test_lossless_conversions_are_still_accepted():
         dense(transitions=np.array(P) + 0j),
         dense(transitions=np.array(P, dtype=bool)),
         FiniteMDP(np.int64(2), 2, sp.csr_array(np.array(P, float).reshape(4, 2)), RHO, LABELS),
-        dense(gamma=np.float32(0.5)).__class__(2, 2, base.transitions, RHO, LABELS, gamma=1),
+        dense(gamma=np.float32(0.5)).__class__(2, 2, base.transitions, RHO, LABELS, gamma=0),
     ):
         np.testing.assert_array_equal(other.to_dense(), base.to_dense())
 

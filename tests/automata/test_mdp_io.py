@@ -53,7 +53,7 @@ def small_mdps(draw) -> FiniteMDP:
         kwargs["state_names"] = draw(st.lists(NAMES, min_size=S, max_size=S, unique=True))
     if draw(st.booleans()):
         kwargs["action_names"] = draw(st.lists(NAMES, min_size=A, max_size=A, unique=True))
-    gamma = draw(st.floats(0.01, 1.0))
+    gamma = draw(st.floats(0.0, 1.0, exclude_max=True))
     return FiniteMDP.from_dense(P, rho / rho.sum(), labels, gamma, features, **kwargs)
 
 
@@ -155,7 +155,7 @@ def _arrays(mdp: FiniteMDP, tmp_path: Path) -> dict[str, np.ndarray]:
         ),
         (lambda a: a.update(data=-a["data"]), r"P\(s=0, a=0\) -> s'=1 is -0.5 \(negative\)"),
         (lambda a: a.update(initial=np.ones(3)), "initial distribution must sum to 1"),
-        (lambda a: a.update(gamma=np.float64(1.5)), r"gamma must be in \(0, 1\]"),
+        (lambda a: a.update(gamma=np.float64(1.0)), r"gamma must be in \[0, 1\)"),
         (lambda a: a.update(label_sets=a["label_sets"] + 9), "'label_sets' must hold name ids"),
         (
             lambda a: a.update(label_ends=a["label_ends"][:2]),
