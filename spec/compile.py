@@ -31,7 +31,7 @@ from spec.diagnostics import warn_if_trivial
 from spec.errors import EmptySpecError, SpecError, StateLimitError
 from spec.limits import read_task_file
 from spec.parse import Syntax, file_syntax, parse, parse_file, read_text
-from spec.progression import RELEASE, UNTIL, WUNTIL, Engine
+from spec.progression import RELEASE, UNTIL, WUNTIL, Engine, TooManySuccessors
 from spec.task import Task
 
 __all__ = ["DEFAULT_MAX_STATES", "Progress", "compile", "compile_formula", "load", "loads"]
@@ -153,6 +153,7 @@ def _compile(
     progress: Callable[[int, int], None] | None,
 ) -> DFA:
     engine = Engine(atoms)
+    engine.successor_limit = max_states  # one state's successors past it: too many states
     root = engine.bdd(engine.formula(formula))
     engine.care = engine.invariants()
     canonical = engine.canon
@@ -178,7 +179,15 @@ def _compile(
             support = engine.state_support(formula_id)
             by_target = _exclusive_successors(prog, formula_id, support)
         else:
-            by_target = engine.psym(formula_id)
+            try:
+                by_target = engine.psym(formula_id)
+            except TooManySuccessors:
+                whose = "the initial state" if q == 0 else f"state {q}"
+                raise StateLimitError(
+                    f"the automaton has more than {max_states} states ({whose} alone has "
+                    f"more than {max_states} successors); simplify the formula or raise "
+                    "max_states"
+                ) from None
         out: list[tuple[Any, int]] = []
         for res, guard in by_target:
             res = canonical(res)

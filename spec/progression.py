@@ -33,6 +33,7 @@ Letters are bit masks over the atoms (bit ``i`` = ``atoms[i]``).
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 from automata.bdd import BDD
@@ -41,7 +42,7 @@ from automata.guards import TRUE as G_TRUE
 from automata.guards import Guard, guard_of, node_and, node_of, node_or
 from spec import ast
 
-__all__ = ["Engine"]
+__all__ = ["Engine", "TooManySuccessors"]
 
 # Formula node kinds.
 (
@@ -84,6 +85,19 @@ def _add(acc: dict[int, tuple[int, int, int, int]], r: int, g: int, pos: int, ne
         acc[r] = (node_or(old[0], g), old[1] & pos, old[2] & neg, r)
 
 
+class TooManySuccessors(Exception):
+    """A state has more than ``Engine.successor_limit`` successors: raised while its
+    successors are still being computed (``Engine.psym``), not after all of them are.
+
+    Attributes:
+        limit: the limit that was passed.
+    """
+
+    def __init__(self, limit: int) -> None:
+        super().__init__(f"more than {limit} successors")
+        self.limit = limit
+
+
 class Engine:
     """One compilation's tables: formulas, regexes and their memoised operations.
 
@@ -122,6 +136,8 @@ class Engine:
         self._var_of: dict[int, int] = {}
         self._bsupport: dict[int, int] = {}
         self._psym_cache: dict[int, Partition] = {}
+        self.successor_limit = sys.maxsize  # psym raises TooManySuccessors past this
+        self._guard_atoms: dict[int, int] = {}  # guard node -> its atoms (bit mask)
         self._reduce: dict[tuple[int, int], int] = {}
         self._exists: dict[int, int] = {}  # c -> c with its top variable quantified out
         self._variables: dict[int, int] = {}
@@ -769,20 +785,36 @@ class Engine:
 
     def psym(self, u: int) -> list[tuple[int, Guard]]:
         """State BDD ``u``'s progression over all letters as (result, guard) pairs: guards
-        non-false, pairwise disjoint and covering every letter, one pair per result."""
-        return [(r, guard_of(g)) for g, _, _, r in self._psym(u)]
+        non-false, pairwise disjoint and covering every letter, one pair per result.
 
-    def _psym(self, u: int) -> Partition:
+        Raises:
+            TooManySuccessors: more than ``successor_limit`` results. Raised as soon as
+                a partition is found to hold that many results of ``u`` (in
+                ``F p0 & … & F p17`` the partition of ``F p1 & … & F p17``'s), not
+                after the 2^n of them.
+        """
+        return [(r, guard_of(g)) for g, _, _, r in self._psym(u, bounds=True)]
+
+    def _psym(self, u: int, bounds: bool = False) -> Partition:
         """The partition of state BDD ``u``'s progression: ite(leaf, hi, lo) of the
-        partitions of its variable's leaf and of its two branches."""
+        partitions of its variable's leaf and of its two branches.
+
+        ``bounds``: every result of this partition is a result of the state being
+        expanded (true of the state itself, and passed down by :meth:`_carries`); then
+        more than ``successor_limit`` results raise ``TooManySuccessors``.
+        """
         if u < 2:
             return _TRUE_PARTITION if u == 1 else _FALSE_PARTITION
+        limit = self.successor_limit if bounds else sys.maxsize
         done = self._psym_cache.get(u)
         if done is not None:
+            if len(done) > limit:
+                raise TooManySuccessors(limit)
             return done
         leaf = self.psym_leaf(self.var_leaf[self.bvar[u]])
-        hi = self._psym(self.bhi[u])
-        lo = self._psym(self.blo[u])
+        hi_node, lo_node = self.bhi[u], self.blo[u]
+        hi = self._psym(hi_node, bounds and self._carries(leaf, RES_TRUE, hi_node))
+        lo = self._psym(lo_node, bounds and self._carries(leaf, RES_FALSE, lo_node))
         canon, add, band = self.canon, _add, self.band
         acc: dict[int, tuple[int, int, int, int]] = {}
         for gl, pl, nl, rl in leaf:
@@ -796,6 +828,8 @@ class Engine:
                         old = acc.get(r2)
                         if old is None:
                             acc[r2] = (g, pl | p2, nl | n2, r2)
+                            if len(acc) > limit:
+                                raise TooManySuccessors(limit)
                         else:
                             acc[r2] = (
                                 node_or(old[0], g),
@@ -818,6 +852,8 @@ class Engine:
                             pl | ph,
                             nl | nh,
                         )
+                        if len(acc) > limit:
+                            raise TooManySuccessors(limit)
                 continue
             for gh, ph, nh, rh in hi:
                 if pl & nh or nl & ph:
@@ -832,8 +868,28 @@ class Engine:
                     g2 = node_and(g, go)
                     if g2:
                         add(acc, canon(self._ite_res(rl, rh, ro)), g2, p | po, n | no)
+                        if len(acc) > limit:
+                            raise TooManySuccessors(limit)
         done = tuple(acc.values())
         self._psym_cache[u] = done
+        return done
+
+    def _carries(self, leaf: Partition, result: int, branch: int) -> bool:
+        """Whether every result of ``branch``'s partition is one of its parent's: the
+        leaf has a part with ``result`` (true: the parent goes on as its high branch,
+        false: as its low one) over atoms that ``branch`` does not read, so that part
+        meets every part of the branch's partition and passes its result on as it is."""
+        reads = self.state_support(branch)
+        return any(r == result and not self._atoms_of(g) & reads for g, _, _, r in leaf)
+
+    def _atoms_of(self, g: int) -> int:
+        """The atoms (bit mask) that guard node ``g`` depends on."""
+        done = self._guard_atoms.get(g)
+        if done is None:
+            done = 0
+            for name in guard_of(g).support:
+                done |= 1 << self.index[name]
+            self._guard_atoms[g] = done
         return done
 
     def psym_term(self, t: int) -> Partition:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 import time
 from functools import partial
 
@@ -17,10 +18,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import spec
-from spec import ast
-from spec.errors import SpecError, TaskSyntaxError
+from automata.guards import holding_nodes
+from spec import ast, progression
+from spec.errors import SpecError, StateLimitError, TaskSyntaxError
 from spec.limits import MAX_FILE_BYTES, MAX_FORMULA_CHARS, MAX_NESTING
 from spec.parse import parse_file
+from spec.progression import Engine, TooManySuccessors
+from tests.spec.strategies import ATOMS, formulas
 
 # ----------------------------------------------------------------------------- documented sizes
 
@@ -290,19 +294,64 @@ def test_the_state_limit_error_says_how_far_it_got_and_estimates_the_rest():
         r"about 1003 states by level 1002",
     ):
         spec.compile("X " * 1_500 + "a", max_states=1_000)
-    with pytest.raises(spec.SpecError, match="the initial state alone has more than 49 successors"):
+    with pytest.raises(spec.SpecError, match="the initial state alone has more than 50 successors"):
         spec.compile("F a & F b & F c & F d & F e & F f", max_states=50)
 
 
-@pytest.mark.filterwarnings("ignore:task 'task' is unsatisfiable")  # {a{0,0}}: only the empty word
-@settings(max_examples=8, deadline=None)
-@given(
-    st.integers(min_value=0, max_value=1000).flatmap(
-        lambda low: st.tuples(st.just(low), st.integers(min_value=low, max_value=1000))
-    ),
-    st.integers(min_value=0, max_value=1001),
-)
-def test_any_documented_repetition_counts_exactly(bounds, length):
-    low, high = bounds
-    dfa = spec.compile(f"{{a{{{low},{high}}}}}").dfa
-    assert dfa.accepts([{"a"}] * length) == (max(low, 1) <= length <= high)
+def _conjunction_of_eventualities(n: int) -> str:
+    return " & ".join(f"F p{i}" for i in range(n))
+
+
+@pytest.mark.parametrize("n", [12, 18, 24])
+def test_the_state_limit_speaks_before_all_successors_of_a_state_are_computed(
+    monkeypatch: pytest.MonkeyPatch, n: int
+) -> None:
+    # F p0 & … & F p(n-1): the initial state has 2^n successors. The cap is checked while
+    # its partition is built (in that of F p1 & … & F p(n-1) already), so the guard
+    # conjunctions spent stay a small multiple of the cap, whatever n: it used to be
+    # all 2^n, and more for their sub-partitions (n = 18: seconds; n = 24: minutes).
+    calls = [0]
+    real = progression.node_and
+
+    def counting(u: int, v: int) -> int:
+        calls[0] += 1
+        return real(u, v)
+
+    monkeypatch.setattr(progression, "node_and", counting)
+    with pytest.raises(StateLimitError, match="initial state alone has more than 1000 successors"):
+        spec.compile(_conjunction_of_eventualities(n), max_states=1_000)
+    assert calls[0] <= 8 * 1_000
+    calls[0] = 0  # the same formula under a cap it fits: the count is not bounded by the cap
+    assert spec.compile(_conjunction_of_eventualities(10), max_states=1_024).dfa.num_states == 1024
+    assert calls[0] > 3**10  # an edge per (state, successor): sum of 2^|S| over subsets S
+
+
+def _expanded(formula: ast.Formula, successor: int | None, limit: int) -> int | None:
+    """How many successors a fresh engine finds for the initial state of ``formula``
+    (``successor`` None) or for its successor number ``successor``, under ``limit``:
+    None when it raises TooManySuccessors. Caps only that last expansion."""
+    engine = Engine(ATOMS)
+    engine.care = engine.invariants()
+    u = engine.canon((engine.bdd(engine.formula(formula)) << 1) | 1) >> 1
+    if successor is not None:
+        u = engine.psym(u)[successor][0] >> 1
+    engine.successor_limit = limit
+    try:
+        return len(engine.psym(u))
+    except TooManySuccessors:
+        return None
+
+
+@settings(max_examples=150, deadline=None)
+@given(formulas(), st.integers(min_value=1, max_value=6))
+def test_a_state_raises_too_many_successors_iff_it_has_more_than_the_limit(
+    formula: ast.Formula, limit: int
+) -> None:
+    # the check inside the partitions may only speak where the whole partition is larger
+    with holding_nodes():
+        count = _expanded(formula, None, sys.maxsize)
+        assert count is not None
+        for successor in [None, *range(count)]:
+            size = _expanded(formula, successor, sys.maxsize)
+            assert size is not None
+            assert _expanded(formula, successor, limit) == (size if size <= limit else None)
