@@ -30,7 +30,7 @@ import warnings
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
 import torch
@@ -890,7 +890,7 @@ class _MaxEntEngine:
         reward_model: nn.Module | None = None,
         model_classes: Iterable[type[nn.Module]] = (),
         **options: Any,
-    ) -> _MaxEntEngine:
+    ) -> Self:
         """Read a checkpoint written by :meth:`save`.
 
         The file never chooses code to run: the reward model is one of the

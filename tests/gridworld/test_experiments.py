@@ -96,7 +96,7 @@ def test_saved_models_reproduce_the_recorded_test_scores(fig6_run) -> None:
     """Repetition 0's saved models, loaded, score the test grid exactly as results.json says."""
     out, result = fig6_run
     test0 = World(tiny_fig6().setting, 1).product("test0")
-    saved = [
+    saved: list[tuple[str, type[irl.TODIRL | irl.MaxEntIRL | irl.BehaviourCloning], str]] = [
         (TODIRL, irl.TODIRL, "todirl.pt"),
         (MEMORYLESS, irl.MaxEntIRL, "memoryless.pt"),
         (BC, irl.BehaviourCloning, "bc.pt"),
