@@ -10,7 +10,8 @@ Hierarchy (``todirl.Error`` is :class:`TodirlError`)::
     ├── AutomatonError (ValueError)  a DFA built from inconsistent parts (state, edge)
     ├── MDPError (ValueError)        an MDP given with wrong shapes or probabilities
     ├── RenderError (RuntimeError)   automata.render: ``dot`` failed or is missing
-    ├── LayoutError (ValueError)     gridworld.layouts, irl.models
+    ├── LayoutError (ValueError)     irl.models: a product that does not fit a model
+    ├── GridLayoutError (ValueError) gridworld.layouts: objects that do not give the categories
     ├── DemonstrationsError, CheckpointError (ValueError)   irl.demos, irl.checkpoint
 
 The root lives in ``automata``, the lowest layer, so that ``spec``, ``irl`` and

@@ -5,7 +5,7 @@ that need them, so ``import gridworld`` stays light.
 """
 
 from gridworld.grid import ACTION_NAMES, COLOUR_NAMES, Category, Colour, TemporalGridWorld
-from gridworld.layouts import LayoutError, is_solvable, random_test_grid, training_grid
+from gridworld.layouts import GridLayoutError, is_solvable, random_test_grid, training_grid
 from gridworld.tasks import gridworld_tasks, load_tasks, reference_dfa
 
 __all__ = [
@@ -13,7 +13,7 @@ __all__ = [
     "COLOUR_NAMES",
     "Category",
     "Colour",
-    "LayoutError",
+    "GridLayoutError",
     "TemporalGridWorld",
     "gridworld_tasks",
     "is_solvable",

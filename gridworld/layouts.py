@@ -52,8 +52,12 @@ _PLUS = ((-1, 0), (0, -1), (0, 0), (0, 1), (1, 0))
 _DIAGONALS = ((-1, -1), (-1, 1), (1, -1), (1, 1))
 
 
-class LayoutError(TodirlError, ValueError):
-    """Placed objects and obstacles that do not give the intended categories."""
+class GridLayoutError(TodirlError, ValueError):
+    """Placed objects and obstacles that do not give the intended categories.
+
+    (A product that does not fit a trained model's feature layout is another mistake:
+    :class:`irl.models.LayoutError`.)
+    """
 
 
 def window(cell: Cell) -> list[Cell]:
@@ -78,7 +82,7 @@ def paint(
         The grid, whose derived categories are exactly the placed ones.
 
     Raises:
-        LayoutError: a pattern off the interior, object patterns overlapping each
+        GridLayoutError: a pattern off the interior, object patterns overlapping each
             other or an obstacle block, or a derived category set that differs
             from the placed one (an accidental object or obstacle), naming the cells.
     """
@@ -87,12 +91,16 @@ def paint(
     obstacles = tuple(obstacles)
     for cell in (*objects.values(), *obstacles):
         if not (1 <= cell[0] < height - 1 and 1 <= cell[1] < width - 1):
-            raise LayoutError(f"cell {cell} is not an interior cell of the {height}×{width} grid")
+            raise GridLayoutError(
+                f"cell {cell} is not an interior cell of the {height}×{width} grid"
+            )
     used: set[Cell] = {c for ob in obstacles for c in window(ob)}
     for category, centre in objects.items():
         cells = set(window(centre))
         if cells & used:
-            raise LayoutError(f"the pattern of {category.name} at {centre} overlaps another one")
+            raise GridLayoutError(
+                f"the pattern of {category.name} at {centre} overlaps another one"
+            )
         used |= cells
     for ob in obstacles:
         for r, c in window(ob):
@@ -113,7 +121,7 @@ def paint(
     if placed != derived:
         extra = sorted((c, k.name) for c, k in derived - placed)
         missing = sorted((c, k.name) for c, k in placed - derived)
-        raise LayoutError(
+        raise GridLayoutError(
             f"derived categories differ from the placed ones: extra {extra}, missing {missing}"
         )
     return grid
@@ -174,11 +182,11 @@ def training_grid() -> TemporalGridWorld:
         background = _background(np.random.default_rng(seed), GRID_SIZE)
         try:
             grid = paint(background, TRAINING_OBJECTS, TRAINING_OBSTACLES)
-        except LayoutError:
+        except GridLayoutError:
             continue
         if is_solvable(grid):
             return grid
-    raise LayoutError("no background seed gives a valid training grid")  # pragma: no cover
+    raise GridLayoutError("no background seed gives a valid training grid")  # pragma: no cover
 
 
 def _random_layout(
@@ -221,7 +229,7 @@ def random_test_grid(
         max_tries: layouts to try before giving up.
 
     Raises:
-        LayoutError: no valid layout within ``max_tries``.
+        GridLayoutError: no valid layout within ``max_tries``.
     """
     height, width = shape
     if height < 5 or width < 5:
@@ -232,8 +240,8 @@ def random_test_grid(
         background = _background(rng, shape)
         try:
             grid = paint(background, objects, obstacles)
-        except LayoutError:
+        except GridLayoutError:
             continue
         if is_solvable(grid):
             return grid
-    raise LayoutError(f"no valid random grid within {max_tries} tries (seed {seed})")
+    raise GridLayoutError(f"no valid random grid within {max_tries} tries (seed {seed})")

@@ -53,7 +53,9 @@ __all__ = [
 
 
 class LayoutError(TodirlError, ValueError):
-    """A product whose features, DFA or actions do not match what a model was trained on."""
+    """A product whose features, DFA or actions do not match what a model was trained on
+    (its :class:`FeatureLayout`). (A grid whose objects do not give the intended
+    categories is :class:`gridworld.GridLayoutError`.)"""
 
 
 def dfa_fingerprint(dfa: Any) -> str | None:

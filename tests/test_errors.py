@@ -50,6 +50,7 @@ ERRORS = [e for e in _error_classes() if e not in NOT_ROOTED and not e[1].starts
 def test_the_source_scan_finds_the_known_families() -> None:
     names = {name for _, name in ERRORS}
     assert {"SpecError", "FormatError", "AutomatonError", "MDPError", "LayoutError"} <= names
+    assert "GridLayoutError" in names
     assert {"CheckpointError", "DemonstrationsError", "RenderError", "TaskSyntaxError"} <= names
     assert set(NOT_ROOTED) <= set(_error_classes())
 

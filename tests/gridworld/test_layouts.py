@@ -7,7 +7,7 @@ import pytest
 
 from gridworld.grid import Category, Colour
 from gridworld.layouts import (
-    LayoutError,
+    GridLayoutError,
     is_solvable,
     paint,
     random_test_grid,
@@ -60,7 +60,7 @@ def test_random_grids_differ_between_seeds() -> None:
 def test_paint_rejects_an_accidental_obstacle() -> None:
     background = np.full((8, 8), int(Colour.PURPLE))
     # OB at (3,2) and (3,4): their blocks leave (3,3) with 9 black as well
-    with pytest.raises(LayoutError, match=r"extra \[\(\(3, 3\), 'OB'\)\]"):
+    with pytest.raises(GridLayoutError, match=r"extra \[\(\(3, 3\), 'OB'\)\]"):
         paint(background, {}, [(3, 2), (3, 4)])
 
 
@@ -71,15 +71,15 @@ def test_paint_rejects_an_accidental_object() -> None:
     background[2, 2] = Colour.BLACK
     for cell in [(2, 3), (3, 2), (3, 3), (4, 2), (4, 3)]:
         background[cell] = Colour.RED
-    with pytest.raises(LayoutError, match=r"extra \[\(\(3, 3\), 'O1'\)\]"):
+    with pytest.raises(GridLayoutError, match=r"extra \[\(\(3, 3\), 'O1'\)\]"):
         paint(background, {}, [(3, 5)])
 
 
 def test_paint_rejects_overlap_and_border() -> None:
     background = np.full((8, 8), int(Colour.PURPLE))
-    with pytest.raises(LayoutError, match="overlaps"):
+    with pytest.raises(GridLayoutError, match="overlaps"):
         paint(background, {Category.O1: (2, 2), Category.O2: (3, 3)}, [])
-    with pytest.raises(LayoutError, match="not an interior cell"):
+    with pytest.raises(GridLayoutError, match="not an interior cell"):
         paint(background, {Category.O1: (0, 2)}, [])
 
 
