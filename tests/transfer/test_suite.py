@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import re
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import pytest
@@ -76,7 +77,12 @@ def test_families_that_train_alike_are_fitted_once(tmp_path, monkeypatch) -> Non
 
     fits = []
     real_fit = suite._fit
-    monkeypatch.setattr(suite, "_fit", lambda *args: fits.append(args[1]) or real_fit(*args))
+
+    def counted_fit(*args: Any) -> None:
+        fits.append(args[1])
+        return real_fit(*args)
+
+    monkeypatch.setattr(suite, "_fit", counted_fit)
     config = SuiteConfig.quick_run(
         families=("doorkey", "doorkey-size"), learners=("todirl", "maxent"), progress=False
     )
