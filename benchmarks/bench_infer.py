@@ -20,6 +20,15 @@ DoorKey (``--only doorkey``): ``--layouts`` MiniGrid DoorKey-8x8 layouts built a
 the transfer suite builds them; from the suite's task, is "do not go near the door
 before you carry the key" inferred (β = 5 stage-cost expert, 20 and 50 demos)?
 
+Fig. 7's evidence (``--only fig7``): on Fig. 7's own demonstrations (``World.demos``,
+``--reps`` repetitions of 20, 50, 100 and 200), what is inferred from the incomplete
+task, and each ordering clause of the strict reading added to the lenient one
+(``G !OB``): its likelihood gain and prior charge (``irl.infer.score_clauses``, the
+threshold is 0), against the evidence the demonstrations hold for it, the
+log-likelihood ratio under the true demonstrator (the β = 3 stage-cost expert of each
+task, :func:`_expert_log_likelihood`) — the Bayes factor an exact model of the
+demonstrator would give.
+
 Speed: CPU seconds of one thread (``time.process_time``) of one inference
 (incomplete task, 20 demonstrations) against the number of atoms (tasks over 2, 3
 and 4 of the grid's atoms, the others ignored) and of candidate clauses (subsets
@@ -134,6 +143,88 @@ def checks(reps: int) -> None:
             demos = _slipped(world, n, 2000 + rep, 0.05)
             found, secs = _infer(mdp, tasks["incomplete"], demos)
             print(f"slips 5%  {n:>4} {rep:>4} {secs:6.1f}  {_verdict(mdp, found, targets)}")
+
+
+def _expert_log_likelihood(mdp: Any, task: Any, demos: Any, beta: float = 3.0) -> float:
+    """log p(D | the β stage-cost soft expert of ``task``): the demonstrations' actions."""
+    import numpy as np
+
+    import automata
+    from gridworld.evaluation import relabel_demonstrations
+    from irl.ground_truth import StageCostReward, expert_policy
+
+    product = automata.product(mdp, task)
+    counts = relabel_demonstrations(demos, mdp, task).counts(product)
+    policy = expert_policy(product, StageCostReward(beta))
+    taken = counts > 0
+    return float((counts[taken] * np.log(policy[taken])).sum())
+
+
+def _chances(mdp: Any, demos: Any, order: tuple[str, ...] = ("O1", "O2", "O3")) -> list[int]:
+    """Per object after the first: the demonstration steps, before its turn, taken from a
+    cell one move away from it — the chances to reach it early that the expert passed up."""
+    transitions = mdp.transitions.tocsr()
+    A = mdp.num_actions
+    near = [0] * (len(order) - 1)
+    for states in demos.mdp_states:
+        stage = 0
+        for s in states[:-1]:
+            if stage < len(order) and order[stage] in mdp.labels[s]:
+                stage += 1
+            if stage == len(order):
+                break
+            ahead = transitions[int(s) * A : int(s) * A + A].indices
+            for k in range(max(stage, 0) + 1, len(order)):
+                if any(order[k] in mdp.labels[t] for t in ahead):
+                    near[k - 1] += 1
+    return near
+
+
+def fig7_evidence(reps: int, counts: tuple[int, ...] = (20, 50, 100, 200)) -> None:
+    """Why Fig. 7's inferred row learns the lenient reading: the evidence for the strict one."""
+    import spec
+    from irl.infer import score_clauses
+
+    world, mdp, tasks = _setup()
+    lenient = f"{INCOMPLETE} & G !OB"
+    header = "exclusive atoms O1 O2 O3 OB\nignore DB\n"
+    orders = {"!O2 U O1": "!O2 U O1", "!O3 U O2": "!O3 U O2", "both": "!O2 U O1 & !O3 U O2"}
+    truth = spec.loads(
+        header
+        + f"task lenient = {lenient}\n"
+        + "".join(f"task t{i} = {lenient} & {o}\n" for i, o in enumerate(orders.values()))
+    )
+    print(
+        "\nFig. 7 demos  rep  s/run  inferred (score)  |  added to G !OB: gain - charge = score"
+        " (exact-model evidence)"
+    )
+    for n in counts:
+        for rep in range(reps):
+            demos = world.demos(n, rep)
+            found, secs = _infer(mdp, tasks["incomplete"], demos)
+            top = f"{' & '.join(found[0].clauses)} ({found[0].score:.1f})" if found else "nothing"
+            near = _chances(mdp, demos)
+            base = _expert_log_likelihood(mdp, truth["lenient"], demos)
+            parts = []
+            for i, (name, text) in enumerate(orders.items()):
+                clauses = ["G !OB", *text.split(" & ")]
+                scored = score_clauses(mdp, tasks["incomplete"], demos, clauses)
+                first, last = scored[0], scored[-1]
+                exact = _expert_log_likelihood(mdp, truth[f"t{i}"], demos) - base
+                if first is None or last is None:
+                    parts.append(f"{name}: dropped (exact {exact:.2f})")
+                    continue
+                gain = last.evidence.log_likelihood_gain - first.evidence.log_likelihood_gain
+                charge = last.evidence.prior - first.evidence.prior
+                parts.append(
+                    f"{name}: {gain:.2f} - {charge:.2f} = {gain - charge:.2f} (exact {exact:.2f})"
+                )
+            print(
+                f"{n:>12} {rep:>4} {secs:6.1f}  {top}  |  "
+                + "; ".join(parts)
+                + f"  |  steps next to O2 before O1: {near[0]}, to O3 before O2: {near[1]}",
+                flush=True,
+            )
 
 
 def random_case(i: int) -> dict[str, Any]:
@@ -306,7 +397,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--reps", type=int, default=2, help="demonstration seeds per check")
     parser.add_argument("--cases", type=int, default=20, help="random cases for the recovery rate")
     parser.add_argument("--layouts", type=int, default=10, help="DoorKey layouts")
-    parser.add_argument("--only", choices=["checks", "recovery", "doorkey", "speed"], default=None)
+    parser.add_argument(
+        "--only", choices=["checks", "recovery", "doorkey", "fig7", "speed"], default=None
+    )
     args, _ = parser.parse_known_args(argv)  # python -m benchmarks infer passes "infer"
     if args.only in (None, "checks"):
         checks(args.reps)
@@ -314,6 +407,8 @@ def main(argv: list[str] | None = None) -> None:
         recovery(args.cases)
     if args.only in (None, "doorkey"):
         doorkey(args.layouts)
+    if args.only in (None, "fig7"):
+        fig7_evidence(args.reps)
     if args.only in (None, "speed"):
         speed()
 

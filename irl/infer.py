@@ -45,6 +45,7 @@ __all__ = [
     "infer_clauses",
     "prior_charge",
     "reach_reward",
+    "score_clauses",
 ]
 
 TEMPLATES: Mapping[str, str] = {
@@ -651,79 +652,172 @@ def infer_clauses(
         SpecError: a bad template, or a task without its syntax tree.
         ValueError: a bad option.
     """
-    import automata
-
     if getattr(task, "formula", None) is None:
         raise SpecError(f"task {getattr(task, 'name', task)!r} kept no syntax tree to refine")
     if not (isinstance(max_clauses, int) and max_clauses >= 1):
         raise ValueError(f"max_clauses must be a positive integer, got {max_clauses!r}")
-    if not 0 <= tolerance < 1:
-        raise ValueError(f"tolerance must lie in [0, 1), got {tolerance}")
-    for name, value in (("beam_width", beam_width), ("refit", refit), ("rollouts", rollouts)):
+    for name, value in (("beam_width", beam_width), ("refit", refit)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    runs = _trajectories(mdp, demos)
-    n = len(runs.lengths)
-    scorer = _Scorer(mdp, task, runs)
-    clauses = candidate_clauses(task, templates)
-    lam = math.log(len(task.atoms) + OPERATORS) if prior_weight is None else float(prior_weight)
-
-    base_product = automata.product(mdp, task)
-    base = scorer.fit(base_product, task.dfa)
-    policy = (1 - base.slip) * base.policy + base.slip / base.policy.shape[1]
-    sampled = sample_demonstrations(
-        base_product, policy, rollouts, horizon=int(runs.lengths.max()), seed=seed
-    )
-    sim = _trajectories(mdp, sampled).states
-    sim_lengths = np.array([s.size for s in sampled.mdp_states])
-    sim_cut = scorer._cut(task.dfa, scorer.run(task.dfa, sim), sim_lengths)
-
-    def screen(parent: _Node, clause: Clause) -> tuple[Any, float, Any] | None:
-        if includes(clause.dfa, parent.dfa):
-            return None  # the parent implies it: nothing added
-        dfa = intersection(parent.dfa, clause.dfa)
-        broken = int(scorer.violations(dfa, runs.states, scorer.cut).sum())
-        if broken > tolerance * n:
-            return None
-        reading = dataclasses.replace(task, dfa=dfa)
-        product = automata.product(mdp, reading)
-        bound = scorer.fit(product, dfa, beta=parent.fit.beta)
-        return (dfa.edges, dfa.accepting), bound.log_likelihood, (dfa, reading, product, broken)
-
-    def score(parent: _Node, clause: Clause, payload: Any) -> _Node | None:
-        dfa, reading, product, broken = payload
-        if equivalent_on(mdp, dataclasses.replace(task, dfa=parent.dfa), reading) is None:
-            return None  # the same task on this MDP: nothing to learn from it
-        fit = scorer.fit(product, dfa)
-        added = (*parent.clauses, clause)
-        prior = prior_charge(added, clauses, lam)
-        gain = fit.log_likelihood - base.log_likelihood
-        expected = n * float(scorer.violations(dfa, sim, sim_cut).mean())
-        evidence = Evidence(gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip)
-        return _Node(gain - prior, added, dfa, fit, evidence)
-
-    root = _Node(0.0, (), task.dfa, base, None)
+    judge = _Judge(mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed)
     nodes = _beam_search(
-        root,
-        clauses,
-        screen,
-        score,
+        judge.root,
+        judge.clauses,
+        judge.screen,
+        judge.score,
         rounds=max_clauses,
         beam_width=beam_width,
         refit=refit,
     )
-    found = [
-        Refinement(
-            _refined_task(task, node.clauses, node.dfa),
+    found = [judge.refinement(node) for node in nodes]
+    return _report(mdp, task, found, threshold, {c.text: c for c in judge.clauses})
+
+
+def score_clauses(
+    mdp: Any,
+    task: Any,
+    demos: Demonstrations | Sequence[Sequence[int]],
+    clauses: Sequence[str],
+    *,
+    templates: Mapping[str, str] | Iterable[str] | None = None,
+    tolerance: float = 0.2,
+    prior_weight: float | None = None,
+    rollouts: int = 200,
+    seed: int = 0,
+) -> list[Refinement | None]:
+    """Score ``task & c_1``, ``task & c_1 & c_2``, ... as :func:`infer_clauses` scores them.
+
+    The evidence for (or against) a refinement the search did not return: why a clause
+    the user expected is not proposed. The prior is the search's, normalised over the
+    same candidates, so each clause must be one of them.
+
+    Args:
+        mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed: as
+            :func:`infer_clauses`.
+        clauses: candidate clauses' texts, as :func:`candidate_clauses` writes them
+            (``"!O2 U O1"``), added in this order.
+
+    Returns:
+        One entry per prefix of ``clauses``: its :class:`Refinement` (score, evidence; any
+        score, no threshold), or ``None`` when the search would drop it there (broken by
+        more than ``tolerance`` of the demonstrations, implied by the prefix before it,
+        or the same task on this MDP as that prefix).
+
+    Raises:
+        ValueError: a text that is not a candidate clause of the task.
+        DemonstrationsError, SpecError: as :func:`infer_clauses`.
+    """
+    if getattr(task, "formula", None) is None:
+        raise SpecError(f"task {getattr(task, 'name', task)!r} kept no syntax tree to refine")
+    judge = _Judge(mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed)
+    by_text = {c.text: c for c in judge.clauses}
+    unknown = [text for text in clauses if text not in by_text]
+    if unknown:
+        raise ValueError(
+            f"{unknown[0]!r} is not a candidate clause of task {task.name!r} (candidates: "
+            + ", ".join(sorted(by_text))
+            + ")"
+        )
+    out: list[Refinement | None] = []
+    node: _Node | None = judge.root
+    for text in clauses:
+        screened = None if node is None else judge.screen(node, by_text[text])
+        node = (
+            None
+            if screened is None or node is None
+            else judge.score(node, by_text[text], screened[2])
+        )
+        out.append(None if node is None else judge.refinement(node))
+    return out
+
+
+class _Judge:
+    """What every refinement of one task is judged by: the demonstrations, the candidates,
+    the prior, the given task's fit and its rollouts (for the expected violations).
+
+    :meth:`screen` and :meth:`score` are the two steps of :func:`_beam_search`.
+    """
+
+    def __init__(
+        self,
+        mdp: Any,
+        task: Any,
+        demos: Any,
+        templates: Mapping[str, str] | Iterable[str] | None,
+        tolerance: float,
+        prior_weight: float | None,
+        rollouts: int,
+        seed: int,
+    ) -> None:
+        import automata
+
+        if not 0 <= tolerance < 1:
+            raise ValueError(f"tolerance must lie in [0, 1), got {tolerance}")
+        if not (isinstance(rollouts, int) and rollouts >= 1):
+            raise ValueError(f"rollouts must be a positive integer, got {rollouts!r}")
+        self.mdp, self.task, self.tolerance = mdp, task, tolerance
+        self.runs = _trajectories(mdp, demos)
+        self.n = len(self.runs.lengths)
+        self.scorer = _Scorer(mdp, task, self.runs)
+        self.clauses = candidate_clauses(task, templates)
+        self.weight = (
+            math.log(len(task.atoms) + OPERATORS) if prior_weight is None else float(prior_weight)
+        )
+        product = automata.product(mdp, task)
+        self.base = self.scorer.fit(product, task.dfa)
+        policy = (1 - self.base.slip) * self.base.policy + self.base.slip / product.num_actions
+        sampled = sample_demonstrations(
+            product, policy, rollouts, horizon=int(self.runs.lengths.max()), seed=seed
+        )
+        self.sim = _trajectories(mdp, sampled).states
+        sim_lengths = np.array([s.size for s in sampled.mdp_states])
+        self.sim_cut = self.scorer._cut(task.dfa, self.scorer.run(task.dfa, self.sim), sim_lengths)
+        self.root = _Node(0.0, (), task.dfa, self.base, None)
+
+    def screen(self, parent: _Node, clause: Clause) -> tuple[Any, float, Any] | None:
+        """``(key, bound, payload)`` of ``parent & clause``, or ``None`` when it is dropped.
+
+        Dropped: the parent implies the clause, or more than ``tolerance`` of the
+        demonstrations break the conjunction. ``bound``: its log-likelihood at the
+        parent's β (a lower bound of its fitted one).
+        """
+        import automata
+
+        if includes(clause.dfa, parent.dfa):
+            return None
+        dfa = intersection(parent.dfa, clause.dfa)
+        broken = int(self.scorer.violations(dfa, self.runs.states, self.scorer.cut).sum())
+        if broken > self.tolerance * self.n:
+            return None
+        reading = dataclasses.replace(self.task, dfa=dfa)
+        product = automata.product(self.mdp, reading)
+        bound = self.scorer.fit(product, dfa, beta=parent.fit.beta)
+        return (dfa.edges, dfa.accepting), bound.log_likelihood, (dfa, reading, product, broken)
+
+    def score(self, parent: _Node, clause: Clause, payload: Any) -> _Node | None:
+        """``parent & clause`` with β and ε fitted, or ``None``: the same task on this MDP."""
+        dfa, reading, product, broken = payload
+        before = dataclasses.replace(self.task, dfa=parent.dfa)
+        if equivalent_on(self.mdp, before, reading) is None:
+            return None  # nothing in any demonstration can speak for or against it
+        fit = self.scorer.fit(product, dfa)
+        added = (*parent.clauses, clause)
+        prior = prior_charge(added, self.clauses, self.weight)
+        gain = fit.log_likelihood - self.base.log_likelihood
+        expected = self.n * float(self.scorer.violations(dfa, self.sim, self.sim_cut).mean())
+        evidence = Evidence(gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip)
+        return _Node(gain - prior, added, dfa, fit, evidence)
+
+    def refinement(self, node: _Node) -> Refinement:
+        """The node as a :class:`Refinement` (its DFA as scored; compiled by :func:`_report`)."""
+        assert node.evidence is not None, "the root is not a refinement"
+        return Refinement(
+            _refined_task(self.task, node.clauses, node.dfa),
             "",
             tuple(c.text for c in node.clauses),
             node.score,
             node.evidence,
         )
-        for node in nodes
-        if node.evidence is not None
-    ]
-    return _report(mdp, task, found, threshold, chosen_clauses={c.text: c for c in clauses})
 
 
 def _report(

@@ -354,3 +354,27 @@ def test_a_conjunction_enters_the_beam_under_every_parent_it_beats() -> None:
     assert found[f("abc")] == 50.0
     # each conjunction is scored once, whichever parent reaches it first
     assert len(found) == len(set(found))
+
+
+def test_score_clauses_gives_the_search_s_numbers_and_its_drops(
+    mdp: FiniteMDP, demos: Demonstrations
+) -> None:
+    """A named conjunction is judged exactly as the search judges it: the same score and
+    evidence for what the search returns, ``None`` where the search drops it."""
+    from irl.infer import score_clauses
+
+    given = task("F goal")
+    found = infer_clauses(mdp, given, demos, max_clauses=1, threshold=-np.inf, rollouts=50)
+    by_clause = {r.clauses: r for r in found}
+    (safety,) = score_clauses(mdp, given, demos, ["G !bad"], rollouts=50)
+    assert safety is not None
+    assert safety.score == by_clause[("G !bad",)].score
+    assert safety.evidence == by_clause[("G !bad",)].evidence
+    # every demonstration ends on the goal without "bad" after it: all break the clause,
+    # and what follows a dropped prefix is dropped too
+    assert score_clauses(mdp, given, demos, ["G (goal -> F bad)", "G !bad"]) == [None, None]
+    # a clause implied by the prefix before it adds nothing
+    both = score_clauses(mdp, given, demos, ["G !bad", "!bad U goal"])
+    assert both[0] is not None and both[1] is None
+    with pytest.raises(ValueError, match="not a candidate clause"):
+        score_clauses(mdp, given, demos, ["G !nothing"])
