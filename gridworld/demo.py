@@ -165,7 +165,7 @@ def run_demo(
         "mean_test_L_phi": mean_test,
         "history": {
             "log_likelihood": history.log_likelihood,
-            "task_performance": history.task_performance,
+            "l_phi": history.l_phi,
         },
         "wall_time_s": time.perf_counter() - start,
     }
@@ -198,9 +198,9 @@ def _plot_history(path: Path, history: Any) -> Path:
     fig, ax = plt.subplots(figsize=(6, 3.8))
     ax.plot(range(1, len(history.log_likelihood) + 1), history.log_likelihood, color="C0")
     ax.set(xlabel="iteration", ylabel="log-likelihood L_D (3.7)", title="TODIRL training")
-    if history.task_performance:
+    if history.l_phi:
         twin = ax.twinx()
-        steps, values = zip(*history.task_performance, strict=True)
+        steps, values = zip(*history.l_phi, strict=True)
         twin.plot(steps, values, "o-", color="C1", label="training L_φ")
         twin.set(ylabel="training L_φ", ylim=(-0.02, 1.02))
         twin.legend(loc="lower right", fontsize=8)

@@ -303,13 +303,13 @@ def run_fig6(out: Path | str, config: Fig6Config | None = None) -> ExperimentRes
             model = make(r)
             history = model.fit(train, demos, iterations=s.iterations)
             fit_time[name].append(time.perf_counter() - t0)
-            curves[name].append(history.task_performance)
+            curves[name].append(history.l_phi)
             models[name] = model
         t0 = time.perf_counter()
         bc = irl.BehaviourCloning(seed=r, eval_every=1, progress=s.progress)
         history = bc.fit(train, demos, epochs=s.bc_epochs)
         fit_time[BC].append(time.perf_counter() - t0)
-        curves[BC].append(history.task_performance)
+        curves[BC].append(history.l_phi)
         bc_loss.append([float(v) for v in history.loss])
         models[BC] = bc
         for name, model in models.items():

@@ -84,13 +84,13 @@ class BCHistory:
     Attributes:
         loss: mean cross-entropy (3.10) over the epoch's minibatches.
         accuracy: fraction of demonstrated pairs whose action is the argmax, after the epoch.
-        task_performance: ``(epoch, L_φ)`` on the training product.
+        l_phi: ``(epoch, L_φ)`` on the training product.
         wall_time: seconds since the start of ``fit``, after each epoch.
     """
 
     loss: list[float] = field(default_factory=list)
     accuracy: list[float] = field(default_factory=list)
-    task_performance: list[tuple[int, float]] = field(default_factory=list)
+    l_phi: list[tuple[int, float]] = field(default_factory=list)
     wall_time: list[float] = field(default_factory=list)
 
 
@@ -225,7 +225,7 @@ class BehaviourCloning:
                     from irl.evaluation import task_performance
 
                     _, l_phi = task_performance(product, self.policy(product))
-                    history.task_performance.append((epoch, float(l_phi)))
+                    history.l_phi.append((epoch, float(l_phi)))
                 bar.update(1)
         finally:
             bar.close()

@@ -89,7 +89,8 @@ class IRLOptions:
             machine epsilon of ``model_dtype`` (λ is cast to it for the backward pass).
         adjoint_method: ``"auto"``, ``"iterative"``, ``"state"`` or ``"direct"``
             (see :mod:`irl.adjoint`).
-        eval_every: compute L_φ on the training product every k steps (0: never).
+        eval_every: compute L_φ on the training product every k steps (0: never), into
+            ``TrainingHistory.l_phi``.
         early_stop_tol: stop when the relative change of L_D over one step is
             below this (None: never stop early).
         device: torch device (None: CPU); ``"cuda"`` works unchanged. Checked here:
@@ -245,7 +246,8 @@ class TrainingHistory:
 
     Attributes:
         log_likelihood: L_D(θ_k) before each step k (3.7).
-        task_performance: ``(step, L_φ)`` pairs on the training product (3.9).
+        l_phi: ``(step, L_φ)`` pairs on the training product (3.9), every
+            ``eval_every`` steps (``task_performance`` is the method that scores a policy).
         wall_time: seconds since the start of ``fit``, after each step.
         vi_iterations: soft value-iteration sweeps per step.
         adjoint_iterations: adjoint sweeps per step (1 for a direct solve).
@@ -253,7 +255,7 @@ class TrainingHistory:
     """
 
     log_likelihood: list[float] = field(default_factory=list)
-    task_performance: list[tuple[int, float]] = field(default_factory=list)
+    l_phi: list[tuple[int, float]] = field(default_factory=list)
     wall_time: list[float] = field(default_factory=list)
     vi_iterations: list[int] = field(default_factory=list)
     adjoint_iterations: list[int] = field(default_factory=list)
@@ -610,7 +612,7 @@ class _MaxEntEngine:
         Returns:
             The :class:`TrainingHistory`: with several products, ``log_likelihood`` is
             the sum of theirs, the iteration counts are summed over them and
-            ``task_performance`` is the mean L_φ over the training products.
+            ``l_phi`` is the mean L_φ over the training products.
 
         Raises:
             ValueError: demos that do not fit the product; a product that does not
@@ -669,7 +671,7 @@ class _MaxEntEngine:
                 history.wall_time.append(time.perf_counter() - start)
                 if o.eval_every and (step % o.eval_every == 0 or step == iterations):
                     scores = [self.task_performance(p)[1] for p, _ in pairs]
-                    history.task_performance.append((step, float(np.mean(scores))))
+                    history.l_phi.append((step, float(np.mean(scores))))
                 bar.update(1)
                 bar.set_postfix(L_D=f"{value:.4g}", refresh=False)
                 if o.early_stop_tol is not None and previous is not None:

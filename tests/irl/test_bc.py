@@ -39,7 +39,7 @@ def test_fit_lowers_the_loss_and_imitates(data):
     bc = BehaviourCloning(seed=0, eval_every=5, progress=False)
     history = bc.fit(prod, demos, epochs=10)
     assert history.loss[-1] < history.loss[0]
-    assert len(history.accuracy) == 10 and [e for e, _ in history.task_performance] == [5, 10]
+    assert len(history.accuracy) == 10 and [e for e, _ in history.l_phi] == [5, 10]
     pi = bc.policy(prod)
     assert pi.shape == expert.shape
     np.testing.assert_allclose(pi.sum(1), 1.0, atol=1e-6)

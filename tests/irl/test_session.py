@@ -60,7 +60,7 @@ def test_fit_with_evaluations_keeps_one_lu_for_the_whole_run(setting, spies):
     prod, counts = setting
     model = TODIRL(gamma=GAMMA, seed=0, eval_every=10, progress=False)
     history = model.fit(prod, counts, iterations=30)
-    assert [s for s, _ in history.task_performance] == [10, 20, 30]
+    assert [s for s, _ in history.l_phi] == [10, 20, 30]
     # the evaluations solve their soft VI from the training LU: one ChainSystem and one
     # factorisation plan for the whole run (before: a new system and plan for every
     # evaluation and another for the step after it)
@@ -223,10 +223,10 @@ def test_two_layouts_train_together_each_on_its_own_session(two_layouts, spies):
     assert after[0] > before[0] + 100 and after[1] > before[1] + 100  # both learned
     assert history.log_likelihood[0] == pytest.approx(sum(before), rel=1e-9)
     # the recorded L_φ is the mean over the training products
-    steps = [s for s, _ in history.task_performance]
+    steps = [s for s, _ in history.l_phi]
     assert steps == [20, 40]
     mean = np.mean([model.task_performance(p)[1] for p in (p1, p2)])
-    assert history.task_performance[-1][1] == pytest.approx(mean, abs=1e-9)
+    assert history.l_phi[-1][1] == pytest.approx(mean, abs=1e-9)
 
 
 def test_a_list_of_pairs_is_checked(two_layouts):

@@ -48,7 +48,7 @@ def test_fit_reaches_the_experts_task_performance(setting, fitted):
     y, learned = model.task_performance(prod)
     np.testing.assert_allclose(y, task_performance(prod, model.policy(prod))[0], atol=1e-9)
     assert learned >= expert_lphi - 0.02
-    assert history.task_performance[-1] == (80, pytest.approx(learned, abs=1e-9))
+    assert history.l_phi[-1] == (80, pytest.approx(learned, abs=1e-9))
     # the likelihood reaches that of the policy that drew the demonstrations, to 10^-4
     # nats per decision: the expert's reward (a step cost, a success and a failure value:
     # functions of the DFA state) is one the default model expresses, so the maximum
@@ -65,7 +65,7 @@ def test_history_records_every_step(fitted):
     assert history.steps == 80
     assert len(history.wall_time) == len(history.vi_iterations) == 80
     assert np.all(np.diff(history.wall_time) > 0)
-    assert [s for s, _ in history.task_performance] == [40, 80]
+    assert [s for s, _ in history.l_phi] == [40, 80]
     assert not history.stopped_early
 
 
