@@ -207,7 +207,7 @@ def test_chain_system_refactorises_when_refinement_would_be_slow():
     np.testing.assert_allclose(x, np.linalg.solve(_dense_chain(prod, greedy, 0.99), rhs), atol=1e-9)
 
 
-def test_newton_warm_started_on_a_stale_lu_reaches_the_fixed_point_of_a_new_reward():
+def test_newton_warm_started_on_a_stale_lu_reaches_the_fixed_point_of_a_new_reward() -> None:
     # the training-step pattern: the cache keeps the LU of the last reward's policy
     from irl.solvers import product_to_torch, soft_bellman
 
