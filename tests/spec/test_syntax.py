@@ -16,6 +16,7 @@ import random
 import re
 import warnings
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -25,6 +26,7 @@ import spec
 from spec import ast
 from spec.diagnostics import AmbiguousSyntaxWarning, TrivialTaskWarning, trivial_verdict
 from spec.errors import TaskSyntaxError, UnknownNameError
+from spec.parse import Syntax
 
 # ----------------------------------------------------------------------------- the reference
 
@@ -32,20 +34,21 @@ from spec.errors import TaskSyntaxError, UnknownNameError
 # X is the strong next and WX the weak one whatever a tool spells them.
 UNARY = ("!", "X", "WX", "F", "G")
 BINARY = ("&", "|", "xor", "->", "<->", "U", "R", "W", "M")
+Tree: TypeAlias = "str | bool | tuple[str, *tuple[Tree, ...]]"
 
 
-def evaluate(tree: object, trace: tuple[frozenset[str], ...], i: int = 0) -> bool:
+def evaluate(tree: Tree, trace: tuple[frozenset[str], ...], i: int = 0) -> bool:
     """trace, i |= tree on a finite non-empty trace (a direct reading of the semantics)."""
     n = len(trace)
 
-    def at(node: object, j: int) -> bool:
+    def at(node: Tree, j: int) -> bool:
         return evaluate(node, trace, j)
 
     if isinstance(tree, bool):
         return tree
     if isinstance(tree, str):
         return tree in trace[i]
-    op, *args = tree  # type: ignore[misc]
+    op, *args = tree
     if op == "last":
         return i == n - 1
     if op == "!":
@@ -92,7 +95,7 @@ def traces(atoms: tuple[str, ...], max_len: int = 3):
         yield from itertools.product(letters, repeat=length)
 
 
-def atoms_of(tree: object) -> tuple[str, ...]:
+def atoms_of(tree: Tree) -> tuple[str, ...]:
     if isinstance(tree, str):
         return (tree,)
     if isinstance(tree, tuple):
@@ -100,7 +103,7 @@ def atoms_of(tree: object) -> tuple[str, ...]:
     return ()
 
 
-def assert_reads_as(text: str, syntax: str, tree: object) -> None:
+def assert_reads_as(text: str, syntax: Syntax, tree: Tree) -> None:
     """``text`` under ``syntax`` accepts exactly the traces (length ≤ 3) that satisfy
     ``tree``: through the compiled DFA and through ``spec.holds`` on the parsed AST."""
     atoms = atoms_of(tree)
@@ -233,16 +236,16 @@ class Printer:
     false: str
     last: str | None  # None: the tool has no `last`
 
-    def text(self, tree: object) -> str:
+    def text(self, tree: Tree) -> str:
         return self._print(tree)[0]
 
-    def _print(self, tree: object) -> tuple[str, int]:
+    def _print(self, tree: Tree) -> tuple[str, int]:
         top = 100
         if isinstance(tree, bool):
             return (self.true if tree else self.false), top
         if isinstance(tree, str):
             return (tree if re.fullmatch(r"[a-z][a-z0-9_]*", tree) else f'"{tree}"'), top
-        op, *args = tree  # type: ignore[misc]
+        op, *args = tree
         if op == "last":
             assert self.last is not None
             return self.last, top
@@ -319,13 +322,13 @@ OPERATORS = {
 }
 
 
-def trees(syntax: str) -> st.SearchStrategy[object]:
+def trees(syntax: str) -> st.SearchStrategy[Tree]:
     unary, binary = OPERATORS[syntax]
-    leaves = [a, b, c, True, False]
+    leaves: list[Tree] = [a, b, c, True, False]
     if PRINTERS[syntax].last is not None:
         leaves.append(("last",))
 
-    def extend(inner: st.SearchStrategy[object]) -> st.SearchStrategy[object]:
+    def extend(inner: st.SearchStrategy[Tree]) -> st.SearchStrategy[Tree]:
         pair = st.tuples(st.sampled_from(binary), inner, inner)
         return st.one_of(
             st.tuples(st.sampled_from(unary), inner),
