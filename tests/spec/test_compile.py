@@ -14,13 +14,13 @@ from spec import ast, holds
 from spec.errors import StateLimitError, UnknownNameError
 from tests.spec.strategies import ATOMS, formulas, traces
 
-FAST = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
+FAST = settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 # ----------------------------------------------------------------------------- vs. holds
 
 
-@settings(max_examples=250, **FAST)
+@settings(FAST, max_examples=250)
 @given(formulas(), st.lists(traces(), min_size=8, max_size=8))
 def test_dfa_agrees_with_holds(formula, trace_list):
     task = spec.compile(ast.to_string(formula), atoms=ATOMS)
@@ -28,7 +28,7 @@ def test_dfa_agrees_with_holds(formula, trace_list):
         assert task.dfa.accepts(trace) == holds(formula, trace), (ast.to_string(formula), trace)
 
 
-@settings(max_examples=250, **FAST)
+@settings(FAST, max_examples=250)
 @given(formulas(), st.lists(traces(exclusive=True), min_size=8, max_size=8))
 def test_exclusive_dfa_agrees_with_holds(formula, trace_list):
     task = spec.compile(ast.to_string(formula), atoms=ATOMS, exclusive=True)
@@ -36,7 +36,7 @@ def test_exclusive_dfa_agrees_with_holds(formula, trace_list):
         assert task.dfa.accepts(trace) == holds(formula, trace), (ast.to_string(formula), trace)
 
 
-def test_the_generated_formulas_reach_depth_six_and_every_operator():
+def test_the_generated_formulas_reach_depth_six_and_every_operator() -> None:
     from tests.spec.strategies import depth
 
     seen_types: set[type] = set()
