@@ -45,6 +45,7 @@ def test_dropping_never_ob_gives_the_seeds_incomplete_task() -> None:
     assert (change.states_a, change.states_b) == (5, 4)
     assert change.relation == "a ⊂ b" and change.only_a is None
     # the witness is newly allowed, and no shorter one exists (O1, O2, O3 plus one OB)
+    assert change.only_b is not None
     assert incomplete.dfa.accepts(change.only_b) and not complete.dfa.accepts(change.only_b)
     assert len(change.only_b) == 4 and frozenset({"OB"}) in change.only_b
 
@@ -135,11 +136,11 @@ def _substitute(node: object, part: ast.Formula) -> object:
         for f in dataclasses.fields(node)
         if dataclasses.is_dataclass(getattr(node, f.name))
     }
-    return dataclasses.replace(node, **changes) if changes else node  # type: ignore[type-var]
+    return dataclasses.replace(node, **changes) if changes else node
 
 
 def _subtrees(node: object) -> list[ast.Formula]:
-    found = [node] if isinstance(node, ast.Formula.__args__) else []  # type: ignore[attr-defined]
+    found = [node] if isinstance(node, ast.Formula) else []
     if dataclasses.is_dataclass(node) and not isinstance(node, type):
         for f in dataclasses.fields(node):
             found += _subtrees(getattr(node, f.name))
@@ -154,6 +155,7 @@ def test_folding_keeps_the_language_of_plain_substitution(data: st.DataObject) -
     folded, count = replace_with_true(f, part)
     assert count >= 1
     plain = _substitute(f, part)
+    assert isinstance(plain, ast.Formula)
     atoms = ("a", "b")
     assert ops.equivalent(compile_formula(folded, atoms), compile_formula(plain, atoms)) is None
 
