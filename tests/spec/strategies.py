@@ -40,7 +40,7 @@ def regexes(atoms: tuple[str, ...]) -> st.SearchStrategy[ast.Regex]:
 
 def formulas(atoms: tuple[str, ...] = ATOMS, max_leaves: int = 8) -> st.SearchStrategy[ast.Formula]:
     """Random LTLf+regex formulas over ``atoms`` (depth ≤ 6 with these sizes)."""
-    base = st.one_of(
+    base: st.SearchStrategy[ast.Formula] = st.one_of(
         st.sampled_from([ast.Atom(a) for a in atoms]),
         st.sampled_from([ast.Const(True), ast.Const(False), ast.Last()]),
         st.builds(ast.Match, regexes(atoms)),

@@ -130,7 +130,9 @@ def test_printing_round_trips(formula):
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas(), formulas())
-def test_printing_with_a_memo_prints_shared_subtrees_alike(left, right):
+def test_printing_with_a_memo_prints_shared_subtrees_alike(
+    left: ast.Formula, right: ast.Formula
+) -> None:
     # trees that share subtrees (the same objects), printed through one memo
     memo: ast.Printed = {}
     for tree in (left, ast.Until(left, right), ast.Not(ast.And(right, left)), right):
