@@ -79,7 +79,7 @@ def test_the_deepest_allowed_nesting_compiles():
     assert spec.loads(f"task t = {formula}")["t"].dfa.edges == dfa.edges
 
 
-def test_printing_a_deep_tree_does_not_recurse_out():
+def test_printing_a_deep_tree_does_not_recurse_out() -> None:
     node: ast.Formula = ast.Atom("a")
     for _ in range(5_000):
         node = ast.Next(node)
@@ -268,7 +268,7 @@ def test_a_file_over_the_size_limit_is_refused(tmp_path):
         spec.load(big)
 
 
-def test_progress_is_reported_while_a_large_automaton_is_explored():
+def test_progress_is_reported_while_a_large_automaton_is_explored() -> None:
     reports: list[tuple[str, int, int]] = []
     task = spec.compile("X " * 1_999 + "a", name="long", progress=lambda *r: reports.append(r))
     assert task.dfa.num_states == 2_002
