@@ -18,7 +18,7 @@ import spec  # noqa: E402
 from automata import FiniteMDP, product  # noqa: E402
 from automata.envs import from_gymnasium  # noqa: E402
 from automata.errors import LabelError  # noqa: E402
-from automata.wrappers import DFATable, TaskWrapper, counterfactual  # noqa: E402
+from automata.wrappers import DFATable, RewardMode, TaskWrapper, counterfactual  # noqa: E402
 
 from ._random_dfas import all_letters  # noqa: E402
 
@@ -136,7 +136,8 @@ def test_failure_reward_and_env_reward_modes() -> None:
     desc = ["SH", "FG"]
     task = spec.loads(LAKE_TASK)["key_then_goal"]
     labels = lake_labels(desc, key=2)
-    for mode, expected in (("task", -1.0), ("env", 0.0), ("sum", -1.0)):
+    modes: list[tuple[RewardMode, float]] = [("task", -1.0), ("env", 0.0), ("sum", -1.0)]
+    for mode, expected in modes:
         env = TaskWrapper(
             gym.make("FrozenLake-v1", desc=desc, is_slippery=False),
             task,
@@ -200,8 +201,12 @@ def cart_labels(u) -> str | None:
 
 
 def test_onehot_observation_on_a_box() -> None:
+    from gymnasium.envs.classic_control.cartpole import CartPoleEnv
+
     dfa = spec.compile("F right & F (!right)").dfa
     env = TaskWrapper(gym.make("CartPole-v1"), dfa, labels=cart_labels, observation="onehot")
+    cart = env.unwrapped
+    assert isinstance(cart, CartPoleEnv)
     Q = dfa.num_states
     assert env.observation_space.shape == (4 + Q,)
     obs, info = env.reset(seed=1)
@@ -209,7 +214,8 @@ def test_onehot_observation_on_a_box() -> None:
         assert obs in env.observation_space
         onehot = obs[4:]
         assert onehot.sum() == 1.0 and onehot[info["task_state"]] == 1.0
-        assert np.array_equal(obs[:4], env.unwrapped.state.astype(np.float32))
+        assert cart.state is not None
+        assert np.array_equal(obs[:4], cart.state.astype(np.float32))
         obs, _, terminated, truncated, info = env.step(env.action_space.sample())
         if terminated or truncated:
             obs, info = env.reset()
@@ -361,14 +367,17 @@ def test_sb3_ppo_sees_the_dfa_run_of_its_trace() -> None:
     class Check(BaseCallback):
         def _on_training_start(self) -> None:
             obs = self.model._last_obs
+            assert isinstance(obs, dict)
             for i in range(n_envs):
                 start(i, int(obs["observation"][i]))
 
         def _on_step(self) -> bool:
             obs, dones, infos = self.locals["new_obs"], self.locals["dones"], self.locals["infos"]
             for i in range(n_envs):
-                last = infos[i]["terminal_observation"] if dones[i] else None
-                cell = int(last["observation"] if dones[i] else obs["observation"][i])
+                if dones[i]:
+                    cell = int(infos[i]["terminal_observation"]["observation"])
+                else:
+                    cell = int(obs["observation"][i])
                 traces[i].append(task.letter(labels[cell]))
                 run = dfa.run(traces[i])
                 assert infos[i]["task_state"] == run[-1]
@@ -430,13 +439,13 @@ def test_task_vector_env_agrees_with_wrapped_sub_envs(make: str, options: dict) 
         A = 4
     elif make == "tuples":  # labels as tuples and sets, cached apart from their frozensets
         task = lake_task()
-        labels = [tuple(x) if s % 2 else set(x) for s, x in enumerate(lake_labels(LAKE, key=1))]
+        mixed = [tuple(x) if s % 2 else set(x) for s, x in enumerate(lake_labels(LAKE, key=1))]
 
         def base():
             return gym.make("FrozenLake-v1", desc=LAKE)
 
         def label_fn(u):
-            return labels[u.s]
+            return mixed[u.s]
 
         A = 4
     else:
