@@ -234,7 +234,7 @@ def test_relabel_under_every_dfa_state(fitted) -> None:
     net = copy.deepcopy(engine.model).double()
     k = 0
     for b in range(B):
-        for j in live:
+        for j in live.tolist():
             assert q[k] == j
             target = table.step(j, cols[b])
             assert next_q[k] == target and terminated[k] == table.absorbing[target]
@@ -401,7 +401,7 @@ def test_progress_form_on_vectors_and_its_refusals(fitted_models) -> None:
         RewardWrapper(lake_env(), fitted_models["seed"][0], features=lake_features,
                       form="progress")  # fmt: skip
     with pytest.raises(ValueError, match="form must be"):
-        RewardWrapper(lake_env(), engine, features=lake_features, form="shaped")
+        RewardWrapper(lake_env(), engine, features=lake_features, form="shaped")  # type: ignore[arg-type]  # not a form, on purpose
 
 
 @pytest.mark.parametrize("model", ["levels", "seed"])
@@ -494,4 +494,4 @@ def test_a_potential_that_does_not_fit_is_refused(fitted) -> None:
     with pytest.raises(ValueError, match="one γ"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=discounted)
     with pytest.raises(TypeError, match="StagePotential"):
-        RewardWrapper(lake_env(), engine, features=lake_features, potential=psi.values)
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=psi.values)  # type: ignore[arg-type]  # bare values, on purpose
