@@ -600,7 +600,7 @@ def _refined_task(task: Any, clauses: Sequence[Clause], dfa: Any | None = None) 
 def infer_clauses(
     mdp: Any,
     task: Any,
-    demos: Demonstrations | Sequence[Sequence[int]],
+    demos: Demonstrations | Sequence[Sequence[int] | np.ndarray],
     *,
     templates: Mapping[str, str] | Iterable[str] | None = None,
     max_clauses: int = 3,
@@ -676,7 +676,7 @@ def infer_clauses(
 def score_clauses(
     mdp: Any,
     task: Any,
-    demos: Demonstrations | Sequence[Sequence[int]],
+    demos: Demonstrations | Sequence[Sequence[int] | np.ndarray],
     clauses: Sequence[str],
     *,
     templates: Mapping[str, str] | Iterable[str] | None = None,

@@ -342,7 +342,7 @@ def test_a_conjunction_screened_out_under_one_parent_is_screened_under_the_next(
     bounds = {("a", "c"): 12.0, ("a", "d"): 11.0, ("a", "b"): 5.0}  # a's β misjudges a & b
     found = _toy_search(scores, bounds, rounds=2, beam_width=2, refit=2)
     assert found[f("ab")] == 30.0
-    assert max(found, key=found.get) == f("ab")
+    assert max(found, key=found.__getitem__) == f("ab")
 
 
 def test_a_conjunction_enters_the_beam_under_every_parent_it_beats() -> None:
