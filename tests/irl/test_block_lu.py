@@ -160,7 +160,7 @@ def test_newton_on_blocks_reaches_the_value_iteration_fixed_point(monkeypatch):
         np.testing.assert_allclose(newton.q.numpy(), ref.q.numpy(), atol=1e-9)
 
 
-def test_auto_solvers_take_the_lu_where_its_blocks_fit(monkeypatch):
+def test_auto_solvers_take_the_lu_where_its_blocks_fit(monkeypatch: pytest.MonkeyPatch) -> None:
     import irl.solvers as solvers
     from irl.adjoint import adjoint_solve
     from irl.solvers import lu_fits, product_to_torch, soft_bellman
