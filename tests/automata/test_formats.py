@@ -8,6 +8,7 @@ import time
 import tracemalloc
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Literal
 
 import pytest
 from hypothesis import given, settings
@@ -47,8 +48,8 @@ def described_dfas(draw: st.DrawFn) -> DFA:
 
 @settings(max_examples=80, deadline=None)
 @given(d=described_dfas(), style=st.sampled_from(["formula", "cubes"]))
-def test_json_round_trip_is_exact(d: DFA, style: str) -> None:
-    text = to_json(d, guards=style)  # type: ignore[arg-type]
+def test_json_round_trip_is_exact(d: DFA, style: Literal["formula", "cubes"]) -> None:
+    text = to_json(d, guards=style)
     assert from_json(text) == d
     assert json.loads(text)["format"] == "todirl-dfa"
 

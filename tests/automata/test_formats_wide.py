@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+from typing import Literal
 
 import pytest
 from hypothesis import given, settings
@@ -35,8 +36,8 @@ def dfas_over_quoted_atoms(draw: st.DrawFn) -> DFA:
 
 @settings(max_examples=60, deadline=None)
 @given(d=dfas_over_quoted_atoms(), style=st.sampled_from(["formula", "cubes"]))
-def test_quoted_atoms_round_trip_through_json(d: DFA, style: str) -> None:
-    text = to_json(d, guards=style)  # type: ignore[arg-type]
+def test_quoted_atoms_round_trip_through_json(d: DFA, style: Literal["formula", "cubes"]) -> None:
+    text = to_json(d, guards=style)
     assert from_json(text) == d
     assert json.loads(text)["atoms"] == list(d.atoms)
 

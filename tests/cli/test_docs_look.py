@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
+import spec
 from todirl.cli import main
 
 ROOT = Path(__file__).parents[2]
@@ -48,7 +49,9 @@ def test_the_python_example_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
         code = code.replace("render(complete", "(lambda *a, **k: None)(complete")
     scope: dict[str, object] = {}
     exec(compile(code, "README.md", "exec"), scope)
-    assert scope["edited"].source == "F (O1 & F (O2 & F O3))"  # type: ignore[attr-defined]
+    edited = scope["edited"]
+    assert isinstance(edited, spec.Task)
+    assert edited.source == "F (O1 & F (O2 & F O3))"
 
 
 def test_the_embedded_pictures_exist() -> None:

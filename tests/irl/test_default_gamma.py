@@ -18,8 +18,8 @@ from irl.ground_truth import StageCostReward
 from tests.automata._cases import a_then_b, four_state_mdp
 
 
-def _default(fn: object) -> object:
-    return inspect.signature(fn).parameters["gamma"].default  # type: ignore[arg-type]
+def _default(fn: Callable[..., object]) -> object:
+    return inspect.signature(fn).parameters["gamma"].default
 
 
 def test_every_default_discount_is_the_one_constant() -> None:

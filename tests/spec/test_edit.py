@@ -160,15 +160,24 @@ def test_folding_keeps_the_language_of_plain_substitution(data: st.DataObject) -
     assert ops.equivalent(compile_formula(folded, atoms), compile_formula(plain, atoms)) is None
 
 
-def test_edits_of_a_conjunction_of_two_thousand_atoms():
+def _atom_names(parts: list[ast.Formula]) -> list[str]:
+    """The names of ``parts``, each of which must be an atom."""
+    names = []
+    for p in parts:
+        assert isinstance(p, ast.Atom), p
+        names.append(p.name)
+    return names
+
+
+def test_edits_of_a_conjunction_of_two_thousand_atoms() -> None:
     """A chain of 1 999 & is as deep: conjuncts, without and replace_with_true walk it
     without running out of frames (issue 14)."""
     names = [f"p{i}" for i in range(2_000)]
     formula = parse(" & ".join(names))
     parts = conjuncts(formula)
-    assert [p.name for p in parts] == names  # type: ignore[attr-defined]
+    assert _atom_names(parts) == names
     smaller = without(formula, ast.Atom("p7"))
-    assert [p.name for p in conjuncts(smaller)] == names[:7] + names[8:]  # type: ignore[attr-defined]
+    assert _atom_names(conjuncts(smaller)) == names[:7] + names[8:]
     replaced, count = replace_with_true(formula, ast.Atom("p1999"))
     assert count == 1
-    assert [p.name for p in conjuncts(replaced)] == names[:-1]  # type: ignore[attr-defined]
+    assert _atom_names(conjuncts(replaced)) == names[:-1]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import re
+from typing import Any
 
 import pytest
 from hypothesis import given, settings
@@ -26,8 +27,8 @@ def _regex_table_size(formula: str, monkeypatch: pytest.MonkeyPatch) -> int:
     engines: list[progression.Engine] = []
     init = progression.Engine.__init__
 
-    def recording_init(self: progression.Engine, *args: object, **kwargs: object) -> None:
-        init(self, *args, **kwargs)  # type: ignore[arg-type]
+    def recording_init(self: progression.Engine, *args: Any, **kwargs: Any) -> None:
+        init(self, *args, **kwargs)
         engines.append(self)
 
     monkeypatch.setattr(progression.Engine, "__init__", recording_init)
