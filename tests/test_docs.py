@@ -6,8 +6,10 @@ block that writes files writes them there; paths into the repository
 (``examples/...``) are read from the root. Pages whose blocks other tests run:
 docs/look.md (tests/cli/test_docs_look.py), docs/environments.md
 (tests/automata/test_minigrid.py), docs/runtime.md (tests/irl/test_reward_wrapper.py).
-A link from README.md or a page to another file of the repository must resolve, and
-the docs site with its API reference (mkdocs.yml, docs/api.md) builds in strict mode.
+A link from README.md or a page to another file of the repository must resolve, the
+docs site with its API reference (mkdocs.yml, docs/api.md) builds in strict mode, and
+the measured tables of README (transfer) and docs/experiments.md (Figs. 6 and 7) are
+their results files'.
 """
 
 from __future__ import annotations
@@ -79,10 +81,80 @@ def test_the_readme_transfer_table_is_the_results_file() -> None:
     for row, fam in zip(rows, families, strict=True):
         cells = [c.strip() for c in row.strip("|").split("|")]
         summary = fam["learners"]["todirl"]["summary"]
-        expected = (fam["expert"]["within_horizon"], summary["mean"]["within_horizon"])
-        expected += (summary["min"]["within_horizon"],)
+        expert = fam["expert"]["within_horizon"]
+        expected = (expert, summary["mean"]["within_horizon"], summary["min"]["within_horizon"])
         assert [float(c) for c in cells[1:4]] == [round(v, 3) for v in expected], row
         assert cells[4].startswith("yes") == summary["transfers"], row
+
+
+def _tables_after(page: str, heading: str) -> list[list[list[str]]]:
+    """The markdown tables of ``page``'s section that starts at ``heading``, as cells,
+    header first, without the rule line and without bold marks."""
+    text = (ROOT / page).read_text(encoding="utf-8").split(heading, 1)[1].split("\n###")[0]
+    tables: list[list[list[str]]] = [[]]
+    for line in text.splitlines():
+        if line.startswith("|"):
+            if "---" not in line:
+                tables[-1].append([c.strip().replace("**", "") for c in line.strip("|").split("|")])
+        elif tables[-1]:
+            tables.append([])
+    return [table for table in tables if table]
+
+
+def _cell(stat: dict) -> str:
+    """A results file's statistic as the tables print it (gridworld.experiments)."""
+    half = stat["ci95"]
+    return f"{stat['mean']:.3f}" + ("" if half is None else f" ± {half:.3f}")
+
+
+FIG6_ROWS = {  # docs/experiments.md's row label -> docs/results/fig6's method
+    "TODIRL (a reward head per DFA state, R(obs, q))": "TODIRL",
+    "memoryless IRL": "memoryless IRL",
+    "memory-based BC": "memory-based BC",
+    "TODIRL, one MLP R(obs, q)": "TODIRL, one MLP R(obs, q)",
+    "TODIRL, the seed's network R(obs, q, a)": "TODIRL, seed's R(obs, q, a)",
+}
+
+
+def test_the_fig6_table_is_the_results_file() -> None:
+    """docs/experiments.md's Fig. 6 numbers are docs/results/fig6/results.json's, and
+    the page names the commit the file records."""
+    import json
+
+    data = json.loads((ROOT / "docs/results/fig6/results.json").read_text(encoding="utf-8"))
+    header, expert, *rows = _tables_after("docs/experiments.md", "### Fig. 6")[0]
+    assert header[1:] == ["training L_φ", "test L_φ", "test success within 200 steps"]
+    ex = data["expert"]
+    within = _cell(ex["test_within_horizon"])
+    assert expert == ["expert", f"{ex['train']:.3f}", _cell(ex["test"]), within]
+    assert sorted(FIG6_ROWS[row[0]] for row in rows) == sorted(data["methods"])
+    for label, *cells in rows:
+        m = data["methods"][FIG6_ROWS[label]]
+        stats = (m["train_final"], m["test"], m["test_within_horizon"])
+        assert cells == [_cell(stat) for stat in stats], label
+    page = (ROOT / "docs/experiments.md").read_text(encoding="utf-8")
+    assert data["commit"] and "+dirty" not in data["commit"]
+    assert f"commit {data['commit'][:7]}" in page.split("### Fig. 6", 1)[1].split("###")[0]
+
+
+def test_the_fig7_table_is_the_results_file() -> None:
+    """docs/experiments.md's two Fig. 7 tables (L_φ, success within the horizon) are
+    docs/results/fig7/results.json's (rows "(a) complete DFA", ... name its variants),
+    and the page names its commit."""
+    import json
+
+    data = json.loads((ROOT / "docs/results/fig7/results.json").read_text(encoding="utf-8"))
+    tables = _tables_after("docs/experiments.md", "### Fig. 7")
+    assert len(tables) == 2  # L_φ, then success within the horizon
+    for (header, *rows), key in zip(tables, ["results", "results_within_horizon"], strict=True):
+        counts = [re.match(r"\d+", c).group() for c in header[1:]]  # type: ignore[union-attr]
+        assert counts == [str(n) for n in data["config"]["demo_counts"]]
+        assert [re.sub(r"^\([a-z]\) ", "", row[0]) for row in rows] == list(data[key])
+        for (label, *cells), by_n in zip(rows, data[key].values(), strict=True):
+            assert cells == [_cell(by_n[n]) for n in counts], (key, label)
+    page = (ROOT / "docs/experiments.md").read_text(encoding="utf-8")
+    assert data["commit"] and "+dirty" not in data["commit"]
+    assert f"commit {data['commit'][:7]}" in page.split("### Fig. 7", 1)[1].split("###")[0]
 
 
 @pytest.mark.slow
