@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable, Collection, Hashable
+from operator import itemgetter
 from typing import TYPE_CHECKING
 
 from automata._deep import deep
@@ -42,7 +43,7 @@ def reachable_states(dfa: DFA) -> list[int]:
     queue = deque(order)
     while queue:
         q = queue.popleft()
-        for _, t in sorted(dfa.edges[q], key=lambda e: e[1]):
+        for t in sorted([t for _, t in dfa.edges[q]]):
             if t not in seen:
                 seen.add(t)
                 order.append(t)
@@ -118,7 +119,7 @@ def refine(
     # Every state reads all letters into the whole set (the DFA is complete), so the
     # smaller initial block is the only splitter needed to start with.
     waiting = [min(range(len(members)), key=lambda b: len(members[b]))]
-    while waiting:
+    while waiting and len(members) < n:  # n blocks: every state its own, nothing to split
         into: dict[int, int] = {}
         for j in tuple(members[waiting.pop()]):
             for i, label in preds[j]:
@@ -229,22 +230,32 @@ def _quotient(
     order = [block[dfa.initial]]
     queue = deque(order)
     merged_edges: dict[int, dict[int, Guard]] = {}
+    discrete = len(representative) == len(states)  # every block one state
     while queue:
         b = queue.popleft()
         q = representative[b]
-        merged: dict[int, Guard] = {}
-        keys: dict[int, int] = {}
-        for (g, t), k in zip(dfa.edges[q], first_letters(q), strict=True):
-            tb = block[t]
-            old = merged.get(tb)
-            if old is None:
-                merged[tb] = g
-                keys[tb] = k
-            else:
-                merged[tb] = old | g
-                keys[tb] = min(keys[tb], k)
+        edges = dfa.edges[q]
+        merged = {block[t]: g for g, t in edges} if discrete else {}
+        if len(merged) == len(edges):  # one edge per target block: nothing to merge
+            # first letters of one state's edges differ (they are disjoint): no ties
+            successors = [
+                block[t] for _, (_, t) in sorted(zip(first_letters(q), edges, strict=True))
+            ]
+        else:
+            merged = {}
+            keys: dict[int, int] = {}
+            for (g, t), k in zip(edges, first_letters(q), strict=True):
+                tb = block[t]
+                old = merged.get(tb)
+                if old is None:
+                    merged[tb] = g
+                    keys[tb] = k
+                else:
+                    merged[tb] = old | g
+                    keys[tb] = min(keys[tb], k)
+            successors = sorted(merged, key=keys.__getitem__)
         merged_edges[b] = merged
-        for tb in sorted(merged, key=keys.__getitem__):
+        for tb in successors:
             if tb not in number:
                 number[tb] = len(order)
                 order.append(tb)
@@ -260,8 +271,9 @@ def _quotient(
         order.remove(trap)
         order.append(trap)
         number = {b: i for i, b in enumerate(order)}
+    second = itemgetter(1)
     edges = tuple(
-        tuple(sorted(((g, number[tb]) for tb, g in merged_edges[b].items()), key=lambda e: e[1]))
+        tuple(sorted([(g, number[tb]) for tb, g in merged_edges[b].items()], key=second))
         for b in order
     )
     accepting = frozenset(number[b] for b in accepting_blocks)

@@ -177,8 +177,11 @@ def _compile(
         by_target: list[tuple[int, Any]]  # (successor, letter index or guard)
         if exclusive:
             support = engine.state_support(formula_id)
-            by_target = _exclusive_successors(prog, formula_id, support)
-        else:
+            by_target = [
+                (canonical(r), letter)
+                for r, letter in _exclusive_successors(prog, formula_id, support)
+            ]
+        else:  # canonical results already, one part per result
             try:
                 by_target = engine.psym(formula_id)
             except TooManySuccessors:
@@ -190,7 +193,6 @@ def _compile(
                 ) from None
         out: list[tuple[Any, int]] = []
         for res, guard in by_target:
-            res = canonical(res)
             target = number.get(res)
             if target is None:
                 target = len(states)
@@ -203,13 +205,8 @@ def _compile(
                 number[res] = target
                 states.append(res)
             out.append((guard, target))
-        if exclusive:
+        if exclusive:  # letters with one successor: one edge
             out = _exclusive_guards(out, atom_guards)
-        elif len({t for _, t in out}) < len(out):  # two results, one canonical state
-            merged: dict[int, Guard] = {}
-            for edge_guard, target in out:
-                merged[target] = merged[target] | edge_guard if target in merged else edge_guard
-            out = [(g, t) for t, g in merged.items()]
         edges.append(tuple(out))
         q += 1
     accepting = frozenset(i for i, res in enumerate(states) if not res & 1)
@@ -316,6 +313,10 @@ class _Texts:
         self.leaves: dict[tuple[int, bool], str] = {}
         self.printed: ast.Printed = {}  # the leaves' ASTs share subtrees (Engine.to_ast)
         self.sizes: dict[int, tuple[object, int]] = {}  # their tree sizes (ast.tree_size)
+        # the covers of a state's BDD nodes share their products: each written, and its
+        # size counted, once
+        self.cube_texts: dict[Cube, str] = {}
+        self.cube_sizes: dict[Cube, int] = {}
 
     def state(self, res: int, alphabet: tuple[tuple[str, ...], bool] | None = None) -> str:
         """A state's residual: its BDD written as a short sum of products of leaves
@@ -328,19 +329,30 @@ class _Texts:
         cubes = _monotone_cover(self.engine, node, self.covers)
         if cubes is None or len(cubes) > 64:
             cubes = _isop_cover(self.engine, node)
-        size = sum(
-            ast.tree_size(self.engine.to_ast(leaf), self.sizes) for c in cubes for leaf, _ in c
-        )
+        size = sum([self.cube_size(c) for c in cubes])
         if size > DESCRIPTION_SIZE_LIMIT:  # (a?){1000}: a union of 1000 suffixes per state
             return f"(a residual of {size} operators and atoms, too long to show)"
         if alphabet is not None and 1 < len(cubes) <= 6:
             cubes = _drop_implied(cubes, self, alphabet)
-        return " | ".join(self.cube(c) for c in cubes)
+        return " | ".join([self.cube(c) for c in cubes])
 
     def cube(self, cube: Cube) -> str:
         """Leaves are atoms, unary or U/R/W nodes, which bind tighter than & and |: only
         a U/R/W leaf under ! needs parentheses."""
-        return " & ".join(self.literal(leaf, positive) for leaf, positive in cube) or "true"
+        text = self.cube_texts.get(cube)
+        if text is None:
+            text = " & ".join([self.literal(leaf, positive) for leaf, positive in cube]) or "true"
+            self.cube_texts[cube] = text
+        return text
+
+    def cube_size(self, cube: Cube) -> int:
+        """The operators and atoms of a product's leaves (``ast.tree_size``)."""
+        size = self.cube_sizes.get(cube)
+        if size is None:
+            to_ast, sizes = self.engine.to_ast, self.sizes
+            size = sum([ast.tree_size(to_ast(leaf), sizes) for leaf, _ in cube])
+            self.cube_sizes[cube] = size
+        return size
 
     def literal(self, leaf: int, positive: bool) -> str:
         text = self.leaves.get((leaf, positive))

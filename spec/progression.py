@@ -785,7 +785,8 @@ class Engine:
 
     def psym(self, u: int) -> list[tuple[int, Guard]]:
         """State BDD ``u``'s progression over all letters as (result, guard) pairs: guards
-        non-false, pairwise disjoint and covering every letter, one pair per result.
+        non-false, pairwise disjoint and covering every letter, one pair per result, each
+        result canonical (``canon``): the compiler numbers them as they are.
 
         Raises:
             TooManySuccessors: more than ``successor_limit`` results. Raised as soon as
@@ -793,7 +794,9 @@ class Engine:
                 ``F p0 & … & F p17`` the partition of ``F p1 & … & F p17``'s), not
                 after the 2^n of them.
         """
-        return [(r, guard_of(g)) for g, _, _, r in self._psym(u, bounds=True)]
+        # a partition has at most one part per letter over the atoms that u reads
+        bounds = 1 << self.state_support(u).bit_count() > self.successor_limit
+        return [(r, guard_of(g)) for g, _, _, r in self._psym(u, bounds)]
 
     def _psym(self, u: int, bounds: bool = False) -> Partition:
         """The partition of state BDD ``u``'s progression: ite(leaf, hi, lo) of the
@@ -878,8 +881,11 @@ class Engine:
         """Whether every result of ``branch``'s partition is one of its parent's: the
         leaf has a part with ``result`` (true: the parent goes on as its high branch,
         false: as its low one) over atoms that ``branch`` does not read, so that part
-        meets every part of the branch's partition and passes its result on as it is."""
+        meets every part of the branch's partition and passes its result on as it is.
+        (False at once where the branch reads too few atoms to have that many parts.)"""
         reads = self.state_support(branch)
+        if 1 << reads.bit_count() <= self.successor_limit:  # fewer letters than the limit
+            return False
         return any(r == result and not self._atoms_of(g) & reads for g, _, _, r in leaf)
 
     def _atoms_of(self, g: int) -> int:
