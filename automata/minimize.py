@@ -234,17 +234,15 @@ def _quotient(
     while queue:
         b = queue.popleft()
         q = representative[b]
-        edges = dfa.edges[q]
-        merged = {block[t]: g for g, t in edges} if discrete else {}
-        if len(merged) == len(edges):  # one edge per target block: nothing to merge
+        out = dfa.edges[q]
+        merged = {block[t]: g for g, t in out} if discrete else {}
+        if len(merged) == len(out):  # one edge per target block: nothing to merge
             # first letters of one state's edges differ (they are disjoint): no ties
-            successors = [
-                block[t] for _, (_, t) in sorted(zip(first_letters(q), edges, strict=True))
-            ]
+            successors = [block[t] for _, (_, t) in sorted(zip(first_letters(q), out, strict=True))]
         else:
             merged = {}
             keys: dict[int, int] = {}
-            for (g, t), k in zip(edges, first_letters(q), strict=True):
+            for (g, t), k in zip(out, first_letters(q), strict=True):
                 tb = block[t]
                 old = merged.get(tb)
                 if old is None:
