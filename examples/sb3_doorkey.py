@@ -71,6 +71,7 @@ class Options:
     form: str = "progress"  # how the learned reward is paid: "progress" or "reward" (see below)
     scale: float = -1.0  # learned reward x scale; -1: 1 / (spread of Φ on the training layout)
     potential: str = "stage"  # shaping of the learned reward: "stage" (irl.shaping) or "none"
+    compare: str = ""  # results.json files, comma-separated: plot them together, train nothing
     out: str = "out/sb3_doorkey"
 
 
@@ -317,7 +318,44 @@ def stages_reached(
     return [float(np.mean([r >= k for r in rank])) if rank else float("nan") for k in (1, 2, 3)]
 
 
+def arm_name(reward: str, options: dict[str, Any]) -> str:
+    """A PPO arm's name in plots, from a run's options (files written before the stage
+    potential existed have no ``potential``: they ran without one)."""
+    if reward != "learned":
+        return f"{reward} reward"
+    shaped = ", stage potential" if options.get("potential", "none") == "stage" else ""
+    return f"learned reward, {options['form']} form{shaped}"
+
+
 def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
+    """success.png: each arm's mean success against steps, every seed thin."""
+    arms = {arm_name(r, dataclasses.asdict(opts)): runs for r, runs in results["runs"].items()}
+    title = (f"PPO on DoorKey-{opts.size} (reward learned on DoorKey-{opts.train_size}, "
+             f"layout {opts.train_seed})")  # fmt: skip
+    draw(arms, opts.steps, title, path)
+
+
+def compare(paths: list[str], out: Path) -> None:
+    """comparison.png in ``out``: the arms of several ``results.json`` files in one plot
+    (``--compare a/results.json,b/results.json``; all must have run the same ``--steps``)."""
+    arms: dict[str, list[dict[str, Any]]] = {}
+    steps, sizes = set(), set()
+    for name in paths:
+        data = json.loads(Path(name).read_text(encoding="utf-8"))
+        options = data["options"]
+        steps.add(int(options["steps"]))
+        sizes.add((int(options["size"]), int(options["train_size"])))
+        for reward, runs in data["runs"].items():
+            arms[f"{arm_name(reward, options)} [{Path(name).parent.name}]"] = runs
+    if len(steps) != 1 or len(sizes) != 1:
+        raise SystemExit(f"--compare needs runs of one --steps and size; got {steps}, {sizes}")
+    ((size, train_size),) = sizes
+    title = f"PPO on DoorKey-{size} (rewards learned on DoorKey-{train_size})"
+    draw(arms, steps.pop(), title, out / "comparison.png")
+    print(f"wrote {out / 'comparison.png'}")
+
+
+def draw(arms: dict[str, list[dict[str, Any]]], steps: int, title: str, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -326,31 +364,29 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
     from automata.atomic import atomic_writer
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    centres = (np.arange(8) + 0.5) * opts.steps / 8
-    for reward, runs in results["runs"].items():
+    centres = (np.arange(8) + 0.5) * steps / 8
+    for name, runs in arms.items():
         curves = np.array([run["curve"] for run in runs])
         with warnings.catch_warnings():  # a step range where no run finished an episode
             warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(curves, axis=0)
-        name = f"{reward} reward"
-        if reward == "learned":
-            shaped = ", stage potential" if opts.potential == "stage" else ""
-            name = f"learned reward, {opts.form} form{shaped}"
         (line,) = ax.plot(centres, mean, marker="o", label=f"{name} ({len(runs)} seeds)")
         for curve in curves:  # each seed, thin
             ax.plot(centres, curve, color=line.get_color(), alpha=0.25, linewidth=0.8)
     ax.set_xlabel("environment steps")
     ax.set_ylabel("success rate of finished episodes")
-    ax.set_title(f"PPO on DoorKey-{opts.size} (reward learned on DoorKey-{opts.train_size}, "
-                 f"layout {opts.train_seed})")  # fmt: skip
+    ax.set_title(title, fontsize=9)
     ax.set_ylim(-0.05, 1.05)
-    ax.legend()
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15))
     with atomic_writer(path) as handle:
         fig.savefig(handle, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
 def main(opts: Options) -> dict[str, Any]:
+    if opts.compare:
+        compare([p.strip() for p in opts.compare.split(",")], Path(opts.out))
+        return {}
     import_rl()
     import torch
 

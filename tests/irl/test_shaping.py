@@ -269,3 +269,29 @@ def test_doorkey_potential_rises_with_progress_where_the_levels_do_not() -> None
     psi = stage_potential(engine, prod, demos).values[order]
     assert psi[0] < psi[1] < psi[2]
     assert min(np.diff(psi)) > 1.0  # steps a learner can see, in reward units
+
+
+def test_shaping_leaves_every_policys_advantages_alone(fitted) -> None:
+    """For any policy π (here a random one), Q^π_Ψ = Q^π − Ψ(x) and V^π_Ψ = V^π − Ψ(x):
+    the advantages a policy-gradient learner estimates are the unshaped ones once its
+    critic has learnt the offset −Ψ(q) (docs/runtime.md, "stable-baselines3")."""
+    engine, prod, demos = fitted
+    r, term = engine.reward(prod), engine.terminal_reward(prod)
+    psi = np.asarray(stage_potential(engine, prod, demos).values)
+    pi = np.random.default_rng(4).dirichlet(np.ones(prod.num_actions), size=prod.num_states)
+    p, live = dense(prod), ~prod.absorbing
+
+    def evaluate(reward: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        chain = np.einsum("xa,xay->xy", pi, p)
+        chain[~live] = 0.0  # absorbing: worth their terminal reward, no further steps
+        rhs = np.where(live, (pi * reward).sum(axis=1), term)
+        v = np.linalg.solve(np.eye(prod.num_states) - GAMMA * chain, rhs)
+        return reward + GAMMA * p @ v, v
+
+    q, v = evaluate(r)
+    q_s, v_s = evaluate(shaped_reward(prod, r, psi))
+    on_state = np.where(live, psi[prod.states[:, 1]], 0.0)
+    assert np.allclose(v_s, v - on_state, atol=1e-9)
+    advantage, advantage_s = q - v[:, None], q_s - v_s[:, None]
+    assert np.allclose(advantage_s[live], advantage[live], atol=1e-9)
+    assert not np.allclose(shaped_reward(prod, r, psi)[live], r[live])  # the rewards differ
