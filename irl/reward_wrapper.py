@@ -183,9 +183,11 @@ class LearnedReward:
             out = self.model(x).reshape(-1)
         return out.to(torch.float64).cpu().numpy()
 
-    def potential(self, table: DFATable, features: np.ndarray, q: np.ndarray) -> np.ndarray:
+    def progress_potential(
+        self, table: DFATable, features: np.ndarray, q: np.ndarray
+    ) -> np.ndarray:
         """Φ(x) of the progress form (module docstring), ``(B,)``: R_θ(x) / (1 − γ) on live
-        x, R_θ^term(x) on absorbing x.
+        x, R_θ^term(x) on absorbing x (not the stage potential Ψ of ``potential=``).
 
         Raises:
             ValueError: the model reads the action (its reward is not one of the state).
@@ -210,7 +212,7 @@ class LearnedReward:
         """``r'_t = γ (Φ(x_{t+1}) − Φ(x_t))`` of a batch of transitions, ``(B,)``; 0 on
         those that leave an absorbing state."""
         q = np.asarray(q, dtype=np.int64).reshape(-1)
-        both = self.potential(
+        both = self.progress_potential(
             table,
             np.concatenate([np.asarray(features), np.asarray(next_features)]).reshape(
                 2 * q.size, -1
