@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import shlex
-import subprocess
 import sys
 from dataclasses import replace
 
@@ -124,7 +123,10 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     assert seed_input.policy(new).shape == (new.num_states, 4)
 
 
-def test_fig7_tiny(tmp_path) -> None:
+def test_fig7_tiny(tmp_path, monkeypatch) -> None:
+    import gridworld.experiments
+
+    monkeypatch.setattr(gridworld.experiments, "source_commit", lambda: "0123abc+dirty")
     config = Fig7Config.make(
         seeds=1, demo_counts=(4, 8), test_grids=1, iterations=3, progress=False, inferred=False
     )  # the inferred row: tests/gridworld/test_fig7_inferred.py
@@ -139,12 +141,12 @@ def test_fig7_tiny(tmp_path) -> None:
             assert len(stat["values"]) == 1
             assert stat["mean"] == pytest.approx(np.mean(stat["values"]))
     assert set(result.data["results_within_horizon"]) == set(results)
-    head = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True)
-    if head.returncode == 0:  # the run records the commit it ran at, in both files
-        assert result.data["commit"].removesuffix("+dirty") == head.stdout.strip()
-        assert f"Commit `{result.data['commit']}`" in (tmp_path / "results.md").read_text()
-    assert result.data["command"] == shlex.join(sys.argv)
-    assert json.loads((tmp_path / "results.json").read_text())["command"] == shlex.join(sys.argv)
+    # the run records where it came from (automata.provenance, tested on its own), in both
+    # files: the commit looked up when it started, and the command line
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["commit"] == result.data["commit"] == "0123abc+dirty"
+    assert saved["command"] == result.data["command"] == shlex.join(sys.argv)
+    assert "Commit `0123abc+dirty`, command `" in (tmp_path / "results.md").read_text()
 
 
 def test_cli_fig7_no_inferred_leaves_the_inferred_row_out(tmp_path, monkeypatch) -> None:
