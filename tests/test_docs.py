@@ -147,7 +147,11 @@ def test_the_fig7_table_is_the_results_file() -> None:
     tables = _tables_after("docs/experiments.md", "### Fig. 7")
     assert len(tables) == 2  # L_φ, then success within the horizon
     for (header, *rows), key in zip(tables, ["results", "results_within_horizon"], strict=True):
-        counts = [re.match(r"\d+", c).group() for c in header[1:]]  # type: ignore[union-attr]
+        counts = []
+        for column in header[1:]:
+            count = re.match(r"\d+", column)
+            assert count, column  # each column is headed by a number of demonstrations
+            counts.append(count.group())
         assert counts == [str(n) for n in data["config"]["demo_counts"]]
         assert [re.sub(r"^\([a-z]\) ", "", row[0]) for row in rows] == list(data[key])
         for (label, *cells), by_n in zip(rows, data[key].values(), strict=True):
