@@ -201,6 +201,7 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     from automata.wrappers import TaskVectorEnv, TaskWrapper
     from irl import TODIRL, sample_demonstrations
     from irl.reward_wrapper import RewardWrapper, VectorRewardWrapper
+    from irl.shaping import stage_potential
 
     desc = ["SFFF", "FHFH", "FFFH", "HFFG"]
     cells = "".join(desc)
@@ -247,6 +248,13 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
             "+ RewardWrapper, TODIRL's default (a level per q)": RewardWrapper(
                 task_lake(), levels, features=features
             ),
+            "+ RewardWrapper, the default, progress + Ψ": RewardWrapper(
+                task_lake(),
+                levels,
+                features=features,
+                form="progress",
+                potential=stage_potential(levels, prod, demos),
+            ),
         },
         actions,
         repeats,
@@ -254,7 +262,8 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     _row("FrozenLake 4x4 step", single["FrozenLake 4x4 step"])
     _row("+ TaskWrapper", single["+ TaskWrapper"], single["FrozenLake 4x4 step"])
     for name in ("+ RewardWrapper (one row per step, CPU)",
-                 "+ RewardWrapper, TODIRL's default (a level per q)"):  # fmt: skip
+                 "+ RewardWrapper, TODIRL's default (a level per q)",
+                 "+ RewardWrapper, the default, progress + Ψ"):  # fmt: skip
         _row(name, single[name], single["+ TaskWrapper"])
     vsteps = max(steps // VECTOR, 10)
     vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]
