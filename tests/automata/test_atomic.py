@@ -82,6 +82,7 @@ def _save_again(kind: str, target: Path) -> None:
         assert load_checkpoint(target, kind="TODIRL")[0] == {"a": 1}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", sorted(SAVES))
 def test_a_save_killed_midway_is_cleaned_up_by_the_next(tmp_path, kind):
     target = tmp_path / "out.npz"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import gc
 import itertools
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -69,6 +70,7 @@ def build(m: BDD, f: tuple) -> tuple[int, int]:
     raise AssertionError(f)
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None)
 @given(st.lists(formulas, min_size=1, max_size=5))
 def test_operations_match_truth_tables_and_nodes_are_canonical(fs: list[tuple]) -> None:
@@ -86,6 +88,7 @@ def test_operations_match_truth_tables_and_nodes_are_canonical(fs: list[tuple]) 
     assert all(m.lo[u] < u and m.hi[u] < u for u in range(2, len(m)))
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(st.lists(formulas, min_size=2, max_size=6), st.data())
 def test_compact_keeps_exactly_the_roots_functions(fs: list[tuple], data: st.DataObject) -> None:
@@ -128,6 +131,7 @@ def test_deep_chain_compacts_iteratively() -> None:
     assert len(m) == 5002 and len(old_vars) == 5000 and node_map[u] == 5001
 
 
+@pytest.mark.slow
 def test_compiling_many_tasks_keeps_the_guard_manager_bounded(monkeypatch) -> None:
     """Tasks over ever new atoms, dropped after use: the process-wide manager is
     compacted at the start of a compilation once it has doubled, so it stays within

@@ -507,6 +507,7 @@ def test_enumerate_env_finds_the_reachable_part_of_any_table(case) -> None:
             assert P[i, a, want] == 1.0
 
 
+@pytest.mark.slow
 def test_enumerate_env_agrees_with_the_p_table_on_frozenlake() -> None:
     # FrozenLake's step samples from P with env.np_random even when P is deterministic:
     # refused by default, exact with one sample per (s, a) when it is deterministic

@@ -144,6 +144,7 @@ def brute_disagreements(
     return found
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(data=st.data(), exclusive=st.booleans(), absorbing=st.booleans())
 def test_agrees_with_enumerating_every_run(

@@ -475,6 +475,7 @@ def test_deeply_parenthesised_guards_within_the_limit_read():
     assert g is Guard.atom("a")
 
 
+@pytest.mark.slow
 def test_the_guard_tokenizer_is_linear():
     resolve = {"a": Guard.atom("a")}.__getitem__
     short, long = "a | " * 10_000 + "a", "a | " * 80_000 + "a"

@@ -177,6 +177,7 @@ def test_guards_have_no_truth_value_and_are_immutable():
 # ----------------------------------------------------------------------------- many atoms
 
 
+@pytest.mark.slow
 def test_guards_over_fifteen_hundred_atoms_do_not_run_out_of_frames():
     """A BDD path has a variable per atom: the operations recurse 1 500 deep, past
     Python's default limit, and are retried on a deep stack (issue 14)."""

@@ -249,18 +249,21 @@ SPARSE_BASE = {
 }
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.data())
 def test_fuzz_from_dense(data):
     _fuzz(FiniteMDP.from_dense, DENSE_BASE, data)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.data())
 def test_fuzz_from_sparse(data):
     _fuzz(FiniteMDP.from_sparse, SPARSE_BASE, data)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.data())
 def test_fuzz_the_dataclass(data):
@@ -279,6 +282,7 @@ def test_fuzz_the_dataclass(data):
     _fuzz(FiniteMDP, base, data)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(st.data())
 def test_fuzz_from_successors(data):

@@ -110,6 +110,7 @@ def test_every_truncation_is_a_located_error(tmp_path, saved):
     assert _same(FiniteMDP.load(path), mdp)
 
 
+@pytest.mark.slow
 def test_bit_flips_are_refused_or_change_nothing(tmp_path, saved):
     mdp, data = saved
     path = tmp_path / "flip.npz"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import random
 
+import pytest
 from hypothesis import given, settings
 
 from automata.dfa import DFA
@@ -32,6 +33,7 @@ def naive_equivalent_pairs(dfa: DFA) -> set[tuple[int, int]]:
     return {(p, q) for p in range(n) for q in range(p + 1, n) if sig[p] == sig[q]}
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(dfas(atoms=("a", "b"), max_states=5, any_initial=True))
 def test_minimize_keeps_the_language_and_leaves_no_equivalent_states(dfa):
@@ -103,6 +105,7 @@ def residual_classes(dfa: DFA, states: list[int]) -> list[list[int]]:
     return sorted(sorted(g) for g in groups.values())
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(dfas(atoms=("a", "b"), max_states=6, any_initial=True))
 def test_refinement_finds_exactly_the_equivalence_classes(dfa):

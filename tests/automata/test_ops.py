@@ -130,6 +130,7 @@ def test_shortest_accepted_and_is_empty(a: DFA) -> None:
         assert len(trace) == min(len(t) for t in accepted)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(pair=pairs)
 def test_includes_is_language_inclusion_of_the_second_in_the_first(pair: tuple[DFA, DFA]) -> None:

@@ -111,6 +111,7 @@ def check_runs(task, text, rng, *, as_string: bool, success=1.0, failure=0.0) ->
     return decided
 
 
+@pytest.mark.slow
 @settings(max_examples=24, deadline=None)
 @given(formula=st.sampled_from(FORMULAS), exclusive=st.booleans(), seed=st.integers(0, 10**6))
 def test_reader_gets_the_same_machine(formula: str, exclusive: bool, seed: int) -> None:

@@ -62,6 +62,7 @@ def _one_line_error(code: int, err: str) -> str:
     return lines[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name",
     [
@@ -89,6 +90,7 @@ def test_bad_files_in_compile_check_and_equiv(tmp_path, name):
         _one_line_error(*_run(*args))
 
 
+@pytest.mark.slow
 def test_a_parenthesised_formula_within_the_limits_compiles(tmp_path):
     path = tmp_path / "ok.task"
     path.write_text(HOSTILE["parens.task"])

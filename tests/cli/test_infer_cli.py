@@ -37,6 +37,7 @@ def run(task_file: Path, files: dict[str, Path], *extra: str, mdp: str = "mdp") 
     return CliRunner().invoke(main, args)
 
 
+@pytest.mark.slow
 def test_prints_the_ranked_clauses_and_writes_a_new_file(
     tmp_path: Path, files: dict[str, Path]
 ) -> None:
@@ -60,6 +61,7 @@ def test_prints_the_ranked_clauses_and_writes_a_new_file(
     assert again.exit_code == 2 and "exists" in again.output
 
 
+@pytest.mark.slow
 def test_append_keeps_the_users_text_and_refuses_a_second_time(
     tmp_path: Path, files: dict[str, Path]
 ) -> None:

@@ -123,6 +123,7 @@ def test_saved_todirl_applies_to_a_new_grid(fig6_run) -> None:
     assert seed_input.policy(new).shape == (new.num_states, 4)
 
 
+@pytest.mark.slow
 def test_fig7_tiny(tmp_path, monkeypatch) -> None:
     import gridworld.experiments
 

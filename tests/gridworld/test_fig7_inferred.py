@@ -25,6 +25,7 @@ def test_fig7_gains_the_row_and_it_learns_on_the_inferred_task(tmp_path) -> None
     assert f"| {INFERRED} |" in result.markdown and "`G !OB` × 1" in result.markdown
 
 
+@pytest.mark.slow
 def test_without_the_row_fig7_has_its_three_rows_only(tmp_path) -> None:
     """``inferred=False`` runs Fig. 7 as before the row (tests/gridworld/test_experiments.py)."""
     config = Fig7Config.make(

@@ -48,6 +48,7 @@ def test_random_test_grids(seed: int) -> None:
     np.testing.assert_array_equal(grid.colours, random_test_grid(seed).colours)
 
 
+@pytest.mark.slow
 def test_random_grids_differ_between_seeds() -> None:
     layouts = {
         tuple(random_test_grid(s).cells(Category.O1))

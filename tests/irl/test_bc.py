@@ -34,6 +34,7 @@ def test_network_shape_follows_the_seed():
     assert net(torch.zeros(7, 45), torch.zeros(7, 5)).shape == (7, 4)
 
 
+@pytest.mark.slow
 def test_fit_lowers_the_loss_and_imitates(data):
     prod, demos, expert = data
     bc = BehaviourCloning(seed=0, eval_every=5, progress=False)

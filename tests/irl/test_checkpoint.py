@@ -314,6 +314,7 @@ def test_save_removes_what_interrupted_saves_of_its_target_left(tmp_path, fitted
     )
 
 
+@pytest.mark.slow
 def test_a_save_killed_midway_is_cleaned_up_by_the_next(tmp_path, fitted):
     import signal
     import subprocess

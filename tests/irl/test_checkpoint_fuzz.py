@@ -40,6 +40,7 @@ def saved(tmp_path_factory):
     return prod, load_checkpoint(path, kind="TODIRL")
 
 
+@pytest.mark.slow
 def test_garbage_in_any_configuration_field_is_a_checkpoint_error(tmp_path, saved):
     prod, (config, state) = saved
     target = tmp_path / "garbage.pt"

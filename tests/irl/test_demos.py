@@ -367,6 +367,7 @@ DEMO_GARBAGE = st.one_of(
 )
 
 
+@pytest.mark.slow
 @settings(max_examples=300, derandomize=True, deadline=None)
 @given(data=st.data())
 def test_fuzz_demonstrations_construction_raises_only_demonstrations_error(data) -> None:

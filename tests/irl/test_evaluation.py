@@ -245,6 +245,7 @@ def test_policy_chain_mixes_rows_and_keeps_absorbing_loops() -> None:
     assert chain[x23, x23] == 1.0  # absorbing rows stay self-loops
 
 
+@pytest.mark.slow
 def test_frozenlake_task_file_policy_simulated_in_gymnasium() -> None:
     """End to end: Gymnasium's own simulator agrees with L_phi of a policy on the product."""
     gym = pytest.importorskip("gymnasium")

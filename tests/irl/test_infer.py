@@ -74,6 +74,7 @@ def demos(mdp: FiniteMDP) -> Demonstrations:
     return expert(mdp, task("F goal & G !bad"), 20)
 
 
+@pytest.mark.slow
 def test_the_left_out_safety_clause_comes_back(mdp: FiniteMDP, demos: Demonstrations) -> None:
     given, truth = task("F goal"), task("F goal & G !bad")
     found = infer_clauses(mdp, given, demos, max_clauses=2)
@@ -94,11 +95,13 @@ def test_the_left_out_safety_clause_comes_back(mdp: FiniteMDP, demos: Demonstrat
     assert not any(r.evidence.only_absence for r in found)
 
 
+@pytest.mark.slow
 def test_plain_state_trajectories_say_the_same(mdp: FiniteMDP, demos: Demonstrations) -> None:
     found = infer_clauses(mdp, task("F goal"), list(demos.mdp_states), max_clauses=1)
     assert found and equivalent_on(mdp, found[0].task, task("F goal & G !bad")) is None
 
 
+@pytest.mark.slow
 def test_a_run_of_one_state_is_scored_like_the_others(
     mdp: FiniteMDP, demos: Demonstrations
 ) -> None:
@@ -249,6 +252,7 @@ def reference_broken(
     return broken
 
 
+@pytest.mark.slow
 @settings(max_examples=8, deadline=None)
 @given(
     cells=st.lists(st.integers(0, 8), min_size=2, max_size=2, unique=True).filter(
@@ -356,6 +360,7 @@ def test_a_conjunction_enters_the_beam_under_every_parent_it_beats() -> None:
     assert len(found) == len(set(found))
 
 
+@pytest.mark.slow
 def test_score_clauses_gives_the_search_s_numbers_and_its_drops(
     mdp: FiniteMDP, demos: Demonstrations
 ) -> None:

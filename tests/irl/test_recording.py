@@ -59,6 +59,7 @@ def greedy(prod, state_of_cell=lambda cell: cell):
     return policy
 
 
+@pytest.mark.slow
 def test_recorded_q_is_the_dfa_run_on_the_trace() -> None:
     labels = labels_of(LAKE)
     mdp = from_gymnasium(gym.make("FrozenLake-v1", desc=LAKE), labels=lambda s: labels[s])

@@ -248,6 +248,7 @@ def test_relabel_under_every_dfa_state(fitted) -> None:
             k += 1
 
 
+@pytest.mark.slow
 def test_exported_reward_loads_without_todirl(fitted, tmp_path) -> None:
     """The TorchScript file is evaluated in a fresh process that never imports irl; it
     carries the shaping potential and γ."""

@@ -20,6 +20,7 @@ FAST = settings(deadline=None, suppress_health_check=[HealthCheck.too_slow])
 # ----------------------------------------------------------------------------- vs. holds
 
 
+@pytest.mark.slow
 @settings(FAST, max_examples=250)
 @given(formulas(), st.lists(traces(), min_size=8, max_size=8))
 def test_dfa_agrees_with_holds(formula, trace_list):
@@ -28,6 +29,7 @@ def test_dfa_agrees_with_holds(formula, trace_list):
         assert task.dfa.accepts(trace) == holds(formula, trace), (ast.to_string(formula), trace)
 
 
+@pytest.mark.slow
 @settings(FAST, max_examples=250)
 @given(formulas(), st.lists(traces(exclusive=True), min_size=8, max_size=8))
 def test_exclusive_dfa_agrees_with_holds(formula, trace_list):
@@ -36,6 +38,7 @@ def test_exclusive_dfa_agrees_with_holds(formula, trace_list):
         assert task.dfa.accepts(trace) == holds(formula, trace), (ast.to_string(formula), trace)
 
 
+@pytest.mark.slow
 def test_the_generated_formulas_reach_depth_six_and_every_operator() -> None:
     from tests.spec.strategies import depth
 
@@ -124,6 +127,7 @@ def test_compiled_dfas_are_minimal_reachable_and_start_non_accepting(formula, ex
     assert _moore_classes(dfa) == dfa.num_states
 
 
+@pytest.mark.slow
 def test_no_two_states_accept_the_same_short_traces():
     """Brute force on a handful of formulas: every pair of states is told apart by a
     trace of length < n (enough for an n-state DFA, n ≤ 6 here)."""

@@ -147,6 +147,7 @@ def _subtrees(node: object) -> list[ast.Formula]:
     return found
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_folding_keeps_the_language_of_plain_substitution(data: st.DataObject) -> None:

@@ -110,6 +110,7 @@ def _readers() -> dict[str, tuple[Callable[[str], object], str]]:
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("reader", ["task file", "formula", "json", "hoa"])
 def test_hostile_inputs_end_in_a_result_or_a_todirl_error(reader):
     read, valid = _readers()[reader]
@@ -137,6 +138,7 @@ def test_json_documents_of_the_wrong_shape_are_format_errors():
         assert _outcome(formats.from_json, json.dumps(mutated)) == "error", (key, mutated[key])
 
 
+@pytest.mark.slow
 def test_documented_repetitions_of_any_body_compile_and_count():
     # bounds up to 1000 over bodies that match ε or not: each compiles (within the CPU
     # bound) and accepts O1^n exactly when n is a sum of low..high lengths the body

@@ -140,6 +140,7 @@ def test_a_long_formula_in_a_file_is_refused_before_parsing(monkeypatch):
     assert let_info.value.line == 1
 
 
+@pytest.mark.slow
 def test_statements_are_measured_one_by_one_comments_and_strings_aside():
     # many statements, a long comment inside one, keywords inside strings and comments:
     # together far over the limit, each under it
@@ -342,6 +343,7 @@ def _expanded(formula: ast.Formula, successor: int | None, limit: int) -> int | 
         return None
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None)
 @given(formulas(), st.integers(min_value=1, max_value=6))
 def test_a_state_raises_too_many_successors_iff_it_has_more_than_the_limit(

@@ -122,6 +122,7 @@ def test_precedence_and_synonyms(text, tree):
     assert parse(text) == tree
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(formulas())
 def test_printing_round_trips(formula):
@@ -362,6 +363,7 @@ def test_random_strings_raise_only_spec_errors(text):
     _outcome(lambda t: spec.compile(t, max_states=500), text)
 
 
+@pytest.mark.slow
 @settings(max_examples=400, deadline=None)
 @given(st.lists(st.sampled_from(TOKENS), max_size=14))
 def test_random_token_soup_raises_only_spec_errors(tokens):

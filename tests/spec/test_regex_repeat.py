@@ -80,6 +80,7 @@ _BODIES = st.recursive(
 _WORDS = ["".join(w) for n in range(1, 6) for w in itertools.product("0123", repeat=n)]
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::spec.diagnostics.TrivialTaskWarning")  # {(false){1,1}}
 @settings(max_examples=120, deadline=None)
 @given(_BODIES, st.tuples(st.integers(0, 4), st.integers(0, 4)).map(sorted))

@@ -344,6 +344,7 @@ def trees(syntax: str) -> st.SearchStrategy[Tree]:
 SHORT_TRACES = list(traces(("a", "b", "c"), max_len=2))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("syntax", ["todirl", "spot", "ltlf2dfa"])
 def test_printing_minimally_in_a_tools_style_and_reading_back_keeps_the_meaning(syntax):
     printer = PRINTERS[syntax]
