@@ -124,7 +124,7 @@ def test_each_fallback_rule(fitted) -> None:
     engine, prod, _ = fitted
     v, pi = reference_soft(engine, prod)
     # demonstrations that never pick the key up: stage 1 falls back to the policy
-    stay = Demonstrations([np.array([0, 3, 6])], [np.array([0, 0, 0])], [np.array([1, 1])])
+    stay = Demonstrations((np.array([0, 3, 6]),), (np.array([0, 0, 0]),), (np.array([1, 1]),))
     mixed = stage_potential(engine, prod, stay)
     assert mixed.sources[:2] == ("demonstrations", "policy")
     x = [prod.index_of(0, 0), prod.index_of(3, 0)]
@@ -148,7 +148,7 @@ def test_each_fallback_rule(fitted) -> None:
 def test_several_products_pool_their_weights(fitted) -> None:
     engine, prod, demos = fitted
     bare = lake_product(key=None)
-    bare_demos = Demonstrations([np.array([0, 1, 2])], [np.array([0, 0, 0])], [np.array([2, 2])])
+    bare_demos = Demonstrations((np.array([0, 1, 2]),), (np.array([0, 0, 0]),), (np.array([2, 2]),))
     pooled = stage_potential(engine, [(prod, demos), (bare, bare_demos)])
     v, _ = reference_soft(engine, prod)
     v_bare, _ = reference_soft(engine, bare)
@@ -195,10 +195,12 @@ def test_shaped_return_of_every_path_telescopes(fitted) -> None:
     potential = stage_potential(engine, prod, demos)
     p = prod.transitions
     a_count = prod.num_actions
-    paths = [[prod.index_of(0, 0)]]
+    start = prod.index_of(0, 0)
+    assert start is not None
+    paths = [[start]]
     checked = ended = 0
     for _ in range(4):
-        longer = []
+        longer: list[list[int]] = []
         for path in paths:
             x = path[-1]
             if prod.absorbing[x]:
@@ -233,7 +235,7 @@ def test_potential_values_are_checked_and_round_trip(fitted) -> None:
     with pytest.raises(ValueError, match="keys"):
         StagePotential.from_json({"values": [0.0]})
     with pytest.raises(ValueError, match="weights must be"):
-        stage_potential(engine, prod, demos, weights="expert")
+        stage_potential(engine, prod, demos, weights="expert")  # type: ignore[arg-type]  # on purpose
     with pytest.raises(ValueError, match="no demonstrations"):
         stage_potential(engine, prod)
     with pytest.raises(ValueError, match="read-only"):
