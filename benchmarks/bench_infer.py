@@ -15,6 +15,10 @@ Recovery (``--only recovery``): ``--cases`` random cases (:func:`random_case`): 
 random grid (seed 20 000 + i, not a test grid of Figs. 6 and 7), a random strict
 order of 2 or 3 objects with "never OB", the safety clause or the ordering
 dropped; 20 and 50 demonstrations of the β = 3 stage-cost expert of the true task.
+Where the top refinement is not right, the line adds the demonstrations' evidence for
+the true task over it under an exact model of the demonstrator (the log-likelihood
+ratio of the stage-cost experts of the two tasks, :func:`_expert_log_likelihood`): what
+any score could find in them, against the prior's charge for the missing clauses.
 
 DoorKey (``--only doorkey``): ``--layouts`` MiniGrid DoorKey-8x8 layouts built as
 the transfer suite builds them; from the suite's task, is "do not go near the door
@@ -287,6 +291,12 @@ def recovery(cases: int, counts: tuple[int, ...] = (20, 50)) -> None:
             found, secs = _infer(mdp, tasks["given"], demos)
             verdict = _verdict(mdp, found, targets, lenient)
             key = verdict.split()[0] if found else "NOTHING"
+            if key != "RIGHT":  # how much the demonstrations say for the truth over the answer
+                answer = found[0].task if found else tasks["given"]
+                exact = _expert_log_likelihood(mdp, tasks["truth"], demos) - (
+                    _expert_log_likelihood(mdp, answer, demos)
+                )
+                verdict += f"  exact-model evidence for the truth over it: {exact:.1f}"
             counter = tally.setdefault((n, case["dropped"]), {})
             counter[key] = counter.get(key, 0) + 1
             order = "<".join(case["order"])
@@ -353,6 +363,13 @@ def doorkey(layouts: int, counts: tuple[int, ...] = (20, 50)) -> None:
             found, secs = _infer(mdp, tasks["given"], demos)
             verdict = _verdict(mdp, found, [tasks["truth"]])
             key = verdict.split()[0] if found else "NOTHING"
+            if key != "RIGHT":
+                exact = _expert_log_likelihood(mdp, tasks["truth"], demos, 5.0) - (
+                    _expert_log_likelihood(
+                        mdp, found[0].task if found else tasks["given"], demos, 5.0
+                    )
+                )
+                verdict += f"  exact-model evidence for the truth over it: {exact:.1f}"
             tally[n][key] = tally[n].get(key, 0) + 1
             print(
                 f"{seed:>18}  {mdp.num_states:>6}  {n:>5} {secs:6.1f}  {verdict}"

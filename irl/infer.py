@@ -778,8 +778,10 @@ class _Judge:
         """``(key, bound, payload)`` of ``parent & clause``, or ``None`` when it is dropped.
 
         Dropped: the parent implies the clause, or more than ``tolerance`` of the
-        demonstrations break the conjunction. ``bound``: its log-likelihood at the
-        parent's β (a lower bound of its fitted one).
+        demonstrations break the conjunction. ``bound``: a lower bound of its score, the
+        log-likelihood at the parent's β (a lower bound of the fitted one) less the
+        prior's charge. Ranking by the likelihood alone would let clauses that explain
+        the demonstrations as well as a shorter one, at a higher charge, crowd it out.
         """
         import automata
 
@@ -791,8 +793,10 @@ class _Judge:
             return None
         reading = dataclasses.replace(self.task, dfa=dfa)
         product = automata.product(self.mdp, reading)
-        bound = self.scorer.fit(product, dfa, beta=parent.fit.beta)
-        return (dfa.edges, dfa.accepting), bound.log_likelihood, (dfa, reading, product, broken)
+        fit = self.scorer.fit(product, dfa, beta=parent.fit.beta)
+        charge = prior_charge((*parent.clauses, clause), self.clauses, self.weight)
+        bound = fit.log_likelihood - self.base.log_likelihood - charge
+        return (dfa.edges, dfa.accepting), bound, (dfa, reading, product, broken)
 
     def score(self, parent: _Node, clause: Clause, payload: Any) -> _Node | None:
         """``parent & clause`` with β and ε fitted, or ``None``: the same task on this MDP."""

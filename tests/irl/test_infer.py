@@ -383,3 +383,27 @@ def test_score_clauses_gives_the_search_s_numbers_and_its_drops(
     assert both[0] is not None and both[1] is None
     with pytest.raises(ValueError, match="not a candidate clause"):
         score_clauses(mdp, given, demos, ["G !nothing"])
+
+
+def test_screening_ranks_by_score_so_a_costlier_equal_clause_does_not_crowd_out(
+    mdp: FiniteMDP, demos: Demonstrations
+) -> None:
+    """``!bad U goal`` and ``G !bad`` are the same task on this MDP (success absorbs at the
+    goal), so they explain the demonstrations equally; ``G !bad`` is one node shorter. With
+    one refit, the screen must pass the cheaper one, listed second, to the fit (ranking by
+    the likelihood alone kept whichever came first)."""
+    from irl.infer import score_clauses
+
+    templates = {"precedence": "!$b U $a", "safety": "G !$a"}
+    given = task("F goal")
+    found = infer_clauses(
+        mdp, given, demos, templates=templates, max_clauses=1, refit=1, rollouts=20
+    )
+    assert [r.clauses for r in found] == [("G !bad",)]
+    costly, cheap = (
+        score_clauses(mdp, given, demos, [c], templates=templates, rollouts=20)[0]
+        for c in ("!bad U goal", "G !bad")
+    )
+    assert costly is not None and cheap is not None
+    assert costly.evidence.log_likelihood_gain == pytest.approx(cheap.evidence.log_likelihood_gain)
+    assert costly.evidence.prior > cheap.evidence.prior
