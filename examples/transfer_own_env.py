@@ -47,7 +47,8 @@ class Courier(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         empty = np.argwhere(self.cells == EMPTY)
-        self.pos = tuple(int(v) for v in empty[self.np_random.integers(len(empty))])
+        row, col = empty[self.np_random.integers(len(empty))]
+        self.pos = (int(row), int(col))
         return self.window(), {}
 
     def step(self, action: int):
