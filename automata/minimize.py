@@ -71,11 +71,27 @@ def minimize_with_origins(dfa: DFA) -> tuple[DFA, tuple[int, ...]]:
         block = refine_letters(dfa, states, masks)
         # a mask's lowest bit is its first letter in the order of DFA.letters()
         first = {g: (m & -m).bit_length() if m else len(dfa.atoms) + 2 for g, m in masks.items()}
+
+        def first_letters(q: int) -> list[int]:
+            return [first[g] for g, _ in dfa.edges[q]]
+
     else:
         labels = {g: node_of(g) for g in guards}
         block = deep(refine, dfa, states, labels, node_or)  # BDD joins recurse once per atom
-        first = first_letters_of(guards, dfa.atoms)
-    return _quotient(dfa, states, block, lambda q: [first[g] for g, _ in dfa.edges[q]])
+
+        def first_letters(q: int) -> list[int]:
+            return _first_letters(dfa, q)
+
+    return _quotient(dfa, states, block, first_letters)
+
+
+def _first_letters(dfa: DFA, q: int) -> list[int]:
+    """The smallest letter of each of ``q``'s edges (``first_letters_of``), found for the
+    few states whose order of successors matters: those with two or more successors
+    not yet numbered (in F p1 & … & F p10, the initial state only)."""
+    edges = dfa.edges[q]
+    first = first_letters_of([g for g, _ in edges], dfa.atoms)
+    return [first[g] for g, _ in edges]
 
 
 def refine(
@@ -217,7 +233,8 @@ def _quotient(
 ) -> tuple[DFA, tuple[int, ...]]:
     """The automaton of the blocks, numbered canonically, and each block's first state.
 
-    ``first_letters(q)`` gives the smallest letter of each of ``q``'s edges.
+    ``first_letters(q)`` gives the smallest letter of each of ``q``'s edges; it is
+    called only for a state with two or more successor blocks not numbered yet.
     Blocks are numbered breadth-first from the initial block, visiting a
     block's successors in the order of the first letter each edge reads
     (edges of a state are disjoint, so these differ), so the result does not
@@ -236,28 +253,24 @@ def _quotient(
         q = representative[b]
         out = dfa.edges[q]
         merged = {block[t]: g for g, t in out} if discrete else {}
-        if len(merged) == len(out):  # one edge per target block: nothing to merge
-            # first letters of one state's edges differ (they are disjoint): no ties
-            successors = [block[t] for _, (_, t) in sorted(zip(first_letters(q), out, strict=True))]
-        else:
+        if len(merged) != len(out):  # edges into one block: their guards joined
             merged = {}
-            keys: dict[int, int] = {}
-            for (g, t), k in zip(out, first_letters(q), strict=True):
+            for g, t in out:
                 tb = block[t]
                 old = merged.get(tb)
-                if old is None:
-                    merged[tb] = g
-                    keys[tb] = k
-                else:
-                    merged[tb] = old | g
-                    keys[tb] = min(keys[tb], k)
-            successors = sorted(merged, key=keys.__getitem__)
+                merged[tb] = g if old is None else old | g
         merged_edges[b] = merged
-        for tb in successors:
-            if tb not in number:
-                number[tb] = len(order)
-                order.append(tb)
-                queue.append(tb)
+        new = [tb for tb in merged if tb not in number]
+        if len(new) > 1:  # numbered in the order of the first letter each block reads
+            first: dict[int, int] = {}
+            for (_, t), k in zip(out, first_letters(q), strict=True):
+                tb = block[t]
+                first[tb] = min(first.get(tb, k), k)
+            new.sort(key=first.__getitem__)
+        for tb in new:
+            number[tb] = len(order)
+            order.append(tb)
+            queue.append(tb)
     accepting_blocks = {block[q] for q in states if q in dfa.accepting}
     # The trap block (all states with an empty residual language are one block:
     # the rejecting block that only loops) goes last, so the seed's task reads

@@ -51,13 +51,14 @@ def test_minimize_keeps_the_language_and_leaves_no_equivalent_states(dfa):
 @settings(max_examples=60, deadline=None)
 @given(dfas(atoms=("a", "b"), max_states=5, any_initial=True))
 def test_minimize_is_canonical_under_renumbering(dfa):
+    rng = random.Random(dfa.num_states)
     perm = list(range(dfa.num_states))
-    random.Random(dfa.num_states).shuffle(perm)
+    rng.shuffle(perm)
     renamed = DFA(
         dfa.atoms,
         dfa.exclusive,
-        tuple(
-            tuple((g, perm[t]) for g, t in dfa.edges[q])
+        tuple(  # states renumbered, and each state's edges in another order
+            tuple(rng.sample([(g, perm[t]) for g, t in dfa.edges[q]], len(dfa.edges[q])))
             for q in sorted(range(dfa.num_states), key=perm.__getitem__)
         ),
         frozenset(perm[q] for q in dfa.accepting),
