@@ -1,7 +1,10 @@
 """Benchmark: compiling formula families to minimal DFAs, against MONA and ltlf2dfa.
 
-Each row: the family and size n, our minimal state count and seconds
-(in-process ``spec.compile``, best of a few runs), and in the same run, where
+Each row: the family and size n, our minimal state count, its edges (one per
+state and successor: ``F p1 & … & F pn`` has 3^n, which every pass over the
+DFA's edges pays for, where MONA's shared BDD of the transitions has about
+n·2^n nodes) and seconds (in-process ``spec.compile``, best of a few runs), and
+in the same run, where
 installed, MONA's (``mona -q -u -w`` on the program ltlf2dfa writes; its count
 includes a dummy initial state, so we print MONA − 1, and MONA accepts the
 empty trace for G/WX/R formulas where we never do: there we compare with the
@@ -213,6 +216,7 @@ def row(
 ) -> dict:
     dfa, seconds = ours(formula, exclusive, repeat=1 if QUICK else 3)
     states = dfa.num_states
+    edges = sum(map(len, dfa.edges))
     m_states, m_seconds, m_eps = (
         mona(formula) if use_mona and not exclusive else (None, None, False)
     )
@@ -228,7 +232,8 @@ def row(
         same = f"DIFF {m_states}"
     ratio = (m_seconds / seconds) if m_seconds not in (None, float("inf")) else None
     print(
-        f"{name:<16}{n:>4}{' ex' if exclusive else '   '} {states:>7} {_fmt(seconds):>9} | "
+        f"{name:<16}{n:>4}{' ex' if exclusive else '   '} {states:>7} {edges:>7} "
+        f"{_fmt(seconds):>9} | "
         f"{(m_states if m_states is not None else '-')!s:>7} {_fmt(m_seconds):>9} {same:<9}"
         f"{(f'{ratio:.1f}x' if ratio else '-'):>8} | ltlf2dfa {_fmt(l_seconds):>8}",
         flush=True,
@@ -237,6 +242,7 @@ def row(
         "name": name,
         "n": n,
         "states": states,
+        "edges": edges,
         "seconds": seconds,
         "mona_states": m_states,
         "same": same,
@@ -247,7 +253,7 @@ def row(
 
 
 def main() -> None:
-    print("family          n  ex  states   seconds | MONA-1   seconds  count    MONA/us |")
+    print("family          n  ex  states   edges   seconds | MONA-1   seconds  count    MONA/us |")
     spec.compile("F a")  # build the parser once
     sizes: dict[str, tuple[Callable[[int], str], list[int]]] = {
         "F-conj": (f_conj, [2, 4, 6, 8, 10]),
