@@ -21,9 +21,13 @@ The loop of docs/runtime.md end to end:
    potential-based shaping γΨ(q') − Ψ(q) by each DFA state's mean soft value on
    the training layout (``irl.shaping.stage_potential``), which rises with the
    task's progress whatever the fitted stage levels are and keeps the optimal
-   policies (docs/runtime.md, "stable-baselines3");
+   policies (docs/runtime.md, "stable-baselines3"); ``--potential feature``
+   shapes by Φ(obs(s), q) instead, a regression of the fit's exact soft value
+   on the training layout read from the view (``irl.shaping.feature_potential``),
+   which also varies within a stage;
 3. it prints how well R_θ transfers when the dynamics are known (its soft
-   policy's success within the episode limit on held-out enumerated layouts),
+   policy's success within the episode limit on held-out enumerated layouts;
+   with ``--potential feature``, how well Φ predicts the exact soft value there),
    the success rate (the task accepted) against environment steps,
    and the greedy policy's success on ``--eval_episodes`` held-out layouts, and
    writes ``results.json`` and ``success.png`` to ``--out``.
@@ -70,7 +74,7 @@ class Options:
     normalize: int = 0  # 1: PPO sees rewards scaled by a running std (SB3's VecNormalize)
     form: str = "progress"  # how the learned reward is paid: "progress" or "reward" (see below)
     scale: float = -1.0  # learned reward x scale; -1: 1 / (spread of Φ on the training layout)
-    potential: str = "stage"  # shaping of the learned reward: "stage" (irl.shaping) or "none"
+    potential: str = "stage"  # shaping of the learned reward: "stage", "feature" or "none"
     compare: str = ""  # results.json files, comma-separated: plot them together, train nothing
     out: str = "out/sb3_doorkey"
 
@@ -116,15 +120,16 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
     states; Φ(x) = R_θ(x) / (1 − γ) live, R_θ^term(x) absorbing, the value of
     receiving x's reward forever): what the whole task is worth in R_θ's units,
     which ``--scale -1`` divides by so that it is worth about 1, as MiniGrid's
-    sparse reward is — and the stage potential Ψ (None with ``--potential none``):
-    each DFA state's mean soft value over the states the demonstrations visit."""
+    sparse reward is — and the shaping potential (None with ``--potential none``):
+    each DFA state's mean soft value over the states the demonstrations visit
+    (``stage``), or Φ(obs(s), q) regressed on the soft values (``feature``)."""
     import gymnasium as gym
 
     from automata import product
     from automata.minigrid import enumerate_minigrid, state_index
     from irl import TODIRL
     from irl.ground_truth import expert_demonstrations
-    from irl.shaping import stage_potential
+    from irl.shaping import feature_potential, stage_potential
 
     env = gym.make(f"MiniGrid-DoorKey-{opts.train_size}x{opts.train_size}-v0")
     mdp = enumerate_minigrid(env, labels=ATOMS, view=7, start="room", seed=opts.train_seed)
@@ -148,17 +153,27 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
         shown = ", ".join(f"{v:.1f} ({s})" for v, s in zip(potential.values, potential.sources,
                                                              strict=True))  # fmt: skip
         print(f"stage potential Ψ by DFA state: {shown}")
+    elif opts.potential == "feature":
+        potential = feature_potential(engine, prod)
+        print(f"feature potential Φ(obs(s), q): RMS error {potential.training_rmse:.2f} "
+              "against V_θ on the training layout's live states")  # fmt: skip
     return engine, float(phi.max() - phi.min()), potential
 
 
-def planning_check(opts: Options, task: Any, engine: Any) -> list[dict[str, float]]:
+def planning_check(
+    opts: Options, task: Any, engine: Any, potential: Any = None
+) -> list[dict[str, float]]:
     """Does R_θ transfer with the dynamics known? Its soft policy on held-out enumerated
-    layouts: the probability of success within ``max_steps`` beside the uniform policy's."""
+    layouts: the probability of success within ``max_steps`` beside the uniform policy's.
+    With a feature potential, also how Φ compares with R_θ's exact soft value V_θ on each
+    layout's live states: the correlation over all of them and, weighted by size, within
+    each DFA state (what a potential of q alone cannot give)."""
     import gymnasium as gym
 
     from automata import product
     from automata.minigrid import enumerate_minigrid
     from irl.evaluation import success_within
+    from irl.shaping import FeaturePotential, soft_values
 
     rows = []
     for k in range(opts.plan_layouts):
@@ -169,10 +184,36 @@ def planning_check(opts: Options, task: Any, engine: Any) -> list[dict[str, floa
         uniform = np.full_like(soft, 1.0 / soft.shape[1])
         learned = success_within(prod, soft, opts.max_steps)
         chance = success_within(prod, uniform, opts.max_steps)
-        rows.append({"layout": seed, "learned": learned, "uniform": chance})
+        row = {"layout": seed, "learned": learned, "uniform": chance}
         print(f"planning with R_θ on held-out layout {seed}: success within "
               f"{opts.max_steps} steps {learned:.3f} (uniform policy {chance:.3f})")  # fmt: skip
+        if isinstance(potential, FeaturePotential):
+            row.update(potential_fit(prod, soft_values(engine, prod), potential))
+            print(f"  Φ against V_θ there: correlation {row['phi_r']:.3f} over live states, "
+                  f"{row['phi_r_within']:.3f} within a DFA state; RMS error "
+                  f"{row['phi_rmse']:.2f} (V_θ's std {row['value_std']:.2f})")  # fmt: skip
+        rows.append(row)
     return rows
+
+
+def potential_fit(prod: Any, value: np.ndarray, potential: Any) -> dict[str, float]:
+    """Φ against the exact V_θ on a product's live states: Pearson's r over all of them,
+    r within each DFA state averaged by the states' counts, the RMS error, V_θ's std."""
+    live = ~np.asarray(prod.absorbing)
+    q = prod.states[:, 1]
+    phi = potential.values_at(prod.features, q)
+    within, sizes = [], []
+    for stage in np.unique(q[live]):
+        on = live & (q == stage)
+        if on.sum() > 2 and np.ptp(value[on]) > 0 and np.ptp(phi[on]) > 0:
+            within.append(np.corrcoef(phi[on], value[on])[0, 1])
+            sizes.append(on.sum())
+    return {
+        "phi_r": float(np.corrcoef(phi[live], value[live])[0, 1]),
+        "phi_r_within": float(np.average(within, weights=sizes)) if within else float("nan"),
+        "phi_rmse": float(np.sqrt(np.mean((phi[live] - value[live]) ** 2))),
+        "value_std": float(value[live].std()),
+    }
 
 
 def feature_observation(env: Any) -> Any:
@@ -323,7 +364,8 @@ def arm_name(reward: str, options: dict[str, Any]) -> str:
     potential existed have no ``potential``: they ran without one)."""
     if reward != "learned":
         return f"{reward} reward"
-    shaped = ", stage potential" if options.get("potential", "none") == "stage" else ""
+    kind = options.get("potential", "none")
+    shaped = f", {kind} potential" if kind != "none" else ""
     return f"learned reward, {options['form']} form{shaped}"
 
 
@@ -401,8 +443,10 @@ def main(opts: Options) -> dict[str, Any]:
     unknown = sorted(set(chosen) - {"learned", "sparse", "task"})
     if unknown:
         raise SystemExit(f"unknown rewards {unknown}; choose from learned, sparse, task")
-    if opts.potential not in ("stage", "none"):
-        raise SystemExit(f"--potential must be 'stage' or 'none', got {opts.potential!r}")
+    if opts.potential not in ("stage", "feature", "none"):
+        raise SystemExit(
+            f"--potential must be 'stage', 'feature' or 'none', got {opts.potential!r}"
+        )
     engine = potential = None
     if "learned" in chosen:
         engine, spread, potential = learn_reward(opts, task)
@@ -416,8 +460,8 @@ def main(opts: Options) -> dict[str, Any]:
         "runs": {},
     }
     if engine is not None:
-        results["planning"] = planning_check(opts, task, engine)
-    if potential is not None:
+        results["planning"] = planning_check(opts, task, engine, potential)
+    if potential is not None and hasattr(potential, "to_json"):
         results["potential"] = potential.to_json()
     for reward in chosen:
         runs = []

@@ -31,15 +31,16 @@ shaping of r_t with the potential R_θ(x)/(1 − γ) on live x and 0 on absorbin
 it tells the learner what the fitted stage levels say, and nothing where they
 are nearly equal.
 
-``potential=Ψ``, a per-DFA-state potential (:func:`irl.shaping.stage_potential`:
-each stage's mean soft value on the training product, 0 on absorbing states),
-adds potential-based shaping to either form (a model that reads the action too):
+``potential=Ψ`` adds potential-based shaping to either form (a model that reads
+the action too), with a per-DFA-state potential (:func:`irl.shaping.stage_potential`:
+each stage's mean soft value on the training product) or one of obs(s) and q
+(:func:`irl.shaping.feature_potential`: a regression of that soft value, read
+from the same features as the reward), 0 on absorbing states either way:
 
-    r^Ψ_t = r_t + γ Ψ(q_{t+1}) − Ψ(q_t)      (r'_t in place of r_t in the progress form)
+    r^Ψ_t = r_t + γ Ψ(x_{t+1}) − Ψ(x_t)      (r'_t in place of r_t in the progress form)
 
-— along any episode that ends absorbed the return gains exactly ``−Ψ(q_0)``,
-so the optimal policies stay r_t's (Ng et al. 1999; irl/shaping.py), and the
-stage values rise with the task's progress whatever its levels are.
+— along any episode that ends absorbed the return gains exactly ``−Ψ(x_0)``,
+so the optimal policies stay r_t's (Ng et al. 1999; irl/shaping.py).
 
 :class:`VectorRewardWrapper` does the same for a ``SyncVectorEnv`` of task
 wrappers with one batched forward pass per step, on CPU or GPU.
@@ -69,7 +70,7 @@ except ImportError as err:  # pragma: no cover - the gym extra is part of the de
 from automata.atomic import write_atomic
 from automata.wrappers import DFATable, TaskVectorEnv, TaskWrapper
 from irl.models import FeatureLayout, LayoutError, StageLevelReward, state_inputs
-from irl.shaping import StagePotential
+from irl.shaping import FeaturePotential, Potential, StagePotential
 
 FeatureFn = Callable[[Any], np.ndarray]
 """Maps the unwrapped environment to obs(s) of its current state, shape (d,)."""
@@ -266,21 +267,21 @@ class LearnedReward:
 
 class _Exported(torch.nn.Module):
     """forward(obs (B, d) float, q (B,) int64, action (B,) int64; -1: terminal) -> (B,);
-    buffers ``potential`` (|Q|,) float64 and ``gamma`` () float64 (see export_reward)."""
+    potential_of(obs, q) -> (B,) float64; buffer ``gamma`` () float64 (see export_reward)."""
 
     q_ids: torch.Tensor
     a_ids: torch.Tensor
-    potential: torch.Tensor
     gamma: torch.Tensor
 
     def __init__(
-        self, model: torch.nn.Module, layout: FeatureLayout, potential: np.ndarray, gamma: float
-    ) -> None:
+        self, model: torch.nn.Module, layout: FeatureLayout, potential: torch.nn.Module,
+        gamma: float,
+    ) -> None:  # fmt: skip
         super().__init__()
         self.model = model
+        self.shaping = potential
         self.register_buffer("q_ids", torch.arange(layout.num_dfa_states))
         self.register_buffer("a_ids", torch.arange(layout.num_actions))
-        self.register_buffer("potential", torch.tensor(potential, dtype=torch.float64))
         self.register_buffer("gamma", torch.tensor(gamma, dtype=torch.float64))
 
     def forward(self, obs: torch.Tensor, q: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
@@ -289,9 +290,13 @@ class _Exported(torch.nn.Module):
         onehot_a = (action[:, None] == self.a_ids[None, :]).to(dtype)  # -1: all zero
         return self.model(torch.cat([obs, onehot_q, onehot_a], dim=1)).reshape(-1)
 
+    def potential_of(self, obs: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+        onehot_q = (q[:, None] == self.q_ids[None, :]).to(torch.float64)
+        return self.shaping(obs, onehot_q)
+
 
 def export_reward(
-    engine: Any, path: str | os.PathLike[str], *, potential: StagePotential | None = None
+    engine: Any, path: str | os.PathLike[str], *, potential: Potential | None = None
 ) -> Path:
     """Saves the learned reward as a TorchScript function of (observation, q, action).
 
@@ -302,43 +307,50 @@ def export_reward(
     model without q in its input (MaxEntIRL) is refused. Written atomically
     (docs/CONTRACTS.md, "Writing files").
 
-    The module also carries, as buffers, ``f.gamma`` (the engine's γ) and
-    ``f.potential`` (|Q|,) float64: the shaping potential Ψ (zeros without
-    ``potential``; 0 on absorbing states either way). What
+    The module also carries ``f.gamma`` (a float64 buffer, the engine's γ) and the
+    method ``f.potential_of(obs, q)`` → (B,) float64: the shaping potential Ψ —
+    a stage potential's Ψ_q, a feature potential's Φ(obs, q), 0 without
+    ``potential`` — 0 on absorbing q either way. What
     ``RewardWrapper(..., potential=Ψ)`` pays for a step ``(obs, q) --a--> (obs', q')``
     from a live q is then, without todirl,
 
-        r = f(obs, q, a) + γ f(obs', q', −1) [q' absorbs] + γ potential[q'] − potential[q]
+        r = f(obs, q, a) + γ f(obs', q', −1) [q' absorbs]
+            + γ f.potential_of(obs', q') − f.potential_of(obs, q)
 
     (q' absorbs: an accepting state or a trap of the task's DFA).
 
     Raises:
         RuntimeError: the engine is not fitted.
         ValueError: the model's input has no DFA state, or ``potential``'s γ differs.
-        LayoutError: ``potential`` has another number of DFA states.
+        LayoutError: ``potential`` has another number of DFA states, another
+            absorbing set, or (a feature potential) reads features of another width.
     """
     learned = LearnedReward(engine, device="cpu")
     layout = learned.layout
     if not layout.num_dfa_states:
         raise ValueError("this model's input has no DFA state (MaxEntIRL): export needs TODIRL")
     if potential is None:
-        values = np.zeros(layout.num_dfa_states)
+        shaping = StagePotential(
+            np.zeros(layout.num_dfa_states), ("unseen",) * layout.num_dfa_states,
+            np.zeros(layout.num_dfa_states, dtype=bool), learned.gamma,
+        ).module()  # fmt: skip
     else:
         _check_potential(potential, learned, potential.absorbing)
-        values = np.asarray(potential.values)
-    module = _Exported(learned.model, layout, values, learned.gamma).eval()
+        shaping = copy.deepcopy(potential.module())
+    module = _Exported(learned.model, layout, shaping, learned.gamma).eval()
     b = 2
-    example = (
-        torch.zeros(b, layout.feature_dim, dtype=learned.dtype),
-        torch.zeros(b, dtype=torch.int64),
-        torch.full((b,), -1, dtype=torch.int64),
-    )
+    obs = torch.zeros(b, layout.feature_dim, dtype=learned.dtype)
+    q = torch.zeros(b, dtype=torch.int64)
+    methods = {
+        "forward": (obs, q, torch.full((b,), -1, dtype=torch.int64)),
+        "potential_of": (obs, q),
+    }
     buffer = io.BytesIO()
     with torch.no_grad(), warnings.catch_warnings():
         # torch 2.13 marks TorchScript deprecated in favour of torch.export, whose files
         # need torch.export.load and are far slower to write; TorchScript still loads everywhere
         warnings.filterwarnings("ignore", category=DeprecationWarning, module=r"torch\.jit")
-        traced = torch.jit.trace(module, example, check_trace=False)
+        traced = torch.jit.trace_module(module, methods, check_trace=False)
         torch.jit.save(traced, buffer)
     return write_atomic(path, buffer.getvalue())
 
@@ -401,7 +413,7 @@ def _num_actions(space: Any) -> int:
 
 
 def _check_form(
-    form: str, learned: LearnedReward, potential: StagePotential | None, table: DFATable
+    form: str, learned: LearnedReward, potential: Potential | None, table: DFATable
 ) -> RewardForm:
     if form not in ("reward", "progress"):
         raise ValueError(f"form must be 'reward' or 'progress', got {form!r}")
@@ -415,12 +427,11 @@ def _check_form(
     return form  # type: ignore[return-value]
 
 
-def _check_potential(
-    potential: StagePotential, learned: LearnedReward, absorbing: np.ndarray
-) -> None:
-    if not isinstance(potential, StagePotential):
+def _check_potential(potential: Potential, learned: LearnedReward, absorbing: np.ndarray) -> None:
+    if not isinstance(potential, (StagePotential, FeaturePotential)):
         raise TypeError(
-            f"potential must be an irl.shaping.StagePotential, got {type(potential).__name__}"
+            "potential must be an irl.shaping.StagePotential or FeaturePotential, got "
+            f"{type(potential).__name__}"
         )
     if potential.num_dfa_states != learned.layout.num_dfa_states or not np.array_equal(
         potential.absorbing, absorbing
@@ -430,6 +441,20 @@ def _check_potential(
             f"{np.flatnonzero(potential.absorbing).tolist()}; the task's has {absorbing.size}, "
             f"absorbing at {np.flatnonzero(absorbing).tolist()}"
         )
+    if isinstance(potential, FeaturePotential):
+        ours, theirs = potential.layout, learned.layout
+        if potential.feature_dim != theirs.feature_dim:
+            raise LayoutError(
+                f"the potential reads obs(s) of dimension {potential.feature_dim}, the reward "
+                f"model {theirs.feature_dim}: both must read the wrapper's features"
+            )
+        if None not in (ours.dfa_fingerprint, theirs.dfa_fingerprint) and (
+            ours.dfa_fingerprint != theirs.dfa_fingerprint
+        ):
+            raise LayoutError(
+                f"the potential was fitted for the DFA with fingerprint {ours.dfa_fingerprint},"
+                f" the reward model for {theirs.dfa_fingerprint}"
+            )
     if potential.gamma != learned.gamma:
         raise ValueError(
             f"the potential was computed under γ = {potential.gamma}, the reward's γ is "
@@ -452,8 +477,9 @@ class RewardWrapper(gym.Wrapper):
         device: where the network runs (default: the engine's).
         form: ``"reward"`` (default) pays r_t, ``"progress"`` the same return as the
             change of value r'_t (module docstring; a reward of the state alone only).
-        potential: Ψ (:func:`irl.shaping.stage_potential`): adds ``γ Ψ(q') − Ψ(q)``
-            to every step of either form (module docstring); None: no shaping.
+        potential: Ψ (:func:`irl.shaping.stage_potential` or
+            :func:`irl.shaping.feature_potential`): adds ``γ Ψ(x') − Ψ(x)`` to every
+            step of either form (module docstring); None: no shaping.
 
     ``info["learned_reward"]`` holds the learned part of each step's reward.
 
@@ -463,7 +489,8 @@ class RewardWrapper(gym.Wrapper):
             one.
         ValueError: an unknown option, ``form="progress"`` with a model that reads
             the action, or a potential computed under another γ.
-        LayoutError (potential): a potential of another DFA.
+        LayoutError (potential): a potential of another DFA, or a feature potential
+            that reads features of another width than the model's.
     """
 
     def __init__(
@@ -475,7 +502,7 @@ class RewardWrapper(gym.Wrapper):
         reward: RewardCombine = "learned",
         device: torch.device | str | None = None,
         form: RewardForm = "reward",
-        potential: StagePotential | None = None,
+        potential: Potential | None = None,
     ) -> None:
         super().__init__(task_env)
         if reward not in ("learned", "sum"):
@@ -533,7 +560,9 @@ class RewardWrapper(gym.Wrapper):
                 )[0]
             )  # fmt: skip
         if self.potential is not None:  # 0 on leaving an absorbing state: Ψ is 0 there
-            learned += float(self.potential.shaping(q, q2))
+            learned += float(
+                self.potential.shaping_rewards(self._feat[None], [q], feat2[None], [q2])[0]
+            )
         self._paid = self._paid or bool(table.absorbing[q2])
         self._feat, self._q = feat2, q2
         info["learned_reward"] = learned
@@ -567,7 +596,7 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
         reward: RewardCombine = "learned",
         device: torch.device | str | None = None,
         form: RewardForm = "reward",
-        potential: StagePotential | None = None,
+        potential: Potential | None = None,
     ) -> None:
         super().__init__(env)
         if reward not in ("learned", "sum"):
@@ -632,7 +661,7 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
                 self.table, self._feat, q, np.asarray(actions), feats, q2
             )
         if self.potential is not None:
-            learned += self.potential.shaping(q, q2)
+            learned += self.potential.shaping_rewards(self._feat, q, feats, q2)
         learned[self._reset_next] = 0.0  # these sub-environments were reset, not stepped
         self._feat, self._q = feats, q2
         self._reset_next = np.logical_or(terminated, truncated)

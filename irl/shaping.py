@@ -39,31 +39,58 @@ Every DFA state gets a potential, by the first rule that applies:
   worst one it did.
 
 Any values keep the optimal policies; these rules decide only which progress the
-learner is told about. Only numpy, scipy and the engine's public methods are used
-here (no Gymnasium): ``irl.RewardWrapper(..., potential=Ψ)`` adds it to either
-of its forms, ``irl.reward_wrapper.export_reward(..., potential=Ψ)`` stores it
-with the reward.
+learner is told about.
+
+:func:`feature_potential` builds a potential that also varies *within* a stage,
+``Φ(s, q) = f_φ(obs(s) ⊕ onehot(q))``: a small MLP on the input the reward
+model reads, regressed on the fitted reward's exact soft value ``V_θ`` over the
+live states of the training product(s) (0 on absorbing states, as above). It
+is the shaping term h(s) of AIRL (Fu et al. 2018), learnt from the enumerated
+soft value instead of a discriminator, and it carries to any layout whose
+features the reward reads. A potential of q alone leaves a learner whose critic
+reads onehot(q) almost nothing to gain (its advantages are the unshaped ones
+once the critic has learnt a per-stage offset, docs/runtime.md,
+"stable-baselines3"); one of obs(s) tells it, from the first step, which way
+the value rises inside a stage — what its critic would otherwise have to learn
+from the task's sparse returns. The shaping theorem holds for any Φ: the
+optimal policies are the unshaped reward's whatever the regression's error.
+
+Both potentials have ``values_at(features, q)`` and ``shaping_rewards(...)``, the
+interface :class:`irl.RewardWrapper` (``potential=``) and
+:func:`irl.reward_wrapper.export_reward` use. Gymnasium is not imported here.
 """
 
 from __future__ import annotations
 
 import json
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, TypeAlias
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+import torch
 from numpy.typing import ArrayLike
 
 from irl.chain import policy_chain
+from irl.models import FeatureLayout, LayoutError, StateOnlyRewardMLP, state_inputs
 from irl.solvers import soft_value_iteration
 
 PotentialWeights = Literal["demonstrations", "policy"]
 SOURCES = ("absorbing", "demonstrations", "policy", "states", "unseen")
 """Where a DFA state's potential came from (module docstring), in the order tried."""
 
-__all__ = ["SOURCES", "StagePotential", "stage_potential"]
+__all__ = [
+    "SOURCES",
+    "FeaturePotential",
+    "Potential",
+    "StagePotential",
+    "feature_potential",
+    "soft_values",
+    "stage_potential",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,6 +153,26 @@ class StagePotential:
         q = np.asarray(q, dtype=np.int64)
         next_q = np.asarray(next_q, dtype=np.int64)
         return self.gamma * self.values[next_q] - self.values[q]
+
+    def values_at(self, features: ArrayLike | None, q: ArrayLike) -> np.ndarray:
+        """Ψ of a batch of product states, ``(B,)``: Ψ_q (``features`` are not read)."""
+        return np.asarray(self.values[np.asarray(q, dtype=np.int64).reshape(-1)])
+
+    def shaping_rewards(
+        self,
+        features: ArrayLike | None,
+        q: ArrayLike,
+        next_features: ArrayLike | None,
+        next_q: ArrayLike,
+    ) -> np.ndarray:
+        """``F = γ Ψ(x') − Ψ(x)`` of a batch of steps, ``(B,)`` (the wrappers' interface)."""
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        return np.asarray(self.shaping(q, np.asarray(next_q, dtype=np.int64).reshape(-1)))
+
+    def module(self) -> torch.nn.Module:
+        """Ψ as a torch module ``(obs (B, d), onehot(q) (B, |Q|)) -> (B,)`` float64 (what
+        :func:`irl.reward_wrapper.export_reward` stores)."""
+        return _TablePotential(self.values)
 
     def to_json(self) -> dict[str, Any]:
         """A JSON-ready dict (:meth:`from_json` reads it back)."""
@@ -228,6 +275,240 @@ def stage_potential(
         if sources[q] == "unseen":
             values[q] = lowest
     return StagePotential(values=values, sources=tuple(sources), absorbing=absorbing, gamma=gamma)
+
+
+class FeaturePotential:
+    """Φ(obs(s), q), a shaping potential that varies within a stage (module docstring).
+
+    Args:
+        model: maps float64 rows ``obs(s) ⊕ onehot(q)``, ``(B, d + |Q|)``, to ``(B,)``
+            (the regression; its value on absorbing DFA states is replaced by 0).
+        layout: the reward model's :class:`irl.models.FeatureLayout` (feature width,
+            DFA size and fingerprint the potential reads).
+        absorbing: ``(|Q|,)`` bool: the accepting states and traps.
+        gamma: the discount the soft values were computed under (the engine's).
+        training_rmse: the root mean square error of Φ against V_θ on the states it was
+            fitted to (NaN when unknown).
+
+    Raises:
+        ValueError: the layout has no DFA state, or ``absorbing`` has another size.
+    """
+
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        layout: FeatureLayout,
+        absorbing: ArrayLike,
+        gamma: float,
+        *,
+        training_rmse: float = math.nan,
+    ) -> None:
+        flags = np.array(absorbing, dtype=bool).reshape(-1)
+        if layout.num_dfa_states < 1 or flags.size != layout.num_dfa_states:
+            raise ValueError(
+                f"a feature potential needs a layout with DFA states and one absorbing flag "
+                f"per state; got {layout.num_dfa_states} states and {flags.size} flags"
+            )
+        flags.flags.writeable = False
+        self.layout = layout
+        self.absorbing = flags
+        self.gamma = float(gamma)
+        self.training_rmse = float(training_rmse)
+        self._module = _NetworkPotential(model.eval(), layout.feature_dim, flags)
+
+    @property
+    def num_dfa_states(self) -> int:
+        return int(self.layout.num_dfa_states)
+
+    @property
+    def feature_dim(self) -> int:
+        return int(self.layout.feature_dim)
+
+    def values_at(self, features: ArrayLike, q: ArrayLike) -> np.ndarray:
+        """Φ of a batch of product states, ``(B,)`` float64; 0 where q absorbs.
+
+        Args:
+            features: ``(B, d)`` obs(s) (one row may be given as ``(d,)``).
+            q: ``(B,)`` DFA states.
+
+        Raises:
+            LayoutError: the features are not ``d`` wide, or a q is not a DFA state.
+        """
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        rows = np.asarray(features, dtype=np.float64)
+        d = self.feature_dim
+        if rows.size != q.size * d or (rows.ndim == 2 and rows.shape != (q.size, d)):
+            raise LayoutError(
+                f"this potential reads obs(s) of dimension {d}; got features of shape "
+                f"{rows.shape} for {q.size} states"
+            )
+        if q.size and (q.min() < 0 or q.max() >= self.num_dfa_states):
+            raise LayoutError(
+                f"DFA state {int(q[(q < 0) | (q >= self.num_dfa_states)][0])} is not one of "
+                f"this potential's {self.num_dfa_states}"
+            )
+        onehot = np.eye(self.num_dfa_states)[q]
+        with torch.inference_mode():
+            out = self._module(torch.from_numpy(rows.reshape(q.size, d)), torch.from_numpy(onehot))
+        return np.asarray(out.numpy(), dtype=np.float64)
+
+    def shaping_rewards(
+        self, features: ArrayLike, q: ArrayLike, next_features: ArrayLike, next_q: ArrayLike
+    ) -> np.ndarray:
+        """``F = γ Φ(x') − Φ(x)`` of a batch of steps, ``(B,)`` (one forward for both ends)."""
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        b, d = q.size, self.feature_dim
+        rows = [np.asarray(features).reshape(b, d), np.asarray(next_features).reshape(b, d)]
+        both = self.values_at(
+            np.concatenate(rows),
+            np.concatenate([q, np.asarray(next_q, dtype=np.int64).reshape(-1)]),
+        )
+        return self.gamma * both[b:] - both[:b]
+
+    def module(self) -> torch.nn.Module:
+        """Φ as a torch module ``(obs (B, d), onehot(q) (B, |Q|)) -> (B,)`` float64 (what
+        :func:`irl.reward_wrapper.export_reward` stores)."""
+        return self._module
+
+
+Potential: TypeAlias = StagePotential | FeaturePotential
+"""What ``potential=`` of the reward wrappers and of ``export_reward`` accepts."""
+
+
+class _TablePotential(torch.nn.Module):
+    """Ψ_q looked up through onehot(q) (trace-safe: no indexing by data)."""
+
+    values: torch.Tensor
+
+    def __init__(self, values: np.ndarray) -> None:
+        super().__init__()
+        self.register_buffer("values", torch.tensor(np.asarray(values), dtype=torch.float64))
+
+    def forward(self, obs: torch.Tensor, onehot_q: torch.Tensor) -> torch.Tensor:
+        return onehot_q.to(torch.float64) @ self.values
+
+
+class _NetworkPotential(torch.nn.Module):
+    """f_φ(obs(s) ⊕ onehot(q)), 0 where q absorbs (trace-safe: the mask is a product)."""
+
+    absorbing: torch.Tensor
+
+    def __init__(self, model: torch.nn.Module, feature_dim: int, absorbing: np.ndarray) -> None:
+        super().__init__()
+        self.model = model
+        self.feature_dim = int(feature_dim)
+        self.register_buffer("absorbing", torch.tensor(absorbing, dtype=torch.float64))
+
+    def forward(self, obs: torch.Tensor, onehot_q: torch.Tensor) -> torch.Tensor:
+        onehot = onehot_q.to(torch.float64)
+        out = self.model(torch.cat([obs.to(torch.float64), onehot], dim=1)).reshape(-1)
+        return out * (1.0 - onehot @ self.absorbing)
+
+
+class _Standardized(torch.nn.Module):
+    """``mean + scale · net(x)``: the regression runs on standardised targets."""
+
+    def __init__(self, net: torch.nn.Module, mean: float, scale: float) -> None:
+        super().__init__()
+        self.net = net
+        self.register_buffer("mean", torch.tensor(mean, dtype=torch.float64))
+        self.register_buffer("scale", torch.tensor(scale, dtype=torch.float64))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.mean + self.scale * self.net(x)
+
+
+def feature_potential(
+    engine: Any,
+    training: Any,
+    *,
+    hidden: Sequence[int] = (64, 64),
+    steps: int = 1500,
+    lr: float = 3e-3,
+    weight_decay: float = 1e-4,
+    seed: int = 0,
+) -> FeaturePotential:
+    """Φ(obs(s), q) regressed on a fitted engine's exact soft values (module docstring).
+
+    The targets are ``V_θ(x)`` ((3.4), the engine's terminal rewards on absorbing
+    states) on every live state of every training product, equally weighted; the
+    inputs are ``obs(s) ⊕ onehot(q)`` as the reward model reads them
+    (:func:`irl.models.state_inputs`). The model is
+    :class:`irl.models.StateOnlyRewardMLP` (one MLP, q in its input) on standardised
+    targets, trained by full-batch AdamW for ``steps`` steps from ``seed``; it runs
+    in float64 on the CPU. Fitting on several layouts (their V_θ is the same
+    reward's, exact) is what lets Φ carry to layouts it never saw.
+
+    Args:
+        engine: a fitted :class:`irl.TODIRL` (its ``layout``, ``reward``,
+            ``terminal_reward`` and ``gamma``).
+        training: a product, or a list of products or ``(product, demonstrations)``
+            pairs (the demonstrations are not read); all must run the engine's DFA.
+        hidden: the MLP's hidden widths.
+        steps: optimiser steps.
+        lr: AdamW's learning rate.
+        weight_decay: AdamW's weight decay.
+        seed: seeds the initialisation.
+
+    Returns:
+        the potential, with its root mean square error on the training states.
+
+    Raises:
+        RuntimeError: the engine is not fitted.
+        ValueError: the engine's input has no DFA state (MaxEntIRL), products run
+            different DFAs, none has a live state, or ``steps`` is not positive.
+        LayoutError: a product's features do not fit the engine's layout.
+    """
+    layout: FeatureLayout | None = getattr(engine, "layout", None)
+    if layout is None:
+        raise RuntimeError(f"{type(engine).__name__} is not fitted: call fit() or load() first")
+    if not layout.num_dfa_states:
+        raise ValueError("this engine's input has no DFA state (MaxEntIRL): a potential needs q")
+    if int(steps) < 1:
+        raise ValueError(f"steps must be positive, got {steps}")
+    items = training if isinstance(training, (list, tuple)) else [training]
+    products = [p[0] if isinstance(p, tuple) else p for p in items]
+    if not products:
+        raise ValueError("feature_potential needs at least one training product")
+    dfa = products[0].dfa
+    inputs, targets = [], []
+    for k, prod in enumerate(products):
+        if prod.dfa != dfa:
+            raise ValueError(f"training product {k} runs another DFA than product 0")
+        layout.check(prod, what="this potential's engine")
+        value, _ = _soft_value(engine, prod)
+        live = ~np.asarray(prod.absorbing, dtype=bool)
+        inputs.append(state_inputs(prod, layout)[live])
+        targets.append(value[live])
+    x = torch.from_numpy(np.ascontiguousarray(np.concatenate(inputs)))
+    y = torch.from_numpy(np.concatenate(targets))
+    if y.numel() == 0:
+        raise ValueError("the training products have no live state to fit a potential on")
+    mean, scale = float(y.mean()), float(y.std()) if y.numel() > 1 else 1.0
+    scale = scale if scale > 0 else 1.0
+    net = StateOnlyRewardMLP(
+        layout.feature_dim, layout.num_dfa_states, layout.num_actions, hidden, seed=seed
+    )
+    optimiser = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=weight_decay)
+    goal = (y - mean) / scale
+    for _ in range(int(steps)):
+        optimiser.zero_grad()
+        loss = torch.mean((net(x) - goal) ** 2)
+        loss.backward()
+        optimiser.step()
+    model = _Standardized(net, mean, scale)
+    with torch.no_grad():
+        rmse = float(torch.sqrt(torch.mean((model(x) - y) ** 2)))
+    absorbing = np.zeros(layout.num_dfa_states, dtype=bool)
+    absorbing[sorted(set(dfa.accepting) | set(dfa.traps))] = True
+    return FeaturePotential(model, layout, absorbing, float(engine.gamma), training_rmse=rmse)
+
+
+def soft_values(engine: Any, prod: Any) -> np.ndarray:
+    """``V_θ`` (N,) of the engine's reward on ``prod`` (3.4), its terminal rewards on
+    absorbing states: what :func:`feature_potential` regresses on (for checks on
+    held-out layouts)."""
+    return _soft_value(engine, prod)[0]
 
 
 def _pairs(training: Any, demos: Any) -> list[tuple[Any, Any]]:

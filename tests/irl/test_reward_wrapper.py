@@ -272,12 +272,12 @@ rows = [f(obs, q, torch.full_like(q, a)).tolist() for a in range({A})]
 rows.append(f(obs, q, torch.full_like(q, -1)).tolist())
 loaded = sorted(m.split(".")[0] for m in sys.modules)
 print(json.dumps({{"rows": rows, "irl": "irl" in loaded, "automata": "automata" in loaded,
-                  "potential": f.potential.tolist(), "gamma": float(f.gamma)}}))
+                  "potential": f.potential_of(obs, q).tolist(), "gamma": float(f.gamma)}}))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     got = json.loads(out.stdout)
     assert not got["irl"] and not got["automata"]
-    assert got["potential"] == shaping.values.tolist() and got["gamma"] == engine.gamma
+    assert got["potential"] == shaping.values[q].tolist() and got["gamma"] == engine.gamma
     rows = np.array(got["rows"])
     assert np.allclose(rows[:A].T, reward, atol=1e-5)
     absorbing = prod.absorbing
