@@ -30,7 +30,7 @@ demo: setup
 test: setup
 	$(PY) -m pytest -q -n 2
 
-test-fast: setup   # the edit loop: everything but the tests marked slow
+test-fast: setup   # the edit loop: everything but the tests marked slow (under a minute)
 	$(PY) -m pytest -q -n 2 -m "not slow"
 
 bench: setup
