@@ -79,19 +79,18 @@ def minimize_with_origins(dfa: DFA) -> tuple[DFA, tuple[int, ...]]:
         labels = {g: node_of(g) for g in guards}
         block = deep(refine, dfa, states, labels, node_or)  # BDD joins recurse once per atom
 
+        first = {}
+
         def first_letters(q: int) -> list[int]:
-            return _first_letters(dfa, q)
+            # found for the states whose order of successors matters only (two or more
+            # not numbered yet; in F p1 & … & F p10 the initial state), each guard once
+            edges = dfa.edges[q]
+            new = [g for g, _ in edges if g not in first]
+            if new:
+                first.update(first_letters_of(new, dfa.atoms))
+            return [first[g] for g, _ in edges]
 
     return _quotient(dfa, states, block, first_letters)
-
-
-def _first_letters(dfa: DFA, q: int) -> list[int]:
-    """The smallest letter of each of ``q``'s edges (``first_letters_of``), found for the
-    few states whose order of successors matters: those with two or more successors
-    not yet numbered (in F p1 & … & F p10, the initial state only)."""
-    edges = dfa.edges[q]
-    first = first_letters_of([g for g, _ in edges], dfa.atoms)
-    return [first[g] for g, _ in edges]
 
 
 def refine(
