@@ -2,9 +2,10 @@
 
 Each row: the family and size n, our minimal state count, its edges (one per
 state and successor: ``F p1 & … & F pn`` has 3^n, which every pass over the
-DFA's edges pays for, where MONA's shared BDD of the transitions has about
-n·2^n nodes) and seconds (in-process ``spec.compile``, best of a few runs), and
-in the same run, where
+DFA's edges pays for, where a BDD of all the transitions, shared between the
+states as MONA keeps them, needs n·2^(n-1) inner nodes: one per distinct rest
+of a transition function) and seconds (in-process ``spec.compile``, best of a
+few runs), and in the same run, where
 installed, MONA's (``mona -q -u -w`` on the program ltlf2dfa writes; its count
 includes a dummy initial state, so we print MONA − 1, and MONA accepts the
 empty trace for G/WX/R formulas where we never do: there we compare with the
