@@ -691,9 +691,9 @@ def score_clauses(
     the user expected is not proposed. The prior is the search's, normalised over the
     same candidates, so each clause must be one of them.
 
+    The other arguments are those of :func:`infer_clauses`.
+
     Args:
-        mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed: as
-            :func:`infer_clauses`.
         clauses: candidate clauses' texts, as :func:`candidate_clauses` writes them
             (``"!O2 U O1"``), added in this order.
 
