@@ -129,7 +129,7 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
     from automata.minigrid import enumerate_minigrid, state_index
     from irl import TODIRL
     from irl.ground_truth import expert_demonstrations
-    from irl.shaping import feature_potential, stage_potential
+    from irl.shaping import Potential, feature_potential, stage_potential
 
     env = gym.make(f"MiniGrid-DoorKey-{opts.train_size}x{opts.train_size}-v0")
     mdp = enumerate_minigrid(env, labels=ATOMS, view=7, start="room", seed=opts.train_seed)
@@ -147,7 +147,7 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
     print(f"TODIRL: {prod.num_states} product states on DoorKey-{opts.train_size} "
           f"layout {opts.train_seed}, {len(demos)} demonstrations, "
           f"{opts.irl_iterations} steps; mean Φ by DFA state {by_stage}")  # fmt: skip
-    potential = None
+    potential: Potential | None = None
     if opts.potential == "stage":
         potential = stage_potential(engine, prod, demos)
         shown = ", ".join(f"{v:.1f} ({s})" for v, s in zip(potential.values, potential.sources,

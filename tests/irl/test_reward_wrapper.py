@@ -4,6 +4,7 @@ TODIRL.reward / terminal_reward on the enumerated product of the same lake."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
@@ -21,9 +22,15 @@ from irl.reward_wrapper import (  # noqa: E402
     LearnedReward,
     RewardWrapper,
     VectorRewardWrapper,
+    export_reward,
     relabel,
 )
-from irl.shaping import StagePotential, stage_potential  # noqa: E402
+from irl.shaping import (  # noqa: E402
+    FeaturePotential,
+    StagePotential,
+    feature_potential,
+    stage_potential,
+)
 
 TASK = """
 exclusive atoms key goal hole
@@ -248,18 +255,30 @@ def test_relabel_under_every_dfa_state(fitted) -> None:
             k += 1
 
 
+def make_potential(kind: str, fitted) -> StagePotential | FeaturePotential:
+    """The stage potential, or the feature potential (Φ of the one-hot cell and q)."""
+    engine, prod, _ = fitted
+    if kind == "stage":
+        return stage_potential(engine, prod, fitted_demos(fitted))
+    return feature_potential(engine, prod, steps=500)
+
+
+def potential_at(psi, s: int, q: int) -> float:
+    """Ψ(x) of the lake state s in DFA state q, through the potential's own values_at."""
+    return float(psi.values_at(EYE[s][None], [q])[0])
+
+
 @pytest.mark.slow
-def test_exported_reward_loads_without_todirl(fitted, tmp_path) -> None:
+@pytest.mark.parametrize("kind", ["stage", "feature"])
+def test_exported_reward_loads_without_todirl(fitted, tmp_path, kind: str) -> None:
     """The TorchScript file is evaluated in a fresh process that never imports irl; it
-    carries the shaping potential and γ."""
+    carries the shaping potential (potential_of: Ψ_q, or Φ of the features) and γ."""
     import json
     import subprocess
     import sys
 
-    from irl.reward_wrapper import export_reward
-
     engine, prod, (reward, terminal) = fitted
-    shaping = stage_potential(engine, prod, fitted_demos(fitted))
+    shaping = make_potential(kind, fitted)
     path = export_reward(engine, tmp_path / "reward.pt", potential=shaping)
     s, q = prod.states[:, 0], prod.states[:, 1]
     A = prod.num_actions
@@ -277,7 +296,13 @@ print(json.dumps({{"rows": rows, "irl": "irl" in loaded, "automata": "automata" 
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     got = json.loads(out.stdout)
     assert not got["irl"] and not got["automata"]
-    assert got["potential"] == shaping.values[q].tolist() and got["gamma"] == engine.gamma
+    assert got["gamma"] == engine.gamma
+    assert np.allclose(got["potential"], shaping.values_at(EYE[s], q), atol=1e-12)
+    assert np.array_equal(
+        np.array(got["potential"])[prod.absorbing], np.zeros(prod.absorbing.sum())
+    )
+    if kind == "feature":  # a potential that varies within a stage, exported as such
+        assert np.ptp(np.array(got["potential"])[(q == 0) & ~prod.absorbing]) > 0.1
     rows = np.array(got["rows"])
     assert np.allclose(rows[:A].T, reward, atol=1e-5)
     absorbing = prod.absorbing
@@ -405,14 +430,20 @@ def test_progress_form_on_vectors_and_its_refusals(fitted_models) -> None:
         RewardWrapper(lake_env(), engine, features=lake_features, form="shaped")  # type: ignore[arg-type]  # not a form, on purpose
 
 
+@pytest.mark.parametrize("kind", ["stage", "feature"])
 @pytest.mark.parametrize("model", ["levels", "seed"])
-def test_potential_shapes_either_form_and_keeps_the_return(fitted_models, model: str) -> None:
-    """potential=Ψ adds γΨ(q') − Ψ(q) to every step (of r_t, and of r'_t where the model
-    allows the progress form), and an episode that ends absorbed gains exactly −Ψ(q_0)."""
+def test_potential_shapes_either_form_and_keeps_the_return(
+    fitted_models, model: str, kind: str
+) -> None:
+    """potential=Ψ adds γΨ(x') − Ψ(x) to every step (of r_t, and of r'_t where the model
+    allows the progress form), and an episode that ends absorbed gains exactly −Ψ(x_0) —
+    for the stage potential and for one of the features that varies within a stage."""
     fitted = fitted_models[model]
-    engine, prod, _ = fitted
-    psi = stage_potential(engine, prod, fitted_demos(fitted))
-    assert psi.values[0] != psi.values[1]  # two live stages with their own values
+    engine, _, _ = fitted
+    psi = make_potential(kind, fitted)
+    assert potential_at(psi, 0, 0) != potential_at(psi, 0, 1)  # live stages, own values
+    if kind == "feature":
+        assert potential_at(psi, 0, 0) != potential_at(psi, 3, 0)  # and within a stage
     gamma = engine.gamma
     envs = {"plain": RewardWrapper(lake_env(), engine, features=lake_features)}
     envs["shaped"] = RewardWrapper(lake_env(), engine, features=lake_features, potential=psi)
@@ -432,7 +463,7 @@ def test_potential_shapes_either_form_and_keeps_the_return(fitted_models, model:
             steps = {k: env.step(a) for k, env in envs.items()}
             obs, r, terminated, truncated, _ = steps["plain"]
             s2, q2 = int(obs["observation"]), int(obs["task_state"])
-            shaping = gamma * psi.values[q2] - psi.values[q]
+            shaping = gamma * potential_at(psi, s2, q2) - potential_at(psi, s, q)
             expected = {"plain": r, "shaped": r + shaping}
             if "progress" in envs:
                 expected["progress"] = (
@@ -446,7 +477,7 @@ def test_potential_shapes_either_form_and_keeps_the_return(fitted_models, model:
                 break
         if terminated:
             ended += 1
-            gap = returns["plain"] - psi.values[q0]
+            gap = returns["plain"] - potential_at(psi, s0, q0)
             assert returns["shaped"] == pytest.approx(gap, abs=1e-3)
             if "progress" in envs:
                 progress_gap = gap - potential(fitted, s0, q0)
@@ -454,9 +485,10 @@ def test_potential_shapes_either_form_and_keeps_the_return(fitted_models, model:
     assert ended > 10
 
 
-def test_vector_wrapper_adds_the_same_shaping(fitted) -> None:
-    engine, prod, _ = fitted
-    psi = stage_potential(engine, prod, fitted_demos(fitted))
+@pytest.mark.parametrize("kind", ["stage", "feature"])
+def test_vector_wrapper_adds_the_same_shaping(fitted, kind: str) -> None:
+    engine, _, _ = fitted
+    psi = make_potential(kind, fitted)
     n = 4
     plain = VectorRewardWrapper(
         gym.vector.SyncVectorEnv([lake_env] * n), engine, features=lake_features
@@ -471,18 +503,19 @@ def test_vector_wrapper_adds_the_same_shaping(fitted) -> None:
     ends = 0
     for _ in range(60):
         a = rng.integers(4, size=n)
-        q = obs["task_state"].copy()
+        s, q = obs["observation"].copy(), obs["task_state"].copy()
         obs, r, term, trunc, _ = plain.step(a)
         _, r_s, term_s, _, _ = shaped.step(a)
         assert np.array_equal(term, term_s)
-        extra = engine.gamma * psi.values[obs["task_state"]] - psi.values[q]
+        after = psi.values_at(EYE[obs["observation"]], obs["task_state"])
+        extra = engine.gamma * after - psi.values_at(EYE[s], q)
         assert np.allclose(r_s, np.where(just_done, 0.0, r + extra), atol=1e-9)
         just_done = term | trunc
         ends += int(just_done.sum())
     assert ends > 3  # autoresets were crossed
 
 
-def test_a_potential_that_does_not_fit_is_refused(fitted) -> None:
+def test_a_potential_that_does_not_fit_is_refused(fitted, tmp_path) -> None:
     engine, prod, _ = fitted
     psi = stage_potential(engine, prod, fitted_demos(fitted))
     other = StagePotential(np.zeros(3), ("absorbing",) * 3, np.ones(3, dtype=bool), 0.9)
@@ -494,5 +527,21 @@ def test_a_potential_that_does_not_fit_is_refused(fitted) -> None:
     discounted = StagePotential(psi.values, psi.sources, psi.absorbing, 0.5)
     with pytest.raises(ValueError, match="one γ"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=discounted)
-    with pytest.raises(TypeError, match="StagePotential"):
+    phi = make_potential("feature", fitted)
+    narrow = FeaturePotential(
+        torch.nn.Identity(), dataclasses.replace(phi.layout, feature_dim=8), phi.absorbing, 0.9
+    )
+    with pytest.raises(LayoutError, match=r"potential reads obs\(s\) of dimension 8"):
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=narrow)
+    foreign = FeaturePotential(
+        torch.nn.Identity(), dataclasses.replace(phi.layout, dfa_fingerprint="x"), phi.absorbing,
+        0.9,
+    )  # fmt: skip
+    with pytest.raises(LayoutError, match="fingerprint x"):
+        VectorRewardWrapper(
+            gym.vector.SyncVectorEnv([lake_env]), engine, features=lake_features, potential=foreign
+        )
+    with pytest.raises(LayoutError, match=r"potential reads obs\(s\) of dimension 8"):
+        export_reward(engine, tmp_path / "refused.pt", potential=narrow)
+    with pytest.raises(TypeError, match="StagePotential or FeaturePotential"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=psi.values)  # type: ignore[arg-type]  # bare values, on purpose

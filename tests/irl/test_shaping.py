@@ -22,7 +22,14 @@ from irl import (  # noqa: E402
     sample_demonstrations,
     soft_value_iteration,
 )
-from irl.shaping import StagePotential, stage_potential  # noqa: E402
+from irl.models import LayoutError  # noqa: E402
+from irl.shaping import (  # noqa: E402
+    FeaturePotential,
+    StagePotential,
+    feature_potential,
+    soft_values,
+    stage_potential,
+)
 
 torch.set_num_threads(1)
 
@@ -38,13 +45,15 @@ CELLS = "".join(LAKE)
 GAMMA = 0.9
 
 
-def lake_product(key: int | None = 1):
+def lake_product(key: int | None = 1, features: np.ndarray | None = None):
     """The 3×3 slippery lake × "key, then goal, never a hole": DFA states 0 (no key yet),
-    1 (key), 2 (success), 3 (hole); ``key=None`` puts no key on the layout."""
+    1 (key), 2 (success), 3 (hole); ``key=None`` puts no key on the layout; obs(s) is the
+    one-hot cell unless ``features`` says otherwise."""
     task = spec.loads(TASK)["key_then_goal"]
     labels = [frozenset({c, "key"} if s == key else {c}) for s, c in enumerate(CELLS)]
     env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
-    mdp = from_gymnasium(env, labels=lambda s: labels[s], features=np.eye(9), gamma=GAMMA)
+    features = np.eye(9) if features is None else features
+    mdp = from_gymnasium(env, labels=lambda s: labels[s], features=features, gamma=GAMMA)
     return product(mdp, task)
 
 
@@ -161,25 +170,41 @@ def test_several_products_pool_their_weights(fitted) -> None:
     assert pooled.values[1] == stage_potential(engine, prod, demos).values[1]  # prod's alone
 
 
-def shaped_reward(prod, r: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """R(x, a) + γ E[Ψ(x')] − Ψ(x), Ψ(x) = ψ_q on live x and 0 on absorbing x."""
-    on_state = np.where(prod.absorbing, 0.0, psi[prod.states[:, 1]])
+def on_states(prod, psi: np.ndarray) -> np.ndarray:
+    """Ψ(x) = ψ_q on live x and 0 on absorbing x, (N,)."""
+    return np.where(prod.absorbing, 0.0, psi[prod.states[:, 1]])
+
+
+def shaped_reward(prod, r: np.ndarray, on_state: np.ndarray) -> np.ndarray:
+    """R(x, a) + γ E[Ψ(x')] − Ψ(x) for a potential of the product state, (N,)."""
     return r + GAMMA * dense(prod) @ on_state - on_state[:, None]
 
 
-@pytest.mark.parametrize("which", ["stage", "random"])
+def potential_on(which: str, engine, prod, demos) -> np.ndarray:
+    """Ψ(x) per product state: the stage potential, the feature potential (read through
+    its own values_at from the product's features), or random values per state."""
+    if which == "stage":
+        return on_states(prod, np.asarray(stage_potential(engine, prod, demos).values))
+    if which == "feature":
+        return feature_potential(engine, prod, steps=300).values_at(
+            prod.features, prod.states[:, 1]
+        )
+    values = np.random.default_rng(3).normal(scale=20.0, size=prod.num_states)
+    return np.where(prod.absorbing, 0.0, values)
+
+
+@pytest.mark.parametrize("which", ["stage", "feature", "random"])
 def test_shaping_keeps_the_optimal_policies(fitted, which: str) -> None:
     """With the product's own dynamics: Q^Ψ = Q − Ψ(x) (hard and soft), the greedy and the
-    soft policies are the same, for the stage potential and for an arbitrary one."""
+    soft policies are the same, for the stage potential, the feature potential (which varies
+    within a stage) and arbitrary values per product state."""
     engine, prod, demos = fitted
     r, term = engine.reward(prod), engine.terminal_reward(prod)
-    if which == "stage":
-        psi = np.asarray(stage_potential(engine, prod, demos).values)
-    else:
-        psi = np.random.default_rng(3).normal(scale=20.0, size=4) * [1, 1, 0, 0]
-    shaped = shaped_reward(prod, r, psi)
-    on_state = np.where(prod.absorbing, 0.0, psi[prod.states[:, 1]])
+    on_state = potential_on(which, engine, prod, demos)
     live = ~prod.absorbing
+    if which != "stage":  # a potential that is not one of q alone
+        assert np.ptp(on_state[live & (prod.states[:, 1] == 0)]) > 0.1
+    shaped = shaped_reward(prod, r, on_state)
     for solve in (hard_value_iteration, soft_value_iteration):
         q, v, pi = solve(prod, r, GAMMA, terminal=term, tol=1e-12)
         q_s, v_s, pi_s = solve(prod, shaped, GAMMA, terminal=term, tol=1e-12)
@@ -242,23 +267,32 @@ def test_potential_values_are_checked_and_round_trip(fitted) -> None:
         potential.values[0] = 1.0
 
 
-@pytest.mark.slow
-def test_doorkey_potential_rises_with_progress_where_the_levels_do_not() -> None:
-    """The fit of examples/sb3_doorkey.py (DoorKey-5, layout 0, 60 expert demonstrations, 60
-    steps): TODIRL's default puts the live stages' levels within a few percent of each other,
-    the stage potential rises from no key to key to door open."""
+DOORKEY_ATOMS = ("carrying_key", "door_open", "at_goal")
+
+
+@pytest.fixture(scope="module")
+def doorkey():
+    """The fit of examples/sb3_doorkey.py: DoorKey-5, layout 0, 60 expert demonstrations,
+    60 TODIRL steps, the one-hot 7×7 view as obs(s)."""
     pytest.importorskip("minigrid")
     from automata.minigrid import enumerate_minigrid
     from irl.ground_truth import expert_demonstrations
 
-    atoms = ("carrying_key", "door_open", "at_goal")
-    task = spec.compile("F (carrying_key & F (door_open & F at_goal))", atoms=atoms)
+    task = spec.compile("F (carrying_key & F (door_open & F at_goal))", atoms=DOORKEY_ATOMS)
     env = gym.make("MiniGrid-DoorKey-5x5-v0")
-    mdp = enumerate_minigrid(env, labels=atoms, view=7, start="room", seed=0)
+    mdp = enumerate_minigrid(env, labels=DOORKEY_ATOMS, view=7, start="room", seed=0)
     prod = product(mdp, task)
     demos = expert_demonstrations(prod, 60, seed=0, horizon=100)
     engine = TODIRL(gamma=0.95, seed=0, lr=0.01)
     engine.fit(prod, demos, 60, progress=False)
+    return task, prod, demos, engine
+
+
+@pytest.mark.slow
+def test_doorkey_potential_rises_with_progress_where_the_levels_do_not(doorkey) -> None:
+    """TODIRL's default puts the live stages' levels within a few percent of each other,
+    the stage potential rises from no key to key to door open."""
+    task, prod, demos, engine = doorkey
     dfa = task.dfa
     q0 = dfa.initial
     q_key = dfa.step(q0, frozenset({"carrying_key"}))
@@ -273,13 +307,14 @@ def test_doorkey_potential_rises_with_progress_where_the_levels_do_not() -> None
     assert min(np.diff(psi)) > 1.0  # steps a learner can see, in reward units
 
 
-def test_shaping_leaves_every_policys_advantages_alone(fitted) -> None:
+@pytest.mark.parametrize("which", ["stage", "feature"])
+def test_shaping_leaves_every_policys_advantages_alone(fitted, which: str) -> None:
     """For any policy π (here a random one), Q^π_Ψ = Q^π − Ψ(x) and V^π_Ψ = V^π − Ψ(x):
     the advantages a policy-gradient learner estimates are the unshaped ones once its
     critic has learnt the offset −Ψ(q) (docs/runtime.md, "stable-baselines3")."""
     engine, prod, demos = fitted
     r, term = engine.reward(prod), engine.terminal_reward(prod)
-    psi = np.asarray(stage_potential(engine, prod, demos).values)
+    on_state = potential_on(which, engine, prod, demos)
     pi = np.random.default_rng(4).dirichlet(np.ones(prod.num_actions), size=prod.num_states)
     p, live = dense(prod), ~prod.absorbing
 
@@ -291,9 +326,119 @@ def test_shaping_leaves_every_policys_advantages_alone(fitted) -> None:
         return reward + GAMMA * p @ v, v
 
     q, v = evaluate(r)
-    q_s, v_s = evaluate(shaped_reward(prod, r, psi))
-    on_state = np.where(live, psi[prod.states[:, 1]], 0.0)
+    q_s, v_s = evaluate(shaped_reward(prod, r, on_state))
     assert np.allclose(v_s, v - on_state, atol=1e-9)
     advantage, advantage_s = q - v[:, None], q_s - v_s[:, None]
     assert np.allclose(advantage_s[live], advantage[live], atol=1e-9)
-    assert not np.allclose(shaped_reward(prod, r, psi)[live], r[live])  # the rewards differ
+    assert not np.allclose(shaped_reward(prod, r, on_state)[live], r[live])  # rewards differ
+
+
+@pytest.fixture(scope="module")
+def feature(fitted) -> FeaturePotential:
+    engine, prod, _ = fitted
+    return feature_potential(engine, prod)
+
+
+def test_feature_potential_regresses_the_soft_value(fitted, feature) -> None:
+    """Φ is close to the reference V_θ on every live state (within a stage too, where a
+    potential of q is constant), 0 on absorbing ones; its reported error is its error."""
+    engine, prod, _ = fitted
+    v, _ = reference_soft(engine, prod)
+    q, live = prod.states[:, 1], ~prod.absorbing
+    phi = feature.values_at(prod.features, q)
+    assert np.array_equal(phi[~live], np.zeros((~live).sum()))
+    error = np.sqrt(np.mean((phi[live] - v[live]) ** 2))
+    assert error == pytest.approx(feature.training_rmse, abs=1e-5)  # v: the reference's V_θ
+    assert error < 0.05 * v[live].std()
+    for stage in (0, 1):
+        on = live & (q == stage)
+        assert np.corrcoef(phi[on], v[on])[0, 1] > 0.99
+    assert np.allclose(soft_values(engine, prod), v, atol=1e-6)
+    assert feature.gamma == GAMMA and feature.absorbing.tolist() == [0, 0, 1, 1]
+    one = feature.values_at(prod.features[3], [int(q[3])])  # one row as (d,)
+    assert one[0] == pytest.approx(phi[3], abs=1e-12)
+
+
+def test_feature_shaping_telescopes_on_every_path(fitted, feature) -> None:
+    """Every path of up to 4 steps from the start: Σ γ^t F_t = γ^T Φ(x_T) − Φ(x_0), with F
+    from FeaturePotential.shaping_rewards on the states' features; on paths that end
+    absorbed that is −Φ(x_0), whatever the path."""
+    _, prod, _ = fitted
+    phi = feature.values_at(prod.features, prod.states[:, 1])
+    start = prod.index_of(0, 0)
+    assert start is not None
+    p, a_count = prod.transitions, prod.num_actions
+    paths: list[list[int]] = [[start]]
+    checked = ended = 0
+    for _ in range(4):
+        paths = [
+            [*path, int(y)]
+            for path in paths
+            if not prod.absorbing[path[-1]]
+            for a in range(a_count)
+            for y in p[path[-1] * a_count + a].indices
+        ]
+        for path in paths:
+            x = np.array(path)
+            f = feature.shaping_rewards(
+                prod.features[x[:-1]], prod.states[x[:-1], 1], prod.features[x[1:]],
+                prod.states[x[1:], 1],
+            )  # fmt: skip
+            total = sum(GAMMA**t * f[t] for t in range(len(f)))
+            assert total == pytest.approx(GAMMA ** (len(x) - 1) * phi[x[-1]] - phi[x[0]], abs=1e-9)
+            if prod.absorbing[x[-1]]:
+                assert total == pytest.approx(-phi[x[0]], abs=1e-9)
+                ended += 1
+            checked += 1
+    assert checked > 1000 and ended > 100
+
+
+def test_feature_potential_refuses_what_does_not_fit(fitted, feature) -> None:
+    engine, prod, _ = fitted
+    with pytest.raises(LayoutError, match="dimension 9"):
+        feature.values_at(np.zeros((2, 10)), [0, 1])
+    with pytest.raises(LayoutError, match="DFA state 4"):
+        feature.values_at(np.zeros((1, 9)), [4])
+    with pytest.raises(LayoutError, match="dimension 10"):
+        feature_potential(engine, lake_product(features=np.eye(9, 10)))
+    with pytest.raises(ValueError, match="steps must be positive"):
+        feature_potential(engine, prod, steps=0)
+    with pytest.raises(RuntimeError, match="not fitted"):
+        feature_potential(TODIRL(gamma=GAMMA), prod)
+    other = spec.loads(TASK + "task goal = F goal\n")["goal"]
+    with pytest.raises(ValueError, match="another DFA"):
+        feature_potential(engine, [prod, product(prod.mdp, other)])
+    with pytest.raises(ValueError, match="one absorbing flag"):
+        FeaturePotential(torch.nn.Identity(), feature.layout, [True], GAMMA)
+
+
+@pytest.mark.slow
+def test_doorkey_feature_potential_carries_to_a_held_out_layout(doorkey) -> None:
+    """Φ fitted on the training layout alone predicts the exact V_θ of the same reward on a
+    held-out DoorKey-5 layout, most of whose views the regression never saw: ordered within
+    the DFA states (where the stage potential is constant), on the new views too, and closer
+    overall than the stage potential (measured: r 0.74 within, 0.82 on the new views; RMS
+    error 3.3 against the stage potential's 5.2)."""
+    from automata.minigrid import enumerate_minigrid
+
+    task, prod, demos, engine = doorkey
+    phi = feature_potential(engine, prod)
+    psi = stage_potential(engine, prod, demos)
+    env = gym.make("MiniGrid-DoorKey-5x5-v0")
+    held = product(enumerate_minigrid(env, labels=DOORKEY_ATOMS, view=7, seed=10_005), task)
+    seen = {row.tobytes() for row in prod.features}
+    new = np.array([row.tobytes() not in seen for row in held.features])
+    assert new.mean() > 0.5  # views the regression never saw
+    v, q, live = soft_values(engine, held), held.states[:, 1], ~held.absorbing
+    pred = phi.values_at(held.features, q)
+    within, sizes = [], []
+    for stage in np.unique(q[live]):
+        on = live & (q == stage)
+        if on.sum() > 5:
+            within.append(np.corrcoef(pred[on], v[on])[0, 1])
+            sizes.append(on.sum())
+    assert np.average(within, weights=sizes) > 0.6
+    assert np.corrcoef(pred[live & new], v[live & new])[0, 1] > 0.6
+    error = np.sqrt(np.mean((pred[live] - v[live]) ** 2))
+    stage_error = np.sqrt(np.mean((psi.values_at(None, q)[live] - v[live]) ** 2))
+    assert error < 0.8 * stage_error
