@@ -75,6 +75,8 @@ class Options:
     form: str = "progress"  # how the learned reward is paid: "progress" or "reward" (see below)
     scale: float = -1.0  # learned reward x scale; -1: 1 / (spread of Φ on the training layout)
     potential: str = "stage"  # shaping of the learned reward: "stage", "feature" or "none"
+    potential_layouts: int = 0  # feature: more train_size layouts Φ is also fitted on
+    potential_decay: float = 1e-4  # feature: AdamW's weight decay in Φ's regression
     compare: str = ""  # results.json files, comma-separated: plot them together, train nothing
     out: str = "out/sb3_doorkey"
 
@@ -153,10 +155,13 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
         shown = ", ".join(f"{v:.1f} ({s})" for v, s in zip(potential.values, potential.sources,
                                                              strict=True))  # fmt: skip
         print(f"stage potential Ψ by DFA state: {shown}")
-    elif opts.potential == "feature":
-        potential = feature_potential(engine, prod)
-        print(f"feature potential Φ(obs(s), q): RMS error {potential.training_rmse:.2f} "
-              "against V_θ on the training layout's live states")  # fmt: skip
+    elif opts.potential == "feature":  # more layouts: V_θ is R_θ's, exact on each
+        more = [product(enumerate_minigrid(env, labels=ATOMS, view=7, start="room",
+                                           seed=20_000 + k), task)
+                for k in range(opts.potential_layouts)]  # fmt: skip
+        potential = feature_potential(engine, [prod, *more], weight_decay=opts.potential_decay)
+        print(f"feature potential Φ(obs(s), q) on {1 + len(more)} layouts: RMS error "
+              f"{potential.training_rmse:.2f} against V_θ on their live states")  # fmt: skip
     return engine, float(phi.max() - phi.min()), potential
 
 
