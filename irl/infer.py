@@ -74,6 +74,11 @@ BETAS: tuple[float, ...] = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
 SLIPS: tuple[float, ...] = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3)
 """The slip rates ε tried: π_ε = (1 − ε)·π + ε/A (a demonstrator's random actions)."""
 
+PROGRESS: tuple[float, ...] = (0.0, 0.5, 0.9)
+"""The progress weights w tried (:func:`reach_reward`): 0 plans for acceptance only; w > 0
+is also paid by the given task's stages still to go, a demonstrator who works stage by
+stage (docs/inference.md, "The score")."""
+
 _PLACEHOLDER = re.compile(r"\$([A-Za-z_][A-Za-z0-9_]*)")
 
 
@@ -115,6 +120,7 @@ class Evidence:
             so it is not evidence for it.
         beta: the refined task's fitted inverse temperature.
         slip: the refined task's fitted slip rate ε.
+        progress: the refined task's fitted progress weight (:data:`PROGRESS`).
     """
 
     log_likelihood_gain: float
@@ -124,6 +130,7 @@ class Evidence:
     only_absence: bool
     beta: float
     slip: float
+    progress: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -383,24 +390,43 @@ class _Fit:
     beta: float
     slip: float
     policy: np.ndarray  # (N, A), indexed as policy[x, a]; the fitted β, before the slip
+    progress: float = 0.0
 
 
-def reach_reward(product: Any, beta: float) -> tuple[np.ndarray, np.ndarray]:
-    """The reward of "reach acceptance": −β per step, 0 on success, −β/(1 − γ) on failure.
+def reach_reward(
+    product: Any, beta: float, stages: np.ndarray | None = None, progress: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """The reward of "reach acceptance", paid by the stage with weight ``progress``.
 
-    A failure state is worth what never succeeding costs (paying −β forever), so the
-    reward depends on the task only through which runs of the MDP succeed or fail: two
-    tasks that are the same on this MDP (``automata.ops.equivalent_on``) get the same
-    policy on the MDP's states, whatever their DFAs look like (docs/inference.md).
+    Per step ``−β·((1 − w) + w·d(x))``, ``w = progress``, where ``d(x)`` are ``stages``:
+    the *given* task's stages still to go (docs/inference.md, "The score"); 0 on
+    success; on failure what paying the most forever costs, ``−β·((1 − w) + w·D)/(1 − γ)``
+    with ``D = 1 + max d``, so that failing never pays. With ``w = 0`` this is −β per
+    step and −β/(1 − γ) on failure. The stages are a function of the trace (the given
+    task's DFA state), the same for every refinement, so the reward depends on a
+    refinement only through which runs of the MDP succeed or fail: two tasks that are
+    the same on this MDP (``automata.ops.equivalent_on``) get the same policy on the
+    MDP's states, whatever their DFAs look like.
+
+    Args:
+        product: the product MDP.
+        beta: the inverse temperature β.
+        stages: (N,) stages still to go per product state; needed when ``progress > 0``.
+        progress: the weight w in [0, 1].
 
     Returns:
         ``(reward, terminal)``: (N, A) indexed as ``reward[x, a]`` (0 on absorbing rows)
         and (N,), the terminal rewards of (3.4).
     """
     gamma = product.gamma
-    reward = np.where(product.absorbing, 0.0, -beta)
+    if progress and stages is None:
+        raise ValueError("a progress weight needs the stages")
+    d = np.zeros(product.num_states) if stages is None else np.asarray(stages, dtype=np.float64)
+    cost = beta * ((1 - progress) + progress * d)
+    reward = np.where(product.absorbing, 0.0, -cost)
     reward = np.repeat(reward[:, None], product.num_actions, axis=1)
-    terminal = np.where(product.failure, -beta / (1 - gamma), 0.0)
+    worst = beta * ((1 - progress) + progress * (1 + (d.max() if d.size else 0.0)))
+    terminal = np.where(product.failure, -worst / (1 - gamma), 0.0)
     return reward, terminal
 
 
@@ -472,19 +498,36 @@ class _Scorer:
         slips = np.asarray(SLIPS)[:, None]
         return np.log((1 - slips) * on_policy + slips * uniform).sum(axis=1)
 
-    def fit(self, product: Any, dfa: Any, *, beta: float | None = None) -> _Fit:
-        """Maximise the log-likelihood over ε and, unless ``beta`` is given, over β.
+    def fit(
+        self,
+        product: Any,
+        dfa: Any,
+        *,
+        beta: float | None = None,
+        stages: np.ndarray | None = None,
+        progress: Sequence[float] = (0.0,),
+    ) -> _Fit:
+        """Maximise the log-likelihood over ε, the progress weight and, unless ``beta``
+        is given, over β.
 
         β: the best of :data:`BETAS`, then golden-section search on log β between its
-        neighbours; ε: the best of :data:`SLIPS` at each β.
+        neighbours, for each weight of ``progress`` (:func:`reach_reward`, ``stages``
+        per product state); ε: the best of :data:`SLIPS` at each β.
         """
+        fits = [self._fit_beta(product, dfa, beta, stages, w) for w in progress]
+        return max(fits, key=lambda f: f.log_likelihood)
+
+    def _fit_beta(
+        self, product: Any, dfa: Any, beta: float | None, stages: np.ndarray | None, w: float
+    ) -> _Fit:
+        """:meth:`fit` at one progress weight ``w``."""
         rows = self.rows(product, dfa)
         cache: dict[float, tuple[float, float, np.ndarray]] = {}
         warm: list[np.ndarray | None] = [None]
 
         def at(b: float) -> float:
             if b not in cache:
-                reward, terminal = reach_reward(product, b)
+                reward, terminal = reach_reward(product, b, stages, w)
                 Q, _, policy = soft_value_iteration(
                     product, reward, terminal=terminal, q_init=warm[0]
                 )
@@ -512,7 +555,7 @@ class _Scorer:
                     d = lo + ratio * (hi - lo)
         best = max(cache, key=lambda b: cache[b][0])
         ll, slip, policy = cache[best]
-        return _Fit(ll, best, slip, policy)
+        return _Fit(ll, best, slip, policy, w)
 
 
 # --------------------------------------------------------------------------- search
@@ -611,6 +654,7 @@ def infer_clauses(
     refit: int = 6,
     rollouts: int = 200,
     seed: int = 0,
+    progress: Sequence[float] = PROGRESS,
 ) -> list[Refinement]:
     """Propose the clauses the demonstrations suggest the task leaves out (docs/inference.md).
 
@@ -641,6 +685,8 @@ def infer_clauses(
         rollouts: trajectories of the given task's fitted policy from which the
             expected violations are estimated.
         seed: the rollouts' random seed.
+        progress: the progress weights fitted over (:data:`PROGRESS`; each in [0, 1]): a
+            demonstrator model paid by the given task's stages as well as for acceptance.
 
     Returns:
         The refinements scoring above ``threshold``, best first (those whose evidence is
@@ -659,7 +705,7 @@ def infer_clauses(
     for name, value in (("beam_width", beam_width), ("refit", refit)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    judge = _Judge(mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed)
+    judge = _Judge(mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed, progress)
     nodes = _beam_search(
         judge.root,
         judge.clauses,
@@ -684,6 +730,7 @@ def score_clauses(
     prior_weight: float | None = None,
     rollouts: int = 200,
     seed: int = 0,
+    progress: Sequence[float] = PROGRESS,
 ) -> list[Refinement | None]:
     """Score ``task & c_1``, ``task & c_1 & c_2``, ... as :func:`infer_clauses` scores them.
 
@@ -709,7 +756,7 @@ def score_clauses(
     """
     if getattr(task, "formula", None) is None:
         raise SpecError(f"task {getattr(task, 'name', task)!r} kept no syntax tree to refine")
-    judge = _Judge(mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed)
+    judge = _Judge(mdp, task, demos, templates, tolerance, prior_weight, rollouts, seed, progress)
     by_text = {c.text: c for c in judge.clauses}
     unknown = [text for text in clauses if text not in by_text]
     if unknown:
@@ -731,6 +778,36 @@ def score_clauses(
     return out
 
 
+def _staged(given: Any, dfa: Any, letters: Sequence[Any]) -> tuple[Any, np.ndarray]:
+    """``dfa`` with states that also know the given task's state, and its stages.
+
+    Returns:
+        ``(pair, stages)``: the product of the given task's DFA and ``dfa``, not
+        minimised, accepting where ``dfa`` accepts (the same language as ``dfa``), and per
+        state of it the given task's stages still to go (``irl.ground_truth.
+        distance_to_acceptance``; 0 where the given task can no longer accept, states
+        that are absorbing anyway). States reached by no letter of ``letters`` get the
+        initial state's stages (no product state has them).
+    """
+    from automata.ops import synchronous_product
+    from irl.ground_truth import distance_to_acceptance
+
+    pair = synchronous_product(given, dfa, lambda _, accepted: accepted, minimal=False)
+    distance = distance_to_acceptance(given)
+    distance = np.where(np.isfinite(distance), distance, 0.0)
+    state = {pair.initial: given.initial}
+    stack = [pair.initial]
+    while stack:
+        r = stack.pop()
+        for x in letters:
+            t = pair.step(r, x)
+            if t not in state:
+                state[t] = given.step(state[r], x)
+                stack.append(t)
+    stages = np.array([distance[state.get(r, given.initial)] for r in range(pair.num_states)])
+    return pair, stages
+
+
 class _Judge:
     """What every refinement of one task is judged by: the demonstrations, the candidates,
     the prior, the given task's fit and its rollouts (for the expected violations).
@@ -748,6 +825,7 @@ class _Judge:
         prior_weight: float | None,
         rollouts: int,
         seed: int,
+        progress: Sequence[float] = PROGRESS,
     ) -> None:
         import automata
 
@@ -755,6 +833,9 @@ class _Judge:
             raise ValueError(f"tolerance must lie in [0, 1), got {tolerance}")
         if not (isinstance(rollouts, int) and rollouts >= 1):
             raise ValueError(f"rollouts must be a positive integer, got {rollouts!r}")
+        self.progress = tuple(float(w) for w in progress)
+        if not self.progress or not all(0 <= w <= 1 for w in self.progress):
+            raise ValueError(f"progress weights must lie in [0, 1], got {progress!r}")
         self.mdp, self.task, self.tolerance = mdp, task, tolerance
         self.runs = _trajectories(mdp, demos)
         self.n = len(self.runs.lengths)
@@ -764,7 +845,14 @@ class _Judge:
             math.log(len(task.atoms) + OPERATORS) if prior_weight is None else float(prior_weight)
         )
         product = automata.product(mdp, task)
-        self.base = self.scorer.fit(product, task.dfa)
+        self.staged = max(self.progress) > 0
+        stages = None
+        if self.staged:  # the given task's own states are those its stages count
+            from irl.ground_truth import distance_to_acceptance
+
+            distance = distance_to_acceptance(task.dfa)
+            stages = np.where(np.isfinite(distance), distance, 0.0)[product.states[:, 1]]
+        self.base = self.scorer.fit(product, task.dfa, stages=stages, progress=self.progress)
         policy = (1 - self.base.slip) * self.base.policy + self.base.slip / product.num_actions
         sampled = sample_demonstrations(
             product, policy, rollouts, horizon=int(self.runs.lengths.max()), seed=seed
@@ -792,24 +880,34 @@ class _Judge:
         if broken > self.tolerance * self.n:
             return None
         reading = dataclasses.replace(self.task, dfa=dfa)
-        product = automata.product(self.mdp, reading)
-        fit = self.scorer.fit(product, dfa, beta=parent.fit.beta)
+        planned, stages = dfa, None  # the DFA the model plans on, and its stages
+        if self.staged:
+            planned, by_state = _staged(self.task.dfa, dfa, self.scorer.letters)
+        product = automata.product(self.mdp, dataclasses.replace(self.task, dfa=planned))
+        if self.staged:
+            stages = by_state[product.states[:, 1]]
+        fit = self.scorer.fit(
+            product, planned, beta=parent.fit.beta, stages=stages, progress=(parent.fit.progress,)
+        )
         charge = prior_charge((*parent.clauses, clause), self.clauses, self.weight)
         bound = fit.log_likelihood - self.base.log_likelihood - charge
-        return (dfa.edges, dfa.accepting), bound, (dfa, reading, product, broken)
+        payload = (dfa, reading, product, broken, planned, stages)
+        return (dfa.edges, dfa.accepting), bound, payload
 
     def score(self, parent: _Node, clause: Clause, payload: Any) -> _Node | None:
         """``parent & clause`` with β and ε fitted, or ``None``: the same task on this MDP."""
-        dfa, reading, product, broken = payload
+        dfa, reading, product, broken, planned, stages = payload
         before = dataclasses.replace(self.task, dfa=parent.dfa)
         if equivalent_on(self.mdp, before, reading) is None:
             return None  # nothing in any demonstration can speak for or against it
-        fit = self.scorer.fit(product, dfa)
+        fit = self.scorer.fit(product, planned, stages=stages, progress=self.progress)
         added = (*parent.clauses, clause)
         prior = prior_charge(added, self.clauses, self.weight)
         gain = fit.log_likelihood - self.base.log_likelihood
         expected = self.n * float(self.scorer.violations(dfa, self.sim, self.sim_cut).mean())
-        evidence = Evidence(gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip)
+        evidence = Evidence(
+            gain, prior, broken, expected, expected < 1.0, fit.beta, fit.slip, fit.progress
+        )
         return _Node(gain - prior, added, dfa, fit, evidence)
 
     def refinement(self, node: _Node) -> Refinement:
