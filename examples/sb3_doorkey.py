@@ -384,16 +384,21 @@ def plot(results: dict[str, Any], opts: Options, path: Path) -> None:
 
 def compare(paths: list[str], out: Path) -> None:
     """comparison.png in ``out``: the arms of several ``results.json`` files in one plot
-    (``--compare a/results.json,b/results.json``; all must have run the same ``--steps``)."""
+    (``--compare a/results.json,b/results.json``; all must have run the same ``--steps``).
+    Files joined by ``+`` (``a/results.json+a-seeds3-4/results.json``) are one arm's seeds
+    run in parts: their runs of each reward are pooled."""
     arms: dict[str, list[dict[str, Any]]] = {}
     steps, sizes = set(), set()
-    for name in paths:
-        data = json.loads(Path(name).read_text(encoding="utf-8"))
-        options = data["options"]
-        steps.add(int(options["steps"]))
-        sizes.add((int(options["size"]), int(options["train_size"])))
-        for reward, runs in data["runs"].items():
-            arms[f"{arm_name(reward, options)} [{Path(name).parent.name}]"] = runs
+    for entry in paths:
+        names = [n.strip() for n in entry.split("+")]
+        for name in names:
+            data = json.loads(Path(name).read_text(encoding="utf-8"))
+            options = data["options"]
+            steps.add(int(options["steps"]))
+            sizes.add((int(options["size"]), int(options["train_size"])))
+            for reward, runs in data["runs"].items():
+                key = f"{arm_name(reward, options)} [{Path(names[0]).parent.name}]"
+                arms.setdefault(key, []).extend(runs)
     if len(steps) != 1 or len(sizes) != 1:
         raise SystemExit(f"--compare needs runs of one --steps and size; got {steps}, {sizes}")
     ((size, train_size),) = sizes

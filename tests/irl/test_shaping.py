@@ -417,7 +417,7 @@ def test_doorkey_feature_potential_carries_to_a_held_out_layout(doorkey) -> None
     """Φ fitted on the training layout alone predicts the exact V_θ of the same reward on a
     held-out DoorKey-5 layout, most of whose views the regression never saw: ordered within
     the DFA states (where the stage potential is constant), on the new views too, and closer
-    overall than the stage potential (measured: r 0.74 within, 0.82 on the new views; RMS
+    overall than the stage potential (measured: r 0.78 within, 0.82 on the new views; RMS
     error 3.3 against the stage potential's 5.2)."""
     from automata.minigrid import enumerate_minigrid
 
