@@ -527,7 +527,7 @@ def test_a_potential_that_does_not_fit_is_refused(fitted, tmp_path) -> None:
     discounted = StagePotential(psi.values, psi.sources, psi.absorbing, 0.5)
     with pytest.raises(ValueError, match="one γ"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=discounted)
-    phi = make_potential("feature", fitted)
+    phi = feature_potential(engine, prod, steps=500)
     narrow = FeaturePotential(
         torch.nn.Identity(), dataclasses.replace(phi.layout, feature_dim=8), phi.absorbing, 0.9
     )
