@@ -274,9 +274,12 @@ class _Exported(torch.nn.Module):
     gamma: torch.Tensor
 
     def __init__(
-        self, model: torch.nn.Module, layout: FeatureLayout, potential: torch.nn.Module,
+        self,
+        model: torch.nn.Module,
+        layout: FeatureLayout,
+        potential: torch.nn.Module,
         gamma: float,
-    ) -> None:  # fmt: skip
+    ) -> None:
         super().__init__()
         self.model = model
         self.shaping = potential
@@ -330,10 +333,10 @@ def export_reward(
     if not layout.num_dfa_states:
         raise ValueError("this model's input has no DFA state (MaxEntIRL): export needs TODIRL")
     if potential is None:
-        shaping = StagePotential(
-            np.zeros(layout.num_dfa_states), ("unseen",) * layout.num_dfa_states,
-            np.zeros(layout.num_dfa_states, dtype=bool), learned.gamma,
-        ).module()  # fmt: skip
+        q_count = layout.num_dfa_states
+        none = ("unseen",) * q_count
+        zero = StagePotential(np.zeros(q_count), none, np.zeros(q_count, bool), learned.gamma)
+        shaping = zero.module()
     else:
         _check_potential(potential, learned, potential.absorbing)
         shaping = copy.deepcopy(potential.module())
