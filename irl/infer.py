@@ -867,8 +867,9 @@ class _Judge:
 
         Dropped: the parent implies the clause, or more than ``tolerance`` of the
         demonstrations break the conjunction. ``bound``: a lower bound of its score, the
-        log-likelihood at the parent's β (a lower bound of the fitted one) less the
-        prior's charge. Ranking by the likelihood alone would let clauses that explain
+        log-likelihood at the parent's β and the best progress weight (a lower bound of
+        the fitted one; a clause may make another weight the best) less the prior's
+        charge. Ranking by the likelihood alone would let clauses that explain
         the demonstrations as well as a shorter one, at a higher charge, crowd it out.
         """
         import automata
@@ -887,7 +888,7 @@ class _Judge:
         if self.staged:
             stages = by_state[product.states[:, 1]]
         fit = self.scorer.fit(
-            product, planned, beta=parent.fit.beta, stages=stages, progress=(parent.fit.progress,)
+            product, planned, beta=parent.fit.beta, stages=stages, progress=self.progress
         )
         charge = prior_charge((*parent.clauses, clause), self.clauses, self.weight)
         bound = fit.log_likelihood - self.base.log_likelihood - charge

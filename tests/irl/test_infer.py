@@ -407,3 +407,69 @@ def test_screening_ranks_by_score_so_a_costlier_equal_clause_does_not_crowd_out(
     assert costly is not None and cheap is not None
     assert costly.evidence.log_likelihood_gain == pytest.approx(cheap.evidence.log_likelihood_gain)
     assert costly.evidence.prior > cheap.evidence.prior
+
+
+# --------------------------------------------------------------------------- progress
+
+
+def test_the_progress_reward_written_out() -> None:
+    """−β((1 − w) + w d) per step, 0 on success, −β((1 − w) + w (1 + max d))/(1 − γ) on
+    failure; w = 0 is "reach acceptance" (−β, −β/(1 − γ))."""
+    mdp = grid(LABELS)
+    product = automata.product(mdp, task("F goal & G !bad"))
+    stages = np.arange(product.num_states) % 3.0
+    reward, terminal = reach_reward(product, 2.0, stages, 0.5)
+    live = ~product.absorbing
+    assert np.allclose(reward[live], (-2.0 * (0.5 + 0.5 * stages))[live, None])
+    assert np.all(reward[~live] == 0)
+    worst = -2.0 * (0.5 + 0.5 * 3.0) / (1 - mdp.gamma)
+    assert np.allclose(terminal, np.where(product.failure, worst, 0.0))
+    plain, plain_terminal = reach_reward(product, 2.0)
+    same, same_terminal = reach_reward(product, 2.0, stages, 0.0)
+    assert np.array_equal(plain, same) and np.array_equal(plain_terminal, same_terminal)
+    with pytest.raises(ValueError, match="needs the stages"):
+        reach_reward(product, 2.0, None, 0.5)
+
+
+def test_staged_dfa_keeps_the_language_and_counts_the_given_task_s_stages() -> None:
+    from irl.ground_truth import distance_to_acceptance
+    from irl.infer import _staged
+
+    given = spec.compile("F(goal & F rare)", atoms=ATOMS, exclusive=True)
+    refined = spec.compile("F(goal & F rare) & G !bad", atoms=ATOMS, exclusive=True)
+    letters = [given.letter(frozenset(x)) for x in ((), ("goal",), ("bad",), ("rare",))]
+    pair, stages = _staged(given.dfa, refined.dfa, letters)
+    assert equivalent(pair, refined.dfa) is None
+    distance = distance_to_acceptance(given.dfa)
+    for trace in ([(), ("goal",), (), ("rare",)], [("rare",), ("goal",)], [("goal",), ("bad",)]):
+        r, q = pair.initial, given.dfa.initial
+        for label in trace:
+            r = pair.step(r, given.letter(frozenset(label)))
+            q = given.dfa.step(q, given.letter(frozenset(label)))
+            expected = distance[q] if np.isfinite(distance[q]) else 0.0
+            assert stages[r] == expected, (trace, label)
+
+
+def test_with_progress_tasks_equal_on_the_mdp_get_equal_policies(mdp: FiniteMDP) -> None:
+    """``G !bad`` and ``!bad U goal`` are the same task on the grid (success absorbs at
+    the goal): planned on their staged DFAs they get the same policy on every MDP state
+    in each stage, whatever their DFAs look like."""
+    from irl.infer import _staged
+
+    given = task("F goal")
+    letters = [given.letter(lab) for lab in set(mdp.labels)]
+    policies = []
+    for text in ("F goal & G !bad", "F goal & !bad U goal"):
+        refined = task(text)
+        assert equivalent_on(mdp, refined, task("F goal & G !bad")) is None
+        pair, by_state = _staged(given.dfa, refined.dfa, letters)
+        product = automata.product(mdp, pair)
+        reward, terminal = reach_reward(product, 3.0, by_state[product.states[:, 1]], 0.5)
+        _, _, policy = soft_value_iteration(product, reward, terminal=terminal)
+        live = ~product.absorbing
+        # the policy at each live MDP state (one live product state per MDP state here)
+        by_mdp = {int(s): policy[x] for x, s in enumerate(product.states[:, 0]) if live[x]}
+        policies.append(by_mdp)
+    assert policies[0].keys() == policies[1].keys()
+    for s in policies[0]:
+        assert np.allclose(policies[0][s], policies[1][s], atol=1e-9)
