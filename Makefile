@@ -39,7 +39,7 @@ bench: setup
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq mona; fi
 	$(PY) -m benchmarks
 
-lint: setup   # ruff on the whole tree; mypy on the packages, tests and benchmarks ([tool.mypy] files)
+lint: setup   # ruff on the whole tree; mypy on the packages, tests, benchmarks and examples ([tool.mypy] files)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy

@@ -51,7 +51,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -87,8 +87,11 @@ FORMULA = "F (carrying_key & F (door_open & F at_goal))"
 
 def parse_options() -> Options:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    choices = {"form": ("progress", "reward"), "potential": ("stage", "feature", "none")}
     for f in dataclasses.fields(Options):
-        parser.add_argument(f"--{f.name}", type=type(f.default), default=f.default)
+        parser.add_argument(
+            f"--{f.name}", type=type(f.default), default=f.default, choices=choices.get(f.name)
+        )
     return Options(**vars(parser.parse_args()))
 
 
@@ -136,6 +139,7 @@ def learn_reward(opts: Options, task: Any) -> tuple[Any, float, Any]:
     env = gym.make(f"MiniGrid-DoorKey-{opts.train_size}x{opts.train_size}-v0")
     mdp = enumerate_minigrid(env, labels=ATOMS, view=7, start="room", seed=opts.train_seed)
     env.reset(seed=opts.train_seed)  # run-time features must be the enumerated ones
+    assert mdp.features is not None  # enumerate_minigrid always gives the views' features
     if not np.array_equal(view_features(env), mdp.features[state_index(mdp, env)]):
         raise SystemExit("view_features(env) differs from the enumerated MDP's features")
     prod = product(mdp, task)
@@ -269,7 +273,7 @@ def make_env(opts: Options, task: Any, reward: str, engine: Any, potential: Any 
 
     from automata.minigrid import label_function
     from automata.wrappers import TaskWrapper
-    from irl.reward_wrapper import RewardWrapper
+    from irl.reward_wrapper import RewardForm, RewardWrapper
 
     env = gym.make(f"MiniGrid-DoorKey-{opts.size}x{opts.size}-v0", max_steps=opts.max_steps)
     viewed = feature_observation(mdp_actions(env))
@@ -282,10 +286,14 @@ def make_env(opts: Options, task: Any, reward: str, engine: Any, potential: Any 
     )
     if reward == "learned":
         env = RewardWrapper(
-            env, engine, features=lambda _: viewed.last, form=opts.form, potential=potential
+            env,
+            engine,
+            features=lambda _: viewed.last,
+            form=cast(RewardForm, opts.form),  # parse_options allows only the two forms
+            potential=potential,
         )
         if opts.scale:
-            env = gym.wrappers.TransformReward(env, lambda r: opts.scale * r)
+            env = gym.wrappers.TransformReward(env, lambda r: opts.scale * float(r))
     return env
 
 
@@ -295,7 +303,7 @@ def train(
     """One PPO run; returns (step, accepted) per finished episode and the greedy evaluation."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
     episodes: list[tuple[int, bool, int]] = []
 
@@ -307,7 +315,7 @@ def train(
                     episodes.append((self.num_timesteps, bool(info["accepted"]), stage))
             return True
 
-    env = DummyVecEnv([lambda: make_env(opts, task, reward, engine, potential)])
+    env: VecEnv = DummyVecEnv([lambda: make_env(opts, task, reward, engine, potential)])
     if opts.normalize:
         env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=opts.gamma)
     model = PPO(
