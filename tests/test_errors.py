@@ -19,12 +19,15 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("spec", "automata", "irl", "gridworld", "transfer", "todirl")
 # Not todirl errors, on purpose: the guard parser's ExprError never leaves the readers
 # (they turn it into a located FormatError); UserError is click's own exception;
-# StopRecording is how a policy ends a recording, not a mistake; and
+# StopRecording is how a policy ends a recording, not a mistake; TooManySuccessors
+# is how the progression engine stops a state's expansion early (spec.compile turns
+# it into the located StateLimitError); and
 # private classes (spec.parse._NoPositions) are signals caught inside their module.
 NOT_ROOTED = {
     ("automata._boolexpr", "ExprError"),
     ("todirl.commands", "UserError"),
     ("irl.recording", "StopRecording"),  # a signal that ends a recording, as StopIteration
+    ("spec.progression", "TooManySuccessors"),  # a signal: compile raises StateLimitError
 }
 
 
