@@ -8,11 +8,12 @@ existence, absence after, Declare patterns, or the user's own), keeps those no
 demonstration contradicts and that change the task on this MDP, and ranks the
 refined tasks ``task & clause & ...`` by
 
-    score = max_β,ε log p(D | refined, β, ε) − max_β,ε log p(D | task, β, ε) − λ · size,
+    score = max_β,ε,w log p(D | refined, β, ε, w) − max_β,ε,w log p(D | task, β, ε, w) − C,
 
 the demonstrations' log-likelihood under the maximum-entropy policy of the
-reward "reach acceptance" (:func:`reach_reward`) of each task, its
-temperature β and the demonstrators' slip rate ε fitted by maximum likelihood,
+reward "reach acceptance", paid also by the given task's stages with weight w
+(:func:`reach_reward`), of each task, its temperature β, the progress weight w
+and the demonstrators' slip rate ε fitted by maximum likelihood,
 less the prior log odds of the added clauses against none (:func:`prior_charge`:
 a description-length prior normalised over the candidate clauses, and log 2 per
 added clause). A score above 0 says the posterior odds favour the refinement. A
