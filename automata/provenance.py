@@ -24,8 +24,9 @@ def source_commit() -> str | None:
 
     Returns:
         40 hex digits (``+dirty`` appended when a tracked file under :data:`SOURCES`
-        has uncommitted changes), or None where the packages are not in a git
-        checkout (an installed wheel) or git is missing.
+        has uncommitted changes), or None where the packages are not at the top of a
+        git checkout (an installed wheel, also one in a virtual environment inside
+        another checkout) or git is missing.
     """
 
     def git(*args: str) -> str:
@@ -34,6 +35,8 @@ def source_commit() -> str | None:
         ).stdout.strip()
 
     try:
+        if Path(git("rev-parse", "--show-toplevel")).resolve() != ROOT.resolve():
+            return None  # an installed copy inside another checkout (a venv in it)
         head = git("rev-parse", "HEAD")
         # the working tree against HEAD itself, not through an index that may be stale
         dirty = git("diff", "--name-only", "HEAD", "--", *SOURCES)

@@ -61,5 +61,17 @@ def test_outside_a_checkout_there_is_no_commit(tmp_path: Path, monkeypatch) -> N
     assert provenance.source_commit() is None
 
 
+def test_an_installed_copy_inside_another_checkout_has_no_commit(repo: Path, monkeypatch) -> None:
+    """A wheel installed into a virtual environment inside a checkout is not that checkout."""
+    (repo / ".gitignore").write_text("venv/\n")
+    git(repo, "add", ".gitignore")
+    git(repo, "commit", "-q", "-m", "ignore the venv")
+    site = repo / "venv" / "site-packages"
+    (site / "irl").mkdir(parents=True)
+    (site / "irl" / "code.py").write_text("x = 1\n")
+    monkeypatch.setattr(provenance, "ROOT", site)
+    assert provenance.source_commit() is None
+
+
 def test_the_command_line_runs_again_in_a_shell() -> None:
     assert shlex.split(provenance.command_line()) == sys.argv
