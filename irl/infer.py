@@ -589,7 +589,8 @@ def _beam_search(
     Each round extends every node of the beam by every clause it does not hold yet:
     ``screen(parent, clause)`` gives ``(key, bound, payload)`` — ``key`` names the
     conjunction's language, ``bound`` ranks it under this parent — or ``None`` when the
-    conjunction is dropped; the ``refit`` best of the parent's are scored,
+    conjunction is dropped (of two clauses that give one conjunction, the one of the higher
+    ``bound`` stands for it); the ``refit`` best of the parent's are scored,
     ``score(parent, clause, payload)`` (``None``: not a refinement worth keeping). A
     conjunction is scored once whichever parent reaches it first, but it is screened
     and judged under every parent that reaches it: it enters the next beam (the
@@ -611,7 +612,9 @@ def _beam_search(
                 if result is None:
                     continue
                 key, bound, payload = result
-                if key not in screened:  # two clauses may give the same conjunction
+                # two clauses may give the same conjunction: the one it ranks higher
+                # (the same likelihood, the cheaper clause) stands for it
+                if key not in screened or bound > screened[key][0]:
                     screened[key] = (bound, clause, payload)
             best = sorted(screened.items(), key=lambda item: -item[1][0])[:refit]
             for key, (_, clause, payload) in best:

@@ -409,6 +409,21 @@ def test_screening_ranks_by_score_so_a_costlier_equal_clause_does_not_crowd_out(
     assert costly.evidence.prior > cheap.evidence.prior
 
 
+def test_of_two_clauses_that_give_one_conjunction_the_cheaper_stands_for_it(
+    mdp: FiniteMDP, demos: Demonstrations
+) -> None:
+    """Under ``F goal``, ``G !bad | G !goal`` and ``G !bad`` give the same conjunction
+    (the task forbids never reaching the goal): the same likelihood, so the shorter clause
+    must be the one reported (the search kept whichever template came first)."""
+    templates = {"or": "G !$a | G !goal", "safety": "G !$a"}
+    given = task("F goal")
+    found = infer_clauses(
+        mdp, given, demos, templates=templates, max_clauses=1, rollouts=20, threshold=-np.inf
+    )
+    best = {r.clauses for r in found if "bad" in r.clauses[0]}
+    assert best == {("G !bad",)}
+
+
 # --------------------------------------------------------------------------- progress
 
 
