@@ -325,8 +325,10 @@ def export_reward(
     Raises:
         RuntimeError: the engine is not fitted.
         ValueError: the model's input has no DFA state, or ``potential``'s γ differs.
-        LayoutError: ``potential`` has another number of DFA states, another
-            absorbing set, or (a feature potential) reads features of another width.
+        LayoutError: ``potential`` has another number of DFA states, or (a feature
+            potential) reads features of another width or was fitted for another DFA
+            (fingerprint). The engine keeps no DFA, so its absorbing set is not checked
+            here: the wrappers check it against the task's.
     """
     learned = LearnedReward(engine, device="cpu")
     layout = learned.layout
@@ -338,7 +340,7 @@ def export_reward(
         zero = StagePotential(np.zeros(q_count), none, np.zeros(q_count, bool), learned.gamma)
         shaping = zero.module()
     else:
-        _check_potential(potential, learned, potential.absorbing)
+        _check_potential(potential, learned, potential.absorbing)  # no DFA to compare
         shaping = copy.deepcopy(potential.module())
     module = _Exported(learned.model, layout, shaping, learned.gamma).eval()
     b = 2
