@@ -17,10 +17,13 @@ so that it carries to any layout of the task, enumerable or not. ``Ψ_q`` is the
 mean of the fitted reward's soft value ``V_θ(x)`` (the engine's (3.4), its own
 terminal rewards on absorbing states) over the live product states of stage q
 on the training product(s), weighted by how often the demonstrations visit each
-of them. A stage's value rises as the task progresses (the states of a later
-stage lie closer to success), whatever the fitted per-stage levels are: a reward
-whose live levels are nearly equal (TODIRL's default under its prior,
-:class:`irl.models.StageLevelReward`) still has values ordered by progress.
+of them. Where the live steps cost about alike (a level below what success pays),
+a stage's value rises as the task progresses (the states of a later stage lie
+closer to success: fewer charged steps remain), so a reward whose live levels are
+nearly equal (TODIRL's default under its prior, :class:`irl.models.StageLevelReward`)
+still has values ordered by progress. It is not so for any levels: live rewards
+above success's value make the value fall with progress, and so does a stage far
+costlier per step than the ones before it (they are worth more than it is).
 
 Every DFA state gets a potential, by the first rule that applies:
 
