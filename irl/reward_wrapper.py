@@ -69,6 +69,7 @@ except ImportError as err:  # pragma: no cover - the gym extra is part of the de
 
 from automata.atomic import write_atomic
 from automata.wrappers import DFATable, TaskVectorEnv, TaskWrapper
+from irl._numpy_forward import numpy_forward
 from irl.models import FeatureLayout, LayoutError, StageLevelReward, state_inputs
 from irl.shaping import FeaturePotential, Potential, StagePotential
 
@@ -124,6 +125,9 @@ class LearnedReward:
         # a copy: moving it to ``device`` or training the engine on does not touch the other
         self.model = copy.deepcopy(model).to(self.device).eval()
         self.dtype = next(self.model.parameters()).dtype
+        #: the network as numpy matrix products on the CPU (None: torch runs it), a
+        #: fraction of a one-row torch forward's per-call cost (irl/_numpy_forward.py)
+        self._numpy = numpy_forward(self.model) if self.device.type == "cpu" else None
         self._eye_q = np.eye(max(layout.num_dfa_states, 1))
         self._eye_a = np.eye(layout.num_actions)
         #: reads_action False: R_θ(x, a) = R_θ(x) = R_θ^term(x), the terminal form for both
@@ -179,9 +183,14 @@ class LearnedReward:
         return self._forward(features, q, actions)
 
     def _forward(self, features: np.ndarray, q: np.ndarray, actions: np.ndarray | None) -> Any:
-        x = torch.from_numpy(self._inputs(features, q, actions)).to(self.device, self.dtype)
+        return self._run(self._inputs(features, q, actions))
+
+    def _run(self, x: np.ndarray) -> np.ndarray:
+        """R_θ of the (B, D) float64 input rows, ``(B,)`` float64."""
+        if self._numpy is not None:
+            return self._numpy(x)
         with torch.inference_mode():
-            out = self.model(x).reshape(-1)
+            out = self.model(torch.from_numpy(x).to(self.device, self.dtype)).reshape(-1)
         return out.to(torch.float64).cpu().numpy()
 
     def progress_potential(
@@ -257,9 +266,7 @@ class LearnedReward:
                 self._inputs(np.asarray(next_features)[ends], next_q[ends], None),
             ]
         )
-        with torch.inference_mode():
-            r = self.model(torch.from_numpy(x).to(self.device, self.dtype)).reshape(-1)
-        r = r.to(torch.float64).cpu().numpy()
+        r = self._run(x)
         out[rows] = r[: rows.size]
         out[ends] += self.gamma * r[rows.size :]
         return out
@@ -529,6 +536,8 @@ class RewardWrapper(gym.Wrapper):
         self._feat = np.zeros(0)
         self._q = 0
         self._paid = False
+        #: Ψ(x_t) of the current state, once evaluated (None: not yet in this episode)
+        self._psi: float | None = None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -540,6 +549,7 @@ class RewardWrapper(gym.Wrapper):
             self._checked = True
         self._q = self.task_wrapper.task_state
         self._paid = False
+        self._psi = None  # Ψ(x_0), evaluated at the first step that needs it
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -565,9 +575,12 @@ class RewardWrapper(gym.Wrapper):
                 )[0]
             )  # fmt: skip
         if self.potential is not None:  # 0 on leaving an absorbing state: Ψ is 0 there
-            learned += float(
-                self.potential.shaping_rewards(self._feat[None], [q], feat2[None], [q2])[0]
-            )
+            # γ Ψ(x_{t+1}) − Ψ(x_t), Ψ(x_t) kept from the last step (one evaluation a step)
+            psi = self._psi
+            if psi is None:
+                psi = float(self.potential.values_at(self._feat[None], [q])[0])
+            self._psi = float(self.potential.values_at(feat2[None], [q2])[0])
+            learned += self.potential.gamma * self._psi - psi
         self._paid = self._paid or bool(table.absorbing[q2])
         self._feat, self._q = feat2, q2
         info["learned_reward"] = learned

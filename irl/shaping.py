@@ -65,6 +65,7 @@ interface :class:`irl.RewardWrapper` (``potential=``) and
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from collections.abc import Sequence
@@ -77,6 +78,7 @@ import scipy.sparse.linalg as spla
 import torch
 from numpy.typing import ArrayLike
 
+from irl._numpy_forward import NumpyForward, numpy_forward
 from irl.chain import policy_chain
 from irl.models import FeatureLayout, LayoutError, StateOnlyRewardMLP, state_inputs
 from irl.solvers import soft_value_iteration
@@ -285,7 +287,8 @@ class FeaturePotential:
 
     Args:
         model: maps float64 rows ``obs(s) ⊕ onehot(q)``, ``(B, d + |Q|)``, to ``(B,)``
-            (the regression; its value on absorbing DFA states is replaced by 0).
+            (the regression; its value on absorbing DFA states is replaced by 0);
+            the potential keeps a copy, so training ``model`` on does not change it.
         layout: the reward model's :class:`irl.models.FeatureLayout` (feature width,
             DFA size and fingerprint the potential reads).
         absorbing: ``(|Q|,)`` bool: the accepting states and traps.
@@ -313,11 +316,17 @@ class FeaturePotential:
                 f"per state; got {layout.num_dfa_states} states and {flags.size} flags"
             )
         flags.flags.writeable = False
+        model = copy.deepcopy(model).eval()  # the numpy copy below and the module stay one
         self.layout = layout
         self.absorbing = flags
         self.gamma = float(gamma)
         self.training_rmse = float(training_rmse)
-        self._module = _NetworkPotential(model.eval(), layout.feature_dim, flags)
+        self._module = _NetworkPotential(model, layout.feature_dim, flags)
+        self._eye = np.eye(layout.num_dfa_states)
+        self._live = 1.0 - flags
+        #: f_φ as numpy matrix products (None: torch runs it), read once here: a
+        #: one-row torch forward costs several times more (irl/_numpy_forward.py)
+        self._numpy = _numpy_potential(model)
 
     @property
     def num_dfa_states(self) -> int:
@@ -350,9 +359,12 @@ class FeaturePotential:
                 f"DFA state {int(q[(q < 0) | (q >= self.num_dfa_states)][0])} is not one of "
                 f"this potential's {self.num_dfa_states}"
             )
-        onehot = np.eye(self.num_dfa_states)[q]
+        onehot = self._eye[q]
+        rows = rows.reshape(q.size, d)
+        if self._numpy is not None:  # _NetworkPotential.forward, in numpy
+            return self._numpy(np.concatenate([rows, onehot], axis=1)) * self._live[q]
         with torch.inference_mode():
-            out = self._module(torch.from_numpy(rows.reshape(q.size, d)), torch.from_numpy(onehot))
+            out = self._module(torch.from_numpy(rows), torch.from_numpy(onehot))
         return np.asarray(out.numpy(), dtype=np.float64)
 
     def shaping_rewards(
@@ -411,6 +423,9 @@ class _NetworkPotential(torch.nn.Module):
 class _Standardized(torch.nn.Module):
     """``mean + scale · net(x)``: the regression runs on standardised targets."""
 
+    mean: torch.Tensor
+    scale: torch.Tensor
+
     def __init__(self, net: torch.nn.Module, mean: float, scale: float) -> None:
         super().__init__()
         self.net = net
@@ -419,6 +434,17 @@ class _Standardized(torch.nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.mean + self.scale * self.net(x)
+
+
+def _numpy_potential(model: torch.nn.Module) -> NumpyForward | None:
+    """f_φ as a numpy function of float64 rows, or None (torch runs it)."""
+    if type(model) is not _Standardized:
+        return numpy_forward(model)
+    net = numpy_forward(model.net)
+    if net is None:
+        return None
+    mean, scale = float(model.mean), float(model.scale)
+    return lambda x: mean + scale * net(x)
 
 
 def feature_potential(

@@ -268,6 +268,77 @@ def potential_at(psi, s: int, q: int) -> float:
     return float(psi.values_at(EYE[s][None], [q])[0])
 
 
+def torch_potential(psi, s: int, q: int) -> float:
+    """Ψ(x) through the potential's torch module (what export_reward stores), not the
+    numpy path of values_at that the wrapper runs."""
+    onehot = torch.from_numpy(np.eye(psi.num_dfa_states)[[q]])
+    with torch.no_grad():
+        return float(psi.module()(torch.from_numpy(EYE[s][None]), onehot)[0])
+
+
+@pytest.mark.parametrize("kind", ["stage", "feature"])
+def test_the_kept_potential_never_crosses_a_reset(fitted_models, kind: str) -> None:
+    """RewardWrapper evaluates Ψ once a step and keeps Ψ(x') for the next; every step —
+    the first after a reset at an absorbed end or in mid-episode included — still pays
+    γ Ψ(x') − Ψ(x) of its own episode, Ψ from the potential's torch module. (Carried over
+    a reset, the kept Ψ would be the last episode's: 0 after an absorbed end, Ψ of a
+    live cell after a reset in mid-episode, not Ψ of the start cell.)"""
+    fitted = fitted_models["seed"]
+    engine = fitted[0]
+    psi = make_potential(kind, fitted)
+    plain = RewardWrapper(lake_env(), engine, features=lake_features)
+    shaped = RewardWrapper(lake_env(), engine, features=lake_features, potential=psi)
+    rng = np.random.default_rng(11)
+    resets = {"absorbed": 0, "mid-episode": 0}
+    obs, _ = plain.reset(seed=0)
+    shaped.reset(seed=0)
+    for _ in range(600):
+        a = int(rng.integers(4))
+        s, q = int(obs["observation"]), int(obs["task_state"])
+        obs, r, terminated, truncated, _ = plain.step(a)
+        _, r_shaped, *_ = shaped.step(a)
+        s2, q2 = int(obs["observation"]), int(obs["task_state"])
+        expected = engine.gamma * torch_potential(psi, s2, q2) - torch_potential(psi, s, q)
+        assert r_shaped - r == pytest.approx(expected, abs=1e-9)
+        if terminated or truncated or rng.random() < 0.1:
+            resets["absorbed" if terminated else "mid-episode"] += 1
+            seed = int(rng.integers(1000))
+            obs, _ = plain.reset(seed=seed)
+            shaped.reset(seed=seed)
+    assert min(resets.values()) > 5
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_numpy_forward_is_the_torch_forward(dtype: torch.dtype) -> None:
+    """The networks the wrappers run as numpy matrix products give torch's outputs; a
+    module of another structure is left to torch (None)."""
+    from irl._numpy_forward import numpy_forward
+    from irl.models import RewardMLP, StageLevelReward, StateOnlyRewardMLP
+
+    torch.manual_seed(0)
+    known = [
+        RewardMLP(10, (7, 5)),
+        StateOnlyRewardMLP(5, 3, 2, (6,)),  # reads the first 8 of 10 columns
+        torch.nn.Sequential(
+            torch.nn.Linear(10, 4), torch.nn.ReLU(), torch.nn.Linear(4, 1, bias=False)
+        ),
+    ]
+    x = np.random.default_rng(0).normal(size=(13, 10))
+    for net in known:
+        net = net.to(dtype)
+        forward = numpy_forward(net)
+        assert forward is not None
+        with torch.no_grad():
+            expected = net(torch.from_numpy(x).to(dtype)).reshape(-1).double().numpy()
+        out = forward(x)
+        assert out.dtype == np.float64 and out.shape == (13,)
+        tol = 1e-6 if dtype == torch.float32 else 1e-12
+        assert np.allclose(out, expected, rtol=tol, atol=tol)
+    tanh = torch.nn.Sequential(torch.nn.Linear(10, 1), torch.nn.Tanh())
+    assert numpy_forward(tanh) is None
+    assert numpy_forward(StageLevelReward(5, 3, 2)) is None
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["stage", "feature"])
 def test_exported_reward_loads_without_todirl(fitted, tmp_path, kind: str) -> None:

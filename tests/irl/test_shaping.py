@@ -359,6 +359,25 @@ def test_feature_potential_regresses_the_soft_value(fitted, feature) -> None:
     assert one[0] == pytest.approx(phi[3], abs=1e-12)
 
 
+def test_feature_potential_values_are_its_torch_modules(fitted, feature) -> None:
+    """values_at runs f_φ as numpy matrix products; the torch module (what export_reward
+    stores) gives the same Φ on every product state, absorbing ones included, and a
+    potential built from a network is not changed by training that network on."""
+    _, prod, _ = fitted
+    q = np.asarray(prod.states[:, 1], dtype=np.int64)
+    onehot = np.eye(feature.num_dfa_states)[q]
+    with torch.no_grad():
+        by_torch = feature.module()(torch.from_numpy(prod.features), torch.from_numpy(onehot))
+    assert feature._numpy is not None  # the numpy path is the one under test
+    assert np.allclose(feature.values_at(prod.features, q), by_torch.numpy(), rtol=0, atol=1e-12)
+    net = torch.nn.Sequential(torch.nn.Linear(prod.features.shape[1] + 4, 1, dtype=torch.float64))
+    own = FeaturePotential(net, feature.layout, feature.absorbing, GAMMA)
+    before = own.values_at(prod.features, q)
+    with torch.no_grad():
+        net[0].bias += 1.0
+    assert np.array_equal(own.values_at(prod.features, q), before)
+
+
 def test_feature_shaping_telescopes_on_every_path(fitted, feature) -> None:
     """Every path of up to 4 steps from the start: Σ γ^t F_t = γ^T Φ(x_T) − Φ(x_0), with F
     from FeaturePotential.shaping_rewards on the states' features; on paths that end
