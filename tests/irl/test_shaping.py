@@ -154,6 +154,41 @@ def test_each_fallback_rule(fitted) -> None:
     assert unseen.values[1] == unseen.values[0]
 
 
+KEY_DOOR_GOAL = """
+exclusive atoms key door goal hole
+label "H" -> hole
+label "G" -> goal
+ignore "S", "F"
+task key_door_goal = (!door U key) & (!goal U door) & F goal & G !hole
+"""
+
+
+def test_an_unseen_stage_gets_the_lowest_of_two_seen_ones() -> None:
+    """Three live stages (no key, key, door): on a layout without the door the door's stage
+    is in no product; of the two seen stages, whose values differ, it takes the lower (with
+    a single seen stage, as in test_each_fallback_rule, the lowest is also the highest)."""
+    task = spec.loads(KEY_DOOR_GOAL)["key_door_goal"]
+
+    def lake(door: int | None):
+        marks = {1: "key"} | ({} if door is None else {door: "door"})
+        labels = [frozenset({c, marks[s]} if s in marks else {c}) for s, c in enumerate(CELLS)]
+        env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+        mdp = from_gymnasium(env, labels=lambda s: labels[s], features=np.eye(9), gamma=GAMMA)
+        return product(mdp, task)
+
+    prod = lake(door=2)
+    n, a = prod.num_states, prod.num_actions
+    _, _, expert = hard_value_iteration(prod, np.zeros((n, a)), GAMMA, terminal=prod.success * 1.0)
+    engine = TODIRL(gamma=GAMMA, seed=0, lr=0.02)
+    demos = sample_demonstrations(prod, expert, 20, horizon=40, seed=0)
+    engine.fit(prod, demos, iterations=15, progress=False)
+    psi = stage_potential(engine, lake(door=None), weights="policy")
+    seen = [q for q, source in enumerate(psi.sources) if source == "policy"]
+    (unseen,) = [q for q, source in enumerate(psi.sources) if source == "unseen"]
+    assert len(seen) == 2 and abs(psi.values[seen[0]] - psi.values[seen[1]]) > 0.1
+    assert psi.values[unseen] == min(psi.values[q] for q in seen)
+
+
 def test_several_products_pool_their_weights(fitted) -> None:
     engine, prod, demos = fitted
     bare = lake_product(key=None)
