@@ -455,6 +455,7 @@ def main(opts: Options) -> dict[str, Any]:
     from automata.provenance import source_commit
 
     torch.set_num_threads(1)
+    commit = source_commit()  # before the fit: the code that runs, not what lands meanwhile
     task = spec.compile(FORMULA, atoms=ATOMS)
     t0 = time.perf_counter()
     chosen = [r.strip() for r in opts.rewards.split(",")]
@@ -473,7 +474,7 @@ def main(opts: Options) -> dict[str, Any]:
             print(f"the learned reward is scaled by 1/{spread:.1f} (the spread of Φ)")
     results: dict[str, Any] = {
         "command": " ".join(["python", "examples/sb3_doorkey.py", *sys.argv[1:]]),
-        "commit": source_commit(),
+        "commit": commit,
         "options": dataclasses.asdict(opts),
         "runs": {},
     }
