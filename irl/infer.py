@@ -418,8 +418,13 @@ def reach_reward(
     Returns:
         ``(reward, terminal)``: (N, A) indexed as ``reward[x, a]`` (0 on absorbing rows)
         and (N,), the terminal rewards of (3.4).
+
+    Raises:
+        ValueError: ``progress`` outside [0, 1], or ``progress > 0`` without ``stages``.
     """
     gamma = product.gamma
+    if not 0 <= progress <= 1:  # else a step pays: w > 1 where d = 0, w < 0 where d is large
+        raise ValueError(f"the progress weight must lie in [0, 1], got {progress!r}")
     if progress and stages is None:
         raise ValueError("a progress weight needs the stages")
     d = np.zeros(product.num_states) if stages is None else np.asarray(stages, dtype=np.float64)

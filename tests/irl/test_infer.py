@@ -444,6 +444,9 @@ def test_the_progress_reward_written_out() -> None:
     assert np.array_equal(plain, same) and np.array_equal(plain_terminal, same_terminal)
     with pytest.raises(ValueError, match="needs the stages"):
         reach_reward(product, 2.0, None, 0.5)
+    for weight in (1.5, -0.5, float("nan")):  # a step would pay, or nothing be defined
+        with pytest.raises(ValueError, match=r"must lie in \[0, 1\]"):
+            reach_reward(product, 2.0, stages, weight)
 
 
 def test_staged_dfa_keeps_the_language_and_counts_the_given_task_s_stages() -> None:
