@@ -14,9 +14,11 @@ best round is one that ran unpreempted):
    ``TaskVectorEnv`` (labels per sub-env, the rest batched), per sub-env per
    step; and the batched DFA step alone (``DFATable.step``).
 3. The learned reward (``irl.RewardWrapper``, one forward of the seed's
-   2 x 80 MLP per step, or TODIRL's default, a level per DFA state, looked up;
-   ``VectorRewardWrapper`` on a ``TaskVectorEnv``, one batched forward for 64)
-   beside the step time of FrozenLake itself.
+   2 x 80 MLP per step, or TODIRL's default, a level per DFA state, looked up,
+   alone, in the progress form with the stage potential, or with the feature
+   potential, one forward of a 2 x 64 MLP per step; ``VectorRewardWrapper`` on a
+   ``TaskVectorEnv``, one batched forward for 64) beside the step time of
+   FrozenLake itself.
 
 The envs compared in a section take turns within each round (the best round
 of each is kept), so that a busy host slows them alike.
@@ -201,7 +203,7 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     from automata.wrappers import TaskVectorEnv, TaskWrapper
     from irl import TODIRL, sample_demonstrations
     from irl.reward_wrapper import RewardWrapper, VectorRewardWrapper
-    from irl.shaping import stage_potential
+    from irl.shaping import feature_potential, stage_potential
 
     desc = ["SFFF", "FHFH", "FFFH", "HFFG"]
     cells = "".join(desc)
@@ -255,6 +257,12 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
                 form="progress",
                 potential=stage_potential(levels, prod, demos),
             ),
+            "+ RewardWrapper, the default + feature potential Φ": RewardWrapper(
+                task_lake(),
+                levels,
+                features=features,
+                potential=feature_potential(levels, prod, steps=300),  # speed: any fit will do
+            ),
         },
         actions,
         repeats,
@@ -263,7 +271,8 @@ def _learned_reward(gym: Any, opts: argparse.Namespace, rng: np.random.Generator
     _row("+ TaskWrapper", single["+ TaskWrapper"], single["FrozenLake 4x4 step"])
     for name in ("+ RewardWrapper (one row per step, CPU)",
                  "+ RewardWrapper, TODIRL's default (a level per q)",
-                 "+ RewardWrapper, the default, progress + Ψ"):  # fmt: skip
+                 "+ RewardWrapper, the default, progress + Ψ",
+                 "+ RewardWrapper, the default + feature potential Φ"):  # fmt: skip
         _row(name, single[name], single["+ TaskWrapper"])
     vsteps = max(steps // VECTOR, 10)
     vactions = [rng.integers(4, size=VECTOR) for _ in range(vsteps)]

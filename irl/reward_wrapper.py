@@ -130,6 +130,17 @@ class LearnedReward:
         self._numpy = numpy_forward(self.model) if self.device.type == "cpu" else None
         self._eye_q = np.eye(max(layout.num_dfa_states, 1))
         self._eye_a = np.eye(layout.num_actions)
+        # (Q, A + 1, |Q| + A) ``onehot(q) ⊕ onehot(a)``, a = A: the action part zeroed
+        # (terminal); no q part for a model without one: the tail of one input row
+        q_part = self._eye_q if layout.num_dfa_states else np.zeros((1, 0))
+        a_part = np.concatenate([self._eye_a, np.zeros((1, layout.num_actions))])
+        self._tails = np.concatenate(
+            [
+                np.repeat(q_part[:, None], len(a_part), axis=1),
+                np.repeat(a_part[None], len(q_part), axis=0),
+            ],
+            axis=2,
+        )
         #: reads_action False: R_θ(x, a) = R_θ(x) = R_θ^term(x), the terminal form for both
         self.state_only = not getattr(self.model, "reads_action", True)
         #: (|Q|,) R_θ by DFA state, for a model that reads neither obs(s) nor the action
@@ -232,6 +243,43 @@ class LearnedReward:
         out = self.gamma * (both[q.size :] - both[: q.size])
         out[table.absorbing[q]] = 0.0
         return out
+
+    def step_reward(
+        self,
+        table: DFATable,
+        features: np.ndarray,
+        q: int,
+        action: int,
+        next_features: np.ndarray,
+        next_q: int,
+    ) -> float:
+        """:meth:`step_rewards` of one transition from a live q (what
+        :class:`RewardWrapper` pays a step), without the batch's bookkeeping.
+
+        Args:
+            table: the task's DFA table.
+            features: ``(d,)`` float64 obs(s); ``next_features``: obs(s').
+            q: a live DFA state; ``next_q``: where the step went.
+            action: the action taken.
+
+        Raises:
+            ValueError: the action is not one of the model's.
+        """
+        if not 0 <= action < self.layout.num_actions:
+            raise ValueError(f"action {action} is not one of the {self.layout.num_actions}")
+        enters = bool(table.absorbing[next_q])
+        if self.by_stage is not None:
+            level = float(self.by_stage[q])
+            return level + self.gamma * float(self.by_stage[next_q]) if enters else level
+        has_q = self.layout.num_dfa_states > 0
+        row = np.concatenate([features.reshape(-1), self._tails[q if has_q else 0, action]])
+        if enters:
+            end = self._tails[next_q if has_q else 0, -1]
+            x = np.stack([row, np.concatenate([next_features.reshape(-1), end])])
+        else:
+            x = row[None]
+        r = self._run(x)
+        return float(r[0]) + self.gamma * float(r[1]) if enters else float(r[0])
 
     def step_rewards(
         self,
@@ -568,18 +616,13 @@ class RewardWrapper(gym.Wrapper):
             if not self._paid:
                 learned = float(self.learned.evaluate(self._feat[None], np.array([q]), None)[0])
         else:
-            learned = float(
-                self.learned.step_rewards(
-                    table, self._feat[None], np.array([q]), np.array([action]), feat2[None],
-                    np.array([q2]),
-                )[0]
-            )  # fmt: skip
+            learned = self.learned.step_reward(table, self._feat, q, action, feat2, q2)
         if self.potential is not None:  # 0 on leaving an absorbing state: Ψ is 0 there
             # γ Ψ(x_{t+1}) − Ψ(x_t), Ψ(x_t) kept from the last step (one evaluation a step)
             psi = self._psi
             if psi is None:
-                psi = float(self.potential.values_at(self._feat[None], [q])[0])
-            self._psi = float(self.potential.values_at(feat2[None], [q2])[0])
+                psi = self.potential.value(self._feat, q)
+            self._psi = self.potential.value(feat2, q2)
             learned += self.potential.gamma * self._psi - psi
         self._paid = self._paid or bool(table.absorbing[q2])
         self._feat, self._q = feat2, q2

@@ -58,8 +58,9 @@ the value rises inside a stage — what its critic would otherwise have to learn
 from the task's sparse returns. The shaping theorem holds for any Φ: the
 optimal policies are the unshaped reward's whatever the regression's error.
 
-Both potentials have ``values_at(features, q)`` and ``shaping_rewards(...)``, the
-interface :class:`irl.RewardWrapper` (``potential=``) and
+Both potentials have ``values_at(features, q)``, ``value(features, q)`` (one
+state, unchecked) and ``shaping_rewards(...)``, the interface
+:class:`irl.RewardWrapper` (``potential=``) and
 :func:`irl.reward_wrapper.export_reward` use. Gymnasium is not imported here.
 """
 
@@ -158,6 +159,10 @@ class StagePotential:
         q = np.asarray(q, dtype=np.int64)
         next_q = np.asarray(next_q, dtype=np.int64)
         return self.gamma * self.values[next_q] - self.values[q]
+
+    def value(self, features: np.ndarray | None, q: int) -> float:
+        """Ψ of one product state, unchecked: Ψ_q (the wrappers' per-step path)."""
+        return float(self.values[q])
 
     def values_at(self, features: ArrayLike | None, q: ArrayLike) -> np.ndarray:
         """Ψ of a batch of product states, ``(B,)``: Ψ_q (``features`` are not read)."""
@@ -335,6 +340,14 @@ class FeaturePotential:
     @property
     def feature_dim(self) -> int:
         return int(self.layout.feature_dim)
+
+    def value(self, features: np.ndarray, q: int) -> float:
+        """Φ of one product state, unchecked (the wrappers' per-step path, whose features'
+        width and DFA were checked once): ``values_at(features[None], [q])[0]``."""
+        if self._numpy is None:
+            return float(self.values_at(features.reshape(1, -1), [q])[0])
+        row = np.concatenate([features.reshape(-1), self._eye[q]])[None]
+        return float(self._numpy(row)[0]) * float(self._live[q])
 
     def values_at(self, features: ArrayLike, q: ArrayLike) -> np.ndarray:
         """Φ of a batch of product states, ``(B,)`` float64; 0 where q absorbs.

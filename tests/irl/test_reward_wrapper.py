@@ -308,6 +308,36 @@ def test_the_kept_potential_never_crosses_a_reset(fitted_models, kind: str) -> N
     assert min(resets.values()) > 5
 
 
+@pytest.mark.parametrize("model", ["levels", "state", "seed"])
+def test_one_step_reward_is_the_batch_reward(fitted_models, model: str) -> None:
+    """LearnedReward.step_reward (the wrapper's per-step path) is step_rewards of one row
+    on every (s, q, a, s', q') from a live q, entering an absorbing q' included; the
+    potentials' value(features, q) is values_at of one row."""
+    engine = fitted_models[model][0]
+    learned = LearnedReward(engine)
+    table = lake_env().table
+    live = np.flatnonzero(~table.absorbing)
+    assert table.absorbing.any()
+    for s in range(len(CELLS)):
+        for q in live:
+            for a in range(4):
+                for s2 in (0, 4, 8):
+                    for q2 in range(table.num_states):
+                        one = learned.step_reward(table, EYE[s], int(q), a, EYE[s2], q2)
+                        batch = learned.step_rewards(
+                            table, EYE[s][None], [q], [a], EYE[s2][None], [q2]
+                        )
+                        assert one == pytest.approx(float(batch[0]), rel=1e-12, abs=1e-12)
+    with pytest.raises(ValueError, match="action 4 is not one of the 4"):
+        learned.step_reward(table, EYE[0], int(live[0]), 4, EYE[1], int(live[0]))
+    for kind in ("stage", "feature"):
+        psi = make_potential(kind, fitted_models[model])
+        for s in range(len(CELLS)):
+            for q in range(table.num_states):
+                expected = float(psi.values_at(EYE[s][None], [q])[0])
+                assert psi.value(EYE[s], q) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+
+
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_numpy_forward_is_the_torch_forward(dtype: torch.dtype) -> None:
     """The networks the wrappers run as numpy matrix products give torch's outputs; a
