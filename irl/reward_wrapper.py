@@ -222,6 +222,17 @@ class LearnedReward:
         r = self.evaluate(features, q, None)
         return np.where(table.absorbing[q], r, r / (1.0 - self.gamma))
 
+    def progress_value(self, table: DFATable, features: np.ndarray, q: int) -> float:
+        """:meth:`progress_potential` of one product state (obs(s) ``(d,)`` float64, DFA
+        state q), without the batch's bookkeeping (what :class:`RewardWrapper` evaluates
+        once a step in the progress form)."""
+        if self.by_stage is not None:
+            r = float(self.by_stage[q])
+        else:
+            tail = self._tails[q if self.layout.num_dfa_states else 0, -1]
+            r = float(self._run(np.concatenate([features.reshape(-1), tail])[None])[0])
+        return r if table.absorbing[q] else r / (1.0 - self.gamma)
+
     def progress_rewards(
         self,
         table: DFATable,
@@ -584,8 +595,10 @@ class RewardWrapper(gym.Wrapper):
         self._feat = np.zeros(0)
         self._q = 0
         self._paid = False
-        #: Ψ(x_t) of the current state, once evaluated (None: not yet in this episode)
+        #: Ψ(x_t) (potential=) and Φ(x_t) (the progress form) of the current state, once
+        #: evaluated (None: not yet in this episode)
         self._psi: float | None = None
+        self._phi: float | None = None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -597,7 +610,7 @@ class RewardWrapper(gym.Wrapper):
             self._checked = True
         self._q = self.task_wrapper.task_state
         self._paid = False
-        self._psi = None  # Ψ(x_0), evaluated at the first step that needs it
+        self._psi = self._phi = None  # Ψ(x_0), Φ(x_0): evaluated at the first step
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -606,11 +619,12 @@ class RewardWrapper(gym.Wrapper):
         feat2 = np.asarray(self.features(self.env.unwrapped), dtype=np.float64)
         q, q2 = self._q, self.task_wrapper.task_state
         if self.form == "progress":  # nothing once absorbed: Φ(x_0) was the whole return
-            learned = float(
-                self.learned.progress_rewards(
-                    table, self._feat[None], np.array([q]), feat2[None], np.array([q2])
-                )[0]
-            )
+            # γ (Φ(x_{t+1}) − Φ(x_t)), Φ(x_t) kept from the last step (one evaluation a step)
+            phi = self._phi
+            if phi is None:
+                phi = self.learned.progress_value(table, self._feat, q)
+            self._phi = self.learned.progress_value(table, feat2, q2)
+            learned = 0.0 if table.absorbing[q] else self.learned.gamma * (self._phi - phi)
         elif table.absorbing[q]:  # the reset state absorbed: its terminal reward, once
             learned = 0.0
             if not self._paid:

@@ -308,6 +308,30 @@ def test_the_kept_potential_never_crosses_a_reset(fitted_models, kind: str) -> N
     assert min(resets.values()) > 5
 
 
+@pytest.mark.parametrize("model", ["levels", "state"])
+def test_the_kept_progress_value_never_crosses_a_reset(fitted_models, model: str) -> None:
+    """The progress form keeps Φ(x') for the next step too; after a reset (absorbed or in
+    mid-episode) each step still pays γ (Φ(x') − Φ(x)) of its own episode, Φ from
+    TODIRL's arrays, and nothing on leaving an absorbing state."""
+    fitted = fitted_models[model]
+    env = RewardWrapper(lake_env(), fitted[0], features=lake_features, form="progress")
+    rng = np.random.default_rng(12)
+    resets = {"absorbed": 0, "mid-episode": 0}
+    obs, _ = env.reset(seed=0)
+    for _ in range(600):
+        s, q = int(obs["observation"]), int(obs["task_state"])
+        obs, r, terminated, truncated, _ = env.step(int(rng.integers(4)))
+        s2, q2 = int(obs["observation"]), int(obs["task_state"])
+        expected = 0.9 * (potential(fitted, s2, q2) - potential(fitted, s, q))
+        absorbed = fitted[1].absorbing[fitted[1].index_of(s, q)]
+        # float32 networks: R_θ to a few float32 ulps, Φ = R_θ / (1 − γ) ten times that
+        assert r == pytest.approx(0.0 if absorbed else expected, rel=1e-6, abs=1e-4)
+        if terminated or truncated or rng.random() < 0.1:
+            resets["absorbed" if terminated else "mid-episode"] += 1
+            obs, _ = env.reset(seed=int(rng.integers(1000)))
+    assert min(resets.values()) > 5
+
+
 @pytest.mark.parametrize("model", ["levels", "state", "seed"])
 def test_one_step_reward_is_the_batch_reward(fitted_models, model: str) -> None:
     """LearnedReward.step_reward (the wrapper's per-step path) is step_rewards of one row
@@ -328,6 +352,12 @@ def test_one_step_reward_is_the_batch_reward(fitted_models, model: str) -> None:
                             table, EYE[s][None], [q], [a], EYE[s2][None], [q2]
                         )
                         assert one == pytest.approx(float(batch[0]), rel=1e-12, abs=1e-12)
+    if learned.state_only:
+        for s in range(len(CELLS)):
+            for q in range(table.num_states):
+                one = learned.progress_value(table, EYE[s], q)
+                batch = learned.progress_potential(table, EYE[s][None], [q])
+                assert one == pytest.approx(float(batch[0]), rel=1e-12, abs=1e-12)
     with pytest.raises(ValueError, match="action 4 is not one of the 4"):
         learned.step_reward(table, EYE[0], int(live[0]), 4, EYE[1], int(live[0]))
     for kind in ("stage", "feature"):
