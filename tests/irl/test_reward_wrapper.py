@@ -299,7 +299,7 @@ def test_the_kept_potential_never_crosses_a_reset(fitted_models, kind: str) -> N
         _, r_shaped, *_ = shaped.step(a)
         s2, q2 = int(obs["observation"]), int(obs["task_state"])
         expected = engine.gamma * torch_potential(psi, s2, q2) - torch_potential(psi, s, q)
-        assert r_shaped - r == pytest.approx(expected, abs=1e-9)
+        assert float(r_shaped) - float(r) == pytest.approx(expected, abs=1e-9)
         if terminated or truncated or rng.random() < 0.1:
             resets["absorbed" if terminated else "mid-episode"] += 1
             seed = int(rng.integers(1000))
@@ -343,29 +343,30 @@ def test_one_step_reward_is_the_batch_reward(fitted_models, model: str) -> None:
     live = np.flatnonzero(~table.absorbing)
     assert table.absorbing.any()
     for s in range(len(CELLS)):
-        for q in live:
+        for q in live.tolist():
             for a in range(4):
                 for s2 in (0, 4, 8):
                     for q2 in range(table.num_states):
-                        one = learned.step_reward(table, EYE[s], int(q), a, EYE[s2], q2)
+                        one = learned.step_reward(table, EYE[s], q, a, EYE[s2], q2)
                         batch = learned.step_rewards(
-                            table, EYE[s][None], [q], [a], EYE[s2][None], [q2]
-                        )
+                            table, EYE[s][None], np.array([q]), np.array([a]), EYE[s2][None],
+                            np.array([q2]),
+                        )  # fmt: skip
                         assert one == pytest.approx(float(batch[0]), rel=1e-12, abs=1e-12)
     if learned.state_only:
         for s in range(len(CELLS)):
-            for q in range(table.num_states):
-                one = learned.progress_value(table, EYE[s], q)
-                batch = learned.progress_potential(table, EYE[s][None], [q])
+            for q_all in range(table.num_states):
+                one = learned.progress_value(table, EYE[s], q_all)
+                batch = learned.progress_potential(table, EYE[s][None], np.array([q_all]))
                 assert one == pytest.approx(float(batch[0]), rel=1e-12, abs=1e-12)
     with pytest.raises(ValueError, match="action 4 is not one of the 4"):
         learned.step_reward(table, EYE[0], int(live[0]), 4, EYE[1], int(live[0]))
     for kind in ("stage", "feature"):
         psi = make_potential(kind, fitted_models[model])
         for s in range(len(CELLS)):
-            for q in range(table.num_states):
-                expected = float(psi.values_at(EYE[s][None], [q])[0])
-                assert psi.value(EYE[s], q) == pytest.approx(expected, rel=1e-12, abs=1e-12)
+            for q_all in range(table.num_states):
+                expected = float(psi.values_at(EYE[s][None], [q_all])[0])
+                assert psi.value(EYE[s], q_all) == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])

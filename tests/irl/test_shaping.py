@@ -405,11 +405,11 @@ def test_feature_potential_values_are_its_torch_modules(fitted, feature) -> None
         by_torch = feature.module()(torch.from_numpy(prod.features), torch.from_numpy(onehot))
     assert feature._numpy is not None  # the numpy path is the one under test
     assert np.allclose(feature.values_at(prod.features, q), by_torch.numpy(), rtol=0, atol=1e-12)
-    net = torch.nn.Sequential(torch.nn.Linear(prod.features.shape[1] + 4, 1, dtype=torch.float64))
-    own = FeaturePotential(net, feature.layout, feature.absorbing, GAMMA)
+    layer = torch.nn.Linear(prod.features.shape[1] + 4, 1, dtype=torch.float64)
+    own = FeaturePotential(torch.nn.Sequential(layer), feature.layout, feature.absorbing, GAMMA)
     before = own.values_at(prod.features, q)
     with torch.no_grad():
-        net[0].bias += 1.0
+        layer.bias.add_(1.0)
     assert np.array_equal(own.values_at(prod.features, q), before)
 
 
