@@ -42,6 +42,12 @@ from the same features as the reward), 0 on absorbing states either way:
 — along any episode that ends absorbed the return gains exactly ``−Ψ(x_0)``,
 so the optimal policies stay r_t's (Ng et al. 1999; irl/shaping.py).
 
+An episode that the environment itself terminates in a live DFA state (a hole
+or lava the task does not name) has no future: both Φ and Ψ of that last state
+are taken as 0, as potential-based shaping requires of terminal states, so the
+two identities above hold on such episodes too. On truncation (a time limit)
+the last state keeps its potential: the learner bootstraps from it.
+
 :class:`VectorRewardWrapper` does the same for a ``SyncVectorEnv`` of task
 wrappers with one batched forward pass per step, on CPU or GPU.
 :func:`relabel` gives a transition's learned reward under every DFA state (for
@@ -618,12 +624,13 @@ class RewardWrapper(gym.Wrapper):
         table = self.task_wrapper.table
         feat2 = np.asarray(self.features(self.env.unwrapped), dtype=np.float64)
         q, q2 = self._q, self.task_wrapper.task_state
+        ends_live = bool(terminated) and not table.absorbing[q2]  # no future: Φ = Ψ = 0 there
         if self.form == "progress":  # nothing once absorbed: Φ(x_0) was the whole return
             # γ (Φ(x_{t+1}) − Φ(x_t)), Φ(x_t) kept from the last step (one evaluation a step)
             phi = self._phi
             if phi is None:
                 phi = self.learned.progress_value(table, self._feat, q)
-            self._phi = self.learned.progress_value(table, feat2, q2)
+            self._phi = 0.0 if ends_live else self.learned.progress_value(table, feat2, q2)
             learned = 0.0 if table.absorbing[q] else self.learned.gamma * (self._phi - phi)
         elif table.absorbing[q]:  # the reset state absorbed: its terminal reward, once
             learned = 0.0
@@ -636,7 +643,7 @@ class RewardWrapper(gym.Wrapper):
             psi = self._psi
             if psi is None:
                 psi = self.potential.value(self._feat, q)
-            self._psi = self.potential.value(feat2, q2)
+            self._psi = 0.0 if ends_live else self.potential.value(feat2, q2)
             learned += self.potential.gamma * self._psi - psi
         self._paid = self._paid or bool(table.absorbing[q2])
         self._feat, self._q = feat2, q2
@@ -737,6 +744,15 @@ class VectorRewardWrapper(gym.vector.VectorWrapper):
             )
         if self.potential is not None:
             learned += self.potential.shaping_rewards(self._feat, q, feats, q2)
+        ends = np.flatnonzero(np.asarray(terminated, dtype=bool) & ~self.table.absorbing[q2])
+        if ends.size:  # terminated by the env in a live DFA state: Φ = Ψ = 0 there
+            gamma = self.learned.gamma
+            if self.form == "progress":
+                learned[ends] -= gamma * self.learned.progress_potential(
+                    self.table, feats[ends], q2[ends]
+                )
+            if self.potential is not None:
+                learned[ends] -= gamma * self.potential.values_at(feats[ends], q2[ends])
         learned[self._reset_next] = 0.0  # these sub-environments were reset, not stepped
         self._feat, self._q = feats, q2
         self._reset_next = np.logical_or(terminated, truncated)

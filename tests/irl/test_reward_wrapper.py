@@ -38,6 +38,7 @@ label "H" -> hole
 label "G" -> goal
 ignore "S", "F"
 task key_then_goal = (!goal U key) & F goal & G !hole
+task key_then_goal_anyhow = (!goal U key) & F goal
 """
 LAKE = ["SFF", "FHF", "FFG"]
 KEY = 1
@@ -677,3 +678,99 @@ def test_a_potential_that_does_not_fit_is_refused(fitted, tmp_path) -> None:
         export_reward(engine, tmp_path / "refused.pt", potential=narrow)
     with pytest.raises(TypeError, match="StagePotential or FeaturePotential"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=psi.values)  # type: ignore[arg-type]  # bare values, on purpose
+
+
+@pytest.fixture(scope="module")
+def fitted_open():
+    """TODIRL's default on the lake under a task that does not name the holes: the lake
+    itself ends an episode in a hole while the DFA is still live."""
+    open_task = spec.loads(TASK)["key_then_goal_anyhow"]
+    env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+    mdp = from_gymnasium(env, labels=lambda s: LABELS[s], features=EYE, gamma=0.9)
+    prod = product(mdp, open_task)
+    _, _, expert = hard_value_iteration(
+        prod, np.zeros((prod.num_states, prod.num_actions)), 0.9,
+        terminal=prod.success.astype(float),
+    )  # fmt: skip
+    demos = sample_demonstrations(prod, expert, 20, horizon=30, seed=0)
+    engine = TODIRL(gamma=0.9, seed=0, lr=0.02)
+    engine.fit(prod, demos, iterations=15, progress=False)
+
+    def make_env() -> TaskWrapper:
+        lake = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
+        return TaskWrapper(lake, open_task, labels=lambda u: LABELS[u.s])
+
+    return engine, prod, demos, make_env
+
+
+@pytest.mark.parametrize("kind", ["stage", "feature"])
+def test_an_episode_the_env_ends_in_a_live_dfa_state_keeps_both_identities(
+    fitted_open, kind: str
+) -> None:
+    """A hole the task does not name ends the episode with the DFA live: Φ and Ψ of that
+    last state count as 0, so the shaped return is still the plain one less Ψ(x_0), and
+    the progress form's less Φ(x_0) too (with γ Ψ(x_T) paid on the last step they were
+    off by γ^T Ψ(x_T)); the vector wrapper pays the single wrapper's rewards step by step."""
+    engine, prod, demos, make_env = fitted_open
+    if kind == "stage":
+        psi: StagePotential | FeaturePotential = stage_potential(engine, prod, demos)
+    else:
+        psi = feature_potential(engine, prod, steps=500)
+    gamma = engine.gamma
+    envs = {
+        "plain": RewardWrapper(make_env(), engine, features=lake_features),
+        "shaped": RewardWrapper(make_env(), engine, features=lake_features, potential=psi),
+        "progress": RewardWrapper(
+            make_env(), engine, features=lake_features, form="progress", potential=psi
+        ),
+    }
+    table = envs["plain"].task_wrapper.table
+    rng = np.random.default_rng(11)
+    ended_live = 0
+    for episode in range(60):
+        obs = {k: env.reset(seed=episode)[0] for k, env in envs.items()}["plain"]
+        s0, q0 = int(obs["observation"]), int(obs["task_state"])
+        returns = dict.fromkeys(envs, 0.0)
+        for t in range(100):
+            a = int(rng.integers(4))
+            steps = {k: env.step(a) for k, env in envs.items()}
+            obs, _, terminated, truncated, _ = steps["plain"]
+            for k, (_, r_k, _, _, _) in steps.items():
+                returns[k] += gamma**t * float(r_k)
+            if terminated or truncated:
+                break
+        if terminated and not table.absorbing[int(obs["task_state"])]:
+            ended_live += 1
+            psi0 = potential_at(psi, s0, q0)
+            phi0 = envs["plain"].learned.progress_value(table, EYE[s0], q0)
+            assert returns["shaped"] == pytest.approx(returns["plain"] - psi0, abs=1e-9)
+            assert returns["progress"] == pytest.approx(returns["plain"] - psi0 - phi0, abs=1e-9)
+    assert ended_live > 10  # the holes end many random walks
+
+    n = 4
+    batched = VectorRewardWrapper(
+        gym.vector.SyncVectorEnv([make_env] * n),
+        engine,
+        features=lake_features,
+        form="progress",
+        potential=psi,
+    )
+    singles = [
+        RewardWrapper(make_env(), engine, features=lake_features, form="progress", potential=psi)
+        for _ in range(n)
+    ]
+    batched.reset(seed=[20 + i for i in range(n)])
+    for i, env in enumerate(singles):
+        env.reset(seed=20 + i)
+    finished = np.zeros(n, dtype=bool)
+    live_ends = 0
+    for _ in range(40):
+        actions = rng.integers(4, size=n)
+        obs_b, r_b, term, trunc, _ = batched.step(actions)
+        for i, env in enumerate(singles):
+            if not finished[i]:  # the first episode of each, in lockstep
+                _, r, _, _, _ = env.step(int(actions[i]))
+                assert r_b[i] == pytest.approx(r, abs=1e-9)
+                live_ends += int(term[i] and not table.absorbing[obs_b["task_state"][i]])
+        finished = finished | term | trunc
+    assert finished.all() and live_ends >= 1
