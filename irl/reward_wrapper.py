@@ -392,7 +392,9 @@ def export_reward(
         r = f(obs, q, a) + γ f(obs', q', −1) [q' absorbs]
             + γ f.potential_of(obs', q') − f.potential_of(obs, q)
 
-    (q' absorbs: an accepting state or a trap of the task's DFA).
+    (q' absorbs: an accepting state or a trap of the task's DFA; where the environment
+    itself ends the episode in a live q', take ``f.potential_of(obs', q')`` as 0, as
+    the wrappers do).
 
     Raises:
         RuntimeError: the engine is not fitted.
