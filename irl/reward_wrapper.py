@@ -520,20 +520,22 @@ def _check_potential(potential: Potential, learned: LearnedReward, absorbing: np
             f"{np.flatnonzero(potential.absorbing).tolist()}; the task's has {absorbing.size}, "
             f"absorbing at {np.flatnonzero(absorbing).tolist()}"
         )
-    if isinstance(potential, FeaturePotential):
-        ours, theirs = potential.layout, learned.layout
-        if potential.feature_dim != theirs.feature_dim:
-            raise LayoutError(
-                f"the potential reads obs(s) of dimension {potential.feature_dim}, the reward "
-                f"model {theirs.feature_dim}: both must read the wrapper's features"
-            )
-        if None not in (ours.dfa_fingerprint, theirs.dfa_fingerprint) and (
-            ours.dfa_fingerprint != theirs.dfa_fingerprint
-        ):
-            raise LayoutError(
-                f"the potential was fitted for the DFA with fingerprint {ours.dfa_fingerprint},"
-                f" the reward model for {theirs.dfa_fingerprint}"
-            )
+    theirs = learned.layout
+    ours_fp = (
+        potential.layout.dfa_fingerprint
+        if isinstance(potential, FeaturePotential)
+        else potential.dfa_fingerprint
+    )
+    if None not in (ours_fp, theirs.dfa_fingerprint) and ours_fp != theirs.dfa_fingerprint:
+        raise LayoutError(
+            f"the potential was computed for the DFA with fingerprint {ours_fp}, the reward "
+            f"model for {theirs.dfa_fingerprint}"
+        )
+    if isinstance(potential, FeaturePotential) and potential.feature_dim != theirs.feature_dim:
+        raise LayoutError(
+            f"the potential reads obs(s) of dimension {potential.feature_dim}, the reward "
+            f"model {theirs.feature_dim}: both must read the wrapper's features"
+        )
     if potential.gamma != learned.gamma:
         raise ValueError(
             f"the potential was computed under γ = {potential.gamma}, the reward's γ is "

@@ -81,7 +81,13 @@ from numpy.typing import ArrayLike
 
 from irl._numpy_forward import NumpyForward, numpy_forward
 from irl.chain import policy_chain
-from irl.models import FeatureLayout, LayoutError, StateOnlyRewardMLP, state_inputs
+from irl.models import (
+    FeatureLayout,
+    LayoutError,
+    StateOnlyRewardMLP,
+    dfa_fingerprint,
+    state_inputs,
+)
 from irl.solvers import soft_value_iteration
 
 PotentialWeights = Literal["demonstrations", "policy"]
@@ -108,6 +114,9 @@ class StagePotential:
         sources: for each q, which rule gave ``values[q]`` (one of :data:`SOURCES`).
         absorbing: ``(|Q|,)`` bool, read-only: the accepting states and traps.
         gamma: the discount the values were computed under (the engine's).
+        dfa_fingerprint: :func:`irl.models.dfa_fingerprint` of the DFA it was computed
+            for (None when unknown), so that the wrappers refuse it for another DFA of
+            the same size and absorbing states.
 
     Compared by identity (its fields are arrays).
 
@@ -120,6 +129,7 @@ class StagePotential:
     sources: tuple[str, ...]
     absorbing: np.ndarray
     gamma: float
+    dfa_fingerprint: str | None = None
 
     def __post_init__(self) -> None:
         values = np.array(self.values, dtype=np.float64).reshape(-1)
@@ -165,8 +175,19 @@ class StagePotential:
         return float(self.values[q])
 
     def values_at(self, features: ArrayLike | None, q: ArrayLike) -> np.ndarray:
-        """Ψ of a batch of product states, ``(B,)``: Ψ_q (``features`` are not read)."""
-        return np.asarray(self.values[np.asarray(q, dtype=np.int64).reshape(-1)])
+        """Ψ of a batch of product states, ``(B,)``: Ψ_q (``features`` are not read).
+
+        Raises:
+            LayoutError: a q is not a DFA state (a negative one included).
+        """
+        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        bad = q[(q < 0) | (q >= self.num_dfa_states)]
+        if bad.size:
+            raise LayoutError(
+                f"DFA state {int(bad[0])} is not one of the potential's "
+                f"0..{self.num_dfa_states - 1}"
+            )
+        return np.asarray(self.values[q])
 
     def shaping_rewards(
         self,
@@ -191,6 +212,7 @@ class StagePotential:
             "sources": list(self.sources),
             "absorbing": self.absorbing.tolist(),
             "gamma": self.gamma,
+            "dfa_fingerprint": self.dfa_fingerprint,
         }
 
     @classmethod
@@ -209,6 +231,7 @@ class StagePotential:
             sources=tuple(fields["sources"]),
             absorbing=np.asarray(fields["absorbing"], dtype=bool),
             gamma=float(fields["gamma"]),
+            dfa_fingerprint=fields.get("dfa_fingerprint"),
         )
 
 
@@ -284,7 +307,13 @@ def stage_potential(
     for q in range(num_q):
         if sources[q] == "unseen":
             values[q] = lowest
-    return StagePotential(values=values, sources=tuple(sources), absorbing=absorbing, gamma=gamma)
+    return StagePotential(
+        values=values,
+        sources=tuple(sources),
+        absorbing=absorbing,
+        gamma=gamma,
+        dfa_fingerprint=dfa_fingerprint(dfa),
+    )
 
 
 class FeaturePotential:

@@ -657,6 +657,13 @@ def test_a_potential_that_does_not_fit_is_refused(fitted, tmp_path) -> None:
     moved = StagePotential(psi.values[[0, 2, 1, 3]], psi.sources, psi.absorbing[[0, 2, 1, 3]], 0.9)
     with pytest.raises(LayoutError, match="absorbing at"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=moved)
+    assert psi.dfa_fingerprint == engine.layout.dfa_fingerprint is not None
+    same_shape = dataclasses.replace(psi, dfa_fingerprint="y")  # another DFA, same size
+    with pytest.raises(LayoutError, match="fingerprint y"):
+        RewardWrapper(lake_env(), engine, features=lake_features, potential=same_shape)
+    assert StagePotential.from_json(psi.to_json()).dfa_fingerprint == psi.dfa_fingerprint
+    with pytest.raises(LayoutError, match="DFA state -1 is not one"):
+        psi.values_at(None, [0, -1])
     discounted = StagePotential(psi.values, psi.sources, psi.absorbing, 0.5)
     with pytest.raises(ValueError, match="one γ"):
         RewardWrapper(lake_env(), engine, features=lake_features, potential=discounted)
