@@ -757,7 +757,9 @@ def score_clauses(
         One entry per prefix of ``clauses``: its :class:`Refinement` (score, evidence; any
         score, no threshold), or ``None`` when the search would drop it there (broken by
         more than ``tolerance`` of the demonstrations, implied by the prefix before it,
-        or the same task on this MDP as that prefix).
+        or the same task on this MDP as that prefix). Once a prefix is dropped every
+        longer one is ``None`` too, as the search never extends it; to score a later
+        clause without an earlier one, leave the earlier one out of ``clauses``.
 
     Raises:
         ValueError: a text that is not a candidate clause of the task.
