@@ -211,11 +211,13 @@ def test_shared_definitions_cost_their_size_not_their_unfolding():
 @pytest.mark.slow
 def test_ten_thousand_tasks_parse_in_linear_time():
     # 4x the tasks costs 4x if linear, 16x if quadratic (the scans that took 17-27 s at
-    # 10 000 tasks): the bound 8 is the geometric middle
+    # 10 000 tasks): the bound 8 is the geometric middle. The least of 3 runs each: one
+    # run's CPU time moved by 2x beside a busy test worker (CI once measured 0.20 / 1.78 s
+    # where quiet runs give 0.35 / 1.45 s)
     def text(n: int) -> str:
         return "atoms a\n" + "".join(f"task t{i} = a\n" for i in range(n))
 
-    small, large = (_cpu_seconds(partial(parse_file, text(n)), 1) for n in (2_500, 10_000))
+    small, large = (_cpu_seconds(partial(parse_file, text(n))) for n in (2_500, 10_000))
     assert large < 8 * small, (small, large)
     text = text(10_000)
     tree = parse_file(text)
