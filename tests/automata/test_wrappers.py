@@ -19,26 +19,9 @@ from automata import FiniteMDP, product  # noqa: E402
 from automata.envs import from_gymnasium  # noqa: E402
 from automata.errors import LabelError  # noqa: E402
 from automata.wrappers import DFATable, RewardMode, TaskWrapper, counterfactual  # noqa: E402
+from tests._lake import LAKE, lake_labels, lake_task  # noqa: E402
 
 from ._random_dfas import all_letters  # noqa: E402
-
-LAKE_TASK = """
-exclusive atoms key goal hole
-label "H" -> hole
-label "G" -> goal
-ignore "S", "F"
-task key_then_goal = (!goal U key) & F goal & G !hole
-"""
-LAKE = ["SFF", "FHF", "FFG"]
-
-
-def lake_task():
-    return spec.loads(LAKE_TASK)["key_then_goal"]
-
-
-def lake_labels(desc: list[str], key: int) -> list[frozenset[str]]:
-    cells = "".join(desc)
-    return [frozenset({c, "key"} if s == key else {c}) for s, c in enumerate(cells)]
 
 
 def make_lake(desc: list[str] = LAKE, key: int = 1, slippery: bool = True, **kwargs):
@@ -134,7 +117,7 @@ def test_continue_after_success_keeps_q_absorbed() -> None:
 
 def test_failure_reward_and_env_reward_modes() -> None:
     desc = ["SH", "FG"]
-    task = spec.loads(LAKE_TASK)["key_then_goal"]
+    task = lake_task()
     labels = lake_labels(desc, key=2)
     modes: list[tuple[RewardMode, float]] = [("task", -1.0), ("env", 0.0), ("sum", -1.0)]
     for mode, expected in modes:

@@ -20,30 +20,13 @@ from automata.wrappers import TaskWrapper
 from irl import hard_value_iteration
 from irl.demos import DemonstrationsError
 from irl.recording import record
-
-TASK = """
-exclusive atoms key goal hole
-label "H" -> hole
-label "G" -> goal
-ignore "S", "F"
-task key_then_goal = (!goal U key) & F goal & G !hole
-"""
-LAKE = ["SFF", "FHF", "FFG"]
-
-
-def labels_of(desc: list[str], key: int = 1) -> list[frozenset[str]]:
-    cells = "".join(desc)
-    return [frozenset({c, "key"} if s == key else {c}) for s, c in enumerate(cells)]
-
-
-def task():
-    return spec.loads(TASK)["key_then_goal"]
+from tests._lake import LAKE, lake_labels, lake_task
 
 
 def wrapped(desc: list[str] = LAKE, slippery: bool = True) -> TaskWrapper:
-    labels = labels_of(desc)
+    labels = lake_labels(desc)
     env = gym.make("FrozenLake-v1", desc=desc, is_slippery=slippery)
-    return TaskWrapper(env, task(), labels=lambda u: labels[u.s])
+    return TaskWrapper(env, lake_task(), labels=lambda u: labels[u.s])
 
 
 def greedy(prod, state_of_cell=lambda cell: cell):
@@ -61,9 +44,9 @@ def greedy(prod, state_of_cell=lambda cell: cell):
 
 @pytest.mark.slow
 def test_recorded_q_is_the_dfa_run_on_the_trace() -> None:
-    labels = labels_of(LAKE)
+    labels = lake_labels(LAKE)
     mdp = from_gymnasium(gym.make("FrozenLake-v1", desc=LAKE), labels=lambda s: labels[s])
-    prod = product(mdp, task())
+    prod = product(mdp, lake_task())
     demos = record(
         wrapped(),
         greedy(prod),
@@ -74,10 +57,10 @@ def test_recorded_q_is_the_dfa_run_on_the_trace() -> None:
         product=prod,
     )
     assert len(demos) == 40
-    dfa = task().dfa
+    dfa = lake_task().dfa
     successes = 0
     for s, q, a in zip(demos.mdp_states, demos.dfa_states, demos.actions, strict=True):
-        trace = [task().letter(labels[k]) for k in s]
+        trace = [lake_task().letter(labels[k]) for k in s]
         assert q.tolist() == dfa.run(trace)[1:]  # q_t = delta*(q0, L(s_0) .. L(s_t))
         assert a.size == s.size - 1
         successes += int(q[-1]) in dfa.accepting
@@ -89,7 +72,7 @@ def test_recorded_q_is_the_dfa_run_on_the_trace() -> None:
 
 def test_with_enumerate_env_and_its_state_index() -> None:
     """The deterministic lake enumerated by BFS; states found by the enumerator's own key."""
-    labels = labels_of(LAKE)
+    labels = lake_labels(LAKE)
     env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=False)
 
     def key(u):
@@ -102,7 +85,7 @@ def test_with_enumerate_env_and_its_state_index() -> None:
     mdp = enumerate_env(
         env, key=key, restore=restore, labels=lambda u: labels[u.s], stochastic="sample"
     )
-    prod = product(mdp, task())
+    prod = product(mdp, lake_task())
     assert mdp.state_names is not None
     demos = record(
         wrapped(slippery=False),
@@ -113,7 +96,7 @@ def test_with_enumerate_env_and_its_state_index() -> None:
         product=prod,
     )
     for q in demos.dfa_states:
-        assert int(q[-1]) in task().dfa.accepting  # deterministic: the optimal policy succeeds
+        assert int(q[-1]) in lake_task().dfa.accepting  # deterministic: the optimal policy succeeds
 
 
 @pytest.mark.parametrize(
@@ -125,10 +108,10 @@ def test_with_enumerate_env_and_its_state_index() -> None:
     ids=["moved-hole", "other-dynamics"],
 )
 def test_another_layout_is_caught_at_the_step(desc, slippery, error) -> None:
-    labels = labels_of(LAKE)
+    labels = lake_labels(LAKE)
     env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=False)
     mdp = from_gymnasium(env, labels=lambda s: labels[s])
-    prod = product(mdp, task())
+    prod = product(mdp, lake_task())
     rng = np.random.default_rng(0)
     with pytest.raises(DemonstrationsError, match=error):
         record(
@@ -200,14 +183,14 @@ def test_keyboard_policy_records_a_person() -> None:
     policy = keyboard_policy(keys, actions=(0, 2, 3), mode="line", read=read)  # no "down"
     assert prompts == [] and policy(None) == 1  # "x" asked again, then "d": right = 1
     assert prompts[0] == "action [a d w]> "
-    labels = labels_of(LAKE)
+    labels = lake_labels(LAKE)
     mdp = from_gymnasium(gym.make("FrozenLake-v1", desc=LAKE), labels=lambda s: labels[s])
     person = keyboard_policy({"d": 2, "s": 1}, mode="line", read=lambda prompt: next(moves))
     moves = iter(["d", "d", "s", "s"])  # right, right, down, down: key, then the goal
     demos = record(wrapped(slippery=False), person, state_index=lambda e: int(e.unwrapped.s),
-                   episodes=1, seed=0, product=product(mdp, task()))  # fmt: skip
+                   episodes=1, seed=0, product=product(mdp, lake_task()))  # fmt: skip
     assert demos.actions[0].tolist() == [2, 2, 1, 1]
-    assert int(demos.dfa_states[0][-1]) in task().dfa.accepting
+    assert int(demos.dfa_states[0][-1]) in lake_task().dfa.accepting
 
 
 def test_has_display_reads_the_environment(monkeypatch) -> None:

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
@@ -31,19 +33,12 @@ from irl.shaping import (  # noqa: E402
     feature_potential,
     stage_potential,
 )
+from tests._lake import LAKE, LAKE_TASK, lake_labels, lake_task  # noqa: E402
 
-TASK = """
-exclusive atoms key goal hole
-label "H" -> hole
-label "G" -> goal
-ignore "S", "F"
-task key_then_goal = (!goal U key) & F goal & G !hole
-task key_then_goal_anyhow = (!goal U key) & F goal
-"""
-LAKE = ["SFF", "FHF", "FFG"]
+OPEN_TASK = LAKE_TASK + "task key_then_goal_anyhow = (!goal U key) & F goal\n"
 KEY = 1
 CELLS = "".join(LAKE)
-LABELS = [frozenset({c, "key"} if s == KEY else {c}) for s, c in enumerate(CELLS)]
+LABELS = lake_labels(key=KEY)
 EYE = np.eye(len(CELLS))
 
 
@@ -53,7 +48,7 @@ def lake_features(u) -> np.ndarray:
 
 
 def task():
-    return spec.loads(TASK)["key_then_goal"]
+    return lake_task()
 
 
 def lake_env() -> TaskWrapper:
@@ -563,6 +558,51 @@ def test_progress_form_on_vectors_and_its_refusals(fitted_models) -> None:
         RewardWrapper(lake_env(), engine, features=lake_features, form="shaped")  # type: ignore[arg-type]  # not a form, on purpose
 
 
+@dataclasses.dataclass
+class _Episode:
+    """One episode of :func:`_lockstep_episodes`: (cell, q) at the reset and after the last
+    step, whether it terminated, and each wrapper's discounted return."""
+
+    start: tuple[int, int]
+    end: tuple[int, int]
+    terminated: bool
+    returns: dict[str, float]
+
+
+def _lockstep_episodes(
+    envs: dict[str, RewardWrapper],
+    episodes: int,
+    *,
+    seed: int,
+    on_step: Callable[[tuple[int, int], dict[str, Any]], None] | None = None,
+) -> list[_Episode]:
+    """Random play with the same actions through every wrapper of ``envs`` (``"plain"``
+    leads), reset seeds 0, 1, ...; ``on_step((cell, q) before, steps)`` sees each step's
+    results, one per wrapper. Episodes end when terminated or truncated, or at 100 steps."""
+    gamma = envs["plain"].learned.gamma
+    rng = np.random.default_rng(seed)
+    played = []
+    for episode in range(episodes):
+        obs = {k: env.reset(seed=episode)[0] for k, env in envs.items()}["plain"]
+        start = (int(obs["observation"]), int(obs["task_state"]))
+        returns = dict.fromkeys(envs, 0.0)
+        terminated = False
+        for t in range(100):
+            a = int(rng.integers(4))
+            before = (int(obs["observation"]), int(obs["task_state"]))
+            steps = {k: env.step(a) for k, env in envs.items()}
+            if on_step is not None:
+                on_step(before, steps)
+            obs, _, terminated, truncated, _ = steps["plain"]
+            for k, (_, r_k, _, _, _) in steps.items():
+                returns[k] += gamma**t * float(r_k)
+            if terminated or truncated:
+                break
+        end = (int(obs["observation"]), int(obs["task_state"]))
+        played.append(_Episode(start, end, bool(terminated), returns))
+    return played
+
+
 @pytest.mark.parametrize("kind", ["stage", "feature"])
 @pytest.mark.parametrize("model", ["levels", "seed"])
 def test_potential_shapes_either_form_and_keeps_the_return(
@@ -584,37 +624,29 @@ def test_potential_shapes_either_form_and_keeps_the_return(
         envs["progress"] = RewardWrapper(
             lake_env(), engine, features=lake_features, form="progress", potential=psi
         )
-    rng = np.random.default_rng(8)
+
+    def check_step(before: tuple[int, int], steps: dict[str, Any]) -> None:
+        obs, r, terminated, _, _ = steps["plain"]
+        (s, q), s2, q2 = before, int(obs["observation"]), int(obs["task_state"])
+        shaping = gamma * potential_at(psi, s2, q2) - potential_at(psi, s, q)
+        expected = {"plain": r, "shaped": r + shaping}
+        if "progress" in envs:
+            expected["progress"] = (
+                gamma * (potential(fitted, s2, q2) - potential(fitted, s, q)) + shaping
+            )
+        for k, (_, r_k, term_k, _, info) in steps.items():
+            assert term_k == terminated and info["learned_reward"] == r_k
+            assert r_k == pytest.approx(expected[k], rel=1e-6, abs=1e-4)
+
     ended = 0
-    for episode in range(40):
-        obs = {k: env.reset(seed=episode)[0] for k, env in envs.items()}["plain"]
-        s0, q0 = int(obs["observation"]), int(obs["task_state"])
-        returns = dict.fromkeys(envs, 0.0)
-        for t in range(100):
-            a = int(rng.integers(4))
-            s, q = int(obs["observation"]), int(obs["task_state"])
-            steps = {k: env.step(a) for k, env in envs.items()}
-            obs, r, terminated, truncated, _ = steps["plain"]
-            s2, q2 = int(obs["observation"]), int(obs["task_state"])
-            shaping = gamma * potential_at(psi, s2, q2) - potential_at(psi, s, q)
-            expected = {"plain": r, "shaped": r + shaping}
-            if "progress" in envs:
-                expected["progress"] = (
-                    gamma * (potential(fitted, s2, q2) - potential(fitted, s, q)) + shaping
-                )
-            for k, (_, r_k, term_k, _, info) in steps.items():
-                assert term_k == terminated and info["learned_reward"] == r_k
-                assert r_k == pytest.approx(expected[k], rel=1e-6, abs=1e-4)
-                returns[k] += gamma**t * r_k
-            if terminated or truncated:
-                break
-        if terminated:
+    for ep in _lockstep_episodes(envs, 40, seed=8, on_step=check_step):
+        if ep.terminated:
             ended += 1
-            gap = returns["plain"] - potential_at(psi, s0, q0)
-            assert returns["shaped"] == pytest.approx(gap, abs=1e-3)
+            gap = ep.returns["plain"] - potential_at(psi, *ep.start)
+            assert ep.returns["shaped"] == pytest.approx(gap, abs=1e-3)
             if "progress" in envs:
-                progress_gap = gap - potential(fitted, s0, q0)
-                assert returns["progress"] == pytest.approx(progress_gap, abs=1e-3)
+                progress_gap = gap - potential(fitted, *ep.start)
+                assert ep.returns["progress"] == pytest.approx(progress_gap, abs=1e-3)
     assert ended > 10
 
 
@@ -691,7 +723,7 @@ def test_a_potential_that_does_not_fit_is_refused(fitted, tmp_path) -> None:
 def fitted_open():
     """TODIRL's default on the lake under a task that does not name the holes: the lake
     itself ends an episode in a hole while the DFA is still live."""
-    open_task = spec.loads(TASK)["key_then_goal_anyhow"]
+    open_task = lake_task(OPEN_TASK, "key_then_goal_anyhow")
     env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
     mdp = from_gymnasium(env, labels=lambda s: LABELS[s], features=EYE, gamma=0.9)
     prod = product(mdp, open_task)
@@ -723,7 +755,6 @@ def test_an_episode_the_env_ends_in_a_live_dfa_state_keeps_both_identities(
         psi: StagePotential | FeaturePotential = stage_potential(engine, prod, demos)
     else:
         psi = feature_potential(engine, prod, steps=500)
-    gamma = engine.gamma
     envs = {
         "plain": RewardWrapper(make_env(), engine, features=lake_features),
         "shaped": RewardWrapper(make_env(), engine, features=lake_features, potential=psi),
@@ -732,26 +763,15 @@ def test_an_episode_the_env_ends_in_a_live_dfa_state_keeps_both_identities(
         ),
     }
     table = envs["plain"].task_wrapper.table
-    rng = np.random.default_rng(11)
     ended_live = 0
-    for episode in range(60):
-        obs = {k: env.reset(seed=episode)[0] for k, env in envs.items()}["plain"]
-        s0, q0 = int(obs["observation"]), int(obs["task_state"])
-        returns = dict.fromkeys(envs, 0.0)
-        for t in range(100):
-            a = int(rng.integers(4))
-            steps = {k: env.step(a) for k, env in envs.items()}
-            obs, _, terminated, truncated, _ = steps["plain"]
-            for k, (_, r_k, _, _, _) in steps.items():
-                returns[k] += gamma**t * float(r_k)
-            if terminated or truncated:
-                break
-        if terminated and not table.absorbing[int(obs["task_state"])]:
+    for ep in _lockstep_episodes(envs, 60, seed=11):
+        if ep.terminated and not table.absorbing[ep.end[1]]:
             ended_live += 1
-            psi0 = potential_at(psi, s0, q0)
-            phi0 = envs["plain"].learned.progress_value(table, EYE[s0], q0)
-            assert returns["shaped"] == pytest.approx(returns["plain"] - psi0, abs=1e-9)
-            assert returns["progress"] == pytest.approx(returns["plain"] - psi0 - phi0, abs=1e-9)
+            psi0 = potential_at(psi, *ep.start)
+            phi0 = envs["plain"].learned.progress_value(table, EYE[ep.start[0]], ep.start[1])
+            plain = ep.returns["plain"]
+            assert ep.returns["shaped"] == pytest.approx(plain - psi0, abs=1e-9)
+            assert ep.returns["progress"] == pytest.approx(plain - psi0 - phi0, abs=1e-9)
     assert ended_live > 10  # the holes end many random walks
 
     n = 4
@@ -769,6 +789,7 @@ def test_an_episode_the_env_ends_in_a_live_dfa_state_keeps_both_identities(
     batched.reset(seed=[20 + i for i in range(n)])
     for i, env in enumerate(singles):
         env.reset(seed=20 + i)
+    rng = np.random.default_rng(12)
     finished = np.zeros(n, dtype=bool)
     live_ends = 0
     for _ in range(40):

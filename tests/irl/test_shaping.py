@@ -30,27 +30,20 @@ from irl.shaping import (  # noqa: E402
     soft_values,
     stage_potential,
 )
+from tests._lake import LAKE, LAKE_TASK, lake_labels, lake_task  # noqa: E402
 
 torch.set_num_threads(1)
 
-TASK = """
-exclusive atoms key goal hole
-label "H" -> hole
-label "G" -> goal
-ignore "S", "F"
-task key_then_goal = (!goal U key) & F goal & G !hole
-"""
-LAKE = ["SFF", "FHF", "FFG"]
-CELLS = "".join(LAKE)
 GAMMA = 0.9
+CELLS = "".join(LAKE)
 
 
 def lake_product(key: int | None = 1, features: np.ndarray | None = None):
     """The 3×3 slippery lake × "key, then goal, never a hole": DFA states 0 (no key yet),
     1 (key), 2 (success), 3 (hole); ``key=None`` puts no key on the layout; obs(s) is the
     one-hot cell unless ``features`` says otherwise."""
-    task = spec.loads(TASK)["key_then_goal"]
-    labels = [frozenset({c, "key"} if s == key else {c}) for s, c in enumerate(CELLS)]
+    task = lake_task()
+    labels = lake_labels(key=key)
     env = gym.make("FrozenLake-v1", desc=LAKE, is_slippery=True)
     features = np.eye(9) if features is None else features
     mdp = from_gymnasium(env, labels=lambda s: labels[s], features=features, gamma=GAMMA)
@@ -459,7 +452,7 @@ def test_feature_potential_refuses_what_does_not_fit(fitted, feature) -> None:
         feature_potential(engine, prod, steps=0)
     with pytest.raises(RuntimeError, match="not fitted"):
         feature_potential(TODIRL(gamma=GAMMA), prod)
-    other = spec.loads(TASK + "task goal = F goal\n")["goal"]
+    other = lake_task(LAKE_TASK + "task goal = F goal\n", "goal")
     with pytest.raises(ValueError, match="another DFA"):
         feature_potential(engine, [prod, product(prod.mdp, other)])
     with pytest.raises(ValueError, match="one absorbing flag"):
