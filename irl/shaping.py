@@ -89,6 +89,7 @@ from irl.models import (
     state_inputs,
 )
 from irl.solvers import soft_value_iteration
+from irl.todirl import training_pairs
 
 PotentialWeights = Literal["demonstrations", "policy"]
 SOURCES = ("absorbing", "demonstrations", "policy", "states", "unseen")
@@ -180,14 +181,7 @@ class StagePotential:
         Raises:
             LayoutError: a q is not a DFA state (a negative one included).
         """
-        q = np.asarray(q, dtype=np.int64).reshape(-1)
-        bad = q[(q < 0) | (q >= self.num_dfa_states)]
-        if bad.size:
-            raise LayoutError(
-                f"DFA state {int(bad[0])} is not one of the potential's "
-                f"0..{self.num_dfa_states - 1}"
-            )
-        return np.asarray(self.values[q])
+        return np.asarray(self.values[_dfa_states(q, self.num_dfa_states)])
 
     def shaping_rewards(
         self,
@@ -259,12 +253,13 @@ def stage_potential(
 
     Raises:
         ValueError: an unknown ``weights``, demonstrations missing where they are
-            needed, or products with different DFAs.
+            needed, products with different DFAs, or one product listed twice.
+        TypeError: a list of pairs together with ``demos``, or an entry that is not a pair.
         RuntimeError / LayoutError: the engine is not fitted or cannot read a product.
     """
     if weights not in ("demonstrations", "policy"):
         raise ValueError(f"weights must be 'demonstrations' or 'policy', got {weights!r}")
-    pairs = _pairs(training, demos)
+    pairs = training_pairs(training, demos, who="stage_potential")
     dfa = pairs[0][0].dfa
     for k, (prod, d) in enumerate(pairs):
         if prod.dfa != dfa:
@@ -388,18 +383,13 @@ class FeaturePotential:
         Raises:
             LayoutError: the features are not ``d`` wide, or a q is not a DFA state.
         """
-        q = np.asarray(q, dtype=np.int64).reshape(-1)
+        q = _dfa_states(q, self.num_dfa_states)
         rows = np.asarray(features, dtype=np.float64)
         d = self.feature_dim
         if rows.size != q.size * d or (rows.ndim == 2 and rows.shape != (q.size, d)):
             raise LayoutError(
                 f"this potential reads obs(s) of dimension {d}; got features of shape "
                 f"{rows.shape} for {q.size} states"
-            )
-        if q.size and (q.min() < 0 or q.max() >= self.num_dfa_states):
-            raise LayoutError(
-                f"DFA state {int(q[(q < 0) | (q >= self.num_dfa_states)][0])} is not one of "
-                f"this potential's {self.num_dfa_states}"
             )
         onehot = self._eye[q]
         rows = rows.reshape(q.size, d)
@@ -582,15 +572,20 @@ def soft_values(engine: Any, prod: Any) -> np.ndarray:
     return _soft_value(engine, prod)[0]
 
 
-def _pairs(training: Any, demos: Any) -> list[tuple[Any, Any]]:
-    if not isinstance(training, (list, tuple)):
-        return [(training, demos)]
-    if demos is not None:
-        raise ValueError("stage_potential got (product, demonstrations) pairs and demos too")
-    pairs = [tuple(p) for p in training]
-    if not pairs or any(len(p) != 2 for p in pairs):
-        raise ValueError("stage_potential needs a product or a list of (product, demos) pairs")
-    return pairs  # type: ignore[return-value]
+def _dfa_states(q: ArrayLike, num_dfa_states: int) -> np.ndarray:
+    """``q`` as a flat int64 array of DFA states, each in 0..num_dfa_states − 1.
+
+    Raises:
+        LayoutError: a q is not a DFA state (a negative one included: numpy would read
+            it from the end).
+    """
+    q = np.asarray(q, dtype=np.int64).reshape(-1)
+    bad = q[(q < 0) | (q >= num_dfa_states)]
+    if bad.size:
+        raise LayoutError(
+            f"DFA state {int(bad[0])} is not one of the potential's 0..{num_dfa_states - 1}"
+        )
+    return q
 
 
 def _soft_value(engine: Any, prod: Any) -> tuple[np.ndarray, np.ndarray]:

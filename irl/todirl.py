@@ -624,7 +624,7 @@ class _MaxEntEngine:
                 values grown beyond what the solvers' dtype resolves (the ascent
                 diverged, e.g. a learning rate far too large), naming the step.
         """
-        pairs = _training_pairs(product, demos)
+        pairs = training_pairs(product, demos)
         iterations = _check_int("iterations", iterations, low=0)
         if progress is not None and not isinstance(progress, (bool, np.bool_)):
             raise ValueError(f"progress must be True, False or None, got {progress!r}")
@@ -1002,8 +1002,10 @@ def _keep_system(session: _Session, cache: dict[str, Any]) -> None:
         session.cache["chain"] = system.fork(with_lu=False)
 
 
-def _training_pairs(product: Any, demos: Any) -> list[tuple[Any, Any]]:
-    """``fit``'s data as ``(product, demonstrations)`` pairs: one pair, or the list given.
+def training_pairs(product: Any, demos: Any, *, who: str = "fit") -> list[tuple[Any, Any]]:
+    """Training data as ``(product, demonstrations)`` pairs: one pair, or the list given
+    (``TODIRL.fit`` and ``irl.shaping.stage_potential`` take either; ``who`` names the
+    caller in the errors).
 
     Raises:
         TypeError: a list together with ``demos``, or a list entry that is not a pair.
@@ -1014,20 +1016,20 @@ def _training_pairs(product: Any, demos: Any) -> list[tuple[Any, Any]]:
         return [(product, demos)]  # demo_counts says what is wrong with the demos
     if demos is not None:
         raise TypeError(
-            "fit got a list of (product, demonstrations) pairs and demos too: pass "
-            "iterations= by keyword (fit(pairs, iterations=...))"
+            f"{who} got a list of (product, demonstrations) pairs and demos too"
+            + (": pass iterations= by keyword (fit(pairs, iterations=...))" if who == "fit" else "")
         )
     pairs = list(product)
     if not pairs:
-        raise ValueError("fit got an empty list of (product, demonstrations) pairs")
+        raise ValueError(f"{who} got an empty list of (product, demonstrations) pairs")
     for i, pair in enumerate(pairs):
         if not isinstance(pair, (list, tuple)) or len(pair) != 2:
-            raise TypeError(f"fit: entry {i} of the list is not a (product, demonstrations) pair")
+            raise TypeError(f"{who}: entry {i} of the list is not a (product, demonstrations) pair")
     for i, (p, _) in enumerate(pairs):
         for j in range(i):
             if pairs[j][0] is p:
                 raise ValueError(
-                    f"fit: entries {j} and {i} are the same product; pass it once, "
+                    f"{who}: entries {j} and {i} are the same product; pass it once, "
                     "with the demonstrations' counts added"
                 )
     return [(p, d) for p, d in pairs]
