@@ -38,7 +38,8 @@ def source_commit() -> str | None:
         if Path(git("rev-parse", "--show-toplevel")).resolve() != ROOT.resolve():
             return None  # an installed copy inside another checkout (a venv in it)
         head = git("rev-parse", "HEAD")
-        # the working tree against HEAD itself, not through an index that may be stale
+        # the working tree against HEAD: staged and unstaged edits both count (git still
+        # lists paths through the index, so a file committed from another index reads dirty)
         dirty = git("diff", "--name-only", "HEAD", "--", *SOURCES)
     except (OSError, subprocess.CalledProcessError):
         return None
