@@ -212,7 +212,7 @@ def _accepted_is_valid(mdp: FiniteMDP) -> None:
     assert mdp.initial.shape == (mdp.num_states,) and abs(mdp.initial.sum() - 1) <= PROB_TOL
     assert len(mdp.labels) == mdp.num_states
     assert all(isinstance(n, str) for lab in mdp.labels for n in lab)
-    assert 0 < mdp.gamma <= 1
+    assert 0 <= mdp.gamma < 1  # check_gamma: [0, 1)
 
 
 def _fuzz(build, base: dict, data) -> None:
