@@ -29,10 +29,10 @@ Example:
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Hashable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from dataclasses import FrozenInstanceError, dataclass
 from itertools import combinations
-from typing import Any
+from typing import Any, Protocol
 
 from automata.errors import AutomatonError, LabelError
 from automata.guards import FALSE, TRUE, Guard, Letter, disjunction, exclusive_care
@@ -44,9 +44,24 @@ Trace = Sequence[Label]
 Edge = tuple[Guard, int]
 
 
-@dataclass(frozen=True, slots=True)
+class Rows(Protocol):
+    """Transitions held elsewhere, whose edges a :class:`DFA` builds on first use (the
+    compiler's shared transition diagram, :mod:`automata.transitions`)."""
+
+    @property
+    def num_states(self) -> int: ...
+
+    def row(self, q: int) -> tuple[Edge, ...]:
+        """State ``q``'s edges, as :attr:`DFA.edges` holds them (sorted by target)."""
+        ...
+
+    def step(self, q: int, letter: Letter) -> int:
+        """The successor of ``q`` on a letter of the alphabet."""
+        ...
+
+
 class DFA:
-    """A complete DFA over the letters of ``atoms``.
+    """A complete DFA over the letters of ``atoms``; immutable.
 
     Attributes:
         atoms: the alphabet's atoms, in declaration order.
@@ -57,79 +72,208 @@ class DFA:
         initial: the initial state (0 for compiled and minimized DFAs).
         descriptions: optional text per state, e.g. the residual formula that
             the state stands for ("O1 reached, now F(O2 & F O3)").
+
+    A compiled DFA keeps its transitions as one diagram shared by its states
+    (:mod:`automata.transitions`): its edges, and its descriptions, are written out
+    on first use, row by row where a method needs only some (:meth:`step`,
+    :meth:`targets`, :meth:`guard`). Equality, hashing and pickling see the edges
+    and descriptions themselves.
     """
+
+    __slots__ = (
+        "_cache",
+        "_care",
+        "_describe",
+        "_descriptions",
+        "_edges",
+        "_num_states",
+        "_row_cache",
+        "_rows",
+        "_traps",
+        "accepting",
+        "atoms",
+        "exclusive",
+        "initial",
+    )
 
     atoms: tuple[str, ...]
     exclusive: bool
-    edges: tuple[tuple[Edge, ...], ...]
     accepting: frozenset[int]
-    initial: int = 0
-    descriptions: tuple[str, ...] | None = None
-    _care: Guard = field(init=False, repr=False, compare=False)
-    _traps: frozenset[int] | None = field(init=False, repr=False, compare=False)
-    _cache: dict[tuple[int, Letter], int] = field(init=False, repr=False, compare=False)
+    initial: int
+    _edges: tuple[tuple[Edge, ...], ...] | None  # None until a compiled DFA writes them out
+    _rows: Rows | None  # where a compiled DFA's rows come from
+    _row_cache: dict[int, tuple[Edge, ...]]  # rows written out one at a time
+    _num_states: int
+    _descriptions: tuple[str, ...] | None
+    _describe: Callable[[], tuple[str, ...]] | None  # writes the descriptions on first use
+    _care: Guard
+    _traps: frozenset[int] | None
+    _cache: dict[tuple[int, Letter], int]  # step's answers
 
-    def __post_init__(self) -> None:
-        atoms = tuple(self.atoms)
+    def __init__(
+        self,
+        atoms: Sequence[str],
+        exclusive: bool,
+        edges: Iterable[Iterable[tuple[Guard, int]]],
+        accepting: Iterable[int],
+        initial: int = 0,
+        descriptions: Sequence[str] | None = None,
+    ) -> None:
+        atoms = tuple(atoms)
         if len(set(atoms)) != len(atoms):
             raise AutomatonError(f"duplicate atoms in {list(atoms)}")
-        object.__setattr__(self, "atoms", atoms)
-        object.__setattr__(self, "exclusive", bool(self.exclusive))
-        edges = tuple(tuple((g, int(t)) for g, t in state) for state in self.edges)
-        object.__setattr__(self, "edges", edges)
-        object.__setattr__(self, "accepting", frozenset(int(q) for q in self.accepting))
-        n = len(edges)
+        rows = tuple(tuple((g, int(t)) for g, t in state) for state in edges)
+        accepting = frozenset(int(q) for q in accepting)
+        n = len(rows)
         if n == 0:
             raise AutomatonError("a DFA needs at least one state")
-        if not 0 <= self.initial < n:
-            raise AutomatonError(f"initial state {self.initial} is not among the {n} states")
-        bad = sorted(q for q in self.accepting if not 0 <= q < n)
+        if not 0 <= initial < n:
+            raise AutomatonError(f"initial state {initial} is not among the {n} states")
+        bad = sorted(q for q in accepting if not 0 <= q < n)
         if bad:
             raise AutomatonError(f"accepting states {bad} are not among the {n} states")
-        if self.descriptions is not None:
-            descriptions = tuple(str(d) for d in self.descriptions)
+        if descriptions is not None:
+            descriptions = tuple(str(d) for d in descriptions)
             if len(descriptions) != n:
                 raise AutomatonError(f"{len(descriptions)} descriptions for {n} states")
-            object.__setattr__(self, "descriptions", descriptions)
-        care = exclusive_care(atoms) if self.exclusive else TRUE
-        object.__setattr__(self, "_care", care)
-        _check_edges(edges, atoms, care)
-        object.__setattr__(self, "_traps", None)
-        object.__setattr__(self, "_cache", {})
+        exclusive = bool(exclusive)
+        _check_edges(rows, atoms, exclusive_care(atoms) if exclusive else TRUE)
+        self._fill(atoms, exclusive, rows, accepting, initial, descriptions, None)
+
+    def _fill(
+        self,
+        atoms: tuple[str, ...],
+        exclusive: bool,
+        edges: tuple[tuple[Edge, ...], ...] | Rows,
+        accepting: frozenset[int],
+        initial: int,
+        descriptions: tuple[str, ...] | Callable[[], tuple[str, ...]] | None,
+        traps: frozenset[int] | None,
+    ) -> None:
+        put = object.__setattr__
+        put(self, "atoms", atoms)
+        put(self, "exclusive", exclusive)
+        put(self, "accepting", accepting)
+        put(self, "initial", initial)
+        if isinstance(edges, tuple):
+            put(self, "_edges", edges)
+            put(self, "_rows", None)
+            put(self, "_num_states", len(edges))
+        else:
+            put(self, "_edges", None)
+            put(self, "_rows", edges)
+            put(self, "_num_states", edges.num_states)
+        put(self, "_row_cache", {})
+        if callable(descriptions):
+            put(self, "_descriptions", None)
+            put(self, "_describe", descriptions)
+        else:
+            put(self, "_descriptions", descriptions)
+            put(self, "_describe", None)
+        put(self, "_care", exclusive_care(atoms) if exclusive else TRUE)
+        put(self, "_traps", traps)
+        put(self, "_cache", {})
 
     @classmethod
     def _unchecked(
         cls,
         atoms: tuple[str, ...],
         exclusive: bool,
-        edges: tuple[tuple[Edge, ...], ...],
+        edges: tuple[tuple[Edge, ...], ...] | Rows,
         accepting: frozenset[int],
         initial: int = 0,
-        descriptions: tuple[str, ...] | None = None,
+        descriptions: tuple[str, ...] | Callable[[], tuple[str, ...]] | None = None,
         traps: frozenset[int] | None = None,
     ) -> DFA:
         """Build without the edge checks, for algorithms whose output is correct by
-        construction from a checked DFA (minimization, products). Not for user data.
+        construction from a checked DFA (minimization, products, the compiler). Not
+        for user data. ``edges`` may be :class:`Rows` (written out on first use) and
+        ``descriptions`` a function that writes them (called on first use);
         ``traps``, where the caller knows them, saves computing them."""
         dfa = object.__new__(cls)
-        for name, value in (
-            ("atoms", atoms),
-            ("exclusive", exclusive),
-            ("edges", edges),
-            ("accepting", accepting),
-            ("initial", initial),
-            ("descriptions", descriptions),
-            ("_care", exclusive_care(atoms) if exclusive else TRUE),
-            ("_traps", traps),
-            ("_cache", {}),
-        ):
-            object.__setattr__(dfa, name, value)
+        dfa._fill(atoms, exclusive, edges, accepting, initial, descriptions, traps)
         return dfa
+
+    # --- the value ------------------------------------------------------------
+    @property
+    def edges(self) -> tuple[tuple[Edge, ...], ...]:
+        edges = self._edges
+        if edges is None:
+            edges = tuple(self._row(q) for q in range(self._num_states))
+            object.__setattr__(self, "_edges", edges)
+            object.__setattr__(self, "_row_cache", {})
+        return edges
+
+    def _row(self, q: int) -> tuple[Edge, ...]:
+        """``edges[q]``, without writing out the other rows of a compiled DFA."""
+        if self._edges is not None:
+            return self._edges[q]
+        row = self._row_cache.get(q)
+        if row is None:
+            assert self._rows is not None
+            row = self._row_cache[q] = self._rows.row(q)
+        return row
+
+    @property
+    def descriptions(self) -> tuple[str, ...] | None:
+        descriptions = self._descriptions
+        if descriptions is None and self._describe is not None:
+            descriptions = self._describe()
+            object.__setattr__(self, "_descriptions", descriptions)
+            object.__setattr__(self, "_describe", None)
+        return descriptions
+
+    def _key(self) -> tuple[Any, ...]:
+        return (
+            self.atoms,
+            self.exclusive,
+            self.edges,
+            self.accepting,
+            self.initial,
+            self.descriptions,
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        assert isinstance(other, DFA)
+        return self is other or self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def __repr__(self) -> str:
+        return (
+            f"DFA(atoms={self.atoms!r}, exclusive={self.exclusive!r}, edges={self.edges!r},"
+            f" accepting={self.accepting!r}, initial={self.initial!r},"
+            f" descriptions={self.descriptions!r})"
+        )
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __delattr__(self, name: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {name!r}")
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled by value: the edges and descriptions written out."""
+        return (
+            DFA._unchecked,
+            (
+                self.atoms,
+                self.exclusive,
+                self.edges,
+                self.accepting,
+                self.initial,
+                self.descriptions,
+                self._traps,
+            ),
+        )
 
     # --- the alphabet ---------------------------------------------------------
     @property
     def num_states(self) -> int:
-        return len(self.edges)
+        return self._num_states
 
     @property
     def care(self) -> Guard:
@@ -177,14 +321,17 @@ class DFA:
         key = (q, letter)
         target = self._cache.get(key)
         if target is None:
-            if not 0 <= q < len(self.edges):
-                raise AutomatonError(f"state {q} is not among the {len(self.edges)} states")
-            for guard, t in self.edges[q]:
-                if guard.evaluate(letter):
-                    target = t
-                    break
-            else:  # unreachable for a validated DFA
-                raise AutomatonError(f"state {q} has no edge for letter {sorted(letter)}")
+            if not 0 <= q < self._num_states:
+                raise AutomatonError(f"state {q} is not among the {self._num_states} states")
+            if self._rows is not None:
+                target = self._rows.step(q, letter)
+            else:
+                for guard, t in self._row(q):
+                    if guard.evaluate(letter):
+                        target = t
+                        break
+                else:  # unreachable for a validated DFA
+                    raise AutomatonError(f"state {q} has no edge for letter {sorted(letter)}")
             self._cache[key] = target
         return target
 
@@ -217,11 +364,11 @@ class DFA:
 
     def targets(self, q: int) -> tuple[int, ...]:
         """The successors of ``q``, one per edge."""
-        return tuple(t for _, t in self.edges[q])
+        return tuple(t for _, t in self._row(q))
 
     def guard(self, q: int, target: int) -> Guard:
         """The guard of the edge from ``q`` to ``target`` (FALSE if there is none)."""
-        for g, t in self.edges[q]:
+        for g, t in self._row(q):
             if t == target:
                 return g
         return FALSE

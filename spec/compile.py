@@ -295,7 +295,7 @@ def _exclusive_guards(
 def _sink_text(dfa: DFA, q: int) -> str | None:
     """ "true" for a state that accepts whatever follows, "false" for the trap (whichever
     residual of theirs the minimizer kept); None for the others."""
-    if len(dfa.edges[q]) > 1 or dfa.edges[q][0][1] != q:
+    if dfa.targets(q) != (q,):
         return None
     return "true" if q in dfa.accepting else "false"
 

@@ -68,10 +68,10 @@ def trivial_verdict(dfa: DFA) -> str | None:
     """
     if not dfa.accepting:
         return "unsatisfiable"
-    targets = {target for _, target in dfa.edges[0]}
+    targets = dfa.targets(0)  # one row each: a compiled DFA writes out no others
     if len(targets) == 1:
         (sink,) = targets
-        if sink in dfa.accepting and all(t == sink for _, t in dfa.edges[sink]):
+        if sink in dfa.accepting and dfa.targets(sink) == (sink,):
             return "valid"
     return None
 
