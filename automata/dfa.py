@@ -59,6 +59,10 @@ class Rows(Protocol):
         """The successor of ``q`` on a letter of the alphabet."""
         ...
 
+    def targets(self, q: int) -> tuple[int, ...]:
+        """The successors of ``q``, ascending."""
+        ...
+
 
 class DFA:
     """A complete DFA over the letters of ``atoms``; immutable.
@@ -364,6 +368,8 @@ class DFA:
 
     def targets(self, q: int) -> tuple[int, ...]:
         """The successors of ``q``, one per edge."""
+        if self._edges is None and self._rows is not None:
+            return self._rows.targets(q)
         return tuple(t for _, t in self._row(q))
 
     def guard(self, q: int, target: int) -> Guard:

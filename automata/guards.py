@@ -560,6 +560,12 @@ def node_of(guard: Guard) -> int:
     return guard._node
 
 
+def node_branches(node: int) -> tuple[str, int, int]:
+    """The atom that inner node ``node`` (not 0 or 1) tests, and its low (atom false)
+    and high children."""
+    return _NAMES[_VAR[node]], _LO[node], _HI[node]
+
+
 @_deep_retry
 def cube_bits_of(
     guards: Iterable[Guard], atoms: Sequence[str]

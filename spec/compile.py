@@ -14,6 +14,7 @@ states it merges.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import gc
 import os
@@ -23,9 +24,10 @@ from contextlib import contextmanager
 from typing import Any
 
 from automata._deep import deep, run_deep
-from automata.dfa import DFA
+from automata.dfa import DFA, Edge, Rows
 from automata.guards import FALSE, TRUE, Guard, disjunction, holding_nodes
 from automata.minimize import minimize_with_origins
+from automata.transitions import DiagramFull, minimal_rows
 from spec import ast
 from spec.diagnostics import warn_if_trivial
 from spec.errors import EmptySpecError, SpecError, StateLimitError
@@ -44,6 +46,8 @@ DESCRIBE_LIMIT = 2_000  # describe the states of DFAs up to this size (a text pe
 DESCRIPTION_SIZE_LIMIT = 5_000  # describe a state only by a residual of this many nodes
 SIMPLIFY_LIMIT = 32  # simplify descriptions of DFAs up to this size (when asked)
 PROGRESS_EVERY = 1_000  # explored states between two progress reports
+DIAGRAM_NODES = 65_536  # the shared diagram's nodes before the partitions take over,
+DIAGRAM_NODES_PER_STATE = 8  # or this many per state allowed, if that is more
 
 
 def compile_formula(
@@ -156,9 +160,129 @@ def _compile(
     engine.successor_limit = max_states  # one state's successors past it: too many states
     root = engine.bdd(engine.formula(formula))
     engine.care = engine.invariants()
-    canonical = engine.canon
+    init = engine.canon((root << 1) | 1)  # the trace must have a first step
+    found = None
+    # where the shared diagram grows too large, or the states past the limit, the
+    # partitions explore again, raising the precise error where one is due
+    if not exclusive:
+        with contextlib.suppress(DiagramFull, _PastTheLimit):
+            found = _explore_shared(engine, init, max_states, progress)
+    if found is None:
+        found = _explore_partitions(engine, init, exclusive, max_states, progress)
+    edges, accepting, traps, states, origins = found
+    engine.forget_progression()
+    n = len(origins)
+    descriptions = None
+    if describe and n <= DESCRIBE_LIMIT:  # written on first use
+        simplify = simplify_descriptions and n <= SIMPLIFY_LIMIT
+        alphabet = (atoms, exclusive) if simplify else None
 
-    init = canonical((root << 1) | 1)  # the trace must have a first step
+        def descriptions() -> tuple[str, ...]:
+            with holding_nodes():
+                return deep(_describe, dfa, engine, states, origins, alphabet)
+
+    dfa = DFA._unchecked(atoms, exclusive, edges, accepting, 0, descriptions, traps)
+    return dfa
+
+
+def _describe(
+    dfa: DFA,
+    engine: Engine,
+    states: list[int],
+    origins: tuple[int, ...],
+    alphabet: tuple[tuple[str, ...], bool] | None,
+) -> tuple[str, ...]:
+    """Each state's residual (of the state it stands for), or true / false for sinks."""
+    texts = _Texts(engine)
+    return tuple(
+        _sink_text(dfa, q) or texts.state(states[origin], alphabet)
+        for q, origin in enumerate(origins)
+    )
+
+
+_Found = tuple[
+    tuple[tuple[Edge, ...], ...] | Rows,
+    frozenset[int],
+    frozenset[int] | None,
+    list[int],
+    tuple[int, ...],
+]
+"""What an exploration found: the minimal DFA's edges (or rows), accepting states and
+traps, the states it explored (progression results) and each minimal state's first one."""
+
+
+class _PastTheLimit(Exception):
+    """The shared exploration found more than ``max_states`` states."""
+
+
+def _explore_shared(
+    engine: Engine,
+    init: int,
+    max_states: int,
+    progress: Callable[[int, int], None] | None,
+) -> _Found:
+    """Breadth-first exploration on one diagram shared by all states, minimized on it
+    (automata.transitions): the minimal DFA, the states found and each minimal state's
+    first one. Every inner node of the diagram is walked once, however many states
+    reach it, where the partitions write a guard per state and successor.
+
+    Raises:
+        DiagramFull: the diagram grew past a multiple of ``max_states`` nodes.
+        _PastTheLimit: more than ``max_states`` states.
+    """
+    shared = engine.start_diagram(max(DIAGRAM_NODES, DIAGRAM_NODES_PER_STATE * max_states))
+    lo, hi = shared.lo, shared.hi
+    states = [init]
+    number = {init: 0}
+    roots: list[int] = []
+    walked: set[int] = set()
+    diagram = engine.diagram
+    for q, res in enumerate(states):  # grows while it is walked: breadth-first
+        if progress is not None and q and not q % PROGRESS_EVERY:
+            progress(q, len(states))
+        node = diagram(res >> 1)
+        roots.append(node)
+        stack = [node]
+        while stack:
+            u = stack.pop()
+            if u < 0:
+                if ~u not in number:
+                    if len(states) >= max_states:
+                        raise _PastTheLimit
+                    number[~u] = len(states)
+                    states.append(~u)
+            elif u not in walked:
+                walked.add(u)
+                stack.append(hi[u])
+                stack.append(lo[u])
+    rows, accepting, traps, origins = minimal_rows(
+        engine.atoms,
+        shared,
+        roots,
+        number.__getitem__,
+        [not res & 1 for res in states],
+        walked,
+    )
+    return rows, accepting, traps, states, origins
+
+
+def _explore_partitions(
+    engine: Engine,
+    init: int,
+    exclusive: bool,
+    max_states: int,
+    progress: Callable[[int, int], None] | None,
+) -> _Found:
+    """Breadth-first exploration with a partition of the letters per state (``psym``;
+    letter by letter for an exclusive alphabet), minimized by automata.minimize: the
+    minimal DFA, the states found and each minimal state's first one.
+
+    Raises:
+        StateLimitError: more than ``max_states`` states, or one state alone with more
+            than ``max_states`` successors.
+    """
+    atoms = engine.atoms
+    canonical = engine.canon
     states = [init]
     number = {init: 0}
     edges: list[tuple[tuple[Guard, int], ...]] = []
@@ -212,18 +336,7 @@ def _compile(
     accepting = frozenset(i for i, res in enumerate(states) if not res & 1)
     dfa = DFA._unchecked(tuple(atoms), exclusive, tuple(edges), accepting, 0, None)
     small, origins = minimize_with_origins(dfa)
-    if describe and small.num_states <= DESCRIBE_LIMIT:
-        simplify = simplify_descriptions and small.num_states <= SIMPLIFY_LIMIT
-        alphabet = (small.atoms, small.exclusive) if simplify else None
-        texts = _Texts(engine)
-        descriptions = tuple(
-            _sink_text(small, q) or texts.state(states[origin], alphabet)
-            for q, origin in enumerate(origins)
-        )
-        small = DFA._unchecked(
-            small.atoms, small.exclusive, small.edges, small.accepting, 0, descriptions, small.traps
-        )
-    return small
+    return small.edges, small.accepting, small.traps, states, origins
 
 
 GROWTH_LEVELS = 3  # the state-limit estimate extrapolates this many levels, at the

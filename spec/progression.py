@@ -34,12 +34,14 @@ Letters are bit masks over the atoms (bit ``i`` = ``atoms[i]``).
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from typing import Any
 
 from automata.bdd import BDD
 from automata.guards import FALSE as G_FALSE
 from automata.guards import TRUE as G_TRUE
-from automata.guards import Guard, guard_of, node_and, node_of, node_or
+from automata.guards import Guard, guard_of, node_and, node_branches, node_of, node_or
+from automata.transitions import Diagram
 from spec import ast
 
 __all__ = ["Engine", "TooManySuccessors"]
@@ -83,6 +85,10 @@ def _add(acc: dict[int, tuple[int, int, int, int]], r: int, g: int, pos: int, ne
         acc[r] = (g, pos, neg, r)
     else:
         acc[r] = (node_or(old[0], g), old[1] & pos, old[2] & neg, r)
+
+
+def _no_diagram(v: int, lo: int, hi: int) -> int:
+    raise RuntimeError("Engine.diagram needs Engine.start_diagram first")
 
 
 class TooManySuccessors(Exception):
@@ -146,6 +152,15 @@ class Engine:
         self._psym_leaf: dict[int, Partition] = {}
         self._dsym: dict[int, Partition] = {}
         self._neg_lit: dict[int, int] = {}
+        self.shared: Diagram | None = None  # start_diagram makes one for Engine.diagram
+        self._diagram: dict[int, int] = {}
+        self._leaf_diagram: dict[int, int] = {}
+        self._ite_diagram_memo: dict[tuple[int, int, int], int] = {}
+        self._and_diagram_memo: dict[tuple[int, int], int] = {}
+        self._dvar: list[int] = []  # the shared diagram's tables (start_diagram)
+        self._dlo: list[int] = []
+        self._dhi: list[int] = []
+        self._dmk: Callable[[int, int, int], int] = _no_diagram
 
     # ------------------------------------------------------------------ formula table
 
@@ -876,6 +891,162 @@ class Engine:
         done = tuple(acc.values())
         self._psym_cache[u] = done
         return done
+
+    # ------------------------------------------------------------------ shared diagrams
+
+    # The same progression over all letters, as one multi-terminal diagram over the atoms
+    # for all states (automata.transitions): a state's transition function is a node of
+    # ``self.shared`` whose leaves are canonical results, and the functions of all
+    # states share their sub-diagrams, where partitions list one guard per successor.
+
+    def diagram(self, u: int) -> int:
+        """State BDD ``u``'s progression over all letters: a node of ``self.shared``
+        whose leaves (``~result``) are canonical results (``canon``).
+
+        Raises:
+            automata.transitions.DiagramFull: the diagram reached its ``max_nodes``.
+        """
+        if u < 2:
+            return ~RES_TRUE if u == 1 else ~RES_FALSE
+        done = self._diagram.get(u)
+        if done is None:
+            leaf = self._leaf_diagram_of(self.var_leaf[self.bvar[u]])
+            high, low = self.diagram(self.bhi[u]), self.blo[u]
+            if low == 0:  # leaf & high: a conjunction, the usual case
+                done = self._and_diagram(leaf, high)
+            else:
+                done = self._ite_diagram(leaf, high, self.diagram(low))
+            self._diagram[u] = done
+        return done
+
+    def _leaf_diagram_of(self, t: int) -> int:
+        """A leaf's progression as a diagram: a literal tests its atom; any other leaf
+        comes from its partition (``psym_leaf``), one guard at a time."""
+        done = self._leaf_diagram.get(t)
+        if done is not None:
+            return done
+        assert self.shared is not None
+        if self.kind[t] == LIT:
+            done = self.shared.mk(self.args[t][0], ~RES_FALSE, ~RES_TRUE)
+        else:
+            parts = self.psym_leaf(t)
+            memo: dict[tuple[int, int, int], int] = {}
+            done = ~parts[-1][3]  # the parts cover every letter: the last takes the rest
+            for g, _, _, r in parts[:-1]:
+                done = self._guard_diagram(g, ~r, done, memo)
+        self._leaf_diagram[t] = done
+        return done
+
+    def _guard_diagram(
+        self, g: int, yes: int, no: int, memo: dict[tuple[int, int, int], int]
+    ) -> int:
+        """The diagram that is ``yes`` where guard node ``g`` holds, ``no`` elsewhere."""
+        if g < 2:
+            return yes if g == 1 else no
+        key = (g, yes, no)
+        done = memo.get(key)
+        if done is None:
+            assert self.shared is not None
+            name, low, high = node_branches(g)
+            test = self.shared.mk(self.index[name], ~RES_FALSE, ~RES_TRUE)
+            done = self._ite_diagram(
+                test,
+                self._guard_diagram(high, yes, no, memo),
+                self._guard_diagram(low, yes, no, memo),
+            )
+            memo[key] = done
+        return done
+
+    def _ite_diagram(self, a: int, b: int, c: int) -> int:
+        """``_ite_res`` of three diagrams, leaf by leaf (canonical results): a leaf's
+        true selects ``b``, its false ``c``, as in ``_psym``."""
+        if a < 0:
+            x = ~a
+            if x == RES_TRUE:
+                return b
+            if x == RES_FALSE or b == c:
+                return c
+            if b < 0 and c < 0:
+                return ~self.canon(self._ite_res(x, ~b, ~c))
+        elif b == c:  # (x & y) | (!x & y) is y, and so is its "rest may be empty"
+            return b
+        key = (a, b, c)
+        memo = self._ite_diagram_memo
+        done = memo.get(key)
+        if done is None:
+            var, lo, hi = self._dvar, self._dlo, self._dhi
+            va = var[a] if a >= 0 else -1
+            vb = var[b] if b >= 0 else -1
+            vc = var[c] if c >= 0 else -1
+            v = va if va > vb else vb
+            if vc > v:
+                v = vc
+            a0, a1 = (lo[a], hi[a]) if va == v else (a, a)
+            b0, b1 = (lo[b], hi[b]) if vb == v else (b, b)
+            c0, c1 = (lo[c], hi[c]) if vc == v else (c, c)
+            ite = self._ite_diagram
+            done = self._dmk(v, ite(a0, b0, c0), ite(a1, b1, c1))
+            memo[key] = done
+        return done
+
+    def _and_diagram(self, a: int, b: int) -> int:
+        """``_and_res`` of two diagrams, leaf by leaf (canonical results): the
+        ``_ite_diagram(a, b, false)`` of a conjunction, with less to carry."""
+        if a < 0:
+            x = ~a
+            if x == RES_TRUE:
+                return b
+            if x == RES_FALSE:
+                return a
+            if b < 0:
+                y = ~b
+                return b if y == RES_FALSE else ~self.canon(self._and_res(x, y))
+        elif b == ~RES_FALSE:
+            return b
+        key = (a, b)
+        memo = self._and_diagram_memo
+        done = memo.get(key)
+        if done is None:
+            var, lo, hi = self._dvar, self._dlo, self._dhi
+            va = var[a] if a >= 0 else -1
+            vb = var[b] if b >= 0 else -1
+            if va == vb:
+                done = self._dmk(
+                    va, self._and_diagram(lo[a], lo[b]), self._and_diagram(hi[a], hi[b])
+                )
+            elif va > vb:
+                done = self._dmk(va, self._and_diagram(lo[a], b), self._and_diagram(hi[a], b))
+            else:
+                done = self._dmk(vb, self._and_diagram(a, lo[b]), self._and_diagram(a, hi[b]))
+            memo[key] = done
+        return done
+
+    def start_diagram(self, max_nodes: int) -> Diagram:
+        """A fresh shared diagram of at most ``max_nodes`` inner nodes for
+        :meth:`diagram` (forgetting any earlier one's memo tables)."""
+        self._diagram.clear()
+        self._leaf_diagram.clear()
+        self._ite_diagram_memo.clear()
+        self._and_diagram_memo.clear()
+        self.shared = shared = Diagram(max_nodes)
+        self._dvar, self._dlo, self._dhi, self._dmk = shared.var, shared.lo, shared.hi, shared.mk
+        return shared
+
+    def forget_progression(self) -> None:
+        """Drop the progression's memo tables and diagram, keeping the formulas and state
+        BDDs (what describing the states needs)."""
+        for table in (
+            self._prog,
+            self._psym_cache,
+            self._psym_leaf,
+            self._dsym,
+            self._diagram,
+            self._leaf_diagram,
+            self._ite_diagram_memo,
+            self._and_diagram_memo,
+        ):
+            table.clear()
+        self.shared = None
 
     def _carries(self, leaf: Partition, result: int, branch: int) -> bool:
         """Whether every result of ``branch``'s partition is one of its parent's: the

@@ -21,13 +21,15 @@ PACKAGES = ("spec", "automata", "irl", "gridworld", "transfer", "todirl")
 # (they turn it into a located FormatError); UserError is click's own exception;
 # StopRecording is how a policy ends a recording, not a mistake; TooManySuccessors
 # is how the progression engine stops a state's expansion early (spec.compile turns
-# it into the located StateLimitError); and
+# it into the located StateLimitError); DiagramFull is how the shared transition
+# diagram hands a compilation over to the partitions (never reaches a user); and
 # private classes (spec.parse._NoPositions) are signals caught inside their module.
 NOT_ROOTED = {
     ("automata._boolexpr", "ExprError"),
     ("todirl.commands", "UserError"),
     ("irl.recording", "StopRecording"),  # a signal that ends a recording, as StopIteration
     ("spec.progression", "TooManySuccessors"),  # a signal: compile raises StateLimitError
+    ("automata.transitions", "DiagramFull"),  # a signal: compile explores by partitions
 }
 
 

@@ -19,12 +19,15 @@ from hypothesis import strategies as st
 
 import spec
 from automata.guards import holding_nodes
+from automata.transitions import DiagramFull
 from spec import ast, progression
 from spec.errors import SpecError, StateLimitError, TaskSyntaxError
 from spec.limits import MAX_FILE_BYTES, MAX_FORMULA_CHARS, MAX_NESTING
 from spec.parse import parse_file
 from spec.progression import Engine, TooManySuccessors
 from tests.spec.strategies import ATOMS, formulas
+
+compile_module = importlib.import_module("spec.compile")  # the module, not spec.compile
 
 # ----------------------------------------------------------------------------- documented sizes
 
@@ -324,9 +327,16 @@ def test_the_state_limit_speaks_before_all_successors_of_a_state_are_computed(
     with pytest.raises(StateLimitError, match="initial state alone has more than 1000 successors"):
         spec.compile(_conjunction_of_eventualities(n), max_states=1_000)
     assert calls[0] <= 8 * 1_000
-    calls[0] = 0  # the same formula under a cap it fits: the count is not bounded by the cap
+    # the same formula under a cap it fits, explored by partitions (the shared diagram
+    # off): the count is not bounded by the cap, an edge per (state, successor)
+    calls[0] = 0
+    monkeypatch.setattr(compile_module, "_explore_shared", _no_shared_diagram)
     assert spec.compile(_conjunction_of_eventualities(10), max_states=1_024).dfa.num_states == 1024
-    assert calls[0] > 3**10  # an edge per (state, successor): sum of 2^|S| over subsets S
+    assert calls[0] > 3**10  # sum of 2^|S| over subsets S
+
+
+def _no_shared_diagram(*args: object, **kwargs: object) -> None:
+    raise DiagramFull(0)
 
 
 def _expanded(formula: ast.Formula, successor: int | None, limit: int) -> int | None:

@@ -1,0 +1,84 @@
+"""The compiler's two explorations agree: the shared diagram (automata.transitions) and
+the partitions it falls back to give the same minimal DFA, numbering included."""
+
+from __future__ import annotations
+
+import importlib
+import warnings
+
+import pytest
+from hypothesis import given, settings
+
+import spec
+from automata.dfa import DFA
+from automata.transitions import DiagramFull
+from spec import ast
+from tests.spec.strategies import ATOMS, formulas
+
+compile_module = importlib.import_module("spec.compile")  # the module, not spec.compile
+
+
+def _both(formula: ast.Formula, monkeypatch: pytest.MonkeyPatch) -> tuple[DFA, DFA]:
+    """The DFA of ``formula`` over ``ATOMS`` by the shared diagram and by partitions."""
+    explore = compile_module._explore_shared
+    used: list[bool] = []
+
+    def counted(*args: object, **kwargs: object) -> object:
+        used.append(True)
+        return explore(*args, **kwargs)
+
+    with monkeypatch.context() as patch, warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # trivial formulas warn
+        patch.setattr(compile_module, "_explore_shared", counted)
+        shared = compile_module.compile_formula(formula, ATOMS)
+        patch.setattr(compile_module, "_explore_shared", _full)
+        partitions = compile_module.compile_formula(formula, ATOMS)
+    assert used == [True]
+    return shared, partitions
+
+
+def _full(*args: object, **kwargs: object) -> None:
+    raise DiagramFull(0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(formulas(max_leaves=8))
+def test_the_shared_diagram_and_the_partitions_build_the_same_dfa(formula: ast.Formula) -> None:
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        shared, partitions = _both(formula, monkeypatch)
+    assert shared.edges == partitions.edges  # states, numbering and guards
+    assert shared.accepting == partitions.accepting
+    assert shared.traps == partitions.traps
+    for q in range(shared.num_states):
+        for letter in shared.letters():
+            assert shared.step(q, letter) == partitions.step(q, letter)
+
+
+def test_a_full_diagram_hands_over_to_the_partitions(monkeypatch: pytest.MonkeyPatch) -> None:
+    text = " & ".join(f"F p{i}" for i in range(6))
+    reference = spec.compile(text).dfa
+    calls: list[int] = []
+    explore = compile_module._explore_partitions
+
+    def counted(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        return explore(*args, **kwargs)
+
+    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 20)  # 6·2^5 inner nodes needed
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
+    again = spec.compile(text).dfa
+    assert calls == [1] and again == reference and again.num_states == 64
+
+
+def test_past_the_state_limit_the_partitions_speak() -> None:
+    # the shared exploration gives up; the partitions name the state with too many
+    # successors, as before
+    with pytest.raises(spec.SpecError, match="the initial state alone has more than 50 successors"):
+        spec.compile("F a & F b & F c & F d & F e & F f", max_states=50)
+
+
+def test_descriptions_are_written_on_first_use_and_name_the_first_state() -> None:
+    dfa = spec.compile("F a & F b").dfa
+    assert dfa.descriptions == ("F a & F b", "F b", "F a", "true")
+    assert dfa.num_states == 4 and dfa.targets(0) == (0, 1, 2, 3)
