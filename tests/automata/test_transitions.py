@@ -85,7 +85,7 @@ def _same(dfa: DFA, p: int, q: int) -> bool:
 @given(dfas(exclusive=False, max_states=6, any_initial=True))
 def test_a_row_a_step_and_the_targets_agree_on_every_letter(dfa: DFA) -> None:
     diagram, roots, states = _as_diagram(dfa)
-    rows, accepting, traps, _ = minimal_rows(
+    rows, _, _, _ = minimal_rows(
         dfa.atoms, diagram, roots, lambda x: x, [q in dfa.accepting for q in states]
     )
     for q in range(rows.num_states):
