@@ -1,4 +1,4 @@
-"""A small parser for propositional formulas, shared by the JSON and HOA readers.
+"""A small parser for propositional formulas: the guards of the JSON reader.
 
 Grammar (``|`` binds weakest, then ``&``, then ``!``)::
 
@@ -8,10 +8,12 @@ Grammar (``|`` binds weakest, then ``&``, then ``!``)::
 
 What a NAME, QUOTED name (``"door open"``: any characters but ``"`` and a line
 break, as the task language's quoted atoms), INT or ``@alias`` means is up to the
-caller (``resolve``): atom names and ``true``/``false`` in JSON guards; AP indices,
-``t``/``f`` and aliases in HOA labels. Errors carry the 1-based column of the
-offending token. A flat run of ``|`` or ``&`` is combined in one balanced fold
-(:func:`~automata.guards.disjunction`), so ``0 | 1 | … | 999`` costs n steps, not n².
+caller (``resolve``): JSON guards read atom names and ``true``/``false``, and name
+an INT or an alias in their error. (HOA labels have their own grammar,
+``automata/formats/hoa.lark``, nested at most ``MAX_NESTING`` deep too.) Errors carry
+the 1-based column of the offending token. A flat run of ``|`` or ``&`` is combined
+in one balanced fold (:func:`~automata.guards.disjunction`), so ``0 | 1 | … | 999``
+costs n steps, not n².
 """
 
 from __future__ import annotations

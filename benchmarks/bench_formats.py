@@ -9,7 +9,9 @@ seconds of ``to_hoa`` / ``from_hoa`` / ``to_json`` / ``from_json`` and the HOA
 text's size, and, as the baseline in the same run, the size and writing time of
 the sum-of-products labels HOA used to carry (every letter of an edge written
 out: n² symbols a state), for the sizes where that stays short. Ratios are
-against the smallest ``n``: linear growth doubles with ``n``.
+against the smallest ``n``: linear growth doubles with ``n``. The first read of a
+process (it imports Lark and loads the HOA grammar's parser) is timed apart, on a
+small file, before the table.
 """
 
 from __future__ import annotations
@@ -53,6 +55,10 @@ def _sum_of_products_chars(dfa: DFA) -> int:
 
 
 def main() -> None:
+    # the first read of a process imports Lark and loads the HOA parser's tables: timed
+    # apart, so that the rows below measure reading alone
+    t_first, _ = _seconds(formats.from_hoa, formats.to_hoa(wide_ordered(5)))
+    print(f"first from_hoa of the process (Lark and the HOA parser loaded): {t_first:.3f} s")
     print(
         f"{'n':>6} {'to_hoa s':>9} {'from_hoa s':>11} {'to_json s':>10} {'from_json s':>12}"
         f" {'HOA chars':>10} {'ratio':>6} {'SOP chars':>10} {'SOP s':>7}"

@@ -31,6 +31,13 @@ missing edges (an incomplete automaton rejects there: a sink is added). It
 refuses, with the line: alternation, several start states, implicit labels,
 other acceptance conditions, overlapping edge labels (non-determinism).
 
+The text is parsed by the LALR grammar ``automata/formats/hoa.lark`` (HOA v1's
+own grammar; Lark is loaded on the first read, not by ``import automata``), in
+one pass: the parser's callbacks build the guards, edges and states as each
+rule is reduced, and check each header as it is read. A syntax error names the
+line and column, what the parser was reading (a header, a state, an edge, a
+label) and what it found there, and shows the line with a caret.
+
 Every reader validates everything before building the DFA and raises
 :class:`~automata.errors.FormatError` naming what is wrong; it never returns
 a half-built automaton.
@@ -40,16 +47,22 @@ from __future__ import annotations
 
 import re
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextvars import ContextVar
 from dataclasses import dataclass, field
-from typing import Any
+from functools import cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from automata._boolexpr import ExprError, Token, parse
+from automata._boolexpr import MAX_NESTING
 from automata._deep import deep
 from automata.dfa import DFA, show_letter
 from automata.errors import FormatError
 from automata.formats._common import ATOM_RULE, build, care_of, clip, is_atom_name
-from automata.guards import FALSE, TRUE, Guard, disjunction
+from automata.guards import FALSE, TRUE, Guard, conjunction, disjunction
+
+if TYPE_CHECKING:
+    import lark
 
 __all__ = ["from_hoa", "to_hoa"]
 
@@ -213,46 +226,36 @@ def _at_most_one(indices: Sequence[int]) -> str:
     return f"({none_and_one(low, high)}) | ({none_and_one(high, low)})"
 
 
-_HOA_TOKEN = re.compile(
-    r"""(?P<ws>[ \t\r\f\v]+)|(?P<nl>\n)|(?P<comment>/\*.*?\*/)
-    |(?P<string>"(?:[^"\\]|\\.)*")
-    |(?P<body>--BODY--)|(?P<end>--END--)|(?P<abort>--ABORT--)
-    |(?P<header>[A-Za-z_][0-9A-Za-z_\-]*:)
-    |(?P<ident>[A-Za-z_][0-9A-Za-z_\-]*)
-    |(?P<alias>@[0-9A-Za-z_\-]+)
-    |(?P<int>\d+)
-    |(?P<punct>[\[\]{}()!&|])""",
-    re.VERBOSE | re.DOTALL,
-)
+# ----------------------------------------------------------------------------- reading
+
+_GRAMMAR = Path(__file__).with_name("hoa.lark")
 
 
-@dataclass(frozen=True, slots=True)
-class _Tok:
-    kind: str
-    text: str
-    line: int
+@cache
+def _parser() -> lark.Lark:
+    """The LALR parser of ``hoa.lark``, built on the first read (``import automata``
+    does not load Lark) and once per process. Its callbacks (:class:`_Build`) turn each
+    rule into guards, edges and states as it is reduced: no parse tree is built."""
+    import lark
+
+    return lark.Lark(
+        _GRAMMAR.read_text(encoding="utf-8"),
+        parser="lalr",
+        lexer="contextual",
+        transformer=_Build(),
+        postlex=_Nesting(),
+        maybe_placeholders=False,
+        cache=True,  # LALR tables cached in the temp dir: not rebuilt in every process
+    )
 
 
-def _hoa_tokens(text: str, file: str | None) -> list[_Tok]:
-    tokens: list[_Tok] = []
-    pos, line = 0, 1
-    while pos < len(text):
-        m = _HOA_TOKEN.match(text, pos)
-        if m is None:
-            snippet = text[pos : pos + 10].split("\n")[0]
-            raise FormatError(f"HOA: unexpected text {snippet!r}", file=file, line=line)
-        kind = m.lastgroup or ""
-        value = m.group(0)
-        if kind not in ("ws", "nl", "comment"):
-            tokens.append(_Tok(kind, value, line))
-        line += value.count("\n")
-        pos = m.end()
-    tokens.append(_Tok("eof", "", tokens[-1].line if tokens else 1))
-    return tokens
+class _Misread(Exception):
+    """A mistake found while parsing, at ``token``; :func:`_from_hoa` names the file."""
 
-
-def _unquote(s: str) -> str:
-    return re.sub(r"\\(.)", r"\1", s[1:-1])
+    def __init__(self, message: str, token: lark.Token) -> None:
+        super().__init__(message)
+        self.message = message
+        self.token = token
 
 
 @dataclass(slots=True)
@@ -272,247 +275,452 @@ class _HoaState:
     edges: list[_HoaEdge] = field(default_factory=list)
 
 
-class _HoaReader:
-    """Recursive-descent reader of one HOA v1 automaton (see the module docstring)."""
+@dataclass(slots=True)
+class _Reading:
+    """What the parser's callbacks have read of one file so far, in the file's order."""
 
-    def __init__(self, text: str, file: str | None) -> None:
-        self.tokens = _hoa_tokens(text, file)
-        self.pos = 0
-        self.file = file
-        self.aps: list[str] = []
-        self.aliases: dict[str, Guard] = {}
+    aps: list[str] = field(default_factory=list)
+    atoms: list[Guard] = field(default_factory=list)  # indexed like aps
+    aliases: dict[str, Guard] = field(default_factory=dict)
+    first_line: int = 1
+    declared: int | None = None  # States:
+    start: tuple[int, lark.Token] | None = None
+    acceptance: bool = False
+    exclusive: bool = False
+    alive: str | None = None  # the todirl-alive: header
+    alive_last: bool = False  # the todirl-alive property
+    states: dict[int, _HoaState] = field(default_factory=dict)
 
-    # ---- token helpers
-    def peek(self) -> _Tok:
-        return self.tokens[self.pos]
 
-    def next(self) -> _Tok:
-        tok = self.tokens[self.pos]
-        self.pos += 1
-        return tok
+_READING: ContextVar[_Reading] = ContextVar("_READING")
 
-    def error(self, message: str, tok: _Tok | None = None) -> FormatError:
-        tok = tok or self.peek()
-        return FormatError(f"HOA: {message}", file=self.file, line=tok.line)
 
-    def expect_int(self, what: str) -> tuple[int, _Tok]:
-        tok = self.next()
-        if tok.kind != "int":
-            raise self.error(f"expected {what} (an integer), found {tok.text or 'the end'!r}", tok)
-        return self.integer(tok, what), tok
+def _line(tok: lark.Token) -> int:
+    """A token's line (every token Lark reads from the text has one)."""
+    return tok.line or 1
 
-    def integer(self, tok: _Tok, what: str) -> int:
-        """An integer token's value; more than ``_HOA_MAX_DIGITS`` digits is refused
-        (no HOA count or number is that large, and Python refuses 4 300 digits)."""
-        if len(tok.text) > _HOA_MAX_DIGITS:
-            raise self.error(f"{what} {tok.text[:12]}... has {len(tok.text)} digits", tok)
-        return int(tok.text)
 
-    # ---- labels
-    def label(self) -> Guard:
-        """Parse ``[ ... ]`` (the '[' already consumed) into a guard over the APs."""
-        start = self.peek()
-        parts: list[_Tok] = []
-        while self.peek().text != "]":
-            tok = self.next()
-            if tok.kind in ("eof", "body", "end", "header") or tok.text == "[":
-                raise self.error("a label '[' is not closed by ']'", start)
-            parts.append(tok)
-        self.next()
-        text = " ".join(t.text for t in parts)
+def _integer(tok: lark.Token, what: str) -> int:
+    """An INT token's value; more than ``_HOA_MAX_DIGITS`` digits is refused (no HOA
+    count or number is that large, and Python refuses 4 300 digits)."""
+    if len(tok) > _HOA_MAX_DIGITS:
+        raise _Misread(f"{what} {tok[:12]}... has {len(tok)} digits", tok)
+    return int(tok)
 
-        def resolve(tok: Token) -> Guard:
-            if tok.kind == "name" and tok.text == "t":
-                return TRUE
-            if tok.kind == "name" and tok.text == "f":
-                return FALSE
-            if tok.kind == "int":
-                i = int(tok.text) if len(tok.text) <= _HOA_MAX_DIGITS else len(self.aps)
-                if i >= len(self.aps):
-                    raise ExprError(
-                        f"AP index {i} out of range (AP: {len(self.aps)} propositions)", tok.column
-                    )
-                return Guard.atom(self.aps[i])
-            if tok.kind == "alias":
-                if tok.text not in self.aliases:
-                    raise ExprError(f"unknown alias {tok.text}", tok.column)
-                return self.aliases[tok.text]
-            raise ExprError(f"unexpected {tok.text!r} in a label", tok.column)
 
-        try:
-            return parse(text, resolve)
-        except ExprError as err:
-            raise self.error(f"bad label [{clip(text)}]: {err.message}", start) from None
+def _unquote(s: str) -> str:
+    return re.sub(r"\\(.)", r"\1", s[1:-1])
 
-    def acc_sig(self) -> bool:
-        """Parse ``{ ... }`` (the '{' already consumed); True iff set 0 is listed."""
-        start = self.tokens[self.pos - 1]
-        sets = []
-        while self.peek().text != "}":
-            value, _ = self.expect_int("an acceptance set")
-            sets.append(value)
-        self.next()
-        bad = [s for s in sets if s != 0]
-        if bad:
-            raise self.error(
-                f"acceptance set {bad[0]} does not exist (Acceptance: 1 Inf(0) has only set 0)",
-                start,
-            )
-        return 0 in sets
+
+def _unknown_header(name: str) -> str | None:
+    """The error for a header named ``name`` that is not read, if HOA requires it to be
+    understood (its name starts with an upper-case letter); None if it may be ignored."""
+    if name[0].isupper() and name != "HOA":
+        return (
+            f"unknown header {name!r} (header names starting with an upper-case letter "
+            "must be understood)"
+        )
+    return None
+
+
+class _Build:
+    """The callbacks of ``hoa.lark``'s rules, by name: each gets the rule's children
+    (its kept tokens and what the callbacks of its sub-rules returned). Headers are
+    recorded in the :class:`_Reading` of the file being parsed (``_READING``) and
+    checked as they are read; labels become guards over the APs read so far."""
 
     # ---- header
-    def header(self) -> dict[str, Any]:
-        first = self.next()
-        if first.text != "HOA:":
-            raise self.error("a HOA file starts with 'HOA: v1'", first)
-        version = self.next()
-        if version.text != "v1":
-            raise self.error(f"only HOA version v1 is supported, got {version.text!r}", version)
-        info: dict[str, Any] = {"start": [], "exclusive": False, "states": None, "alive": None}
-        acceptance_seen = False
-        while True:
-            tok = self.next()
-            if tok.kind == "body":
-                body_tok = tok
-                break
-            if tok.kind != "header":
-                raise self.error(f"expected a header item or --BODY--, found {tok.text!r}", tok)
-            name = tok.text[:-1]
-            values: list[_Tok] = []
-            while self.peek().kind not in ("header", "body", "eof", "end"):
-                values.append(self.next())
-            if name == "States":
-                if len(values) != 1 or values[0].kind != "int":
-                    raise self.error("'States:' takes one integer", tok)
-                info["states"] = self.integer(values[0], "the number of states")
-            elif name == "Start":
-                if len(values) != 1 or values[0].kind != "int":
-                    raise self.error(
-                        "'Start:' must name one state (a DFA has one initial "
-                        "state, no conjunctions)",
-                        tok,
-                    )
-                info["start"].append((self.integer(values[0], "the start state"), tok))
-            elif name == "AP":
-                if not values or values[0].kind != "int":
-                    raise self.error("'AP:' takes a count and that many quoted names", tok)
-                count = self.integer(values[0], "the number of propositions")
-                names = values[1:]
-                if any(v.kind != "string" for v in names):
-                    raise self.error("'AP:' names must be quoted strings", tok)
-                if len(names) != count:
-                    raise self.error(
-                        f"'AP:' announces {count} propositions but lists {len(names)}", tok
-                    )
-                self.aps = [_unquote(v.text) for v in names]
-                for ap in self.aps:
-                    if not is_atom_name(ap):
-                        raise self.error(f"AP name {ap!r} is not an atom name ({ATOM_RULE})", tok)
-                if len(set(self.aps)) != len(self.aps):
-                    raise self.error("'AP:' lists a proposition twice", tok)
-            elif name == "Alias":
-                if not values or values[0].kind != "alias":
-                    raise self.error("'Alias:' takes @name and a label expression", tok)
-                saved_tokens, saved_pos = self.tokens, self.pos
-                self.tokens = [*values[1:], _Tok("punct", "]", tok.line), _Tok("eof", "", tok.line)]
-                self.pos = 0
-                try:
-                    self.aliases[values[0].text] = self.label()
-                finally:
-                    self.tokens, self.pos = saved_tokens, saved_pos
-            elif name == "Acceptance":
-                acceptance_seen = True
-                got = " ".join(v.text for v in values)
-                if got.replace(" ", "") not in ("1Inf(0)",):
-                    raise self.error(
-                        f"unsupported acceptance {got!r}: a finite-word DFA is "
-                        "written 'Acceptance: 1 Inf(0)' (set 0 marks final "
-                        "states)",
-                        tok,
-                    )
-            elif name == "todirl-alive":
-                if len(values) != 1 or values[0].kind != "string":
-                    raise self.error("'todirl-alive:' takes one quoted proposition name", tok)
-                info["alive"] = _unquote(values[0].text)
-            elif name == "todirl-exclusive":
-                if len(values) != 1 or values[0].text not in ("t", "f"):
-                    raise self.error("'todirl-exclusive:' takes t or f", tok)
-                info["exclusive"] = values[0].text == "t"
-            elif name == "properties":
-                props = {v.text for v in values}
-                info["exclusive"] = info["exclusive"] or "todirl-exclusive" in props
-                info["alive_last"] = info.get("alive_last", False) or "todirl-alive" in props
-                if "implicit-labels" in props:
-                    raise self.error(
-                        "implicit labels are not supported; write explicit [labels]", tok
-                    )
-            elif name[0].isupper() and name not in ("HOA",):
-                raise self.error(
-                    f"unknown header {name!r} (header names starting with an "
-                    "upper-case letter must be understood)",
-                    tok,
-                )
-            # other lowercase headers (name, tool, acc-name, ...) are ignored, as HOA allows
-        if not acceptance_seen:
-            raise self.error(
-                "missing 'Acceptance:' header (write 'Acceptance: 1 Inf(0)')", body_tok
+    def version(self, children: list[lark.Token]) -> None:
+        (tok,) = children
+        if tok != "v1":
+            raise _Misread(f"only HOA version v1 is supported, got {str(tok)!r}", tok)
+        _READING.get().first_line = _line(tok)
+
+    def header(self, children: list[Any]) -> None:
+        body, reading = children[-1], _READING.get()
+        if not reading.acceptance:
+            raise _Misread("missing 'Acceptance:' header (write 'Acceptance: 1 Inf(0)')", body)
+        if reading.start is None:
+            raise _Misread("missing 'Start:' header", body)
+
+    def states(self, children: list[lark.Token]) -> None:
+        _READING.get().declared = _integer(children[0], "the number of states")
+
+    def start_state(self, children: list[list[lark.Token]]) -> None:
+        (targets,) = children
+        if len(targets) > 1:
+            raise _Misread(
+                "'Start:' must name one state (a DFA has one initial state, no conjunctions)",
+                targets[1],
             )
-        if not info["start"]:
-            raise self.error("missing 'Start:' header")
-        if len(info["start"]) > 1:
-            raise self.error(
-                "several 'Start:' headers: a DFA has one initial state", info["start"][1][1]
+        reading = _READING.get()
+        if reading.start is not None:
+            raise _Misread("several 'Start:' headers: a DFA has one initial state", targets[0])
+        reading.start = (_integer(targets[0], "the start state"), targets[0])
+
+    def aps(self, children: list[lark.Token]) -> None:
+        count_tok, *names = children
+        count = _integer(count_tok, "the number of propositions")
+        if len(names) != count:
+            raise _Misread(
+                f"'AP:' announces {count} propositions but lists {len(names)}", count_tok
             )
-        return info
+        aps = [_unquote(tok) for tok in names]
+        for ap, tok in zip(aps, names, strict=True):
+            if not is_atom_name(ap):
+                raise _Misread(f"AP name {ap!r} is not an atom name ({ATOM_RULE})", tok)
+        if len(set(aps)) != len(aps):
+            raise _Misread("'AP:' lists a proposition twice", count_tok)
+        reading = _READING.get()
+        reading.aps = aps
+        reading.atoms = [Guard.atom(ap) for ap in aps]
+
+    def alias(self, children: list[Any]) -> None:
+        name, guard = children
+        _READING.get().aliases[str(name)] = guard
+
+    def acceptance(self, children: list[Any]) -> None:
+        count, condition = children
+        _READING.get().acceptance = True
+        got = f"{count} {condition}"
+        if got != "1 Inf(0)":
+            raise _Misread(
+                f"unsupported acceptance {clip(got)!r}: a finite-word DFA is written "
+                "'Acceptance: 1 Inf(0)' (set 0 marks final states)",
+                count,
+            )
+
+    def other_header(self, children: list[lark.Token]) -> None:
+        head, *values = children
+        name, reading = head[:-1], _READING.get()
+        if name == "todirl-alive":
+            if len(values) != 1 or values[0].type != "STRING":
+                raise _Misread("'todirl-alive:' takes one quoted proposition name", head)
+            reading.alive = _unquote(values[0])
+        elif name == "todirl-exclusive":
+            if len(values) != 1 or values[0] not in ("t", "f"):
+                raise _Misread("'todirl-exclusive:' takes t or f", head)
+            reading.exclusive = values[0] == "t"
+        elif name == "properties":
+            props = set(values)
+            reading.exclusive = reading.exclusive or "todirl-exclusive" in props
+            reading.alive_last = reading.alive_last or "todirl-alive" in props
+            if "implicit-labels" in props:
+                raise _Misread("implicit labels are not supported; write explicit [labels]", head)
+        elif (unknown := _unknown_header(name)) is not None:
+            raise _Misread(unknown, head)
+        # other lowercase headers (name, tool, acc-name, ...) are ignored, as HOA allows
+
+    # ---- acceptance conditions, written back as text: only "1 Inf(0)" is read
+    def acc_set(self, children: list[lark.Token]) -> str:
+        return f"{children[0]}({children[1]})"
+
+    def acc_set_negated(self, children: list[lark.Token]) -> str:
+        return f"{children[0]}(!{children[1]})"
+
+    def acc_and(self, children: list[str]) -> str:
+        return " & ".join(children)
+
+    def acc_or(self, children: list[str]) -> str:
+        return " | ".join(children)
+
+    def acc_group(self, children: list[str]) -> str:
+        return f"({children[0]})"
+
+    def acc_true(self, children: list[lark.Token]) -> str:
+        return "t"
+
+    def acc_false(self, children: list[lark.Token]) -> str:
+        return "f"
+
+    # ---- labels
+    def ap_index(self, children: list[lark.Token]) -> Guard:
+        (tok,) = children
+        atoms = _READING.get().atoms
+        if len(tok) > _HOA_MAX_DIGITS or int(tok) >= len(atoms):
+            raise _Misread(
+                f"bad label: AP index {clip(tok, 20)} out of range (AP: {len(atoms)} propositions)",
+                tok,
+            )
+        return atoms[int(tok)]
+
+    def alias_ref(self, children: list[lark.Token]) -> Guard:
+        (tok,) = children
+        guard = _READING.get().aliases.get(tok)
+        if guard is None:
+            raise _Misread(f"bad label: unknown alias {tok}", tok)
+        return guard
+
+    def label_true(self, children: list[lark.Token]) -> Guard:
+        return TRUE
+
+    def label_false(self, children: list[lark.Token]) -> Guard:
+        return FALSE
+
+    def label_neg(self, children: list[Guard]) -> Guard:
+        return ~children[0]
+
+    def label_and(self, children: list[Guard]) -> Guard:
+        return conjunction(children)
+
+    def label_or(self, children: list[Guard]) -> Guard:
+        return disjunction(children)
 
     # ---- body
-    def body(self) -> dict[int, _HoaState]:
-        states: dict[int, _HoaState] = {}
-        current: _HoaState | None = None
-        while True:
-            tok = self.next()
-            if tok.kind == "end":
-                return states
-            if tok.kind == "abort":
-                raise self.error("the automaton was aborted (--ABORT--)", tok)
-            if tok.kind == "eof":
-                raise self.error("missing --END--", tok)
-            if tok.text == "State:":
-                label = TRUE
-                if self.peek().text == "[":
-                    self.next()
-                    label = self.label()
-                q, qtok = self.expect_int("a state number")
-                if q in states:
-                    raise self.error(f"state {q} is defined twice", qtok)
-                current = _HoaState(line=tok.line, label=label)
-                states[q] = current
-                if self.peek().kind == "string":
-                    current.name = _unquote(self.next().text)
-                if self.peek().text == "{":
-                    self.next()
-                    current.marked = self.acc_sig()
-                continue
-            if current is None:
-                raise self.error(f"expected 'State:', found {tok.text!r}", tok)
-            if tok.text == "[":
-                label = self.label() & current.label
-            elif tok.kind == "int":
-                raise self.error("implicit labels are not supported; write explicit [labels]", tok)
+    def state_conj(self, children: list[lark.Token]) -> list[lark.Token]:
+        return children
+
+    def acc_sig(self, children: list[lark.Token]) -> bool:
+        """Whether set 0 is listed (``{0}``; ``{}`` lists none)."""
+        for tok in children:
+            if _integer(tok, "an acceptance set") != 0:
+                raise _Misread(
+                    f"acceptance set {int(tok)} does not exist (Acceptance: 1 Inf(0) has only "
+                    "set 0)",
+                    tok,
+                )
+        return bool(children)
+
+    def edge(self, children: list[Any]) -> _HoaEdge:
+        label: Guard | None = None
+        marked = False
+        targets: list[lark.Token] = []
+        for child in children:
+            if isinstance(child, Guard):
+                label = child
+            elif isinstance(child, list):
+                targets = child
             else:
-                raise self.error(
-                    f"expected an edge '[label] target' or 'State:', found {tok.text!r}", tok
-                )
-            target, ttok = self.expect_int("an edge target")
-            if self.peek().text == "&":
-                raise self.error(
-                    "alternating automata (conjunctions of targets) are not DFAs", self.peek()
-                )
-            marked = False
-            if self.peek().text == "{":
-                self.next()
-                marked = self.acc_sig()
-            current.edges.append(_HoaEdge(label, target, marked, ttok.line))
+                marked = child
+        if label is None:
+            raise _Misread("implicit labels are not supported; write explicit [labels]", targets[0])
+        if len(targets) > 1:
+            raise _Misread(
+                "alternating automata (conjunctions of targets) are not DFAs", targets[1]
+            )
+        target = _integer(targets[0], "an edge target")
+        return _HoaEdge(label, target, marked, _line(targets[0]))
+
+    def state(self, children: list[Any]) -> None:
+        rest = iter(children)
+        label, number = TRUE, next(rest)
+        if isinstance(number, Guard):  # State: [label] n
+            label, number = number, next(rest)
+        q = _integer(number, "a state number")
+        reading = _READING.get()
+        if q in reading.states:
+            raise _Misread(f"state {q} is defined twice", number)
+        state = _HoaState(line=_line(number), label=label)
+        for child in rest:
+            if isinstance(child, _HoaEdge):
+                if label is not TRUE:  # a state label holds on every edge
+                    child.label = child.label & label
+                state.edges.append(child)
+            elif isinstance(child, bool):
+                state.marked = child
+            else:
+                state.name = _unquote(child)
+        reading.states[q] = state
+
+
+class _Nesting:
+    """A Lark post-lexer that refuses labels nested deeper than ``MAX_NESTING``, as the
+    JSON guards are (the ``!`` and ``(`` whose operand is not complete yet), before the
+    parser's stack holds them all."""
+
+    always_accept: tuple[str, ...] = ()
+
+    def process(self, stream: Iterator[lark.Token]) -> Iterator[lark.Token]:
+        open_: list[str] = []  # the '!' and '(' whose operand is not complete, innermost last
+        for tok in stream:
+            kind = tok.type
+            if kind == "_BANG" or kind == "_LPAR":
+                open_.append(kind)
+                if len(open_) > MAX_NESTING:
+                    raise _Misread(
+                        f"bad label: nested too deeply: more than {MAX_NESTING} '!' and '(' "
+                        "inside one another",
+                        tok,
+                    )
+            elif open_ and kind != "_AMP" and kind != "_BAR":
+                if kind == "_RPAR":
+                    if open_[-1] == "_LPAR":
+                        open_.pop()
+                elif kind not in _ATOMS:  # the formula ended (a syntax error follows)
+                    open_.clear()
+                while open_ and open_[-1] == "_BANG":  # an operand completes the '!' before it
+                    open_.pop()
+            yield tok
+
+
+_ATOMS = frozenset(["INT", "ANAME", "TRUE", "FALSE"])
+
+# ----------------------------------------------------------------------------- syntax errors
+
+# The tokens that start a header item (or the body), ...
+_KEYWORDS = frozenset(
+    ["_HOA", "_STATES", "_START", "_AP", "_ALIAS", "_ACCEPTANCE", "HEADERNAME", "BODY"]
+)
+# ... and those that open (or, _RSQB and _RBRACE, just closed) a construct: the innermost
+# on the parser's stack says what the parser was reading when it stopped.
+_ANCHORS = _KEYWORDS | {"_STATE", "_LSQB", "_RSQB", "_LBRACE", "_RBRACE", "_END"}
+# What a header's values may be made of; any other token ends the header (for the
+# words of the error: "expected a header item" rather than "'AP:' names must be ...").
+_VALUES = frozenset(
+    ["INT", "STRING", "IDENTIFIER", "TRUE", "FALSE", "ANAME", "_AMP", "_BAR", "_BANG", "_LPAR"]
+) | {"_RPAR", "_LBRACE", "_RBRACE", "_LSQB", "_RSQB"}
+# The tokens a label cannot run into: a label that reaches one before ']' is not closed.
+_UNCLOSING = _KEYWORDS | {"_STATE", "_END", "_LSQB"}
+_HEADER_WORDS = {
+    "_STATES": "'States:' takes one integer",
+    "_START": "'Start:' must name one state (a DFA has one initial state, no conjunctions)",
+    "_ACCEPTANCE": "unsupported acceptance: a finite-word DFA is written 'Acceptance: 1 Inf(0)' "
+    "(set 0 marks final states)",
+}
+
+
+def _located(
+    message: str, line: int | None, column: int | None, *, text: str, file: str | None
+) -> FormatError:
+    """The error of ``file`` at ``line`` (and ``column``, drawn under the line)."""
+    source = None
+    if line is not None and column is not None:
+        start = 0
+        for _ in range(line - 1):
+            start = text.index("\n", start) + 1
+        end = text.find("\n", start)
+        source = text[start : end if end >= 0 else len(text)]
+    return FormatError(f"HOA: {message}", file=file, line=line, column=column, source_line=source)
+
+
+def _syntax_error(err: lark.exceptions.UnexpectedInput, text: str) -> tuple[str, int, int | None]:
+    """What a Lark syntax error means, in words, with its line and column (none at the
+    end of the text). The words follow from the innermost construct open on the
+    parser's stack (a header item, a state, an edge, a label, an acceptance signature)
+    and the token found there."""
+    import lark
+
+    if not isinstance(err, lark.exceptions.UnexpectedToken):  # no token matches here
+        pos = err.pos_in_stream or 0
+        if text.startswith("--ABORT--", pos):
+            return "the automaton was aborted (--ABORT--)", err.line, err.column
+        snippet = text[pos : pos + 10].split("\n")[0]
+        return f"unexpected text {snippet!r}", err.line, err.column
+    token, stack = err.token, err.state.value_stack
+    at_end = token.type == "$END"
+    found = "the end" if at_end else repr(clip(str(token), 20))
+    line, column = token.line, None if at_end else token.column
+    at = len(stack) - 1
+    while at >= 0 and not (isinstance(stack[at], lark.Token) and stack[at].type in _ANCHORS):
+        at -= 1
+    if at < 0:
+        return "a HOA file starts with 'HOA: v1'", line, column
+    anchor = stack[at]
+    if anchor.type == "HEADERNAME" and (unknown := _unknown_header(anchor[:-1])) is not None:
+        return unknown, anchor.line, anchor.column
+    if anchor.type in _KEYWORDS and anchor.type != "BODY":
+        message = _header_words(err, stack, at, found)
+        if message is None:  # the item is complete: what follows starts no other
+            return f"expected a header item or --BODY--, found {found}", line, column
+        if token.type not in _VALUES:  # the item ended early: point at the item
+            line, column = anchor.line, anchor.column
+        return message, line, column
+    if anchor.type == "_LSQB" and not _closed(text, anchor):
+        return "a label '[' is not closed by ']'", anchor.line, anchor.column
+    return _body_words(err, stack, at, found), line, column
+
+
+def _header_words(
+    err: lark.exceptions.UnexpectedToken, stack: list[Any], at: int, found: str
+) -> str | None:
+    """The words for an error inside the header item that ``stack[at]`` starts; None when
+    that item is complete and the token found cannot continue it."""
+    anchor, top = stack[at], stack[-1]
+    kind = anchor.type
+    if kind == "_HOA":
+        return f"only HOA version v1 is supported, got {found}" if top is anchor else None
+    if "BODY" in err.expected and err.token.type not in _VALUES:
+        return None
+    if kind == "_ALIAS":
+        if at >= len(stack) - 2:  # no @name, or nothing after it
+            return f"'Alias:' takes @name and a label expression; found {found}"
+        return _label_words(err, stack, at, found, "or the next header")
+    if kind == "_AP" and top is anchor:
+        return f"'AP:' takes a count and that many quoted names; found {found}"
+    if kind == "_AP":
+        return f"'AP:' names must be quoted strings; found {found}"
+    if kind == "HEADERNAME":
+        return f"header {str(anchor)!r} takes integers, strings, identifiers, t or f; found {found}"
+    return f"{_HEADER_WORDS[kind]}; found {found}"
+
+
+def _body_words(err: lark.exceptions.UnexpectedToken, stack: list[Any], at: int, found: str) -> str:
+    """The words for an error in the body, inside what ``stack[at]`` opens or closes."""
+    import lark
+
+    anchor, top = stack[at], stack[-1]
+    kind = anchor.type
+    if kind == "_LSQB":
+        return _label_words(err, stack, at, found, "or ']'")
+    if kind == "_END":
+        return "only one automaton per file is read; found more after --END--"
+    if kind == "_LBRACE":
+        return f"expected an acceptance set (an integer), found {found}"
+    if kind == "_RSQB":  # a label was read: a number must follow
+        bracket = max(
+            i for i in range(at) if isinstance(stack[i], lark.Token) and stack[i].type == "_LSQB"
+        )
+        if isinstance(stack[bracket - 1], lark.Token) and stack[bracket - 1].type == "_STATE":
+            return f"expected a state number (an integer), found {found}"
+        return f"expected an edge target (an integer), found {found}"
+    if kind == "_STATE" and not any(
+        isinstance(v, lark.Token) and v.type == "INT" for v in stack[at + 1 :]
+    ):
+        return f"expected a state number (an integer), found {found}"
+    if err.token.type == "$END":
+        return "missing --END--"
+    if kind == "BODY":
+        return f"expected 'State:', found {found}"
+    if isinstance(top, lark.Token) and top.type == "_AMP":
+        return "alternating automata (conjunctions of targets) are not DFAs"
+    return f"expected an edge '[label] target' or 'State:', found {found}"
+
+
+def _label_words(
+    err: lark.exceptions.UnexpectedToken, stack: list[Any], at: int, found: str, end: str
+) -> str:
+    """The words for a label (or alias) opened at ``stack[at]`` that stops parsing at
+    ``err.token``; ``end`` says what may close it."""
+    import lark
+
+    top = stack[-1]
+    if "INT" in err.expected:  # an operand was due
+        return f"bad label: expected a formula after {str(top)!r}, found {found}"
+    inside = [v for v in stack[at + 1 :] if isinstance(v, lark.Token)]
+    opened = [v for v in inside if v.type == "_LPAR"]
+    closed = sum(v.type == "_RPAR" for v in inside)  # a ')' not reduced yet: only on top
+    if len(opened) > closed:
+        paren = opened[len(opened) - closed - 1]
+        return f"bad label: missing ')' to close the '(' at column {paren.column}, found {found}"
+    if err.token.type == "_RPAR":
+        return "bad label: unbalanced ')': there is no '(' to close"
+    return f"bad label: expected '&', '|' {end} after a complete formula, found {found}"
+
+
+def _closed(text: str, bracket: lark.Token) -> bool:
+    """Whether the label opened by ``bracket`` ends with ']' before anything that cannot
+    be inside a label (a header, ``State:``, ``--END--``, another '[', the end)."""
+    import lark
+
+    try:
+        for tok in _parser().lex(text[bracket.end_pos :]):
+            if tok.type == "_RSQB":
+                return True
+            if tok.type in _UNCLOSING:
+                return False
+    except (lark.exceptions.UnexpectedInput, _Misread):  # the first stray text ends it
+        return True
+    return False
 
 
 def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) -> DFA:
@@ -540,38 +748,56 @@ def from_hoa(text: str, *, file: str | None = None, alive: str | None = None) ->
 
 
 def _from_hoa(text: str, file: str | None, alive: str | None) -> DFA:
-    reader = _HoaReader(text, file)
-    info = reader.header()
-    hoa_states = reader.body()
-    extra = reader.peek()
-    if extra.kind != "eof":
-        raise reader.error("only one automaton per file is read; found more after --END--", extra)
-    exclusive = bool(info["exclusive"])
-    n = info["states"]
+    import lark
+
+    reading = _Reading()
+    context = _READING.set(reading)
+    try:
+        _parser().parse(text)
+    except _Misread as err:
+        where = err.token.line, err.token.column
+        raise _located(err.message, *where, text=text, file=file) from None
+    except lark.exceptions.UnexpectedInput as err:
+        raise _located(*_syntax_error(err, text), text=text, file=file) from None
+    finally:
+        _READING.reset(context)
+    hoa_states, aps = reading.states, reading.aps
+    assert reading.start is not None  # the header's callback refuses a file without one
+    start, start_tok = reading.start
+    n = reading.declared
     if n is None:
-        n = max([*hoa_states, info["start"][0][0]], default=-1) + 1
+        n = max([*hoa_states, start], default=-1) + 1
     # the declared count (or the largest number) is trusted only as far as the body
     # goes: every state is built, so States: 10^8 in a short file would take minutes
     named = len(hoa_states) + sum(len(st.edges) for st in hoa_states.values()) + 1
     if n > named + _HOA_SPARE_STATES:
-        raise reader.error(
-            f"{n} states (States:, or the largest state number + 1), but the body defines "
-            f"and names at most {named}; number the states from 0 without large gaps",
-            reader.tokens[0],
+        raise FormatError(
+            f"HOA: {n} states (States:, or the largest state number + 1), but the body "
+            f"defines and names at most {named}; number the states from 0 without large gaps",
+            file=file,
+            line=reading.first_line,
         )
     if alive is None:
-        alive = info["alive"]
-    if alive is None and info.get("alive_last") and reader.aps:
-        alive = reader.aps[-1]
-    if alive is not None and alive not in reader.aps:
-        raise reader.error(
-            f"the alive proposition {alive!r} is not among the APs {reader.aps}", reader.tokens[0]
+        alive = reading.alive
+    if alive is None and reading.alive_last and aps:
+        alive = aps[-1]
+    if alive is not None and alive not in aps:
+        raise FormatError(
+            f"HOA: the alive proposition {alive!r} is not among the APs {aps}",
+            file=file,
+            line=reading.first_line,
         )
-    atoms = tuple(a for a in reader.aps if a != alive)
+    exclusive = reading.exclusive
+    atoms = tuple(a for a in aps if a != alive)
     care = care_of(atoms, exclusive)
-    start, start_tok = info["start"][0]
     if not 0 <= start < n:
-        raise reader.error(f"Start: state {start} is out of range (States: {n})", start_tok)
+        raise _located(
+            f"Start: state {start} is out of range (States: {n})",
+            start_tok.line,
+            start_tok.column,
+            text=text,
+            file=file,
+        )
     for q, st in hoa_states.items():
         if not 0 <= q < n:
             raise FormatError(

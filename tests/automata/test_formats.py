@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 import time
 import tracemalloc
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Literal
+from typing import Any, Literal
 
 import pytest
 from hypothesis import given, settings
@@ -242,6 +244,245 @@ def test_hoa_errors_name_the_problem_and_the_line(text: str, line: int, words: s
 def test_hoa_ok_baseline_loads() -> None:
     d = from_hoa(HOA_OK)
     assert d.accepts([set(), {"a"}]) and not d.accepts([set()])
+
+
+# Every message in full, with its column: what the parser was reading and what it found.
+HOA_MESSAGES = [
+    (
+        "label-operand",
+        _edit("[0] 1", "[0 &] 1"),
+        8,
+        5,
+        "bad label: expected a formula after '&', found ']'",
+    ),
+    (
+        "label-paren",
+        _edit("[0] 1", "[(0] 1"),
+        8,
+        4,
+        "bad label: missing ')' to close the '(' at column 2, found ']'",
+    ),
+    (
+        "label-rpar",
+        _edit("[0] 1", "[0)] 1"),
+        8,
+        3,
+        "bad label: unbalanced ')': there is no '(' to close",
+    ),
+    (
+        "label-two",
+        _edit("[0] 1", "[0 1] 1"),
+        8,
+        4,
+        "bad label: expected '&', '|' or ']' after a complete formula, found '1'",
+    ),
+    (
+        "label-word",
+        _edit("[0] 1", "[x] 1"),
+        8,
+        2,
+        "bad label: expected a formula after '[', found 'x'",
+    ),
+    ("unclosed", _edit("[0] 1", "[0 1"), 8, 1, "a label '[' is not closed by ']'"),
+    (
+        "ap-index",
+        _edit("[0] 1", "[3] 1"),
+        8,
+        2,
+        "bad label: AP index 3 out of range (AP: 1 propositions)",
+    ),
+    ("unknown-alias", _edit("[0] 1", "[@b] 1"), 8, 2, "bad label: unknown alias @b"),
+    (
+        "alias-operand",
+        _edit("--BODY--", "Alias: @a 0 &\n--BODY--"),
+        6,
+        1,
+        "bad label: expected a formula after '&', found '--BODY--'",
+    ),
+    (
+        "nested",
+        _edit("[0] 1", "[" + "!" * 2_001 + "0] 1"),
+        8,
+        2_002,
+        "bad label: nested too deeply: more than 2000 '!' and '(' inside one another",
+    ),
+    (
+        "states-word",
+        _edit("States: 2", "States: x"),
+        2,
+        9,
+        "'States:' takes one integer; found 'x'",
+    ),
+    (
+        "states-empty",
+        _edit("States: 2", "States:"),
+        2,
+        1,
+        "'States:' takes one integer; found 'Start:'",
+    ),
+    ("no-start", _edit("Start: 0\n", ""), 5, 1, "missing 'Start:' header"),
+    (
+        "ap-word",
+        _edit('AP: 1 "a"', "AP: 1 a"),
+        4,
+        7,
+        "'AP:' names must be quoted strings; found 'a'",
+    ),
+    (
+        "fin",
+        _edit("Acceptance: 1 Inf(0)", "Acceptance: 1 Fin(0)"),
+        5,
+        13,
+        "unsupported acceptance '1 Fin(0)': a finite-word DFA is written 'Acceptance: 1 Inf(0)' "
+        "(set 0 marks final states)",
+    ),
+    (
+        "header-values",
+        _edit("--BODY--", 'tool: "x" (\n--BODY--'),
+        6,
+        11,
+        "header 'tool:' takes integers, strings, identifiers, t or f; found '('",
+    ),
+    (
+        "edge-target",
+        _edit("[0] 1", "[0] x"),
+        8,
+        5,
+        "expected an edge target (an integer), found 'x'",
+    ),
+    (
+        "state-number",
+        _edit("State: 0", "State: x"),
+        7,
+        8,
+        "expected a state number (an integer), found 'x'",
+    ),
+    (
+        "edge",
+        _edit("[0] 1", "[0] 1 x"),
+        8,
+        7,
+        "expected an edge '[label] target' or 'State:', found 'x'",
+    ),
+    ("aborted", _edit("[0] 1", "[0 --ABORT--] 1"), 8, 4, "the automaton was aborted (--ABORT--)"),
+    ("missing-end", _edit("--END--\n", ""), 11, None, "missing --END--"),
+]
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "column", "message"),
+    [r[1:] for r in HOA_MESSAGES],
+    ids=[r[0] for r in HOA_MESSAGES],
+)
+def test_hoa_errors_say_where_and_what_was_expected(
+    text: str, line: int, column: int | None, message: str
+) -> None:
+    with pytest.raises(FormatError) as info:
+        from_hoa(text, file="bad.hoa")
+    err = info.value
+    assert (err.line, err.column, err.message) == (line, column, f"HOA: {message}")
+    if column is not None and column <= 100:  # the line, and a caret under the column
+        source = text.split("\n")[line - 1]
+        assert str(err).splitlines()[1:] == [f"    {source}", "    " + " " * (column - 1) + "^"]
+
+
+# ----------------------------------------------------------------------------- labels
+
+
+Formula = tuple[Any, ...]
+
+
+@st.composite
+def _formulas(draw: st.DrawFn, aliases: int) -> Formula:
+    """A label as a tree: ("ap", i), ("t",), ("f",), ("alias", j), ("!", x), ("&", xs)
+    or ("|", xs) over three APs and ``aliases`` aliases."""
+    leaves = [st.tuples(st.just("ap"), st.integers(0, 2)), st.just(("t",)), st.just(("f",))]
+    if aliases:
+        leaves.append(st.tuples(st.just("alias"), st.integers(0, aliases - 1)))
+    return draw(
+        st.recursive(
+            st.one_of(leaves),
+            lambda sub: st.one_of(
+                st.tuples(st.just("!"), sub),
+                st.tuples(st.sampled_from(["&", "|"]), st.lists(sub, min_size=2, max_size=3)),
+            ),
+            max_leaves=8,
+        )
+    )
+
+
+_LEVEL = {"|": 0, "&": 1, "!": 2}  # | binds weakest; leaves are level 3
+
+
+def _hoa_text(tree: Formula, draw: Callable[[st.SearchStrategy[Any]], Any]) -> str:
+    """``tree`` written in HOA syntax with only the parentheses precedence needs (and
+    some more), and random spaces, line breaks and comments between the tokens."""
+    gap = st.sampled_from(["", " ", "  ", "\n", " /* [x] */ "])
+
+    def write(node: Formula, level: int) -> str:
+        kind, *rest = node
+        if kind == "ap":
+            text = str(rest[0])
+        elif kind == "alias":
+            text = f"@x{rest[0]}"
+        elif kind in ("t", "f"):
+            text = kind
+        elif kind == "!":
+            text = "!" + draw(gap) + write(rest[0], 2)
+        else:
+            text = (draw(gap) + kind + draw(gap)).join(write(x, _LEVEL[kind] + 1) for x in rest[0])
+        own = _LEVEL.get(kind, 3)
+        if own < level or draw(st.integers(0, 9)) == 0:
+            text = "(" + draw(gap) + text + draw(gap) + ")"
+        return text
+
+    return write(tree, 0)
+
+
+def _holds(tree: Formula, letter: frozenset[int], alias_values: list[bool]) -> bool:
+    kind, *rest = tree
+    if kind == "ap":
+        return rest[0] in letter
+    if kind == "alias":
+        return alias_values[rest[0]]
+    if kind in ("t", "f"):
+        return kind == "t"
+    if kind == "!":
+        return not _holds(rest[0], letter, alias_values)
+    values = [_holds(x, letter, alias_values) for x in rest[0]]
+    return all(values) if kind == "&" else any(values)
+
+
+@settings(max_examples=150, deadline=None)
+@given(data=st.data())
+def test_hoa_labels_mean_what_their_formula_says(data: st.DataObject) -> None:
+    """Random labels from the grammar (precedence ! > & > |, aliases, comments anywhere)
+    read into the guard a direct evaluation of the formula gives, on every letter."""
+    aliases = [data.draw(_formulas(0)) for _ in range(data.draw(st.integers(0, 2)))]
+    label = data.draw(_formulas(len(aliases)))
+    written = _hoa_text(label, data.draw)
+    header = "".join(f"Alias: @x{j} {_hoa_text(a, data.draw)}\n" for j, a in enumerate(aliases))
+    text = (
+        f'HOA: v1\nStates: 2\nStart: 0\nAP: 3 "p0" "p1" "p2"\n{header}'
+        "Acceptance: 1 Inf(0)\n--BODY--\n"
+        f"State: 0\n[{written}] 1\n[!({written})] 0\nState: 1 {{0}}\n[t] 1\n--END--\n"
+    )
+    d = from_hoa(text)
+    for bits in range(8):
+        letter = frozenset(i for i in range(3) if bits >> i & 1)
+        alias_values = [_holds(a, letter, []) for a in aliases]
+        assert d.accepts([{f"p{i}" for i in letter}]) == _holds(label, letter, alias_values)
+
+
+def test_reading_hoa_loads_lark_and_importing_automata_does_not() -> None:
+    code = (
+        "import sys, automata, automata.formats; print('lark' in sys.modules);"
+        " automata.formats.from_hoa(sys.stdin.read()); print('lark' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], input=HOA_OK, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split() == ["False", "True"]
 
 
 def _doc(**changes: object) -> str:
@@ -502,6 +743,14 @@ def _peak_memory() -> Iterator[list[int]]:
         tracemalloc.stop()
 
 
+@pytest.fixture
+def hoa_parser_built() -> None:
+    """Read one HOA file first: the parser (Lark and its LALR tables) is built on the
+    first read of a process, a fixed cost that no input's counts size."""
+    from_hoa(HOA_OK)
+
+
+@pytest.mark.usefixtures("hoa_parser_built")
 @pytest.mark.parametrize(
     ("edit", "words"),
     [
@@ -521,6 +770,7 @@ def test_hoa_counts_are_not_trusted_before_the_states_are_read(edit, words):
     assert peak[0] < 2**20, peak  # nothing sized by the count: 10^8 states would be GBs
 
 
+@pytest.mark.usefixtures("hoa_parser_built")
 def test_hoa_state_and_start_numbers_of_a_billion_are_refused_at_once():
     base = to_hoa(_small_dfa()).replace("States: 3\n", "")
     for text in (
