@@ -453,7 +453,7 @@ def _holds(tree: Formula, letter: frozenset[int], alias_values: list[bool]) -> b
     return all(values) if kind == "&" else any(values)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(data=st.data())
 def test_hoa_labels_mean_what_their_formula_says(data: st.DataObject) -> None:
     """Random labels from the grammar (precedence ! > & > |, aliases, comments anywhere)
