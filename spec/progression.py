@@ -41,7 +41,7 @@ from automata.bdd import BDD
 from automata.guards import FALSE as G_FALSE
 from automata.guards import TRUE as G_TRUE
 from automata.guards import Guard, guard_of, node_and, node_branches, node_of, node_or
-from automata.transitions import Diagram
+from automata.transitions import Diagram, DiagramFull
 from spec import ast
 
 __all__ = ["Engine", "TooManySuccessors"]
@@ -161,6 +161,7 @@ class Engine:
         self._dlo: list[int] = []
         self._dhi: list[int] = []
         self._dmk: Callable[[int, int, int], int] = _no_diagram
+        self._bdd_limit = sys.maxsize  # state BDD nodes the diagram's results may reach
 
     # ------------------------------------------------------------------ formula table
 
@@ -910,14 +911,52 @@ class Engine:
             return ~RES_TRUE if u == 1 else ~RES_FALSE
         done = self._diagram.get(u)
         if done is None:
-            leaf = self._leaf_diagram_of(self.var_leaf[self.bvar[u]])
-            high, low = self.diagram(self.bhi[u]), self.blo[u]
-            if low == 0:  # leaf & high: a conjunction, the usual case
-                done = self._and_diagram(leaf, high)
-            else:
-                done = self._ite_diagram(leaf, high, self.diagram(low))
+            done = self._literal_run(u)
+            if done is None:
+                leaf = self._leaf_diagram_of(self.var_leaf[self.bvar[u]])
+                high, low = self.diagram(self.bhi[u]), self.blo[u]
+                if low == 0:  # leaf & high: a conjunction, the usual case
+                    done = self._and_diagram(leaf, high)
+                else:
+                    done = self._ite_diagram(leaf, high, self.diagram(low))
             self._diagram[u] = done
         return done
+
+    def _literal_run(self, u: int) -> int | None:
+        """The diagram of ``u`` if it starts a run of two or more nodes that test
+        literals and share a constant branch (all false: a conjunction of literals; all
+        true: a disjunction), else None. The run is one cube or clause over its atoms,
+        built bottom atom first, joined once to the diagram of what follows it: literal
+        by literal, a conjunction of n atoms written in order (the last atom at the
+        bottom of the state BDD, the top of the diagram) would copy the diagram below at
+        each step, n^2 nodes in all."""
+        bvar, blo, bhi, kind, var_leaf, args = (
+            self.bvar,
+            self.blo,
+            self.bhi,
+            self.kind,
+            self.var_leaf,
+            self.args,
+        )
+        low, high = blo[u], bhi[u]
+        if kind[var_leaf[bvar[u]]] != LIT or (low > 1 and high > 1):
+            return None
+        end = low if low < 2 else high  # the run's constant: 0 (and) or 1 (or)
+        wanted: list[tuple[int, bool]] = []  # (atom, its value that goes on)
+        while u >= 2 and kind[var_leaf[bvar[u]]] == LIT and end in (blo[u], bhi[u]):
+            on_high = blo[u] == end  # u = ite(atom, next, end): go on while it holds
+            wanted.append((args[var_leaf[bvar[u]]][0], on_high))
+            u = bhi[u] if on_high else blo[u]
+        if len(wanted) < 2:
+            return None
+        mk, stop = self._dmk, ~RES_FALSE  # the run's test: true while it goes on
+        test = ~RES_TRUE
+        for atom, on_high in sorted(wanted):
+            test = mk(atom, stop, test) if on_high else mk(atom, test, stop)
+        rest = self.diagram(u)
+        if end == 0:
+            return self._and_diagram(test, rest)
+        return self._ite_diagram(test, rest, ~RES_TRUE)
 
     def _leaf_diagram_of(self, t: int) -> int:
         """A leaf's progression as a diagram: a literal tests its atom; any other leaf
@@ -967,7 +1006,7 @@ class Engine:
             if x == RES_FALSE or b == c:
                 return c
             if b < 0 and c < 0:
-                return ~self.canon(self._ite_res(x, ~b, ~c))
+                return self._result_leaf(self._ite_res(x, ~b, ~c))
         elif b == c:  # (x & y) | (!x & y) is y, and so is its "rest may be empty"
             return b
         key = (a, b, c)
@@ -989,6 +1028,15 @@ class Engine:
             memo[key] = done
         return done
 
+    def _result_leaf(self, res: int) -> int:
+        """The leaf of a new result, canonical; past the state BDDs' share of the
+        diagram's budget (results are BDDs of their own, 2^200 of them in the first
+        step of ``(a1 -> X b1) & … & (a200 -> X b200)``), DiagramFull."""
+        done = ~self.canon(res)
+        if len(self.bvar) > self._bdd_limit:
+            raise DiagramFull(self._bdd_limit)
+        return done
+
     def _and_diagram(self, a: int, b: int) -> int:
         """``_and_res`` of two diagrams, leaf by leaf (canonical results): the
         ``_ite_diagram(a, b, false)`` of a conjunction, with less to carry."""
@@ -1000,7 +1048,7 @@ class Engine:
                 return a
             if b < 0:
                 y = ~b
-                return b if y == RES_FALSE else ~self.canon(self._and_res(x, y))
+                return b if y == RES_FALSE else self._result_leaf(self._and_res(x, y))
         elif b == ~RES_FALSE:
             return b
         key = (a, b)
@@ -1029,6 +1077,7 @@ class Engine:
         self._ite_diagram_memo.clear()
         self._and_diagram_memo.clear()
         self.shared = shared = Diagram(max_nodes)
+        self._bdd_limit = len(self.bvar) + max_nodes
         self._dvar, self._dlo, self._dhi, self._dmk = shared.var, shared.lo, shared.hi, shared.mk
         return shared
 

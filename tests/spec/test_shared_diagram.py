@@ -82,3 +82,29 @@ def test_descriptions_are_written_on_first_use_and_name_the_first_state() -> Non
     dfa = spec.compile("F a & F b").dfa
     assert dfa.descriptions == ("F a & F b", "F b", "F a", "true")
     assert dfa.num_states == 4 and dfa.targets(0) == (0, 1, 2, 3)
+
+
+@pytest.mark.parametrize("join", [" & ", " | "])
+def test_a_run_of_literals_is_one_cube_not_a_copy_per_literal(
+    monkeypatch: pytest.MonkeyPatch, join: str
+) -> None:
+    # a conjunction (disjunction) of 400 atoms in the order written: the last atom is at
+    # the bottom of the state BDD and the top of the diagram. Literal by literal that
+    # copied the diagram below at each step (80 000 nodes); as one cube, a few per atom.
+    n = 400
+    text = join.join(f"a{i}" for i in range(n))
+    partitions: list[int] = []
+    explore = compile_module._explore_partitions
+    monkeypatch.setattr(
+        compile_module,
+        "_explore_partitions",
+        lambda *args, **kwargs: partitions.append(1) or explore(*args, **kwargs),
+    )
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 4 * n)
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
+    dfa = spec.compile(text).dfa
+    assert partitions == [] and dfa.num_states == 3
+    everything = frozenset(f"a{i}" for i in range(n))
+    one_less = everything - {"a123"}
+    assert dfa.accepts([everything]) and dfa.accepts([one_less]) == (join == " | ")
+    assert dfa.accepts([frozenset({"a7"})]) == (join == " | ") and not dfa.accepts([set()])
