@@ -95,11 +95,12 @@ def test_a_run_of_literals_is_one_cube_not_a_copy_per_literal(
     text = join.join(f"a{i}" for i in range(n))
     partitions: list[int] = []
     explore = compile_module._explore_partitions
-    monkeypatch.setattr(
-        compile_module,
-        "_explore_partitions",
-        lambda *args, **kwargs: partitions.append(1) or explore(*args, **kwargs),
-    )
+
+    def counted(*args: object, **kwargs: object) -> object:
+        partitions.append(1)
+        return explore(*args, **kwargs)
+
+    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 4 * n)
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
     dfa = spec.compile(text).dfa
