@@ -1,10 +1,10 @@
 """Benchmark: compiling formula families to minimal DFAs, against MONA and ltlf2dfa.
 
 Each row: the family and size n, our minimal state count, its edges (one per
-state and successor: ``F p1 & … & F pn`` has 3^n, which every pass over the
-DFA's edges pays for, where a BDD of all the transitions, shared between the
-states as MONA keeps them, needs n·2^(n-1) inner nodes: one per distinct rest
-of a transition function) and seconds (in-process ``spec.compile``, best of a
+state and successor: ``F p1 & … & F pn`` has 3^n; the compiler never writes them
+out, its diagram shared by the states needs n·2^(n-1) inner nodes, one per
+distinct rest of a transition function, as MONA's BDD does; the column is counted
+after the timing) and seconds (in-process ``spec.compile``, best of a
 few runs), and in the same run, where
 installed, MONA's (``mona -q -u -w`` on the program ltlf2dfa writes; its count
 includes a dummy initial state, so we print MONA − 1, and MONA accepts the

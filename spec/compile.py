@@ -2,14 +2,16 @@
 
 The states are the progression pairs of ``spec.progression`` (a hash-consed
 residual formula and whether the rest of the trace must be non-empty),
-explored breadth-first from ``(strong, formula)``. A state's outgoing edges
-split only on its *support* — the atoms the current letter can matter for —
-so a state waiting for ``O3`` has two edges whatever the alphabet. Exclusive
-alphabets are read letter by letter: the empty letter and one letter per atom
-of the support (n + 1, never 2^n). The DFA is then minimized by
-``automata.minimize`` (reachable, complete, minimal, numbered breadth-first
-from 0), and each state is described by a residual formula of one of the
-states it merges.
+explored breadth-first from ``(strong, formula)``. Over all subsets of the atoms,
+a state's transitions are a node of one decision diagram shared by all states
+(``automata.transitions``), which is minimized in place and handed to the DFA,
+whose guarded edges are written out on first use. Exclusive alphabets are read
+letter by letter — the empty letter and one letter per atom of the state's
+support (n + 1, never 2^n) — and, like a diagram that grows past its budget, by a
+partition of the letters per state, minimized by ``automata.minimize``. Either way
+the DFA is reachable, complete, minimal and numbered breadth-first from 0, and
+each state is described by the residual formula of the first of the states it
+merges.
 """
 
 from __future__ import annotations

@@ -959,15 +959,32 @@ class Engine:
         return self._ite_diagram(test, rest, ~RES_TRUE)
 
     def _leaf_diagram_of(self, t: int) -> int:
-        """A leaf's progression as a diagram: a literal tests its atom; any other leaf
-        comes from its partition (``psym_leaf``), one guard at a time."""
+        """A leaf's progression as a diagram, as ``psym_leaf`` builds its partition: a
+        literal tests its atom, a temporal leaf joins its operands' diagrams (state
+        BDDs, shared with every state that has them) with its own next obligation; a
+        regex match comes from its derivatives' partition, one guard at a time."""
         done = self._leaf_diagram.get(t)
         if done is not None:
             return done
-        assert self.shared is not None
-        if self.kind[t] == LIT:
-            done = self.shared.mk(self.args[t][0], ~RES_FALSE, ~RES_TRUE)
-        else:
+        kind, args = self.kind[t], self.args[t]
+        term, And = self._term_diagram, self._and_diagram
+        if kind == LIT:
+            done = self._dmk(args[0], ~RES_FALSE, ~RES_TRUE)
+        elif kind == NEXT:
+            done = ~((self.bdd(args[0]) << 1) | 1)
+        elif kind == WNEXT:
+            done = ~(self.bdd(args[0]) << 1)
+        elif kind == EVENTUALLY:
+            done = self._or_diagram(term(args[0]), ~((self.bdd(t) << 1) | 1))
+        elif kind == ALWAYS:
+            done = And(term(args[0]), ~(self.bdd(t) << 1))
+        elif kind == UNTIL:
+            done = self._or_diagram(term(args[1]), And(term(args[0]), ~((self.bdd(t) << 1) | 1)))
+        elif kind == RELEASE:
+            done = And(term(args[1]), self._or_diagram(term(args[0]), ~(self.bdd(t) << 1)))
+        elif kind == WUNTIL:
+            done = self._or_diagram(term(args[1]), And(term(args[0]), ~(self.bdd(t) << 1)))
+        else:  # MATCH / NMATCH
             parts = self.psym_leaf(t)
             memo: dict[tuple[int, int, int], int] = {}
             done = ~parts[-1][3]  # the parts cover every letter: the last takes the rest
@@ -975,6 +992,14 @@ class Engine:
                 done = self._guard_diagram(g, ~r, done, memo)
         self._leaf_diagram[t] = done
         return done
+
+    def _term_diagram(self, t: int) -> int:
+        """The diagram of formula node ``t``'s state BDD."""
+        return self.diagram(self.bdd(t))
+
+    def _or_diagram(self, a: int, b: int) -> int:
+        """``_or_res`` of two diagrams, leaf by leaf: ``ite(a, true, b)``."""
+        return self._ite_diagram(a, ~RES_TRUE, b)
 
     def _guard_diagram(
         self, g: int, yes: int, no: int, memo: dict[tuple[int, int, int], int]
