@@ -23,13 +23,9 @@ entered once.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
-from typing import TYPE_CHECKING
 
 from automata._deep import deep
 from automata.guards import Guard, Letter, guard_of, holding_nodes, node_and, node_of, node_or
-
-if TYPE_CHECKING:
-    import numpy as np
 
 __all__ = ["Diagram", "DiagramFull", "SharedRows", "minimal_rows"]
 
@@ -99,40 +95,88 @@ def _reachable(lo: list[int], hi: list[int], roots: Sequence[int]) -> list[int]:
     return sorted(seen)
 
 
+MOORE_IN_NUMPY = 256  # inner nodes from which a round runs in numpy: a numpy round
+# costs a few calls per level whatever the size, a Python one a dictionary probe per
+# node (``python -m benchmarks spec``: small formulas' median, F-conj 10)
+
+
 def _moore(
     diagram: Diagram,
     nodes: list[int],
     roots: Sequence[int],
     leaf_state: Callable[[int], int],
     accepting: Sequence[bool],
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[list[int], list[int]]:
     """Moore's refinement on the shared diagram: each state's block, and its signature
-    in the last round (a value ``< number of blocks`` is "every letter leads to block
-    that value").
+    in the last round (a value ``b`` below the number of blocks means "every letter
+    leads to block ``b``"; inner nodes' values come after the blocks').
 
     A round relabels the leaves by their states' blocks and hash-conses the diagram
-    again, level by level from the bottom, in numpy: two states keep a block iff they
-    had one and their relabelled diagrams are the same node (reduced and ordered, so
-    the same function from letters to blocks). Rounds stop when no block splits.
+    again from the bottom up: two states keep a block iff they had one and their
+    relabelled diagrams are the same node (reduced and ordered, so the same function
+    from letters to blocks). Rounds stop when no block splits. One algorithm, two
+    loops: :func:`_moore_arrays` (level by level in numpy) for large diagrams,
+    :func:`_moore_lists` for small ones (see ``MOORE_IN_NUMPY``).
     """
-    import numpy as np  # here: importing the package stays light
-
-    n, k = len(roots), len(nodes)
+    k = len(nodes)
     where = {u: i for i, u in enumerate(nodes)}
     var, lo, hi = diagram.var, diagram.lo, diagram.hi
 
-    def ref(u: int) -> int:  # inner node -> its index; leaf -> k + its state
-        return where[u] if u >= 0 else k + leaf_state(~u)
+    def ref(u: int) -> int:  # inner node -> its index; leaf -> ~its state
+        return where[u] if u >= 0 else ~leaf_state(~u)
 
-    low = np.fromiter((ref(lo[u]) for u in nodes), np.int64, k)
-    high = np.fromiter((ref(hi[u]) for u in nodes), np.int64, k)
-    levels_of = np.fromiter((var[u] for u in nodes), np.int64, k)
+    children = [(var[u], ref(lo[u]), ref(hi[u])) for u in nodes]  # ascending: children first
+    root = [ref(r) for r in roots]
+    run = _moore_arrays if k >= MOORE_IN_NUMPY else _moore_lists
+    return run(children, root, [0 if a else 1 for a in accepting])
+
+
+def _initial_blocks(first: list[int]) -> tuple[list[int], int]:
+    """Blocks numbered from 0 in order of first appearance, and their number."""
+    number: dict[int, int] = {}
+    return [number.setdefault(b, len(number)) for b in first], len(number)
+
+
+def _moore_lists(
+    children: list[tuple[int, int, int]], root: list[int], first: list[int]
+) -> tuple[list[int], list[int]]:
+    """:func:`_moore`'s rounds in Python: a dictionary interns ``(var, low, high)``."""
+    block, count = _initial_blocks(first)
+    while True:
+        value: list[int] = []
+        table: dict[tuple[int, int, int], int] = {}
+        for v, low, high in children:
+            a = value[low] if low >= 0 else block[~low]
+            b = value[high] if high >= 0 else block[~high]
+            value.append(a if a == b else count + table.setdefault((v, a, b), len(table)))
+        signature = [value[r] if r >= 0 else block[~r] for r in root]
+        pairs: dict[tuple[int, int], int] = {}
+        new_block = [
+            pairs.setdefault(pair, len(pairs)) for pair in zip(block, signature, strict=True)
+        ]
+        if len(pairs) == count:
+            return block, signature
+        block, count = new_block, len(pairs)
+
+
+def _moore_arrays(
+    children: list[tuple[int, int, int]], root: list[int], first: list[int]
+) -> tuple[list[int], list[int]]:
+    """:func:`_moore`'s rounds in numpy, one level (variable) at a time from the bottom."""
+    import numpy as np  # here: importing the package stays light
+
+    k, n = len(children), len(root)
+    table = np.array(children, np.int64).reshape(k, 3)
+    # values: inner nodes 0 … k-1, then the states' blocks at k + state
+    low = np.where(table[:, 1] >= 0, table[:, 1], k + ~table[:, 1])
+    high = np.where(table[:, 2] >= 0, table[:, 2], k + ~table[:, 2])
+    levels_of = table[:, 0]
     order = np.argsort(levels_of, kind="stable")  # bottom variables first
-    bounds = np.flatnonzero(np.diff(levels_of[order])) + 1
-    levels = np.split(order, bounds) if k else []
-    root = np.fromiter((ref(r) for r in roots), np.int64, n)
-    block = np.unique(np.fromiter(accepting, np.int64, n), return_inverse=True)[1].reshape(-1)
-    count = int(block.max()) + 1
+    levels = np.split(order, np.flatnonzero(np.diff(levels_of[order])) + 1)
+    roots = np.array(root, np.int64)
+    roots = np.where(roots >= 0, roots, k + ~roots)
+    start, count = _initial_blocks(first)
+    block = np.array(start, np.int64)
     width = k + n + 1  # every value of a round is below it
     value = np.empty(k + n, np.int64)
     while True:
@@ -146,10 +190,10 @@ def _moore(
             keys, inverse = np.unique(lows[split] * width + highs[split], return_inverse=True)
             value[level[split]] = fresh + inverse.reshape(-1)
             fresh += len(keys)
-        signature = value[root]
+        signature = value[roots]
         pairs, new_block = np.unique(block * (fresh + 1) + signature, return_inverse=True)
         if len(pairs) == count:
-            return block, signature
+            return block.tolist(), signature.tolist()
         block, count = new_block.reshape(-1), len(pairs)
 
 
@@ -176,8 +220,7 @@ def minimal_rows(
         and the trap of the minimal DFA, and each state's first original state.
     """
     nodes = _reachable(diagram.lo, diagram.hi, roots) if nodes is None else sorted(nodes)
-    block, signature = _moore(diagram, nodes, roots, leaf_state, accepting)
-    blocks: list[int] = block.tolist()
+    blocks, signature = _moore(diagram, nodes, roots, leaf_state, accepting)
     first: dict[int, int] = {}
     for q, b in enumerate(blocks):
         first.setdefault(b, q)

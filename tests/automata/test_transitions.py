@@ -9,6 +9,7 @@ from dataclasses import FrozenInstanceError
 import pytest
 from hypothesis import given, settings
 
+from automata import transitions
 from automata.dfa import DFA
 from automata.guards import Guard
 from automata.minimize import minimize, reachable_states
@@ -49,13 +50,16 @@ def _as_diagram(dfa: DFA) -> tuple[Diagram, list[int], list[int]]:
     return diagram, [build(q, len(atoms) - 1, 0) for q in states], states
 
 
-@settings(max_examples=200, deadline=None)
-@given(dfas(exclusive=False, max_states=6, any_initial=True))
-def test_minimal_rows_number_and_merge_as_minimize_does(dfa: DFA) -> None:
+@pytest.mark.parametrize("in_numpy", [False, True])
+@settings(max_examples=150, deadline=None)
+@given(dfa=dfas(exclusive=False, max_states=6, any_initial=True))
+def test_minimal_rows_number_and_merge_as_minimize_does(dfa: DFA, in_numpy: bool) -> None:
     diagram, roots, states = _as_diagram(dfa)
-    rows, accepting, traps, origins = minimal_rows(
-        dfa.atoms, diagram, roots, lambda x: x, [q in dfa.accepting for q in states]
-    )
+    with pytest.MonkeyPatch.context() as patch:  # the rounds in numpy, or in Python
+        patch.setattr(transitions, "MOORE_IN_NUMPY", 0 if in_numpy else 1 << 30)
+        rows, accepting, traps, origins = minimal_rows(
+            dfa.atoms, diagram, roots, lambda x: x, [q in dfa.accepting for q in states]
+        )
     shared = DFA._unchecked(dfa.atoms, False, rows, accepting, 0, None, traps)
     reference = minimize(dfa)
     assert shared.edges == reference.edges  # the same states, numbering and guards
