@@ -242,6 +242,7 @@ def _explore_shared(
     for q, res in enumerate(states):  # grows while it is walked: breadth-first
         if progress is not None and q and not q % PROGRESS_EVERY:
             progress(q, len(states))
+        engine.expanding(max_states)  # more new results than that: the partitions decide
         node = diagram(res >> 1)
         roots.append(node)
         stack = [node]

@@ -162,6 +162,8 @@ class Engine:
         self._dhi: list[int] = []
         self._dmk: Callable[[int, int, int], int] = _no_diagram
         self._bdd_limit = sys.maxsize  # state BDD nodes the diagram's results may reach
+        self._made: set[int] = set()  # the diagram's results so far (Engine.expanding)
+        self._made_limit = sys.maxsize
 
     # ------------------------------------------------------------------ formula table
 
@@ -1054,13 +1056,23 @@ class Engine:
         return done
 
     def _result_leaf(self, res: int) -> int:
-        """The leaf of a new result, canonical; past the state BDDs' share of the
-        diagram's budget (results are BDDs of their own, 2^200 of them in the first
-        step of ``(a1 -> X b1) & … & (a200 -> X b200)``), DiagramFull."""
-        done = ~self.canon(res)
-        if len(self.bvar) > self._bdd_limit:
-            raise DiagramFull(self._bdd_limit)
-        return done
+        """The leaf of a new result, canonical. Past the budgets, DiagramFull: the state
+        BDDs' share of the diagram's (results are BDDs of their own, 2^200 of them in the
+        first step of ``(a1 -> X b1) & … & (a200 -> X b200)``), and more distinct
+        results for the state being expanded than ``results_limit`` (``F p0 & … & F
+        p17``'s first step: 2^18, so more than 100 000 successors are near)."""
+        done = self.canon(res)
+        made = self._made
+        if done not in made:
+            made.add(done)
+            if len(made) > self._made_limit or len(self.bvar) > self._bdd_limit:
+                raise DiagramFull(self._bdd_limit)
+        return ~done
+
+    def expanding(self, results: int) -> None:
+        """Allow the next state's diagram ``results`` distinct results it has not met yet
+        (its successors, and its sub-diagrams' results) before DiagramFull."""
+        self._made_limit = len(self._made) + results
 
     def _and_diagram(self, a: int, b: int) -> int:
         """``_and_res`` of two diagrams, leaf by leaf (canonical results): the
@@ -1101,6 +1113,7 @@ class Engine:
         self._leaf_diagram.clear()
         self._ite_diagram_memo.clear()
         self._and_diagram_memo.clear()
+        self._made.clear()
         self.shared = shared = Diagram(max_nodes)
         self._bdd_limit = len(self.bvar) + max_nodes
         self._dvar, self._dlo, self._dhi, self._dmk = shared.var, shared.lo, shared.hi, shared.mk
@@ -1118,6 +1131,7 @@ class Engine:
             self._leaf_diagram,
             self._ite_diagram_memo,
             self._and_diagram_memo,
+            self._made,
         ):
             table.clear()
         self.shared = None

@@ -12,7 +12,8 @@ from hypothesis import given, settings
 import spec
 from automata.dfa import DFA
 from automata.transitions import DiagramFull
-from spec import ast
+from spec import ast, progression
+from spec.errors import StateLimitError
 from tests.spec.strategies import ATOMS, formulas
 
 compile_module = importlib.import_module("spec.compile")  # the module, not spec.compile
@@ -109,3 +110,31 @@ def test_a_run_of_literals_is_one_cube_not_a_copy_per_literal(
     one_less = everything - {"a123"}
     assert dfa.accepts([everything]) and dfa.accepts([one_less]) == (join == " | ")
     assert dfa.accepts([frozenset({"a7"})]) == (join == " | ") and not dfa.accepts([set()])
+
+
+def test_a_state_with_more_new_results_than_the_limit_hands_over_early(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # F p0 & … & F p15: the first step has 2^16 successors, more than max_states = 1000.
+    # The diagram stops once the state being expanded has made 1000 results it had not
+    # seen (each a successor, or a sub-conjunction's), and the partitions raise the
+    # located error; without that budget it makes all 2^16 first (the node budget
+    # raised out of the way).
+    made: list[int] = []
+    result_leaf = progression.Engine._result_leaf
+
+    def counted(self: progression.Engine, res: int) -> int:
+        made.append(res)
+        return result_leaf(self, res)
+
+    monkeypatch.setattr(progression.Engine, "_result_leaf", counted)
+    text = " & ".join(f"F p{i}" for i in range(16))
+    with pytest.raises(StateLimitError, match="initial state alone has more than 1000"):
+        spec.compile(text, max_states=1_000)
+    assert len(set(made)) <= 1_001
+    made.clear()
+    monkeypatch.setattr(progression.Engine, "expanding", lambda self, results: None)
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 1 << 30)
+    with pytest.raises(StateLimitError):
+        spec.compile(text, max_states=1_000)
+    assert len(set(made)) >= (1 << 16) - 1  # all but "true", which needs no new leaf
