@@ -4,8 +4,9 @@ Each row: the family and size n, our minimal state count, its edges (one per
 state and successor: ``F p1 & … & F pn`` has 3^n; the compiler never writes them
 out, its diagram shared by the states needs n·2^(n-1) inner nodes, one per
 distinct rest of a transition function, as MONA's BDD does; the column is counted
-after the timing) and seconds (in-process ``spec.compile``, best of a
-few runs), and in the same run, where
+after the timing) and seconds (in-process ``spec.compile``, best of 3 runs), and
+in the same run, taken in turns with ours (each best of 3 where a run takes under
+``MONA_REPEAT_BELOW``, so that both see the same moments of a noisy machine), where
 installed, MONA's (``mona -q -u -w`` on the program ltlf2dfa writes; its count
 includes a dummy initial state, so we print MONA − 1, and MONA accepts the
 empty trace for G/WX/R formulas where we never do: there we compare with the
@@ -37,6 +38,7 @@ from automata.minimize import minimize
 
 MONA_TIMEOUT = float(os.environ.get("BENCH_MONA_TIMEOUT", "60"))
 QUICK = os.environ.get("BENCH_SPEC_QUICK") == "1"
+MONA_REPEAT_BELOW = 1.0  # MONA runs shorter than this (seconds) are repeated, as ours
 
 
 # ----------------------------------------------------------------------------- families
@@ -215,12 +217,16 @@ def row(
     use_mona: bool = True,
     use_ltlf2dfa: bool = False,
 ) -> dict:
-    dfa, seconds = ours(formula, exclusive, repeat=1 if QUICK else 3)
-    states = dfa.num_states
-    edges = sum(map(len, dfa.edges))
+    dfa, seconds = ours(formula, exclusive, repeat=1)
     m_states, m_seconds, m_eps = (
         mona(formula) if use_mona and not exclusive else (None, None, False)
     )
+    for _ in range(0 if QUICK else 2):  # best of 3, taken in turns: both see the same load
+        seconds = min(seconds, ours(formula, exclusive, repeat=1)[1])
+        if m_seconds is not None and m_seconds < MONA_REPEAT_BELOW:
+            m_seconds = min(m_seconds, mona(formula)[1] or m_seconds)
+    states = dfa.num_states
+    edges = sum(map(len, dfa.edges))
     use_ltlf2dfa = use_ltlf2dfa and states <= 16  # its DOT output through sympy is slow
     l_seconds = ltlf2dfa(formula) if use_ltlf2dfa and not exclusive else None
     if m_states is None:

@@ -179,25 +179,34 @@ def _compile(
         simplify = simplify_descriptions and n <= SIMPLIFY_LIMIT
         alphabet = (atoms, exclusive) if simplify else None
 
-        def descriptions() -> tuple[str, ...]:
+        def descriptions() -> tuple[str, ...]:  # not of the DFA: no cycle keeps it alive
             with holding_nodes():
-                return deep(_describe, dfa, engine, states, origins, alphabet)
+                return deep(_describe, targets, accepting, engine, states, origins, alphabet)
 
-    dfa = DFA._unchecked(atoms, exclusive, edges, accepting, 0, descriptions, traps)
-    return dfa
+        if isinstance(edges, tuple):
+            rows = edges
+
+            def targets(q: int) -> tuple[int, ...]:
+                return tuple(t for _, t in rows[q])
+
+        else:
+            targets = edges.targets
+    return DFA._unchecked(atoms, exclusive, edges, accepting, 0, descriptions, traps)
 
 
 def _describe(
-    dfa: DFA,
+    targets: Callable[[int], tuple[int, ...]],
+    accepting: frozenset[int],
     engine: Engine,
     states: list[int],
     origins: tuple[int, ...],
     alphabet: tuple[tuple[str, ...], bool] | None,
 ) -> tuple[str, ...]:
-    """Each state's residual (of the state it stands for), or true / false for sinks."""
+    """Each state's residual (of the state it stands for), or true / false for sinks
+    (``targets(q)``: the successors of the minimal DFA's state ``q``)."""
     texts = _Texts(engine)
     return tuple(
-        _sink_text(dfa, q) or texts.state(states[origin], alphabet)
+        _sink_text(targets, accepting, q) or texts.state(states[origin], alphabet)
         for q, origin in enumerate(origins)
     )
 
@@ -408,12 +417,14 @@ def _exclusive_guards(
     return result
 
 
-def _sink_text(dfa: DFA, q: int) -> str | None:
+def _sink_text(
+    targets: Callable[[int], tuple[int, ...]], accepting: frozenset[int], q: int
+) -> str | None:
     """ "true" for a state that accepts whatever follows, "false" for the trap (whichever
     residual of theirs the minimizer kept); None for the others."""
-    if dfa.targets(q) != (q,):
+    if targets(q) != (q,):
         return None
-    return "true" if q in dfa.accepting else "false"
+    return "true" if q in accepting else "false"
 
 
 Cube = tuple[tuple[int, bool], ...]  # ((leaf formula id, polarity), ...)

@@ -91,6 +91,10 @@ def _no_diagram(v: int, lo: int, hi: int) -> int:
     raise RuntimeError("Engine.diagram needs Engine.start_diagram first")
 
 
+def _no_diagram_both(a: int, b: int) -> int:
+    raise RuntimeError("Engine.diagram needs Engine.start_diagram first")
+
+
 class TooManySuccessors(Exception):
     """A state has more than ``Engine.successor_limit`` successors: raised while its
     successors are still being computed (``Engine.psym``), not after all of them are.
@@ -161,6 +165,8 @@ class Engine:
         self._dlo: list[int] = []
         self._dhi: list[int] = []
         self._dmk: Callable[[int, int, int], int] = _no_diagram
+        self._ite_diagram: Callable[[int, int, int], int] = _no_diagram
+        self._and_diagram: Callable[[int, int], int] = _no_diagram_both
         self._bdd_limit = sys.maxsize  # state BDD nodes the diagram's results may reach
         self._made: set[int] = set()  # the diagram's results so far (Engine.expanding)
         self._made_limit = sys.maxsize
@@ -1023,38 +1029,6 @@ class Engine:
             memo[key] = done
         return done
 
-    def _ite_diagram(self, a: int, b: int, c: int) -> int:
-        """``_ite_res`` of three diagrams, leaf by leaf (canonical results): a leaf's
-        true selects ``b``, its false ``c``, as in ``_psym``."""
-        if a < 0:
-            x = ~a
-            if x == RES_TRUE:
-                return b
-            if x == RES_FALSE or b == c:
-                return c
-            if b < 0 and c < 0:
-                return self._result_leaf(self._ite_res(x, ~b, ~c))
-        elif b == c:  # (x & y) | (!x & y) is y, and so is its "rest may be empty"
-            return b
-        key = (a, b, c)
-        memo = self._ite_diagram_memo
-        done = memo.get(key)
-        if done is None:
-            var, lo, hi = self._dvar, self._dlo, self._dhi
-            va = var[a] if a >= 0 else -1
-            vb = var[b] if b >= 0 else -1
-            vc = var[c] if c >= 0 else -1
-            v = va if va > vb else vb
-            if vc > v:
-                v = vc
-            a0, a1 = (lo[a], hi[a]) if va == v else (a, a)
-            b0, b1 = (lo[b], hi[b]) if vb == v else (b, b)
-            c0, c1 = (lo[c], hi[c]) if vc == v else (c, c)
-            ite = self._ite_diagram
-            done = self._dmk(v, ite(a0, b0, c0), ite(a1, b1, c1))
-            memo[key] = done
-        return done
-
     def _result_leaf(self, res: int) -> int:
         """The leaf of a new result, canonical. Past the budgets, DiagramFull: the state
         BDDs' share of the diagram's (results are BDDs of their own, 2^200 of them in the
@@ -1074,38 +1048,6 @@ class Engine:
         (its successors, and its sub-diagrams' results) before DiagramFull."""
         self._made_limit = len(self._made) + results
 
-    def _and_diagram(self, a: int, b: int) -> int:
-        """``_and_res`` of two diagrams, leaf by leaf (canonical results): the
-        ``_ite_diagram(a, b, false)`` of a conjunction, with less to carry."""
-        if a < 0:
-            x = ~a
-            if x == RES_TRUE:
-                return b
-            if x == RES_FALSE:
-                return a
-            if b < 0:
-                y = ~b
-                return b if y == RES_FALSE else self._result_leaf(self._and_res(x, y))
-        elif b == ~RES_FALSE:
-            return b
-        key = (a, b)
-        memo = self._and_diagram_memo
-        done = memo.get(key)
-        if done is None:
-            var, lo, hi = self._dvar, self._dlo, self._dhi
-            va = var[a] if a >= 0 else -1
-            vb = var[b] if b >= 0 else -1
-            if va == vb:
-                done = self._dmk(
-                    va, self._and_diagram(lo[a], lo[b]), self._and_diagram(hi[a], hi[b])
-                )
-            elif va > vb:
-                done = self._dmk(va, self._and_diagram(lo[a], b), self._and_diagram(hi[a], b))
-            else:
-                done = self._dmk(vb, self._and_diagram(a, lo[b]), self._and_diagram(a, hi[b]))
-            memo[key] = done
-        return done
-
     def start_diagram(self, max_nodes: int) -> Diagram:
         """A fresh shared diagram of at most ``max_nodes`` inner nodes for
         :meth:`diagram` (forgetting any earlier one's memo tables)."""
@@ -1117,7 +1059,76 @@ class Engine:
         self.shared = shared = Diagram(max_nodes)
         self._bdd_limit = len(self.bvar) + max_nodes
         self._dvar, self._dlo, self._dhi, self._dmk = shared.var, shared.lo, shared.hi, shared.mk
+        self._ite_diagram, self._and_diagram = self._diagram_operations(shared)
         return shared
+
+    def _diagram_operations(
+        self, shared: Diagram
+    ) -> tuple[Callable[[int, int, int], int], Callable[[int, int], int]]:
+        """The leaf-by-leaf operations on ``shared`` (closures over its tables, as
+        ``automata.bdd``'s: their recursion is the inner loop of compiling).
+
+        ``ite(a, b, c)``: ``_ite_res`` of three diagrams (a leaf's true selects ``b``,
+        its false ``c``, as in ``_psym``); ``both(a, b)``: ``_and_res`` of two, the
+        ``ite(a, b, false)`` of a conjunction with less to carry. Leaves are
+        canonical results (``_result_leaf``).
+        """
+        var, lo, hi, mk = shared.var, shared.lo, shared.hi, shared.mk
+        ite_memo = self._ite_diagram_memo
+        and_memo = self._and_diagram_memo
+        leaf, ite_res, and_res = self._result_leaf, self._ite_res, self._and_res
+        true, false = ~RES_TRUE, ~RES_FALSE
+
+        def ite(a: int, b: int, c: int) -> int:
+            if a < 0:
+                if a == true:
+                    return b
+                if a == false or b == c:
+                    return c
+                if b < 0 and c < 0:
+                    return leaf(ite_res(~a, ~b, ~c))
+            elif b == c:  # (x & y) | (!x & y) is y, and so is its "rest may be empty"
+                return b
+            key = (a, b, c)
+            done = ite_memo.get(key)
+            if done is None:
+                va = var[a] if a >= 0 else -1
+                vb = var[b] if b >= 0 else -1
+                vc = var[c] if c >= 0 else -1
+                v = va if va > vb else vb
+                if vc > v:
+                    v = vc
+                a0, a1 = (lo[a], hi[a]) if va == v else (a, a)
+                b0, b1 = (lo[b], hi[b]) if vb == v else (b, b)
+                c0, c1 = (lo[c], hi[c]) if vc == v else (c, c)
+                done = ite_memo[key] = mk(v, ite(a0, b0, c0), ite(a1, b1, c1))
+            return done
+
+        def both(a: int, b: int) -> int:
+            if a < 0:
+                if a == true:
+                    return b
+                if a == false:
+                    return a
+                if b < 0:
+                    return b if b == false else leaf(and_res(~a, ~b))
+            elif b == false:
+                return b
+            key = (a, b)
+            done = and_memo.get(key)
+            if done is None:
+                va = var[a] if a >= 0 else -1
+                vb = var[b] if b >= 0 else -1
+                if va == vb:
+                    done = mk(va, both(lo[a], lo[b]), both(hi[a], hi[b]))
+                elif va > vb:
+                    done = mk(va, both(lo[a], b), both(hi[a], b))
+                else:
+                    done = mk(vb, both(a, lo[b]), both(a, hi[b]))
+                and_memo[key] = done
+            return done
+
+        return ite, both
 
     def forget_progression(self) -> None:
         """Drop the progression's memo tables and diagram, keeping the formulas and state
@@ -1135,6 +1146,8 @@ class Engine:
         ):
             table.clear()
         self.shared = None
+        # the operations' closures hold the engine (a cycle): drop them
+        self._ite_diagram, self._and_diagram = _no_diagram, _no_diagram_both
 
     def _carries(self, leaf: Partition, result: int, branch: int) -> bool:
         """Whether every result of ``branch``'s partition is one of its parent's: the
