@@ -101,15 +101,14 @@ MOORE_IN_NUMPY = 256  # inner nodes from which a round runs in numpy: a numpy ro
 
 
 def _moore(
-    diagram: Diagram,
-    nodes: list[int],
-    roots: Sequence[int],
-    leaf_state: Callable[[int], int],
-    accepting: Sequence[bool],
+    children: list[tuple[int, int, int]], root: list[int], accepting: Sequence[bool]
 ) -> tuple[list[int], list[int]]:
     """Moore's refinement on the shared diagram: each state's block, and its signature
     in the last round (a value ``b`` below the number of blocks means "every letter
     leads to block ``b``"; inner nodes' values come after the blocks').
+
+    ``children[i]``: inner node ``i``'s variable and children, ascending (children
+    first); a child or ``root[q]`` is an inner node's index or ``~state``.
 
     A round relabels the leaves by their states' blocks and hash-conses the diagram
     again from the bottom up: two states keep a block iff they had one and their
@@ -118,16 +117,7 @@ def _moore(
     loops: :func:`_moore_arrays` (level by level in numpy) for large diagrams,
     :func:`_moore_lists` for small ones (see ``MOORE_IN_NUMPY``).
     """
-    k = len(nodes)
-    where = {u: i for i, u in enumerate(nodes)}
-    var, lo, hi = diagram.var, diagram.lo, diagram.hi
-
-    def ref(u: int) -> int:  # inner node -> its index; leaf -> ~its state
-        return where[u] if u >= 0 else ~leaf_state(~u)
-
-    children = [(var[u], ref(lo[u]), ref(hi[u])) for u in nodes]  # ascending: children first
-    root = [ref(r) for r in roots]
-    run = _moore_arrays if k >= MOORE_IN_NUMPY else _moore_lists
+    run = _moore_arrays if len(children) >= MOORE_IN_NUMPY else _moore_lists
     return run(children, root, [0 if a else 1 for a in accepting])
 
 
@@ -220,27 +210,35 @@ def minimal_rows(
         and the trap of the minimal DFA, and each state's first original state.
     """
     nodes = _reachable(diagram.lo, diagram.hi, roots) if nodes is None else sorted(nodes)
-    blocks, signature = _moore(diagram, nodes, roots, leaf_state, accepting)
+    where = {u: i for i, u in enumerate(nodes)}
+    var, lo, hi = diagram.var, diagram.lo, diagram.hi
+
+    def ref(u: int) -> int:  # inner node -> its index; leaf -> ~its state
+        return where[u] if u >= 0 else ~leaf_state(~u)
+
+    children = [(var[u], ref(lo[u]), ref(hi[u])) for u in nodes]  # ascending: children first
+    root = [ref(r) for r in roots]
+    blocks, signature = _moore(children, root, accepting)
     first: dict[int, int] = {}
     for q, b in enumerate(blocks):
         first.setdefault(b, q)
-    lo, hi = diagram.lo, diagram.hi
     number = {blocks[0]: 0}
     order = [blocks[0]]
-    entered: set[int] = set()
+    entered = bytearray(len(children))
     for b in order:  # grows while it is walked: breadth-first
-        stack = [roots[first[b]]]
+        stack = [root[first[b]]]
         while stack:
             u = stack.pop()
             if u < 0:
-                target = blocks[leaf_state(~u)]
+                target = blocks[~u]
                 if target not in number:
                     number[target] = len(order)
                     order.append(target)
-            elif u not in entered:  # an entered node leads to numbered blocks only
-                entered.add(u)
-                stack.append(hi[u])
-                stack.append(lo[u])  # the low branch first: smaller letters
+            elif not entered[u]:  # an entered node leads to numbered blocks only
+                entered[u] = 1
+                _, low, high = children[u]
+                stack.append(high)
+                stack.append(low)  # the low branch first: smaller letters
     blocks_accepting = {b for q, b in enumerate(blocks) if accepting[q]}
     trap = next((b for b in order if b not in blocks_accepting and signature[first[b]] == b), None)
     if trap is not None and trap != order[0] and order[-1] != trap:
@@ -249,14 +247,7 @@ def minimal_rows(
         number = {b: i for i, b in enumerate(order)}
     origins = tuple(first[b] for b in order)
     state_number = [number[b] for b in blocks]
-    # the blocks' first states' diagrams: every node entered above
-    rows = SharedRows(
-        atoms,
-        diagram,
-        sorted(entered),
-        [roots[q] for q in origins],
-        lambda x: state_number[leaf_state(x)],
-    )
+    rows = SharedRows(atoms, children, [root[q] for q in origins], state_number)
     traps = frozenset() if trap is None else frozenset({number[trap]})
     return rows, frozenset(number[b] for b in blocks_accepting), traps, origins
 
@@ -266,9 +257,10 @@ class SharedRows:
     the :class:`~automata.dfa.Rows` methods: a row of guarded edges is written out on
     request, each diagram node's edges once; a step follows one path.
 
-    Built by :func:`minimal_rows`: it copies the diagram's nodes below ``roots``, its
-    leaves relabelled to the DFA's states by ``state_of`` (payload -> state). Nodes
-    whose branches now lead to one state stay (a row merges their guards).
+    Built by :func:`minimal_rows` from its node table (``children[i]``: node ``i``'s
+    variable and children, each an index or ``~state`` of the automaton it minimized)
+    and ``state_number`` (such a state's state in the DFA). Nodes whose branches now
+    lead to one state stay (a row merges their guards).
     """
 
     __slots__ = ("_edges", "_hi", "_index", "_lo", "_names", "_roots", "_var", "num_states")
@@ -276,21 +268,18 @@ class SharedRows:
     def __init__(
         self,
         atoms: tuple[str, ...],
-        diagram: Diagram,
-        nodes: list[int],
+        children: list[tuple[int, int, int]],
         roots: list[int],
-        state_of: Callable[[int], int],
+        state_number: list[int],
     ) -> None:
-        where = {u: i for i, u in enumerate(nodes)}
-
         def ref(u: int) -> int:
-            return where[u] if u >= 0 else ~state_of(~u)
+            return u if u >= 0 else ~state_number[~u]
 
-        self._var = [diagram.var[u] for u in nodes]
-        self._lo = [ref(diagram.lo[u]) for u in nodes]
-        self._hi = [ref(diagram.hi[u]) for u in nodes]
         self._names = atoms
         self._index = {a: i for i, a in enumerate(atoms)}
+        self._var = [v for v, _, _ in children]
+        self._lo = [ref(low) for _, low, _ in children]
+        self._hi = [ref(high) for _, _, high in children]
         self._roots = [ref(r) for r in roots]
         self._edges: dict[int, dict[int, Guard]] = {}  # node -> {target: guard}
         self.num_states = len(roots)

@@ -68,6 +68,8 @@ def trivial_verdict(dfa: DFA) -> str | None:
     """
     if not dfa.accepting:
         return "unsatisfiable"
+    if dfa.num_states != 2:  # valid: the initial state and the accepting sink, no other
+        return None
     targets = dfa.targets(0)  # one row each: a compiled DFA writes out no others
     if len(targets) == 1:
         (sink,) = targets
