@@ -922,13 +922,39 @@ class Engine:
             done = self._literal_run(u)
             if done is None:
                 leaf = self._leaf_diagram_of(self.var_leaf[self.bvar[u]])
-                high, low = self.diagram(self.bhi[u]), self.blo[u]
+                low = self.blo[u]
                 if low == 0:  # leaf & high: a conjunction, the usual case
-                    done = self._and_diagram(leaf, high)
+                    done = self._conjunction(u, leaf)
                 else:
-                    done = self._ite_diagram(leaf, high, self.diagram(low))
+                    done = self._ite_diagram(leaf, self.diagram(self.bhi[u]), self.diagram(low))
             self._diagram[u] = done
         return done
+
+    def _conjunction(self, u: int, leaf: int) -> int:
+        """The diagram of ``u = leaf1 & rest`` (``leaf``: leaf1's diagram). Where leaf1 is
+        a ``G`` and the rest starts with a second conjunct, ``leaf2 & rest2``, whose
+        diagram tests a higher atom at its top, the ``G`` goes on down the chain:
+        ``leaf2 & (G & rest2)``. A ``G`` stays in every state it reaches (its
+        progression keeps it), so the conjunctions on the way that keep it are states
+        too, where those without it are no state's: in ``G p1 & F p2 & … & F pn`` the
+        tails ``F pk & … & F pn`` alone cost as many diagram nodes as the states. (The
+        results are the same: ``_and_res`` is associative and commutative, and
+        ``canon`` depends only on what it reduces.)"""
+        bvar, blo, bhi = self.bvar, self.blo, self.bhi
+        high = bhi[u]
+        if (
+            high >= 2
+            and blo[high] == 0
+            and leaf >= 0
+            and self.kind[self.var_leaf[bvar[u]]] == ALWAYS
+        ):
+            second = self._leaf_diagram_of(self.var_leaf[bvar[high]])
+            var = self._dvar
+            if second >= 0 and var[second] > var[leaf]:
+                # leaf1's variable is above rest2's in the state BDDs: one node
+                moved = self._bnode(bvar[u], 0, bhi[high])
+                return self._and_diagram(second, self.diagram(moved))
+        return self._and_diagram(leaf, self.diagram(high))
 
     def _literal_run(self, u: int) -> int | None:
         """The diagram of ``u`` if it starts a run of two or more nodes that test
