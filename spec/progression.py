@@ -932,8 +932,8 @@ class Engine:
 
     def _conjunction(self, u: int, leaf: int) -> int:
         """The diagram of ``u = leaf1 & rest`` (``leaf``: leaf1's diagram). Where leaf1 is
-        a ``G`` and the rest starts with a second conjunct, ``leaf2 & rest2``, whose
-        diagram tests a higher atom at its top, the ``G`` goes on down the chain:
+        a ``G`` and the rest starts with a second conjunct, ``leaf2 & rest2``, not a
+        ``G``, whose diagram tests a higher atom at its top, the ``G`` goes on down:
         ``leaf2 & (G & rest2)``. A ``G`` stays in every state it reaches (its
         progression keeps it), so the conjunctions on the way that keep it are states
         too, where those without it are no state's: in ``G p1 & F p2 & … & F pn`` the
@@ -947,6 +947,7 @@ class Engine:
             and blo[high] == 0
             and leaf >= 0
             and self.kind[self.var_leaf[bvar[u]]] == ALWAYS
+            and self.kind[self.var_leaf[bvar[high]]] != ALWAYS  # past a G: not a state
         ):
             second = self._leaf_diagram_of(self.var_leaf[bvar[high]])
             var = self._dvar
