@@ -96,6 +96,12 @@ def parse(text: str, resolve: Resolver) -> Guard:
     return deep(_parse, text, resolve)
 
 
+def _is_op(tok: Token, texts: tuple[str, ...]) -> bool:
+    """Whether ``tok`` is one of the operators ``texts`` (a quoted atom ``"~"`` or
+    ``"|"`` has that text too, and is an atom)."""
+    return tok.kind == "op" and tok.text in texts
+
+
 def _parse(text: str, resolve: Resolver) -> Guard:
     tokens = tokenize(text)
     pos = 0
@@ -111,14 +117,14 @@ def _parse(text: str, resolve: Resolver) -> Guard:
 
     def expr() -> Guard:
         terms = [conj()]
-        while peek().text in ("|", "||"):
+        while _is_op(peek(), ("|", "||")):
             advance()
             terms.append(conj())
         return terms[0] if len(terms) == 1 else disjunction(terms)
 
     def conj() -> Guard:
         factors = [unary()]
-        while peek().text in ("&", "&&"):
+        while _is_op(peek(), ("&", "&&")):
             advance()
             factors.append(unary())
         return factors[0] if len(factors) == 1 else conjunction(factors)
@@ -128,7 +134,7 @@ def _parse(text: str, resolve: Resolver) -> Guard:
     def unary() -> Guard:
         nonlocal depth
         tok = advance()
-        if tok.text in ("!", "~", "("):
+        if _is_op(tok, ("!", "~", "(")):
             depth += 1
             if depth > MAX_NESTING:
                 raise ExprError(
@@ -147,7 +153,7 @@ def _parse(text: str, resolve: Resolver) -> Guard:
     def _group(tok: Token) -> Guard:
         g = expr()
         close = advance()
-        if close.text != ")":
+        if not _is_op(close, (")",)):
             raise ExprError(f"expected ')' to close the '(' at column {tok.column}", close.column)
         return g
 

@@ -22,8 +22,9 @@ from tests.automata._random_dfas import all_letters, dfas, language
 # What the task language accepts in quotes: anything non-empty without '"' or a line
 # break; the sampled ones look like the formats' own syntax.
 TRICKY = ["door open", "true", "false", "t", "f", "0", "a\\b", "x & y", "!z", "@a", "é", " "]
+OPERATORS = ["~", "!", "|", "||", "&", "&&", "(", ")"]  # quoted atoms spelled as operators
 atom_names = st.one_of(
-    st.sampled_from(TRICKY),
+    st.sampled_from(TRICKY + OPERATORS),
     st.text(st.characters(exclude_characters='"\n', exclude_categories=["Cs"]), min_size=1),
 )
 
@@ -54,6 +55,18 @@ def test_json_guards_quote_the_names_that_need_it() -> None:
     doc = json.loads(to_json(d))
     assert [e["guard"] for e in doc["states"][0]["edges"]] == ['"door open"', '!"door open"']
     doc["states"][0]["edges"][1]["guard"] = '!"door open" | "O1" & !O1'  # quoting is optional
+    assert from_json(json.dumps(doc)) == d
+
+
+def test_quoted_atoms_spelled_as_operators_are_atoms() -> None:
+    # '!"~" | !"|"' was read as '!' '~' … and failed: a quoted "~" has the text of an
+    # operator, and the guard parser compared texts, not kinds
+    atoms = tuple(OPERATORS)
+    g = Guard.atom("~") & ~Guard.atom("|") | Guard.atom("(") & Guard.atom("&&")
+    d = DFA(atoms, False, (((g, 1), (~g, 0)), ((TRUE, 1),)), frozenset({1}))
+    assert from_json(to_json(d, guards="formula")) == d
+    doc = json.loads(to_json(d))
+    doc["states"][0]["edges"][0]["guard"] = '("~" & !"|") || ("(" && "&&")'
     assert from_json(json.dumps(doc)) == d
 
 
