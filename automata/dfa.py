@@ -63,6 +63,10 @@ class Rows(Protocol):
         """The successors of ``q``, ascending."""
         ...
 
+    def release(self) -> None:
+        """Every row is written out: drop what writing them kept."""
+        ...
+
 
 class DFA:
     """A complete DFA over the letters of ``atoms``; immutable.
@@ -206,6 +210,8 @@ class DFA:
             edges = tuple(self._row(q) for q in range(self._num_states))
             object.__setattr__(self, "_edges", edges)
             object.__setattr__(self, "_row_cache", {})
+            assert self._rows is not None
+            self._rows.release()
         return edges
 
     def _row(self, q: int) -> tuple[Edge, ...]:

@@ -322,6 +322,10 @@ class SharedRows:
             edges = deep(self._node_edges, u)
         return tuple((edges[t], t) for t in sorted(edges))
 
+    def release(self) -> None:
+        """Forget the nodes' edges (every row is written out: the DFA holds them)."""
+        self._edges.clear()
+
     def _node_edges(self, u: int) -> dict[int, Guard]:
         """Per target, the guard of the letters that lead from inner node ``u`` to it;
         memoised per node (as guards: bare node ids would not outlive the section)."""

@@ -238,7 +238,9 @@ def _explore_shared(
     reach it, where the partitions write a guard per state and successor.
 
     Raises:
-        DiagramFull: the diagram grew past a multiple of ``max_states`` nodes.
+        DiagramFull: the diagram grew past a multiple of ``max_states`` nodes (its
+            results' state BDDs counted too), or one state's expansion made more than
+            ``max_states`` results not met before (``Engine.expanding``).
         _PastTheLimit: more than ``max_states`` states.
     """
     shared = engine.start_diagram(max(DIAGRAM_NODES, DIAGRAM_NODES_PER_STATE * max_states))

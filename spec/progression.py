@@ -167,6 +167,7 @@ class Engine:
         self._dmk: Callable[[int, int, int], int] = _no_diagram
         self._ite_diagram: Callable[[int, int, int], int] = _no_diagram
         self._and_diagram: Callable[[int, int], int] = _no_diagram_both
+        self._diagram_methods: list[Callable[..., int]] = []  # see _diagram_operations
         self._bdd_limit = sys.maxsize  # state BDD nodes the diagram's results may reach
         self._made: set[int] = set()  # the diagram's results so far (Engine.expanding)
         self._made_limit = sys.maxsize
@@ -932,8 +933,9 @@ class Engine:
 
     def _conjunction(self, u: int, leaf: int) -> int:
         """The diagram of ``u = leaf1 & rest`` (``leaf``: leaf1's diagram). Where leaf1 is
-        a ``G`` and the rest starts with a second conjunct, ``leaf2 & rest2``, not a
-        ``G``, whose diagram tests a higher atom at its top, the ``G`` goes on down:
+        a ``G`` and the rest starts with a second conjunct, ``leaf2 & rest2``, neither a
+        ``G`` nor a literal (a run of literals is one cube, ``_literal_run``), whose
+        diagram tests a higher atom at its top, the ``G`` goes on down:
         ``leaf2 & (G & rest2)``. A ``G`` stays in every state it reaches (its
         progression keeps it), so the conjunctions on the way that keep it are states
         too, where those without it are no state's: in ``G p1 & F p2 & … & F pn`` the
@@ -947,7 +949,8 @@ class Engine:
             and blo[high] == 0
             and leaf >= 0
             and self.kind[self.var_leaf[bvar[u]]] == ALWAYS
-            and self.kind[self.var_leaf[bvar[high]]] != ALWAYS  # past a G: not a state
+            # not past a G (what drops it is no state) nor a literal (_literal_run's)
+            and self.kind[self.var_leaf[bvar[high]]] not in (ALWAYS, LIT)
         ):
             second = self._leaf_diagram_of(self.var_leaf[bvar[high]])
             var = self._dvar
@@ -1060,13 +1063,15 @@ class Engine:
         """The leaf of a new result, canonical. Past the budgets, DiagramFull: the state
         BDDs' share of the diagram's (results are BDDs of their own, 2^200 of them in the
         first step of ``(a1 -> X b1) & … & (a200 -> X b200)``), and more distinct
-        results for the state being expanded than ``results_limit`` (``F p0 & … & F
-        p17``'s first step: 2^18, so more than 100 000 successors are near)."""
+        results for the state being expanded than :meth:`expanding` allowed (``F p0 &
+        … & F p17``'s first step: 2^18, so more than 100 000 successors are near)."""
         done = self.canon(res)
         made = self._made
         if done not in made:
             made.add(done)
-            if len(made) > self._made_limit or len(self.bvar) > self._bdd_limit:
+            if len(made) > self._made_limit:
+                raise DiagramFull(self._made_limit)
+            if len(self.bvar) > self._bdd_limit:
                 raise DiagramFull(self._bdd_limit)
         return ~done
 
@@ -1103,7 +1108,10 @@ class Engine:
         var, lo, hi, mk = shared.var, shared.lo, shared.hi, shared.mk
         ite_memo = self._ite_diagram_memo
         and_memo = self._and_diagram_memo
-        leaf, ite_res, and_res = self._result_leaf, self._ite_res, self._and_res
+        # the engine's methods through a list that forget_progression empties: the
+        # closures refer to themselves (a cycle the collector frees), not to the engine
+        methods = self._diagram_methods
+        methods[:] = [self._result_leaf, self._ite_res, self._and_res]
         true, false = ~RES_TRUE, ~RES_FALSE
 
         def ite(a: int, b: int, c: int) -> int:
@@ -1113,7 +1121,7 @@ class Engine:
                 if a == false or b == c:
                     return c
                 if b < 0 and c < 0:
-                    return leaf(ite_res(~a, ~b, ~c))
+                    return methods[0](methods[1](~a, ~b, ~c))
             elif b == c:  # (x & y) | (!x & y) is y, and so is its "rest may be empty"
                 return b
             key = (a, b, c)
@@ -1138,7 +1146,7 @@ class Engine:
                 if a == false:
                     return a
                 if b < 0:
-                    return b if b == false else leaf(and_res(~a, ~b))
+                    return b if b == false else methods[0](methods[2](~a, ~b))
             elif b == false:
                 return b
             key = (a, b)
@@ -1173,8 +1181,9 @@ class Engine:
         ):
             table.clear()
         self.shared = None
-        # the operations' closures hold the engine (a cycle): drop them
+        self._diagram_methods.clear()  # what the operations' closures held of the engine
         self._ite_diagram, self._and_diagram = _no_diagram, _no_diagram_both
+        self._dvar, self._dlo, self._dhi, self._dmk = [], [], [], _no_diagram
 
     def _carries(self, leaf: Partition, result: int, branch: int) -> bool:
         """Whether every result of ``branch``'s partition is one of its parent's: the

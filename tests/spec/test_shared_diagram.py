@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import importlib
 import warnings
+from collections.abc import Callable
 
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import spec
 from automata.dfa import DFA
@@ -138,3 +140,64 @@ def test_a_state_with_more_new_results_than_the_limit_hands_over_early(
     with pytest.raises(StateLimitError):
         spec.compile(text, max_states=1_000)
     assert len(set(made)) >= (1 << 16) - 1  # all but "true", which needs no new leaf
+
+
+@settings(max_examples=80, deadline=None)
+@given(formula=formulas(max_leaves=8), nodes=st.integers(1, 40))
+def test_a_handover_part_way_through_gives_the_same_dfa(formula: ast.Formula, nodes: int) -> None:
+    # the diagram full after a few states: the partitions start again from scratch
+    reference = _quiet(compile_module.compile_formula, formula, ATOMS)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(compile_module, "DIAGRAM_NODES", nodes)
+        patch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
+        again = _quiet(compile_module.compile_formula, formula, ATOMS)
+    assert again.edges == reference.edges and again.accepting == reference.accepting
+    assert again.traps == reference.traps
+
+
+def _quiet(fn: Callable[..., DFA], *args: object) -> DFA:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # trivial formulas warn
+        return fn(*args)
+
+
+def test_the_state_limit_counts_the_states_explored_on_the_diagram(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # F p1 & … & F p4 explores its 16 states (all minimal) on the diagram at a limit of
+    # 16, and at 15 the partitions say the limit is passed
+    partitions: list[int] = []
+    explore = compile_module._explore_partitions
+
+    def counted(*args: object, **kwargs: object) -> object:
+        partitions.append(1)
+        return explore(*args, **kwargs)
+
+    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    text = " & ".join(f"F p{i}" for i in range(1, 5))
+    assert spec.compile(text, max_states=16).dfa.num_states == 16 and partitions == []
+    with pytest.raises(StateLimitError, match="more than 15 states"):
+        spec.compile(text, max_states=15)
+    assert partitions == [1]
+
+
+@pytest.mark.parametrize("n", [6, 8])
+def test_a_g_moves_down_its_chain_so_its_conjunctions_are_states(n: int) -> None:
+    # G p1 & F p2 & … & F pn: every state keeps G p1. With the G moved down the chain
+    # the diagram is F p2 & … & F pn's with a p1 test above each of its 2^(n-1) leaves
+    # and the n - 1 F-only roots (no more); joined at the top instead, the F-only
+    # conjunctions of every tail are built as well (about twice the nodes)
+    sizes: list[int] = []
+    forget = progression.Engine.forget_progression
+
+    def recorded(self: progression.Engine) -> None:
+        if self.shared is not None:
+            sizes.append(len(self.shared))
+        forget(self)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(progression.Engine, "forget_progression", recorded)
+        spec.compile(" & ".join(["G p1", *(f"F p{i}" for i in range(2, n + 1))]))
+        spec.compile(" & ".join(f"F p{i}" for i in range(2, n + 1)))
+    with_g, alone = sizes
+    assert with_g <= alone + 2 ** (n - 1) + n
