@@ -164,6 +164,8 @@ def _compile(
     engine.care = engine.invariants()
     init = engine.canon((root << 1) | 1)  # the trace must have a first step
     found = None
+    if progress is not None:
+        progress = _onwards(progress)
     # where the shared diagram grows too large, or the states past the limit, the
     # partitions explore again, raising the precise error where one is due
     if not exclusive:
@@ -192,6 +194,19 @@ def _compile(
         else:
             targets = edges.targets
     return DFA._unchecked(atoms, exclusive, edges, accepting, 0, descriptions, traps)
+
+
+def _onwards(progress: Callable[[int, int], None]) -> Callable[[int, int], None]:
+    """``progress``, told only of counts past those it was told: the partitions,
+    exploring again after the diagram handed over, do not count up a second time."""
+    told = [0]
+
+    def report(explored: int, found: int) -> None:
+        if explored > told[0]:
+            told[0] = explored
+            progress(explored, found)
+
+    return report
 
 
 def _describe(

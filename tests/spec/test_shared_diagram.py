@@ -201,3 +201,24 @@ def test_a_g_moves_down_its_chain_so_its_conjunctions_are_states(n: int) -> None
         spec.compile(" & ".join(f"F p{i}" for i in range(2, n + 1)))
     with_g, alone = sizes
     assert with_g <= alone + 2 ** (n - 1) + n
+
+
+def test_progress_counts_on_once_after_a_handover(monkeypatch: pytest.MonkeyPatch) -> None:
+    # X^1999 a: 2 002 states in a chain, each a new result (a state BDD node of its own):
+    # the diagram's budget is spent after about 1 500 of them, and the partitions
+    # explore from the start; the reports go on from where they were
+    reports: list[tuple[int, int]] = []
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 1_500)
+    monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
+    partitions: list[int] = []
+    explore = compile_module._explore_partitions
+
+    def counted(*args: object, **kwargs: object) -> object:
+        partitions.append(1)
+        return explore(*args, **kwargs)
+
+    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    text = "X " * 1_999 + "a"
+    task = compile_module.compile(text, progress=lambda *r: reports.append(r[1:]))
+    assert task.dfa.num_states == 2_002 and partitions == [1]
+    assert [explored for explored, _ in reports] == [1_000, 2_000]
