@@ -7,6 +7,7 @@ a position), and inputs whose cost grew quadratically or exponentially.
 
 from __future__ import annotations
 
+import gc
 import importlib
 import os
 import sys
@@ -181,12 +182,19 @@ def test_a_file_too_large_is_refused_before_parsing():
 
 def _cpu_seconds(work, repeat: int = 3) -> float:
     """The least CPU time of ``repeat`` runs of ``work()`` (CPU, not wall: other load
-    on the machine does not count)."""
+    on the machine does not count), each after a collection and without the cyclic
+    collector (whose passes cost with the heap the other tests left, not with the
+    work)."""
     times = []
     for _ in range(repeat):
-        start = time.process_time()
-        work()
-        times.append(time.process_time() - start)
+        gc.collect()
+        gc.disable()
+        try:
+            start = time.process_time()
+            work()
+            times.append(time.process_time() - start)
+        finally:
+            gc.enable()
     return min(times)
 
 
@@ -213,15 +221,15 @@ def test_shared_definitions_cost_their_size_not_their_unfolding():
 
 @pytest.mark.slow
 def test_ten_thousand_tasks_parse_in_linear_time():
-    # 4x the tasks costs 4x if linear, 16x if quadratic (the scans that took 17-27 s at
-    # 10 000 tasks): the bound 8 is the geometric middle. The least of 3 runs each: one
-    # run's CPU time moved by 2x beside a busy test worker (CI once measured 0.20 / 1.78 s
-    # where quiet runs give 0.35 / 1.45 s)
+    # 10x the tasks costs 10x if linear, 100x if quadratic (the scans that took 17-27 s
+    # at 10 000 tasks): the bound 32 is about the geometric middle, 3x from either. The
+    # least of 3 runs each, the collector paused: at 4x with a bound of 8, CI measured
+    # 0.20 / 1.78 s and 0.23 / 1.92 s where quiet runs give 0.35 / 1.45 s
     def text(n: int) -> str:
         return "atoms a\n" + "".join(f"task t{i} = a\n" for i in range(n))
 
-    small, large = (_cpu_seconds(partial(parse_file, text(n))) for n in (2_500, 10_000))
-    assert large < 8 * small, (small, large)
+    small, large = (_cpu_seconds(partial(parse_file, text(n))) for n in (1_000, 10_000))
+    assert large < 32 * small, (small, large)
     text = text(10_000)
     tree = parse_file(text)
     assert len(tree.tasks) == 10_000
