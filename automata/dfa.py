@@ -234,6 +234,7 @@ class DFA:
         return descriptions
 
     def _key(self) -> tuple[Any, ...]:
+        """The value: what equality, hashing and pickling see (``_unchecked``'s order)."""
         return (
             self.atoms,
             self.exclusive,
@@ -267,18 +268,7 @@ class DFA:
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickled by value: the edges and descriptions written out."""
-        return (
-            DFA._unchecked,
-            (
-                self.atoms,
-                self.exclusive,
-                self.edges,
-                self.accepting,
-                self.initial,
-                self.descriptions,
-                self._traps,
-            ),
-        )
+        return (DFA._unchecked, (*self._key(), self._traps))
 
     # --- the alphabet ---------------------------------------------------------
     @property

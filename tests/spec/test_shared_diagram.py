@@ -40,6 +40,19 @@ def _both(formula: ast.Formula, monkeypatch: pytest.MonkeyPatch) -> tuple[DFA, D
     return shared, partitions
 
 
+def _count_partitions(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """A list that gets an entry each time the compiler explores by partitions."""
+    calls: list[int] = []
+    explore = compile_module._explore_partitions
+
+    def counted(*args: object, **kwargs: object) -> object:
+        calls.append(1)
+        return explore(*args, **kwargs)
+
+    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    return calls
+
+
 def _full(*args: object, **kwargs: object) -> None:
     raise DiagramFull(0)
 
@@ -60,14 +73,7 @@ def test_the_shared_diagram_and_the_partitions_build_the_same_dfa(formula: ast.F
 def test_a_full_diagram_hands_over_to_the_partitions(monkeypatch: pytest.MonkeyPatch) -> None:
     text = " & ".join(f"F p{i}" for i in range(6))
     reference = spec.compile(text).dfa
-    calls: list[int] = []
-    explore = compile_module._explore_partitions
-
-    def counted(*args: object, **kwargs: object) -> object:
-        calls.append(1)
-        return explore(*args, **kwargs)
-
-    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    calls = _count_partitions(monkeypatch)
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 20)  # 6·2^5 inner nodes needed
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
     again = spec.compile(text).dfa
@@ -96,14 +102,7 @@ def test_a_run_of_literals_is_one_cube_not_a_copy_per_literal(
     # copied the diagram below at each step (80 000 nodes); as one cube, a few per atom.
     n = 400
     text = join.join(f"a{i}" for i in range(n))
-    partitions: list[int] = []
-    explore = compile_module._explore_partitions
-
-    def counted(*args: object, **kwargs: object) -> object:
-        partitions.append(1)
-        return explore(*args, **kwargs)
-
-    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    partitions = _count_partitions(monkeypatch)
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 4 * n)
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
     dfa = spec.compile(text).dfa
@@ -166,14 +165,7 @@ def test_the_state_limit_counts_the_states_explored_on_the_diagram(
 ) -> None:
     # F p1 & … & F p4 explores its 16 states (all minimal) on the diagram at a limit of
     # 16, and at 15 the partitions say the limit is passed
-    partitions: list[int] = []
-    explore = compile_module._explore_partitions
-
-    def counted(*args: object, **kwargs: object) -> object:
-        partitions.append(1)
-        return explore(*args, **kwargs)
-
-    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    partitions = _count_partitions(monkeypatch)
     text = " & ".join(f"F p{i}" for i in range(1, 5))
     assert spec.compile(text, max_states=16).dfa.num_states == 16 and partitions == []
     with pytest.raises(StateLimitError, match="more than 15 states"):
@@ -210,14 +202,7 @@ def test_progress_counts_on_once_after_a_handover(monkeypatch: pytest.MonkeyPatc
     reports: list[tuple[int, int]] = []
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES", 1_500)
     monkeypatch.setattr(compile_module, "DIAGRAM_NODES_PER_STATE", 0)
-    partitions: list[int] = []
-    explore = compile_module._explore_partitions
-
-    def counted(*args: object, **kwargs: object) -> object:
-        partitions.append(1)
-        return explore(*args, **kwargs)
-
-    monkeypatch.setattr(compile_module, "_explore_partitions", counted)
+    partitions = _count_partitions(monkeypatch)
     text = "X " * 1_999 + "a"
     task = compile_module.compile(text, progress=lambda *r: reports.append(r[1:]))
     assert task.dfa.num_states == 2_002 and partitions == [1]
